@@ -1,0 +1,32 @@
+"""brakesim: a MuJoCo-based full-vehicle braking simulator for ABS and slip-control design.
+
+Public surface (everything else is internal):
+
+- :func:`simulate` and :class:`Result` — one stop, stepped with MuJoCo;
+- :class:`Vehicle` — a shipped or user MJCF model with named accessors;
+- :class:`Road`, :class:`Patch` — surfaces under each wheel;
+- :class:`EmbParams` — the electromechanical brake actuator;
+- tyres in :mod:`brakesim.tyre` (``MagicFormula``, ``Burckhardt``).
+"""
+
+from brakesim.actuator import EmbParams
+from brakesim.result import ControlSeries, Result, WheelSeries
+from brakesim.road import Patch, Road
+from brakesim.sim import SimulationDiverged, TyreContactParams, simulate
+from brakesim.vehicle import Vehicle, VehicleOverrides
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "ControlSeries",
+    "EmbParams",
+    "Patch",
+    "Result",
+    "Road",
+    "SimulationDiverged",
+    "TyreContactParams",
+    "Vehicle",
+    "VehicleOverrides",
+    "WheelSeries",
+    "simulate",
+]

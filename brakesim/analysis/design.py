@@ -1,0 +1,559 @@
+"""Design files and the full design analysis: ``run_analysis(design, out_dir)``.
+
+A design file (YAML, optionally nested under a top-level ``design:`` key so that a scenario
+can embed one) describes the slip loop to analyse:
+
+```yaml
+name: seed_example_3_17
+plant: {rho_v: 0.3, gamma_v: -60.0}      # G = (rho_v/v)/(s + gamma_v/v); or derive it:
+vehicle:                                 # optional; needed for the worst case over surfaces
+  m_kg: 225.0                            # corner mass
+  j_kgm2: 1.0                            # wheel inertia
+  r_m: 0.3                               # rolling radius
+  load_factor: 1.5                       # N = Fz/(m g)   (or fz_n: vertical load in N)
+operating_point: {surface: dry_asphalt, slip: 0.62}   # where the vehicle is linearised
+surfaces: [dry_asphalt, wet_asphalt, ...]             # default: every Burckhardt surface
+actuator: {bandwidth_radps: 70.0, delay_s: 0.010}
+controller: {tuning: seed_3_17}          # or {type: PID, K: ..., tau1_s, tau2_s, T_s}
+speeds_mps: [2, 5, 10, 20, 30, 40]
+requirements: {bandwidth_hz: [1.0, 10.0], v_on_mps: 2.5}
+```
+
+Without ``plant`` the loop uses the vehicle linearised at ``operating_point``. Optional
+``nyquist_example`` (figure 3.6), ``bode`` (figures 3.7/3.8) and ``double_corner``
+(section 3.8) blocks change the secondary studies; see ``_DEFAULTS``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from brakesim.analysis import figures
+from brakesim.analysis._friction import FRICTION_SOURCE, surface_names
+from brakesim.analysis.bounds import kappa_from_plant, kappa_worst_case, stability_bounds
+from brakesim.analysis.double_corner import (
+    DoubleCorner,
+    gain_bounds,
+    rear_transfer_functions,
+    relative_slip_gains,
+)
+from brakesim.analysis.loop import (
+    Actuator,
+    Controller,
+    analyse_loop,
+    critical_speed,
+    make_loop,
+    seed_3_17,
+    speed_loop,
+)
+from brakesim.analysis.plant import (
+    slip_plant,
+    slip_plant_from_vehicle,
+    vehicle_for_plant,
+    worst_case_point,
+)
+
+_TUNINGS = {"seed_3_17": seed_3_17}
+_DEFAULTS: dict[str, Any] = {
+    "nyquist_example": {
+        "K": 1000.0, "v_mps": 10.0,
+        "actuators": [
+            {"bandwidth_radps": 70.0, "delay_s": 0.010},
+            {"bandwidth_radps": 70.0, "delay_s": 0.050},
+            {"bandwidth_radps": 10.0, "delay_s": 0.010},
+        ],
+    },
+    "bode": {"unstable_speeds_mps": [10.0, 20.0, 30.0, 40.0],
+             "stable_speeds_mps": [40.0, 2.0]},
+    "requirements": {"bandwidth_hz": [1.0, 10.0], "v_on_mps": 2.5},
+}
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """Single-corner vehicle data: corner mass, wheel inertia, radius, load."""
+
+    m_kg: float
+    j_kgm2: float
+    r_m: float
+    load_factor: float | None = None
+    fz_n: float | None = None
+
+    @property
+    def n(self) -> float:
+        return self.load_factor if self.load_factor is not None else self.fz_n / (
+            self.m_kg * 9.81)
+
+
+@dataclass(frozen=True)
+class Design:
+    """A validated design file."""
+
+    name: str
+    path: str
+    rho_v: float
+    gamma_v: float
+    plant_source: str
+    vehicle: Vehicle | None
+    surface: str | None
+    slip: float | None
+    surfaces: list[str]
+    actuator: Actuator
+    controller: Controller
+    controller_label: str
+    speeds_mps: list[float]
+    bandwidth_hz: tuple[float, float]
+    v_on_mps: float
+    nyquist_k: float
+    nyquist_v_mps: float
+    nyquist_actuators: list[Actuator]
+    bode_unstable_speeds: list[float]
+    bode_stable_speeds: list[float]
+    double_corner: DoubleCorner | None
+    dc_point: dict[str, Any]
+
+
+class _Reader:
+    def __init__(self, path: str) -> None:
+        self.path = path
+
+    def fail(self, key: str, expected: str, got: Any) -> ValueError:
+        return ValueError(f"{self.path}: key '{key}': expected {expected}, got {got!r}")
+
+    def mapping(self, data: Any, key: str) -> dict:
+        if not isinstance(data, dict):
+            raise self.fail(key, "a mapping", data)
+        return data
+
+    def number(self, data: dict, key: str, where: str, *, positive: bool = False,
+               nonneg: bool = False, default: Any = ...) -> float:
+        name = f"{where}.{key}" if where else key
+        if key not in data:
+            if default is ...:
+                raise self.fail(name, "a number (missing)", None)
+            return default
+        val = data[key]
+        if isinstance(val, bool) or not isinstance(val, int | float) or not math.isfinite(val):
+            raise self.fail(name, "a finite number", val)
+        if positive and val <= 0:
+            raise self.fail(name, "a positive number", val)
+        if nonneg and val < 0:
+            raise self.fail(name, "a number >= 0", val)
+        return float(val)
+
+    def surface(self, val: Any, key: str) -> str:
+        if val not in surface_names():
+            raise self.fail(key, f"one of {', '.join(surface_names())}", val)
+        return val
+
+    def speeds(self, val: Any, key: str) -> list[float]:
+        if not isinstance(val, list) or not val or not all(
+                isinstance(v, int | float) and not isinstance(v, bool) and v > 0 for v in val):
+            raise self.fail(key, "a non-empty list of positive speeds in m/s", val)
+        return [float(v) for v in val]
+
+    def unknown(self, data: dict, allowed: set[str], where: str) -> None:
+        extra = sorted(set(data) - allowed)
+        if extra:
+            raise self.fail(f"{where}.{extra[0]}" if where else extra[0],
+                            f"one of the keys {sorted(allowed)}", "unknown key")
+
+
+def _controller(rd: _Reader, data: Any) -> tuple[Controller, str]:
+    c = rd.mapping(data, "controller")
+    if "tuning" in c:
+        rd.unknown(c, {"tuning"}, "controller")
+        if c["tuning"] not in _TUNINGS:
+            raise rd.fail("controller.tuning", f"one of {sorted(_TUNINGS)}", c["tuning"])
+        return _TUNINGS[c["tuning"]](), str(c["tuning"])
+    kind = c.get("type")
+    if kind not in ("P", "PI", "PID"):
+        raise rd.fail("controller.type", "P, PI or PID (or a 'tuning' name)", kind)
+    alias = {"tau1": "tau1_s", "tau2": "tau2_s", "T": "T_s", "tau": "tau1_s", "tau_s": "tau1_s"}
+    c = {alias.get(k, k): v for k, v in c.items()}
+    need = {"P": [], "PI": ["tau1_s"], "PID": ["tau1_s", "tau2_s", "T_s"]}[kind]
+    rd.unknown(c, {"type", "K", *need}, "controller")
+    k = rd.number(c, "K", "controller", positive=True)
+    vals = {n: rd.number(c, n, "controller", positive=True) for n in need}
+    ctrl = Controller(kind, k, vals.get("tau1_s", 0.0), vals.get("tau2_s", 0.0),
+                      vals.get("T_s", 0.0))
+    return ctrl, f"{kind} K={k:g}"
+
+
+def _actuator(rd: _Reader, data: Any, key: str) -> Actuator:
+    a = rd.mapping(data, key)
+    rd.unknown(a, {"bandwidth_radps", "delay_s"}, key)
+    return Actuator(rd.number(a, "bandwidth_radps", key, positive=True),
+                    rd.number(a, "delay_s", key, nonneg=True))
+
+
+def load_design(path: str | Path) -> Design:
+    """Read and validate a design YAML; ``ValueError`` naming file, key and expectation."""
+    path = str(path)
+    rd = _Reader(path)
+    try:
+        with open(path, encoding="utf-8") as fh:
+            raw = yaml.safe_load(fh)
+    except yaml.YAMLError as exc:
+        raise ValueError(f"{path}: not valid YAML: {exc}") from None
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot read the design file: {exc}") from None
+    data = rd.mapping(raw, "<top level>")
+    if "design" in data:
+        data = rd.mapping(data["design"], "design")
+    rd.unknown(data, {"name", "plant", "vehicle", "operating_point", "surfaces", "actuator",
+                      "controller", "speeds_mps", "requirements", "nyquist_example", "bode",
+                      "double_corner", "description"}, "")
+
+    vehicle = None
+    if "vehicle" in data:
+        v = rd.mapping(data["vehicle"], "vehicle")
+        rd.unknown(v, {"m_kg", "j_kgm2", "r_m", "load_factor", "fz_n"}, "vehicle")
+        if ("load_factor" in v) == ("fz_n" in v):
+            raise rd.fail("vehicle.load_factor", "exactly one of load_factor and fz_n",
+                          sorted(v))
+        vehicle = Vehicle(
+            rd.number(v, "m_kg", "vehicle", positive=True),
+            rd.number(v, "j_kgm2", "vehicle", positive=True),
+            rd.number(v, "r_m", "vehicle", positive=True),
+            rd.number(v, "load_factor", "vehicle", positive=True, default=None),
+            rd.number(v, "fz_n", "vehicle", positive=True, default=None),
+        )
+    surface = slip = None
+    if "operating_point" in data:
+        op = rd.mapping(data["operating_point"], "operating_point")
+        rd.unknown(op, {"surface", "slip"}, "operating_point")
+        surface = rd.surface(op.get("surface"), "operating_point.surface")
+        slip = rd.number(op, "slip", "operating_point")
+        if not 0.0 <= slip <= 1.0:
+            raise rd.fail("operating_point.slip", "a slip in [0, 1]", slip)
+
+    if "plant" in data:
+        p = rd.mapping(data["plant"], "plant")
+        rd.unknown(p, {"rho_v", "gamma_v"}, "plant")
+        rho_v = rd.number(p, "rho_v", "plant", positive=True)
+        gamma_v = rd.number(p, "gamma_v", "plant")
+        source = "plant (rho_v, gamma_v) from the design file"
+    elif vehicle is not None and surface is not None:
+        lin = slip_plant_from_vehicle(1.0, slip, surface, m_kg=vehicle.m_kg,
+                                      j_kgm2=vehicle.j_kgm2, r_m=vehicle.r_m,
+                                      load_factor=vehicle.n)
+        rho_v, gamma_v = lin.rho_v, lin.gamma_v
+        source = f"vehicle linearised on {surface} at slip {slip} (eq. 3.2)"
+    else:
+        raise rd.fail("plant", "a plant block, or vehicle + operating_point", None)
+
+    surfaces = surface_names()
+    if "surfaces" in data:
+        if not isinstance(data["surfaces"], list) or not data["surfaces"]:
+            raise rd.fail("surfaces", "a non-empty list of surface names", data["surfaces"])
+        surfaces = [rd.surface(s, "surfaces") for s in data["surfaces"]]
+
+    if "actuator" not in data:
+        raise rd.fail("actuator", "a mapping with bandwidth_radps and delay_s", None)
+    actuator = _actuator(rd, data["actuator"], "actuator")
+    if "controller" not in data:
+        raise rd.fail("controller", "a mapping (type P/PI/PID or tuning)", None)
+    controller, label = _controller(rd, data["controller"])
+    if "speeds_mps" not in data:
+        raise rd.fail("speeds_mps", "a non-empty list of positive speeds in m/s", None)
+    speeds = rd.speeds(data["speeds_mps"], "speeds_mps")
+
+    req = dict(_DEFAULTS["requirements"])
+    if "requirements" in data:
+        r = rd.mapping(data["requirements"], "requirements")
+        rd.unknown(r, {"bandwidth_hz", "v_on_mps"}, "requirements")
+        req.update(r)
+    bw = req["bandwidth_hz"]
+    if not (isinstance(bw, list) and len(bw) == 2 and all(isinstance(x, int | float)
+                                                           for x in bw) and bw[0] < bw[1]):
+        raise rd.fail("requirements.bandwidth_hz", "[low_hz, high_hz] with low < high", bw)
+    v_on = rd.number(req, "v_on_mps", "requirements", positive=True)
+
+    ny = dict(_DEFAULTS["nyquist_example"])
+    if "nyquist_example" in data:
+        n = rd.mapping(data["nyquist_example"], "nyquist_example")
+        rd.unknown(n, {"K", "v_mps", "actuators"}, "nyquist_example")
+        ny.update(n)
+    if not isinstance(ny["actuators"], list) or not ny["actuators"]:
+        raise rd.fail("nyquist_example.actuators", "a non-empty list of actuators",
+                      ny["actuators"])
+    ny_acts = [_actuator(rd, a, f"nyquist_example.actuators[{i}]")
+               for i, a in enumerate(ny["actuators"])]
+
+    bd = dict(_DEFAULTS["bode"])
+    if "bode" in data:
+        b = rd.mapping(data["bode"], "bode")
+        rd.unknown(b, set(bd), "bode")
+        bd.update(b)
+
+    dc = None
+    dc_point: dict[str, Any] = {}
+    if "double_corner" in data:
+        d = rd.mapping(data["double_corner"], "double_corner")
+        fields = {"m_kg", "j_kgm2", "r_m", "a_m", "b_m", "h_m"}
+        rd.unknown(d, fields | {"lambda_f", "lambda_r", "surface", "speeds_mps",
+                                "include_inertial_term"}, "double_corner")
+        base = DoubleCorner()
+        kw = {f: rd.number(d, f, "double_corner", positive=True, default=getattr(base, f))
+              for f in fields}
+        inertial = d.get("include_inertial_term", True)
+        if not isinstance(inertial, bool):
+            raise rd.fail("double_corner.include_inertial_term", "true or false", inertial)
+        dc = DoubleCorner(**kw, include_inertial_term=inertial)
+        dc_point = {
+            "lambda_f": rd.number(d, "lambda_f", "double_corner", default=0.05),
+            "lambda_r": rd.number(d, "lambda_r", "double_corner", default=0.05),
+            "surface": rd.surface(d.get("surface", "dry_asphalt"), "double_corner.surface"),
+            "speeds_mps": rd.speeds(d.get("speeds_mps", [25.0, 15.0, 5.0]),
+                                    "double_corner.speeds_mps"),
+        }
+
+    return Design(
+        name=str(data.get("name", Path(path).stem)), path=path, rho_v=rho_v, gamma_v=gamma_v,
+        plant_source=source, vehicle=vehicle, surface=surface, slip=slip, surfaces=surfaces,
+        actuator=actuator, controller=controller, controller_label=label, speeds_mps=speeds,
+        bandwidth_hz=(float(bw[0]), float(bw[1])), v_on_mps=v_on,
+        nyquist_k=rd.number(ny, "K", "nyquist_example", positive=True),
+        nyquist_v_mps=rd.number(ny, "v_mps", "nyquist_example", positive=True),
+        nyquist_actuators=ny_acts,
+        bode_unstable_speeds=rd.speeds(bd["unstable_speeds_mps"], "bode.unstable_speeds_mps"),
+        bode_stable_speeds=rd.speeds(bd["stable_speeds_mps"], "bode.stable_speeds_mps"),
+        double_corner=dc, dc_point=dc_point,
+    )
+
+
+def _clean(x: Any) -> Any:
+    """JSON-safe copy: inf/nan -> None, numpy scalars -> float."""
+    if isinstance(x, dict):
+        return {k: _clean(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_clean(v) for v in x]
+    if hasattr(x, "item") and not isinstance(x, str):
+        x = x.item()
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+def run_analysis(design_path: str | Path, out_dir: str | Path) -> dict:
+    """Analyse a design file; write ``analysis.json`` and PNG figures into ``out_dir``.
+
+    Returns the dict that was written. Per-speed entries (``speeds``) give stability
+    (Nyquist with the exact delay, Pade-5 cross-check), crossover (rad/s), phase margin
+    (deg), delay margin (s), -3 dB bandwidth of T (Hz) and peak |T|.
+    """
+    d = load_design(design_path)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    plant_kw = {"rho_v": d.rho_v, "gamma_v": d.gamma_v}
+    findings: list[str] = []
+
+    reports = [analyse_loop(speed_loop(v, controller=d.controller, actuator=d.actuator,
+                                       **plant_kw), v) for v in d.speeds_mps]
+    speeds = [r.as_dict() for r in reports]
+    crit = critical_speed(controller=d.controller, actuator=d.actuator, **plant_kw)
+
+    lo_hz, hi_hz = d.bandwidth_hz
+    bw_rows = []
+    for r in reports:
+        wc_hz = r.crossover_rad_s / (2 * math.pi) if r.crossover_rad_s else None
+        bw_rows.append({"v_mps": r.v_mps, "stable": r.stable, "bandwidth_hz": r.bandwidth_hz,
+                        "crossover_hz": wc_hz,
+                        "meets": r.stable and lo_hz <= r.bandwidth_hz <= hi_hz})
+    bad = [row for row in bw_rows if not row["meets"]]
+    if bad:
+        findings.append(
+            "closed-loop -3 dB bandwidth outside the required "
+            f"{lo_hz:g}-{hi_hz:g} Hz at v = "
+            + ", ".join(f"{row['v_mps']:g} m/s ({row['bandwidth_hz']:.1f} Hz"
+                        + ("" if row["stable"] else ", unstable") + ")" for row in bad))
+    if crit.v_mps is not None and crit.v_mps > d.v_on_mps:
+        findings.append(
+            f"critical speed {crit.v_mps:.2f} m/s is above the activation threshold "
+            f"v_on = {d.v_on_mps:g} m/s: the loop is unstable between them")
+
+    # stability bounds (no actuator): for the loop plant, and worst case for the vehicle
+    bounds = {"plant": stability_bounds(kappa_from_plant(**plant_kw), controller=d.controller,
+                                        rho_v=d.rho_v, speeds_mps=d.speeds_mps)}
+    meets = bounds["plant"].get("meets", {})
+    if meets.get("3.13") and not meets.get("exact_routh", True):
+        findings.append("the PID meets (3.13)/(3.14) but not the exact Routh condition of "
+                        "(3.12) at some speed")
+    result: dict[str, Any] = {
+        "design": d.name,
+        "design_file": d.path,
+        "plant": {"rho_v": d.rho_v, "gamma_v": d.gamma_v, "source": d.plant_source,
+                  "open_loop_unstable": d.gamma_v < 0},
+        "actuator": asdict(d.actuator),
+        "controller": {**asdict(d.controller), "label": d.controller_label},
+        "friction_source": FRICTION_SOURCE,
+        "method": {
+            "delay": "exact exp(-j w tau) for stability (Nyquist), margins, bandwidth, |T| "
+                     "peak and figures; Pade order 5 (series of state-space blocks) only "
+                     "for the closed-loop pole cross-check",
+            "stability": "Nyquist Z = P + N_cw, D-contour indented around s = 0",
+            "critical_speed": "log scan then bisection to 1e-3 m/s on the Nyquist verdict",
+        },
+        "speeds": speeds,
+        "critical_speed_mps": crit.v_mps,
+        "critical_speed": {"bracket_mps": crit.bracket, "note": crit.note,
+                           "v_on_mps": d.v_on_mps,
+                           "v_on_above_critical": (crit.v_mps is not None
+                                                   and d.v_on_mps > crit.v_mps)},
+        "bandwidth_requirement": {"range_hz": [lo_hz, hi_hz], "per_speed": bw_rows,
+                                  "all_met": not bad},
+        "stability_bounds": bounds,
+    }
+
+    figs: list[str] = []
+    if d.vehicle is not None:
+        veh = d.vehicle
+        vk = {"m_kg": veh.m_kg, "j_kgm2": veh.j_kgm2, "r_m": veh.r_m}
+        kw = kappa_worst_case(load_factor=veh.n, surfaces=d.surfaces, **vk)
+        bounds["vehicle_worst_case"] = stability_bounds(
+            kw, controller=d.controller, rho_v=veh.r_m / veh.j_kgm2, speeds_mps=d.speeds_mps)
+        wc = worst_case_point(load_factor=veh.n, surfaces=d.surfaces, **vk)
+        vehicle_block: dict[str, Any] = {**asdict(veh), "load_factor_used": veh.n,
+                                         "rho_v_vehicle": veh.r_m / veh.j_kgm2,
+                                         "worst_case_pole": asdict(wc)}
+        if d.surface is not None:
+            lin = slip_plant_from_vehicle(1.0, d.slip, d.surface, load_factor=veh.n, **vk)
+            lin_mu = slip_plant_from_vehicle(1.0, d.slip, d.surface, load_factor=veh.n,
+                                             include_mu_term=True, **vk)
+            back = vehicle_for_plant(rho_v=d.rho_v, gamma_v=d.gamma_v, slip=d.slip,
+                                     surface=d.surface, load_factor=veh.n, r_m=veh.r_m)
+            vehicle_block["operating_point"] = {
+                "surface": d.surface, "slip": d.slip, "mu": lin.mu, "mu1": lin.mu1,
+                "rho_v": lin.rho_v, "gamma_v": lin.gamma_v,
+                "gamma_v_with_mu_term": lin_mu.gamma_v,
+                "vehicle_reproducing_plant_at_this_r": back,
+            }
+            rel = abs(lin.gamma_v - d.gamma_v) / abs(d.gamma_v) if d.gamma_v else math.inf
+            if "plant" in d.plant_source and (rel > 0.05 or
+                                              abs(lin.rho_v - d.rho_v) > 0.05 * d.rho_v):
+                findings.append(
+                    f"the vehicle (m {veh.m_kg:g} kg, J {veh.j_kgm2:g} kg m^2, r {veh.r_m:g} m, "
+                    f"N {veh.n:g}) on {d.surface} at slip {d.slip:g} gives rho_v = "
+                    f"{lin.rho_v:.3g}, gamma_v = {lin.gamma_v:.4g}, not the plant's "
+                    f"{d.rho_v:g}, {d.gamma_v:g}; that plant needs m = {back['m_kg']:.1f} kg "
+                    f"with J = {back['j_kgm2']:.3g} kg m^2 at r = {veh.r_m:g} m")
+        result["vehicle"] = vehicle_block
+        figs.append(str(figures.pole_map(out / "fig3_5_pole_map.png", load_factor=veh.n,
+                                         surfaces=d.surfaces, **vk)))
+
+    # figure 3.6: P controller with nominal and degraded actuators
+    ny_rows, ny_loops = [], []
+    p_ctrl = Controller("P", d.nyquist_k)
+    plant_v = slip_plant(d.nyquist_v_mps, **plant_kw)
+    for act in d.nyquist_actuators:
+        loop = make_loop(p_ctrl, act, plant_v)
+        rep = analyse_loop(loop, d.nyquist_v_mps)
+        label = f"tau {act.delay_s * 1e3:g} ms, omega_act {act.bandwidth_radps:g} rad/s"
+        ny_loops.append((label + (" (stable)" if rep.stable else " (unstable)"), loop))
+        ny_rows.append({"label": label, **asdict(act), "stable": rep.stable,
+                        "closed_loop_rhp_poles": rep.nyquist.closed_loop_rhp_poles,
+                        "pade_rhp_poles": rep.pade_rhp_poles,
+                        "crossover_rad_s": rep.crossover_rad_s,
+                        "phase_margin_deg": rep.phase_margin_deg,
+                        "delay_margin_s": rep.delay_margin_s})
+    result["nyquist_example"] = {"K": d.nyquist_k, "v_mps": d.nyquist_v_mps, "cases": ny_rows}
+    if len(ny_rows) >= 1 and not ny_rows[0]["stable"]:
+        findings.append(f"K = {d.nyquist_k:g} at {d.nyquist_v_mps:g} m/s is unstable with the "
+                        "first (nominal) actuator of the Nyquist example")
+    for row in ny_rows[1:]:
+        if row["stable"]:
+            findings.append(f"K = {d.nyquist_k:g} at {d.nyquist_v_mps:g} m/s is still stable "
+                            f"with the degraded actuator {row['label']}")
+    figs.append(str(figures.nyquist(out / "fig3_6_nyquist.png", ny_loops,
+                                    title=f"L = K D(s), K = {d.nyquist_k:g}, "
+                                          f"v = {d.nyquist_v_mps:g} m/s (exact delay)")))
+
+    # figures 3.7 / 3.8: Bode across speeds, unstable and sign-flipped (stable) plant
+    loops_u = [(f"v = {v:g} m/s", speed_loop(v, controller=d.controller, actuator=d.actuator,
+                                             **plant_kw)) for v in d.bode_unstable_speeds]
+    figs.append(str(figures.bode(out / "fig3_7_bode_unstable.png", loops_u,
+                                 title=f"L1 = R D, gamma_v = {d.gamma_v:g} (exact delay)")))
+    stable_kw = {"rho_v": d.rho_v, "gamma_v": abs(d.gamma_v)}
+    st_rows, loops_s = [], []
+    for v in d.bode_stable_speeds:
+        loop = speed_loop(v, controller=d.controller, actuator=d.actuator, **stable_kw)
+        rep = analyse_loop(loop, v)
+        loops_s.append((f"v = {v:g} m/s ({'stable' if rep.stable else 'unstable'})", loop))
+        st_rows.append({"v_mps": v, "stable": rep.stable,
+                        "crossover_rad_s": rep.crossover_rad_s,
+                        "phase_margin_deg": rep.phase_margin_deg,
+                        "delay_margin_s": rep.delay_margin_s})
+    crit_st = critical_speed(controller=d.controller, actuator=d.actuator, **stable_kw)
+    result["stable_plant"] = {"gamma_v": abs(d.gamma_v), "speeds": st_rows,
+                              "critical_speed_mps": crit_st.v_mps}
+    figs.append(str(figures.bode(out / "fig3_8_bode_stable.png", loops_s,
+                                 title=f"L2 = R D_st, gamma_v = {abs(d.gamma_v):g} "
+                                       "(exact delay)")))
+
+    if d.double_corner is not None:
+        p = d.double_corner
+        pt = d.dc_point
+        gb = gain_bounds(p, surfaces=d.surfaces)
+        rows = relative_slip_gains(pt["speeds_mps"], pt["lambda_f"], pt["lambda_r"],
+                                   pt["surface"], p)
+        result["double_corner"] = {"parameters": asdict(p), "gain_bounds": gb,
+                                   "operating_point": pt, "relative_slip": rows}
+        sys_rel, sys_rr = [], []
+        for v in pt["speeds_mps"]:
+            tfs = rear_transfer_functions(v, pt["lambda_f"], pt["lambda_r"], pt["surface"], p)
+            sys_rel.append((f"v = {v:g} m/s", tfs["G_rel"]))
+            sys_rr.append((f"v = {v:g} m/s", tfs["G_rr"]))
+        figs.append(str(figures.bode_ss(out / "fig3_14a_relative_slip.png", sys_rel,
+                                        title="G_{omega_f - omega_r}: T_b_r -> omega_f - "
+                                              "omega_r", unit="rad/s per N m")))
+        figs.append(str(figures.bode_ss(out / "fig3_14b_rear_slip.png", sys_rr,
+                                        title="G_rr: T_b_r -> lambda_r", unit="per N m")))
+        static = [r["G_rel_static_radps_per_nm"] for r in rows]
+        printed = [r["G_rel_static_as_printed_3_30"] for r in rows]
+        if p.j_kgm2 != 1.0 and any(abs(a - b) > 1e-3 * abs(a) for a, b in
+                                   zip(static, printed, strict=True)):
+            findings.append(
+                "G_{omega_f-omega_r}(0) = v/(r dPsi_r/dlambda_r); the printed (3.30) "
+                f"v J/(r dPsi_rr) is J = {p.j_kgm2:g} kg m^2 times larger (dimensionally "
+                "inconsistent with (3.21))")
+
+    result["figures"] = figs
+    result["findings"] = findings
+    result = _clean(result)
+    with open(out / "analysis.json", "w", encoding="utf-8") as fh:
+        json.dump(result, fh, indent=2)
+    return result
+
+
+def _fmt(x: Any, spec: str) -> str:
+    return "-" if x is None else format(x, spec)
+
+
+def format_table(result: dict) -> str:
+    """Terminal summary of ``run_analysis``: one row per speed and the headline figures."""
+    lines = [f"design {result['design']}: {result['controller']['label']}, "
+             f"actuator {result['actuator']['bandwidth_radps']:g} rad/s, "
+             f"{result['actuator']['delay_s'] * 1e3:g} ms; plant rho_v "
+             f"{result['plant']['rho_v']:g}, gamma_v {result['plant']['gamma_v']:g}",
+             f"{'v [m/s]':>8} {'stable':>7} {'wc [rad/s]':>11} {'PM [deg]':>9} "
+             f"{'DM [ms]':>8} {'BW [Hz]':>8} {'|T|max':>7}"]
+    for s in result["speeds"]:
+        dm = None if s["delay_margin_s"] is None else s["delay_margin_s"] * 1e3
+        lines.append(f"{s['v_mps']:>8g} {('yes' if s['stable'] else 'NO'):>7} "
+                     f"{_fmt(s['crossover_rad_s'], '11.2f')} "
+                     f"{_fmt(s['phase_margin_deg'], '9.1f')} {_fmt(dm, '8.2f')} "
+                     f"{_fmt(s['bandwidth_hz'], '8.2f')} {_fmt(s['t_peak'], '7.2f')}")
+    cs = result["critical_speed_mps"]
+    lines.append(f"critical speed: {_fmt(cs, '.3f')} m/s ({result['critical_speed']['note']})")
+    lines.append("delay exact (exp(-jw tau)) for stability, margins and bandwidth; "
+                 "Pade-5 only for the pole cross-check")
+    for f in result.get("findings", []):
+        lines.append(f"! {f}")
+    return "\n".join(lines)

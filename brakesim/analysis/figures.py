@@ -1,0 +1,99 @@
+"""PNG figures of the design analysis (matplotlib, Agg backend), after the design chapter's
+figures 3.5-3.8 and 3.14. Every function writes one file and returns its path."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import control as ct
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from brakesim.analysis._friction import surface_names  # noqa: E402
+from brakesim.analysis.loop import Loop  # noqa: E402
+from brakesim.analysis.plant import open_loop_pole  # noqa: E402
+
+
+def _save(fig, path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def pole_map(path: Path, *, load_factor: float, m_kg: float, j_kgm2: float, r_m: float,
+             surfaces: list[str] | None = None) -> Path:
+    """Figure 3.5: v s_p (rad/s times m/s) against slip, stable points clipped to 0."""
+    lam = np.linspace(0.0, 1.0, 501)
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for name in surfaces or surface_names():
+        ax.plot(lam, open_loop_pole(lam, name, load_factor=load_factor, m_kg=m_kg,
+                                    j_kgm2=j_kgm2, r_m=r_m), label=name)
+    ax.set_xlabel("slip lambda [-]")
+    ax.set_ylabel("v * s_p [m/s^2]  (unstable pole, clipped at 0)")
+    ax.set_title(f"Open-loop pole (3.3) times speed, N = {load_factor}, m = {m_kg} kg, "
+                 f"J = {j_kgm2} kg m^2, r = {r_m} m", fontsize=9)
+    ax.grid(True)
+    ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def nyquist(path: Path, loops: list[tuple[str, Loop]], *, title: str) -> Path:
+    """Figure 3.6: Nyquist curves of exact-delay loops (positive frequencies and mirror)."""
+    w = np.concatenate([np.logspace(-2, 1, 400), np.linspace(10.0, 3000.0, 20000)])
+    fig, ax = plt.subplots(figsize=(6.5, 5.5))
+    for label, loop in loops:
+        ell = loop(w)
+        line, = ax.plot(ell.real, ell.imag, label=label)
+        ax.plot(ell.real, -ell.imag, color=line.get_color(), lw=0.6, ls=":")
+    ax.plot([-1], [0], "r+", ms=12, mew=2)
+    ax.set_xlim(-4, 2)
+    ax.set_ylim(-4, 4)
+    ax.set_xlabel("Re L(jw)")
+    ax.set_ylabel("Im L(jw)")
+    ax.set_title(title, fontsize=9)
+    ax.grid(True)
+    ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def bode(path: Path, loops: list[tuple[str, Loop]], *, title: str) -> Path:
+    """Figures 3.7/3.8: magnitude (dB) and phase (deg) of exact-delay loops."""
+    w = np.logspace(-1, 3.0, 2000)
+    fig, (am, ap) = plt.subplots(2, 1, sharex=True, figsize=(7, 6))
+    for label, loop in loops:
+        ell = loop(w)
+        am.semilogx(w, 20 * np.log10(np.abs(ell)), label=label)
+        ap.semilogx(w, np.degrees(np.unwrap(np.angle(ell))), label=label)
+    am.axhline(0.0, color="k", lw=0.6)
+    ap.axhline(-180.0, color="k", lw=0.6)
+    am.set_ylabel("|L| [dB]")
+    ap.set_ylabel("phase L [deg]")
+    ap.set_xlabel("omega [rad/s]")
+    am.set_title(title, fontsize=9)
+    for a in (am, ap):
+        a.grid(True, which="both")
+    am.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def bode_ss(path: Path, systems: list[tuple[str, ct.StateSpace]], *, title: str,
+            unit: str) -> Path:
+    """Figure 3.14: Bode diagrams of rational systems (no delay)."""
+    w = np.logspace(-1, 3.5, 800)
+    fig, (am, ap) = plt.subplots(2, 1, sharex=True, figsize=(7, 6))
+    for label, sys in systems:
+        resp = np.squeeze(sys(1j * w))
+        am.semilogx(w, 20 * np.log10(np.abs(resp)), label=label)
+        ap.semilogx(w, np.degrees(np.unwrap(np.angle(resp))), label=label)
+    am.set_ylabel(f"|G| [dB {unit}]")
+    ap.set_ylabel("phase [deg]")
+    ap.set_xlabel("omega [rad/s]")
+    am.set_title(title, fontsize=9)
+    for a in (am, ap):
+        a.grid(True, which="both")
+    am.legend(fontsize=8)
+    return _save(fig, path)

@@ -1,0 +1,105 @@
+"""Building frozen parameter dataclasses from plain mappings, with clear errors.
+
+The scenario loader passes the mapping it read from YAML; every problem raises
+``ValueError`` naming the parameter, what was expected and what is allowed, so the loader
+only has to prefix the file and line.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from typing import Any, TypeVar
+
+T = TypeVar("T")
+
+_FLOAT = "float"
+_INT = "int"
+_BOOL = "bool"
+_STR = "str"
+
+
+def _kind_of(annotation: Any) -> str:
+    text = annotation if isinstance(annotation, str) else getattr(annotation, "__name__", "")
+    if text == "bool":
+        return _BOOL
+    if text == "int":
+        return _INT
+    if text == "str":
+        return _STR
+    if text == "float":
+        return _FLOAT
+    return text  # a nested dataclass name
+
+
+def coerce_field(where: str, name: str, kind: str, value: Any) -> Any:
+    """Check one scalar value against the field's declared type; return it converted."""
+    label = f"{where}.{name}" if where else name
+    if kind == _BOOL:
+        if isinstance(value, bool):
+            return value
+        raise ValueError(f"{label}: expected true or false, got {value!r}")
+    if kind == _INT:
+        if isinstance(value, int) and not isinstance(value, bool):
+            return value
+        raise ValueError(f"{label}: expected an integer, got {value!r}")
+    if kind == _FLOAT:
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            x = float(value)
+            if math.isnan(x):
+                raise ValueError(f"{label}: expected a number, got NaN")
+            return x
+        raise ValueError(f"{label}: expected a number, got {value!r}")
+    if kind == _STR:
+        if isinstance(value, str):
+            return value
+        raise ValueError(f"{label}: expected a string, got {value!r}")
+    raise TypeError(f"{label}: unsupported field type {kind}")  # programming error
+
+
+def from_mapping(
+    cls: type[T],
+    values: Mapping[str, Any] | None,
+    where: str,
+    nested: Mapping[str, Any] | None = None,
+    base: T | None = None,
+) -> T:
+    """Build ``cls`` (a frozen dataclass) from ``values``, starting from its defaults.
+
+    ``nested`` maps a field name to a callable ``(value, where) -> object`` used for
+    fields that are themselves parameter records (e.g. ``pid``). With ``base`` the values
+    override that instance instead of the class defaults. Unknown keys, wrong types
+    and values rejected by the dataclass' own checks raise ``ValueError``.
+    """
+    if values is None:
+        values = {}
+    if not isinstance(values, Mapping):
+        raise ValueError(f"{where or cls.__name__}: expected a mapping of parameters, got "
+                         f"{values!r}")
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = [k for k in values if k not in fields]
+    if unknown:
+        allowed = ", ".join(sorted(fields))
+        label = f"{where}.{unknown[0]}" if where else str(unknown[0])
+        raise ValueError(f"{label}: unknown parameter; allowed: {allowed}")
+    kwargs: dict[str, Any] = {}
+    for key, value in values.items():
+        sub = f"{where}.{key}" if where else key
+        if nested is not None and key in nested:
+            kwargs[key] = nested[key](value, sub)
+        else:
+            kwargs[key] = coerce_field(where, key, _kind_of(fields[key].type), value)
+    try:
+        if base is not None:
+            return dataclasses.replace(base, **kwargs)
+        return cls(**kwargs)
+    except ValueError as exc:
+        prefix = f"{where}." if where else ""
+        raise ValueError(f"{prefix}{exc}") from None
+
+
+def require(condition: bool, name: str, expected: str, value: Any) -> None:
+    """Raise ``ValueError("name: expected ..., got value")`` unless ``condition``."""
+    if not condition:
+        raise ValueError(f"{name}: expected {expected}, got {value!r}")

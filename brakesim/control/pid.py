@@ -1,0 +1,226 @@
+r"""The wheel-slip PID of (3.11), discretised exactly, with anti-windup and bumpless transfer.
+
+Continuous law
+--------------
+With the error ``e = y_set - y`` (set-point minus measured regulated variable), the
+controller torque is ``u = R(s) e`` with
+
+.. math::
+
+    R(s) = K \frac{(\tau_1 s + 1)(\tau_2 s + 1)}{s (T s + 1)}            \qquad (3.11)
+
+Sign: every plant brakesim regulates this way has a *positive* gain from brake torque to
+the regulated variable (more torque gives more slip, more wheel deceleration, a larger
+``omega_f - omega_r`` at a rear wheel). With ``e = y_set - y`` the torque therefore *falls*
+when the measured variable is above its set-point (slip too high -> release), which is the
+unitary negative feedback of Figure 3.2.
+
+Special cases (``PidParams``):
+
+- ``filter_s = 0`` and one of ``tau1_s``, ``tau2_s`` zero: PI, ``K (tau s + 1) / s``
+  (``tau = tau1 + tau2``), i.e. ``Kp = K tau``, ``Ki = K`` as in (3.7);
+  both zero: pure integral ``K / s`` (3.5).
+- ``integral = False``: the ``1/s`` is removed, ``R(s) = K (tau s + 1)/(T s + 1)`` (one tau at
+  most); with ``tau = T = 0`` this is the proportional controller ``K`` of Figure 3.2. A
+  constant bias state (no integration) then carries the bumpless-transfer offset.
+
+Partial fractions give the parallel form used in the code,
+``u = D e + x_i + B x_f`` with ``dx_i/dt = Ki e`` and ``T dx_f/dt = -x_f + e``:
+
+===========================  ======================  ==========================  ======
+case                         D                       B                           Ki
+===========================  ======================  ==========================  ======
+integral, T > 0              K tau1 tau2 / T         -K (T - tau1)(T - tau2) / T   K
+integral, T = 0              K (tau1 + tau2)         0                            K
+no integral, T > 0           K tau / T               K (1 - tau / T)              0
+no integral, T = 0           K                       0                            0
+===========================  ======================  ==========================  ======
+
+Discrete law (sample period ``h``)
+----------------------------------
+The state-space realisation is discretised *exactly* for a zero-order-held error (the
+"step-invariant" or ZOH equivalent, what ``scipy.signal.cont2discrete(..., "zoh")`` gives):
+the discrete step response equals the continuous one at every sample instant. With
+``a = exp(-h / T)`` (``a = 0`` when ``T = 0``, the filter state is then unused) and
+``beta = 1 - exp(-h / T_t)`` for the tracking time constant ``T_t`` (``beta = 0`` when
+``T_t = 0``), the controller computes, at sample ``k``::
+
+    u[k]       = D e[k] + x_i[k] + B x_f[k]                       (controller torque)
+    x_i[k+1]   = x_i[k] + h Ki e[k] + beta (u_a[k] - u[k])        (integral + back-calculation)
+    x_f[k+1]   = a x_f[k] + (1 - a) e[k]                          (derivative filter)
+
+where ``u_a[k]`` is the torque actually applied at sample ``k`` (after the driver cap, the
+saturation at zero and the rate limit, or the actuator's measured torque, see
+``PidParams.track_measured_torque``). In linear operation ``u_a = u`` and the
+back-calculation term vanishes, so the law is exactly (3.11) discretised.
+
+Anti-windup and manual mode (Figure 3.9)
+----------------------------------------
+The back-calculation term is the Figure 3.9 structure: the integral state is driven by the
+applied torque, so it cannot wind up while the output is limited. With
+``T_t = tau1 + tau2`` it reproduces the classical "automatic reset" PI in which the integral
+is a first-order filter of the applied torque in positive feedback. In manual mode the
+applied torque is the driver's, so the integral tracks it and, for a constant error, the
+controller torque settles at ``T_bDr + Ki T_t e``: above the driver torque when the slip is
+below its set-point, below it when the slip is too high. This is the ``T_bContr`` that
+the activation logic (3.19) compares with ``T_bDr``. The exact bumpless switch itself is
+done by :meth:`Pid.set_output` at the activation sample: the filter state is set to the
+current error and the integral state so that the output equals the torque being applied.
+
+Setting ``tracking_s = 0`` disables the back-calculation (a plain PID that winds up); it
+exists to show the difference.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from brakesim.control._params import require
+
+
+@dataclass(frozen=True, slots=True)
+class PidParams:
+    """Tuning of the PID (3.11). Units of ``gain`` depend on the regulated variable.
+
+    With integral action ``gain`` is N m per second per unit of error (per unit slip for
+    slip control, per rad/s for relative slip, per unit normalised deceleration ``eta``);
+    without it, N m per unit of error.
+    """
+
+    gain: float = 12000.0  # K; N m/s per unit error (integral) or N m per unit error
+    tau1_s: float = 0.05  # tau_1, first zero's time constant, s (>= 0)
+    tau2_s: float = 0.05  # tau_2, second zero's time constant, s (>= 0)
+    filter_s: float = 0.002  # T, derivative filter pole time constant, s (>= 0)
+    integral: bool = True  # keep the 1/s of (3.11); False gives P / lead controllers
+    tracking_s: float = 0.1  # T_t, back-calculation time constant, s; 0 disables anti-windup
+    track_measured_torque: bool = False  # back-calculate with the EMB's measured torque
+
+    def __post_init__(self) -> None:
+        require(self.gain > 0.0 and math.isfinite(self.gain), "gain", "a finite number > 0",
+                self.gain)
+        for name in ("tau1_s", "tau2_s", "filter_s", "tracking_s"):
+            v = getattr(self, name)
+            require(v >= 0.0 and math.isfinite(v), name, "a finite number >= 0 (s)", v)
+        if self.filter_s == 0.0 and self.integral:
+            require(self.tau1_s * self.tau2_s == 0.0, "tau2_s",
+                    "0 when filter_s = 0 (two zeros need the filter pole to be proper)",
+                    self.tau2_s)
+        if not self.integral:
+            if self.filter_s == 0.0:
+                require(self.tau1_s == 0.0 and self.tau2_s == 0.0, "tau1_s",
+                        "0 (with integral = false and filter_s = 0 only P is proper)",
+                        (self.tau1_s, self.tau2_s))
+            else:
+                require(self.tau1_s * self.tau2_s == 0.0, "tau2_s",
+                        "0 (with integral = false at most one zero is proper)", self.tau2_s)
+
+    def parallel_form(self) -> tuple[float, float, float]:
+        """``(D, B, Ki)`` of ``R(s) = D + Ki/s + B/(T s + 1)`` (see the module docstring)."""
+        k, t1, t2, tf = self.gain, self.tau1_s, self.tau2_s, self.filter_s
+        if self.integral:
+            if tf > 0.0:
+                return k * t1 * t2 / tf, -k * (tf - t1) * (tf - t2) / tf, k
+            return k * (t1 + t2), 0.0, k
+        if tf > 0.0:
+            tau = t1 + t2
+            return k * tau / tf, k * (1.0 - tau / tf), 0.0
+        return k, 0.0, 0.0
+
+    def transfer_function(self) -> tuple[list[float], list[float]]:
+        """Numerator and denominator of ``R(s)`` (highest power first), for analysis."""
+        k, t1, t2, tf = self.gain, self.tau1_s, self.tau2_s, self.filter_s
+        num = [k * t1 * t2, k * (t1 + t2), k]
+        den = [tf, 1.0, 0.0] if self.integral else [0.0, tf, 1.0]
+        while len(num) > 1 and num[0] == 0.0:
+            num = num[1:]
+        while len(den) > 1 and den[0] == 0.0:
+            den = den[1:]
+        return num, den
+
+
+#: Shipped tunings, by name. ``seed_3_17`` is (3.17): 12000 (1 + s/20)^2 / (s (1 + s/500)),
+#: designed for slip on the front wheel with a 70 rad/s, 10 ms EMB.
+PID_TUNINGS: dict[str, PidParams] = {
+    "seed_3_17": PidParams(gain=12000.0, tau1_s=1.0 / 20.0, tau2_s=1.0 / 20.0,
+                           filter_s=1.0 / 500.0),
+    # (3.17) rescaled for omega_f - omega_r by (3.28), r / v = 0.3 m / 25 m/s: a starting
+    # point for relative slip control, N m/s per rad/s.
+    "relative_slip_default": PidParams(gain=144.0, tau1_s=1.0 / 20.0, tau2_s=1.0 / 20.0,
+                                       filter_s=1.0 / 500.0),
+    # PI on the normalised wheel deceleration eta (Section 3.3): Kp = 20 N m, Ki = 400 N m/s
+    # per unit eta. The plant has a direct feedthrough r / (J g) ~ 0.025 per N m.
+    "deceleration_pi": PidParams(gain=400.0, tau1_s=0.05, tau2_s=0.0, filter_s=0.0,
+                                 tracking_s=0.05),
+}
+
+
+class Pid:
+    """Discrete PID (3.11) with back-calculation anti-windup; plain scalar arithmetic.
+
+    Use per sample: ``u = pid.output(e)``, decide the applied torque ``u_a``, then
+    ``pid.advance(u_a)``. See the module docstring for the difference equations.
+    """
+
+    __slots__ = ("params", "sample_time_s", "_d", "_b", "_ki_h", "_a", "_beta", "_xi",
+                 "_xf", "_e", "_u")
+
+    def __init__(self, params: PidParams, sample_time_s: float) -> None:
+        require(sample_time_s > 0.0 and math.isfinite(sample_time_s), "sample_time_s",
+                "a finite number > 0 (s)", sample_time_s)
+        self.params = params
+        self.sample_time_s = sample_time_s
+        d, b, ki = params.parallel_form()
+        self._d = d
+        self._b = b
+        self._ki_h = ki * sample_time_s
+        self._a = math.exp(-sample_time_s / params.filter_s) if params.filter_s > 0 else 0.0
+        tt = params.tracking_s
+        self._beta = -math.expm1(-sample_time_s / tt) if tt > 0.0 else 0.0
+        self._xi = 0.0
+        self._xf = 0.0
+        self._e = 0.0
+        self._u = 0.0
+
+    @property
+    def integral_state(self) -> float:
+        """``x_i``: integral (or bias) state, N m."""
+        return self._xi
+
+    @property
+    def filter_state(self) -> float:
+        """``x_f``: derivative-filter state, in units of the error."""
+        return self._xf
+
+    def reset(self, bias_nm: float = 0.0) -> None:
+        """Forget the past: ``x_i = bias_nm``, ``x_f = 0`` (zero error history)."""
+        self._xi = bias_nm
+        self._xf = 0.0
+        self._e = 0.0
+        self._u = bias_nm
+
+    def output(self, e: float) -> float:
+        """Controller torque ``u[k] = D e[k] + x_i[k] + B x_f[k]`` for the error ``e[k]``."""
+        self._e = e
+        u = self._d * e + self._xi + self._b * self._xf
+        self._u = u
+        return u
+
+    def set_output(self, u_nm: float) -> None:
+        """Bumpless transfer: shift ``x_i`` so that the current output equals ``u_nm``.
+
+        The derivative filter is put at its steady state for the current error,
+        ``x_f = e[k]``, and ``x_i = u_nm - (D + B) e[k]``: the controller continues as if
+        the error had always been ``e[k]``, so the switch is followed by no derivative
+        transient either.
+        """
+        e = self._e
+        self._xf = e
+        self._xi = u_nm - (self._d + self._b) * e
+        self._u = u_nm
+
+    def advance(self, applied_nm: float) -> None:
+        """State update to ``k + 1`` given the torque ``u_a[k]`` actually applied, N m."""
+        e = self._e
+        self._xi += self._ki_h * e + self._beta * (applied_nm - self._u)
+        self._xf = self._a * self._xf + (1.0 - self._a) * e

@@ -1,0 +1,109 @@
+"""Helpers shared by the recorders: slicing a Result, decimation, road colours."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from types import SimpleNamespace
+from typing import Any
+
+import numpy as np
+
+
+def brakesim_version() -> str:
+    """The installed brakesim version, or ``"unknown"`` when running from a bare tree."""
+    try:
+        import brakesim
+
+        version = getattr(brakesim, "__version__", None)
+        if version:
+            return str(version)
+    except ImportError:  # pragma: no cover - brakesim is importable wherever this runs
+        pass
+    try:
+        from importlib.metadata import PackageNotFoundError, version as dist_version
+
+        return dist_version("brakesim")
+    except (ImportError, PackageNotFoundError):
+        return "unknown"
+
+
+def _slice_obj(obj: Any, n: int, sl: slice) -> Any:
+    """Slice every array attribute of length ``n`` along its first axis."""
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        names = [f.name for f in dataclasses.fields(obj)]
+    else:
+        names = list(vars(obj))
+    changes = {}
+    for name in names:
+        value = getattr(obj, name)
+        if isinstance(value, np.ndarray) and value.ndim >= 1 and value.shape[0] == n:
+            changes[name] = value[sl]
+        elif name in ("wheels", "control") and isinstance(value, dict):
+            changes[name] = {k: _slice_obj(v, n, sl) for k, v in value.items()}
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return dataclasses.replace(obj, **changes)
+    out = SimpleNamespace(**vars(obj))
+    for k, v in changes.items():
+        setattr(out, k, v)
+    return out
+
+
+def slice_result(result: Any, start: int | None, stop: int | None) -> Any:
+    """Samples ``start:stop`` of a ``Result`` (every time series sliced, the rest kept)."""
+    n = int(np.asarray(result.time_s).shape[0])
+    return _slice_obj(result, n, slice(start, stop))
+
+
+def decimation_mask(
+    time_s: np.ndarray, rate_hz: float, last_period: int | None
+) -> tuple[np.ndarray, int | None]:
+    """Keep the first sample of each period ``floor(t * rate_hz)``.
+
+    ``last_period`` is the period of the last sample seen before this block (``None`` at
+    the start), so decimation continues seamlessly across chunks. Returns the mask and
+    the period of this block's last sample.
+    """
+    if rate_hz <= 0:
+        raise ValueError(f"rate_hz must be positive, got {rate_hz}")
+    t = np.asarray(time_s, dtype=float)
+    if t.size == 0:
+        return np.zeros(0, dtype=bool), last_period
+    period = np.floor(t * rate_hz + 1e-6).astype(np.int64)
+    previous = np.empty_like(period)
+    previous[0] = period[0] - 1 if last_period is None else last_period
+    previous[1:] = period[:-1]
+    return period != previous, int(period[-1])
+
+
+def decimate_indices(time_s: np.ndarray, rate_hz: float | None) -> np.ndarray:
+    """Indices of the samples kept at ``rate_hz`` (all of them for ``None``)."""
+    t = np.asarray(time_s, dtype=float)
+    if rate_hz is None:
+        return np.arange(t.size)
+    return np.flatnonzero(decimation_mask(t, rate_hz, None)[0])
+
+
+def region_fields(region: Any) -> tuple[float, float, float, float, str, float]:
+    """``(x_min_m, x_max_m, y_min_m, y_max_m, surface, peak_mu)`` of a road region."""
+    get = region.get if isinstance(region, dict) else lambda k: getattr(region, k)
+    return (
+        float(get("x_min_m")),
+        float(get("x_max_m")),
+        float(get("y_min_m")),
+        float(get("y_max_m")),
+        str(get("surface")),
+        float(get("peak_mu")),
+    )
+
+
+def colour_for_mu(mu: float) -> tuple[float, float, float]:
+    """RGB in 0..1 for a peak friction coefficient: ice (0.1) blue-white to dry (1.2) grey."""
+    if not math.isfinite(mu):
+        return (1.0, 0.0, 1.0)
+    s = min(max((mu - 0.1) / 1.1, 0.0), 1.0)
+    ice = np.array([0.75, 0.88, 1.0])
+    wet = np.array([0.35, 0.45, 0.6])
+    dry = np.array([0.25, 0.25, 0.25])
+    rgb = ice + (wet - ice) * (s / 0.5) if s < 0.5 else wet + (dry - wet) * ((s - 0.5) / 0.5)
+    return tuple(float(c) for c in rgb)

@@ -1,0 +1,620 @@
+"""MCAP recording of a stop for Foxglove: JSON messages with JSON Schemas, ZSTD chunks.
+
+Topics (``log_time = publish_time =`` simulation time in ns):
+
+``/vehicle``
+    ``t`` [s], ``x``, ``y`` [m], ``yaw`` [rad], ``vx``, ``vy`` [m/s], ``ax`` [m/s^2],
+    ``pitch`` (positive nose down), ``roll`` [rad], ``z`` [m, chassis CoM height].
+``/wheel/<name>``
+    ``omega`` [rad/s], ``slip`` [-], ``slip_angle`` [rad], ``fx``, ``fy``, ``fz`` [N],
+    ``mu`` [-], ``surface`` (name), ``brake_torque_cmd``, ``brake_torque``,
+    ``driver_torque`` [N m].
+``/driver``
+    ``brake_demand`` (pedal 0..1 or N m, as the scenario says), ``steering`` [rad].
+``/control/<name>`` (only wheels with a controller)
+    ``state`` (FSM state), ``active`` (bool), ``setpoint``, ``measured`` (the regulated
+    variable), ``driver_torque``, ``controller_torque`` [N m].
+``/tf``
+    ``foxglove.FrameTransform`` from ``world`` to ``chassis`` and to ``wheel_<name>``,
+    decimated (``tf_rate_hz``).
+``/scene``
+    one ``foxglove.SceneUpdate`` at the first sample: chassis box, wheel cylinders and the
+    road regions coloured by peak friction, attached to the ``/tf`` frames.
+
+Numbers are written with 12 significant digits (relative error below 1e-12); JSON has
+no NaN or infinity, so a non-finite value is written as ``null`` (the schemas say so).
+File metadata ``brakesim`` holds the scenario name, model, time step, brakesim version,
+the run status and the number of samples written.
+
+:class:`McapStream` writes a run chunk by chunk and always finishes the file, so an
+interrupted or diverged run still leaves a readable recording of what was simulated.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from types import SimpleNamespace, TracebackType
+from typing import Any
+
+import numpy as np
+
+from brakesim.record._common import (
+    brakesim_version,
+    colour_for_mu,
+    decimation_mask,
+    region_fields,
+    slice_result,
+)
+from brakesim.record._mcap_io import BulkMcapWriter
+
+__all__ = ["McapStream", "write_mcap", "slice_result", "NUMBER_FORMAT"]
+
+NUMBER_FORMAT = "%.12g"  # JSON number format for every float field
+_NULL_NOTE = " null when the value is not finite (NaN or infinity)."
+
+
+# -- schemas ------------------------------------------------------------------------------
+def _number(description: str) -> dict:
+    return {"type": ["number", "null"], "description": description + _NULL_NOTE}
+
+
+def _object_schema(title: str, description: str, properties: dict) -> bytes:
+    schema = {
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "title": title,
+        "description": description,
+        "type": "object",
+        "properties": properties,
+        "required": list(properties),
+    }
+    return json.dumps(schema, indent=1).encode()
+
+
+@dataclass(frozen=True)
+class _Field:
+    key: str  # JSON key
+    kind: str  # "num", "str" or "bool"
+    source: str  # attribute name on the series object
+    description: str
+
+
+VEHICLE_FIELDS = (
+    _Field("t", "num", "time_s", "simulation time [s]"),
+    _Field("x", "num", "x_m", "chassis CoM position along world x [m]"),
+    _Field("y", "num", "y_m", "chassis CoM position along world y (left) [m]"),
+    _Field("yaw", "num", "yaw_rad", "heading, positive to the left [rad]"),
+    _Field("vx", "num", "vx_mps", "forward speed of the CoM in the heading frame [m/s]"),
+    _Field("vy", "num", "vy_mps", "lateral speed of the CoM, positive left [m/s]"),
+    _Field("ax", "num", "ax_mps2", "forward acceleration, braking < 0 [m/s^2]"),
+    _Field("pitch", "num", "pitch_rad", "pitch angle, positive nose down [rad]"),
+    _Field("roll", "num", "roll_rad", "roll angle [rad]"),
+    _Field("z", "num", "z_m", "height of the chassis CoM above the road [m]"),
+)
+WHEEL_FIELDS = (
+    _Field("omega", "num", "omega_radps", "spin rate, positive rolling forward [rad/s]"),
+    _Field("slip", "num", "slip", "longitudinal slip (v - omega r)/v, positive braking [-]"),
+    _Field("slip_angle", "num", "slip_angle_rad", "ISO-W slip angle [rad]"),
+    _Field("fx", "num", "fx_n", "longitudinal tyre force, positive forward [N]"),
+    _Field("fy", "num", "fy_n", "lateral tyre force, positive left [N]"),
+    _Field("fz", "num", "fz_n", "vertical load [N]"),
+    _Field("mu", "num", "mu", "peak friction coefficient of the surface under the wheel [-]"),
+    _Field("surface", "str", "surface_index", "name of the road surface under the wheel"),
+    _Field("brake_torque_cmd", "num", "brake_torque_cmd_nm", "brake torque demand [N m]"),
+    _Field("brake_torque", "num", "brake_torque_nm", "brake torque the actuator applies [N m]"),
+    _Field("driver_torque", "num", "driver_torque_nm", "brake torque the driver asks [N m]"),
+)
+DRIVER_FIELDS = (
+    _Field("brake_demand", "num", "driver_brake", "driver brake demand (pedal 0..1 or N m)"),
+    _Field("steering", "num", "driver_steer_rad", "road-wheel steering angle, left > 0 [rad]"),
+)
+CONTROL_FIELDS = (
+    _Field("state", "str", "state", "activation-logic (FSM) state"),
+    _Field("active", "bool", "active", "true while the closed loop is in authority"),
+    _Field("setpoint", "num", "setpoint", "set-point of the regulated variable (slip [-], or "
+           "rad/s for relative-slip control)"),
+    _Field("measured", "num", "measured", "regulated variable as the sensors measure it"),
+    _Field("driver_torque", "num", "driver_torque_nm", "driver brake torque [N m]"),
+    _Field("controller_torque", "num", "controller_torque_nm", "regulator output [N m]"),
+)
+
+
+def _fields_schema(title: str, description: str, fields: Sequence[_Field]) -> bytes:
+    props = {}
+    for f in fields:
+        if f.kind == "num":
+            props[f.key] = _number(f.description)
+        elif f.kind == "str":
+            props[f.key] = {"type": "string", "description": f.description}
+        else:
+            props[f.key] = {"type": "boolean", "description": f.description}
+    return _object_schema(title, description, props)
+
+
+_TIME_SCHEMA = {
+    "type": "object",
+    "title": "time",
+    "properties": {
+        "sec": {"type": "integer", "minimum": 0},
+        "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999},
+    },
+}
+_VEC3 = {"type": "object", "properties": {a: {"type": "number"} for a in "xyz"}}
+_QUAT = {"type": "object", "properties": {a: {"type": "number"} for a in "xyzw"}}
+FRAME_TRANSFORM_SCHEMA = json.dumps(
+    {
+        "title": "foxglove.FrameTransform",
+        "description": "A transform between two reference frames in 3D space",
+        "$comment": "Generated by brakesim following the Foxglove schema of the same name",
+        "type": "object",
+        "properties": {
+            "timestamp": _TIME_SCHEMA,
+            "parent_frame_id": {"type": "string"},
+            "child_frame_id": {"type": "string"},
+            "translation": _VEC3,
+            "rotation": _QUAT,
+        },
+    }
+).encode()
+SCENE_UPDATE_SCHEMA = json.dumps(
+    {
+        "title": "foxglove.SceneUpdate",
+        "description": "An update to the entities displayed in a 3D scene (Foxglove schema)",
+        "type": "object",
+        "properties": {
+            "deletions": {"type": "array", "items": {"type": "object"}},
+            "entities": {"type": "array", "items": {"type": "object"}},
+        },
+    }
+).encode()
+
+
+# -- formatting ---------------------------------------------------------------------------
+_NUMBER_FORMAT_B = NUMBER_FORMAT.encode()
+
+
+def _json_number(value: float) -> bytes:
+    return _NUMBER_FORMAT_B % value if math.isfinite(value) else b"null"
+
+
+def _format_rows(fields: Sequence[_Field], columns: list) -> list[bytes]:
+    """One JSON object per row, keys in the order of ``fields``.
+
+    Numeric columns are numpy arrays; string and boolean columns are lists of encoded JSON
+    literals (bytes). A numeric column that is piecewise constant (few runs of equal
+    values, e.g. a surface's mu or a constant set-point) is formatted once per run; the
+    others go through one ``%`` template per row. Rows with a non-finite number are
+    formatted again with ``null`` in its place.
+    """
+    if not columns:
+        return []
+    n = len(columns[0])
+    if n == 0:
+        return []
+    specs: list[bytes] = []
+    args: list[list] = []
+    direct: list[int] = []  # positions of columns formatted by the template
+    for f, col in zip(fields, columns):
+        key = f.key.encode()
+        if f.kind != "num":
+            specs.append(b'"%s":%%s' % key)
+            args.append(col)
+            continue
+        values = np.asarray(col, dtype=float)
+        change = values[1:] != values[:-1]  # NaN != NaN, so every NaN is its own run
+        runs = 1 + int(np.count_nonzero(change))
+        if runs * 4 <= n:
+            starts = np.flatnonzero(np.concatenate(([True], change)))
+            encoded = [_json_number(v) for v in values[starts].tolist()]
+            run_id = np.concatenate(([0], np.cumsum(change))).tolist()
+            specs.append(b'"%s":%%s' % key)
+            args.append(list(map(encoded.__getitem__, run_id)))
+        else:
+            specs.append(b'"%s":' % key + _NUMBER_FORMAT_B)
+            direct.append(len(args))
+            args.append(values)
+    template = b"{" + b",".join(specs) + b"}"
+    bad = np.zeros(n, dtype=bool)
+    for j in direct:
+        bad |= ~np.isfinite(args[j])
+        args[j] = args[j].tolist()
+    rows = list(zip(*args))
+    out = [template % r for r in rows]
+    if bad.any():
+        safe = template.replace(_NUMBER_FORMAT_B, b"%s")
+        for i in np.flatnonzero(bad).tolist():
+            row = list(rows[i])
+            for j in direct:
+                row[j] = _json_number(row[j])
+            out[i] = safe % tuple(row)
+    return out
+
+
+def _json_strings(values: np.ndarray) -> list[bytes]:
+    """JSON string literals for an array of str, encoding each distinct value once."""
+    uniq, inverse = np.unique(np.asarray(values).astype(str), return_inverse=True)
+    encoded = [json.dumps(u).encode() for u in uniq.tolist()]
+    return list(map(encoded.__getitem__, inverse.ravel().tolist()))
+
+
+def _time_ns(time_s: np.ndarray) -> np.ndarray:
+    return np.rint(np.asarray(time_s, dtype=float) * 1e9).astype(np.int64)
+
+
+def _frame_transform_messages(
+    t_ns: np.ndarray, child: str, translation: np.ndarray, quat_wxyz: np.ndarray
+) -> list[bytes]:
+    tmpl = (
+        '{"timestamp":{"sec":%d,"nsec":%d},"parent_frame_id":"world","child_frame_id":"'
+        + child
+        + '","translation":{"x":%s,"y":%s,"z":%s},"rotation":{"x":%s,"y":%s,"z":%s,"w":%s}}'
+    )
+    pose = np.column_stack([translation, quat_wxyz[:, 1:4], quat_wxyz[:, 0]])
+    pose = np.where(np.isfinite(pose), pose, 0.0)  # a transform needs numbers
+    strs = np.char.mod(NUMBER_FORMAT, pose) if pose.size else pose.astype(str)
+    sec, nsec = np.divmod(t_ns, 1_000_000_000)
+    return [
+        (tmpl % (s, ns, *p)).encode()
+        for s, ns, p in zip(sec.tolist(), nsec.tolist(), strs.tolist())
+    ]
+
+
+def _pose(position: Sequence[float], quat_xyzw: Sequence[float] = (0, 0, 0, 1)) -> dict:
+    x, y, z = (float(v) for v in position)
+    qx, qy, qz, qw = (float(v) for v in quat_xyzw)
+    return {
+        "position": {"x": x, "y": y, "z": z},
+        "orientation": {"x": qx, "y": qy, "z": qz, "w": qw},
+    }
+
+
+def _scene_update(result: Any, t_ns: int, wheel_names: Sequence[str]) -> bytes:
+    """A foxglove.SceneUpdate with the car attached to the /tf frames and the road."""
+    geometry = dict(getattr(result, "geometry", {}) or {})
+    sec, nsec = divmod(int(t_ns), 1_000_000_000)
+    stamp = {"sec": sec, "nsec": nsec}
+    forever = {"sec": 0, "nsec": 0}
+    lx, ly, lz = (float(v) for v in geometry.get("chassis_size_m", (4.0, 1.8, 0.6)))
+    radius = float(geometry.get("wheel_radius_m", 0.3))
+    width = float(geometry.get("wheel_width_m", 0.2))
+
+    def entity(frame: str, ident: str, **primitives: list) -> dict:
+        base = {
+            "timestamp": stamp, "frame_id": frame, "id": ident, "lifetime": forever,
+            "frame_locked": True, "metadata": [], "arrows": [], "cubes": [], "spheres": [],
+            "cylinders": [], "lines": [], "triangles": [], "texts": [], "models": [],
+        }
+        base.update(primitives)
+        return base
+
+    entities = [
+        entity("chassis", "chassis", cubes=[{
+            "pose": _pose((0, 0, 0)), "size": {"x": lx, "y": ly, "z": lz},
+            "color": {"r": 0.2, "g": 0.45, "b": 0.8, "a": 0.5},
+        }])
+    ]
+    axle = (math.sin(math.pi / 4), 0.0, 0.0, math.cos(math.pi / 4))  # cylinder z -> wheel y
+    for name in wheel_names:
+        entities.append(entity(f"wheel_{name}", f"wheel_{name}", cylinders=[{
+            "pose": _pose((0, 0, 0), axle),
+            "size": {"x": 2 * radius, "y": 2 * radius, "z": width},
+            "bottom_scale": 1.0, "top_scale": 1.0,
+            "color": {"r": 0.1, "g": 0.1, "b": 0.1, "a": 0.9},
+        }], cubes=[{  # a spoke, so the spin is visible
+            "pose": _pose((0, 0, 0)), "size": {"x": 1.8 * radius, "y": 1.05 * width, "z": 0.04},
+            "color": {"r": 0.95, "g": 0.75, "b": 0.1, "a": 1.0},
+        }]))
+    for k, region in enumerate(getattr(result, "road_regions", ()) or ()):
+        x0, x1, y0, y1, surface, mu = region_fields(region)
+        r, g, b = colour_for_mu(mu)
+        entities.append(entity("world", f"road_{k}", cubes=[{
+            "pose": _pose(((x0 + x1) / 2, (y0 + y1) / 2, -0.005)),
+            "size": {"x": x1 - x0, "y": y1 - y0, "z": 0.01},
+            "color": {"r": r, "g": g, "b": b, "a": 1.0},
+        }], metadata=[{"key": "surface", "value": str(surface)},
+                      {"key": "peak_mu", "value": f"{mu:g}"}]))
+    return json.dumps({"deletions": [], "entities": entities}).encode()
+
+
+# -- the stream ---------------------------------------------------------------------------
+class McapStream:
+    """Write a run to MCAP chunk by chunk; :meth:`close` always leaves a finished file.
+
+    Use as a context manager::
+
+        with McapStream(rate_hz=None) as stream:
+            stream.open(path, result.wheel_names, has_control=True, scenario_name="abs")
+            for start in range(0, n, 1000):
+                stream.write_chunk(slice_result(result, start, start + 1000))
+
+    If the block raises (Ctrl-C, a diverged integrator), the file is finished with what
+    was written and the run status (``"interrupted"`` or ``"error: ..."``) is stored in
+    the ``brakesim`` metadata; the exception propagates.
+
+    ``rate_hz`` decimates every topic but ``/tf`` (``None`` logs every sample);
+    ``tf_rate_hz`` decimates ``/tf`` (``None``: every sample). Decimation keeps the first
+    sample of every period of ``1/rate`` seconds, across chunks.
+    """
+
+    def __init__(
+        self,
+        *,
+        rate_hz: float | None = None,
+        tf_rate_hz: float | None = 50.0,
+        chunk_size_bytes: int = 1 << 20,
+    ) -> None:
+        self.rate_hz = rate_hz
+        self.tf_rate_hz = tf_rate_hz
+        self._chunk_size = chunk_size_bytes
+        self._file: Any = None
+        self._writer: BulkMcapWriter | None = None
+        self.path: Path | None = None
+
+    # -- lifecycle -----------------------------------------------------------------------
+    def open(
+        self,
+        path: str | os.PathLike,
+        wheel_names: Sequence[str],
+        has_control: bool | Iterable[str],
+        *,
+        scenario_name: str = "",
+        metadata: dict | None = None,
+    ) -> McapStream:
+        """Create the file and its channels.
+
+        ``has_control`` is ``True`` (every wheel has a controller), ``False``, or the names
+        of the wheels with one; a controller seen later in a chunk gets its channel then.
+        ``metadata`` entries are stored as strings in the ``brakesim`` metadata record.
+        """
+        if self._writer is not None:
+            raise RuntimeError("McapStream is already open")
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._file = open(self.path, "wb")
+        w = BulkMcapWriter(self._file, chunk_size_bytes=self._chunk_size)
+        self._writer = w
+        w.start(profile="", library=f"brakesim {brakesim_version()}")
+        self._wheel_names = tuple(wheel_names)
+        self._scenario_name = scenario_name
+        self._user_metadata = {str(k): str(v) for k, v in (metadata or {}).items()}
+        self._model = ""
+        self._dt_s: float | None = None
+        self._samples = 0
+        self._last_t_ns: int | None = None
+        self._last_period: int | None = None
+        self._last_tf_period: int | None = None
+        self._scene_written = False
+
+        def schema(name: str, data: bytes) -> int:
+            return w.register_schema(name, "jsonschema", data)
+
+        self._control_schema = schema(
+            "brakesim.Control",
+            _fields_schema("brakesim.Control", "wheel controller telemetry", CONTROL_FIELDS),
+        )
+        vehicle = schema(
+            "brakesim.Vehicle",
+            _fields_schema("brakesim.Vehicle", "chassis state", VEHICLE_FIELDS),
+        )
+        wheel = schema(
+            "brakesim.Wheel", _fields_schema("brakesim.Wheel", "one wheel", WHEEL_FIELDS)
+        )
+        driver = schema(
+            "brakesim.Driver", _fields_schema("brakesim.Driver", "driver inputs", DRIVER_FIELDS)
+        )
+        tf = schema("foxglove.FrameTransform", FRAME_TRANSFORM_SCHEMA)
+        scene = schema("foxglove.SceneUpdate", SCENE_UPDATE_SCHEMA)
+        self._vehicle_ch = w.register_channel("/vehicle", "json", vehicle)
+        self._wheel_ch = {n: w.register_channel(f"/wheel/{n}", "json", wheel) for n in wheel_names}
+        self._driver_ch = w.register_channel("/driver", "json", driver)
+        self._tf_ch = w.register_channel("/tf", "json", tf)
+        self._scene_ch = w.register_channel("/scene", "json", scene)
+        self._control_ch: dict[str, int] = {}
+        control_wheels = (
+            self._wheel_names if has_control is True else () if not has_control else has_control
+        )
+        for name in control_wheels:
+            self._control_channel(name)
+        return self
+
+    def _control_channel(self, name: str) -> int:
+        if name not in self._control_ch:
+            assert self._writer is not None
+            self._control_ch[name] = self._writer.register_channel(
+                f"/control/{name}", "json", self._control_schema
+            )
+        return self._control_ch[name]
+
+    def write_rows(self, **fields: Any) -> None:
+        """:meth:`write_chunk` for arrays given by keyword, with ``Result``'s field names."""
+        self.write_chunk(SimpleNamespace(**fields))
+
+    def write_chunk(self, result_like: Any) -> None:
+        """Append the samples of a ``Result`` (or a slice of one, or any object with the
+        same field names holding numpy arrays)."""
+        w = self._writer
+        if w is None:
+            raise RuntimeError("McapStream is not open")
+        r = result_like
+        t = np.asarray(r.time_s, dtype=float)
+        n = t.size
+        if n == 0:
+            return
+        t_ns = _time_ns(t)
+        if self._last_t_ns is not None and t_ns[0] < self._last_t_ns:
+            raise ValueError("chunks must come in increasing simulation time")
+        self._model = getattr(r, "model", self._model) or self._model
+        self._dt_s = getattr(r, "dt_s", self._dt_s)
+
+        keep = np.ones(n, dtype=bool)
+        if self.rate_hz is not None:
+            keep, self._last_period = decimation_mask(t, self.rate_hz, self._last_period)
+        idx = np.flatnonzero(keep)
+        channels: list[int] = []
+        times: list[int] = []
+        payloads: list[bytes] = []
+        if idx.size:
+            kept_ns = t_ns[idx]
+            per_topic: list[tuple[int, list[bytes]]] = []
+            per_topic.append(
+                (self._vehicle_ch, _format_rows(
+                    VEHICLE_FIELDS, [np.asarray(getattr(r, f.source))[idx] for f in VEHICLE_FIELDS]
+                ))
+            )
+            surfaces = [json.dumps(s).encode() for s in getattr(r, "surfaces", ())]
+            for name, ch in self._wheel_ch.items():
+                ws = r.wheels[name]
+                cols: list = []
+                for f in WHEEL_FIELDS:
+                    if f.kind == "str":
+                        si = np.asarray(ws.surface_index)[idx].astype(np.int64).tolist()
+                        cols.append([
+                            surfaces[i] if 0 <= i < len(surfaces) else b'"unknown"' for i in si
+                        ])
+                    else:
+                        cols.append(np.asarray(getattr(ws, f.source))[idx])
+                per_topic.append((ch, _format_rows(WHEEL_FIELDS, cols)))
+            per_topic.append(
+                (self._driver_ch, _format_rows(
+                    DRIVER_FIELDS, [np.asarray(getattr(r, f.source))[idx] for f in DRIVER_FIELDS]
+                ))
+            )
+            for name, cs in (getattr(r, "control", None) or {}).items():
+                ch = self._control_channel(name)
+                cols = []
+                for f in CONTROL_FIELDS:
+                    values = np.asarray(getattr(cs, f.source))[idx]
+                    if f.kind == "str":
+                        cols.append(_json_strings(values))
+                    elif f.kind == "bool":
+                        cols.append([b"true" if v else b"false" for v in values.astype(bool).tolist()])
+                    else:
+                        cols.append(values)
+                per_topic.append((ch, _format_rows(CONTROL_FIELDS, cols)))
+            k = len(per_topic)
+            channels = [ch for ch, _ in per_topic] * idx.size
+            times = np.repeat(kept_ns, k).tolist()
+            payloads = [p for group in zip(*(msgs for _, msgs in per_topic)) for p in group]
+
+        tf_channels, tf_times, tf_payloads = self._tf_messages(r, t, t_ns)
+        if not self._scene_written:
+            channels.insert(0, self._scene_ch)
+            times.insert(0, int(t_ns[0]))
+            payloads.insert(0, _scene_update(r, int(t_ns[0]), self._wheel_names))
+            self._scene_written = True
+        if tf_payloads:
+            channels += tf_channels
+            times += tf_times
+            payloads += tf_payloads
+            order = np.argsort(np.asarray(times, dtype=np.int64), kind="stable").tolist()
+            channels = [channels[i] for i in order]
+            times = [times[i] for i in order]
+            payloads = [payloads[i] for i in order]
+        w.add_messages(channels, times, payloads)
+        self._samples += n
+        self._last_t_ns = int(t_ns[-1])
+
+    def _tf_messages(
+        self, r: Any, t: np.ndarray, t_ns: np.ndarray
+    ) -> tuple[list[int], list[int], list[bytes]]:
+        keep = np.ones(t.size, dtype=bool)
+        if self.tf_rate_hz is not None:
+            keep, self._last_tf_period = decimation_mask(t, self.tf_rate_hz, self._last_tf_period)
+        idx = np.flatnonzero(keep)
+        if idx.size == 0:
+            return [], [], []
+        kept_ns = t_ns[idx]
+        frames = [
+            _frame_transform_messages(
+                kept_ns,
+                "chassis",
+                np.column_stack([np.asarray(r.x_m)[idx], np.asarray(r.y_m)[idx],
+                                 np.asarray(r.z_m)[idx]]),
+                np.asarray(r.quat_wxyz)[idx],
+            )
+        ]
+        for name in self._wheel_names:
+            ws = r.wheels[name]
+            frames.append(_frame_transform_messages(
+                kept_ns, f"wheel_{name}", np.asarray(ws.centre_m)[idx],
+                np.asarray(ws.quat_wxyz)[idx],
+            ))
+        k = len(frames)
+        return (
+            [self._tf_ch] * (k * idx.size),
+            np.repeat(kept_ns, k).tolist(),
+            [p for group in zip(*frames) for p in group],
+        )
+
+    def close(self, status: str | None = None) -> None:
+        """Finish the file (idempotent). ``status`` is stored in the file metadata."""
+        w = self._writer
+        if w is None:
+            return
+        try:
+            info = {
+                "scenario_name": self._scenario_name,
+                "model": self._model,
+                "dt_s": "" if self._dt_s is None else repr(float(self._dt_s)),
+                "brakesim_version": brakesim_version(),
+                "status": status or "ok",
+                "samples": str(self._samples),
+                "number_format": NUMBER_FORMAT,
+            }
+            info.update(self._user_metadata)
+            w.add_metadata("brakesim", info)
+            w.finish()
+        finally:
+            self._writer = None
+            self._file.close()
+            self._file = None
+
+    def __enter__(self) -> McapStream:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        if exc_type is None:
+            status = None
+        elif issubclass(exc_type, KeyboardInterrupt):
+            status = "interrupted"
+        else:
+            status = f"error: {exc_type.__name__}: {exc}"
+        self.close(status)
+
+
+def write_mcap(
+    result: Any,
+    path: str | os.PathLike,
+    *,
+    scenario_name: str,
+    metadata: dict | None = None,
+    rate_hz: float | None = None,
+    tf_rate_hz: float | None = 50.0,
+) -> Path:
+    """Write a whole :class:`~brakesim.result.Result` to an MCAP file; returns the path.
+
+    The run's ``status`` and ``message`` go into the ``brakesim`` metadata record.
+    """
+    meta = {"message": getattr(result, "message", "")}
+    meta.update(metadata or {})
+    with McapStream(rate_hz=rate_hz, tf_rate_hz=tf_rate_hz) as stream:
+        stream.open(
+            path,
+            tuple(result.wheels),
+            tuple(getattr(result, "control", {}) or ()),
+            scenario_name=scenario_name,
+            metadata=meta,
+        )
+        stream.write_chunk(result)
+        stream.close(getattr(result, "status", "ok"))
+    return Path(path)
+

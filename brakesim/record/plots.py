@@ -1,0 +1,140 @@
+"""PNG plots of a stop (matplotlib, Agg backend).
+
+``plots.png``: vehicle speed and wheel speeds ``omega r``; per wheel, the slip (solid)
+with its set-point (dotted, slip controllers only) and the activation signal (dashed,
+right axis), and the brake torque demanded, applied and asked by the driver.
+``forces.png``: vertical load per wheel (load transfer), longitudinal force per wheel,
+used friction ``|fx|/fz`` against the peak mu under each wheel, and the deceleration.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from brakesim.record.rerun_writer import slip_setpoint_is_slip, wheel_colour  # noqa: E402
+
+__all__ = ["write_plots"]
+
+_DPI = 100
+
+
+def _rgb(name: str, k: int) -> tuple[float, float, float]:
+    return tuple(c / 255 for c in wheel_colour(name, k))  # type: ignore[return-value]
+
+
+def _speed_and_control(result: Any, scenario_name: str, path: Path) -> None:
+    wheels = tuple(result.wheels)
+    t = np.asarray(result.time_s, dtype=float)
+    radius = float((getattr(result, "geometry", {}) or {}).get("wheel_radius_m", np.nan))
+    control = getattr(result, "control", None) or {}
+    rows = 1 + len(wheels)
+    height = 2.6 * rows + 0.8
+    fig = plt.figure(figsize=(13, height), dpi=_DPI)
+    grid = fig.add_gridspec(
+        rows, 2, left=0.06, right=0.95, wspace=0.22, hspace=0.42,
+        top=1 - 0.75 / height, bottom=0.5 / height,
+    )
+    fig.suptitle(
+        f"{scenario_name}: {result.model}, dt {result.dt_s * 1e3:g} ms, "
+        f"status {getattr(result, 'status', 'ok')}",
+        fontsize=12,
+    )
+
+    ax = fig.add_subplot(grid[0, :])
+    ax.plot(t, np.hypot(result.vx_mps, result.vy_mps), color="black", lw=2, label="vehicle")
+    for k, w in enumerate(wheels):
+        ax.plot(t, np.asarray(result.wheels[w].omega_radps) * radius, color=_rgb(w, k),
+                lw=1, label=f"wheel {w} ($\\omega r$)")
+    ax.set_ylabel("speed [m/s]")
+    ax.set_title("vehicle speed and wheel speeds", fontsize=10)
+    ax.legend(loc="upper right", ncol=min(len(wheels) + 1, 5), fontsize=8)
+    ax.grid(alpha=0.3)
+    share = ax
+
+    for k, w in enumerate(wheels):
+        ws = result.wheels[w]
+        colour = _rgb(w, k)
+        ax_s = fig.add_subplot(grid[1 + k, 0], sharex=share)
+        lines = ax_s.plot(t, ws.slip, color=colour, lw=1.2, label=f"slip {w}")
+        cs = control.get(w)
+        if cs is not None:
+            if slip_setpoint_is_slip(cs.kind):
+                lines += ax_s.plot(t, cs.setpoint, color="0.3", lw=1, ls=":", label="set-point")
+            ax_a = ax_s.twinx()
+            lines += ax_a.plot(t, np.asarray(cs.active, dtype=float), color="0.45", lw=1,
+                               ls="--", label="activation")
+            ax_a.set_ylim(-0.05, 1.6)
+            ax_a.set_yticks([0, 1])
+            ax_a.set_ylabel("activation [-]")
+        ax_s.set_ylabel("slip $\\lambda$ [-]")
+        ax_s.set_title(f"{w}: longitudinal slip" + (f" ({cs.kind})" if cs is not None else ""),
+                       fontsize=10)
+        top = ax_a if cs is not None else ax_s  # the legend above every line
+        top.legend(lines, [ln.get_label() for ln in lines], loc="upper right", fontsize=8)
+        ax_s.grid(alpha=0.3)
+
+        ax_t = fig.add_subplot(grid[1 + k, 1], sharex=share)
+        ax_t.plot(t, ws.brake_torque_nm, color="tab:blue", lw=2, label="applied")
+        ax_t.plot(t, ws.brake_torque_cmd_nm, color="tab:red", lw=0.8, label="demanded")
+        ax_t.plot(t, ws.driver_torque_nm, color="0.4", lw=1, ls="--", label="driver")
+        ax_t.set_ylabel("brake torque [N m]")
+        ax_t.set_title(f"{w}: brake torque", fontsize=10)
+        ax_t.legend(loc="upper right", fontsize=8)
+        ax_t.grid(alpha=0.3)
+        if k == len(wheels) - 1:
+            ax_s.set_xlabel("time [s]")
+            ax_t.set_xlabel("time [s]")
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def _forces(result: Any, scenario_name: str, path: Path) -> None:
+    wheels = tuple(result.wheels)
+    t = np.asarray(result.time_s, dtype=float)
+    fig, axes = plt.subplots(2, 2, figsize=(13, 8), dpi=_DPI, sharex=True)
+    fig.subplots_adjust(left=0.07, right=0.98, top=0.92, bottom=0.07, wspace=0.18, hspace=0.2)
+    fig.suptitle(f"{scenario_name}: tyre forces and loads", fontsize=12)
+    ax_fz, ax_fx, ax_mu, ax_ax = axes.ravel()
+    for k, w in enumerate(wheels):
+        ws = result.wheels[w]
+        colour = _rgb(w, k)
+        ax_fz.plot(t, ws.fz_n, color=colour, lw=1.2, label=w)
+        ax_fx.plot(t, ws.fx_n, color=colour, lw=1, label=w)
+        ax_mu.plot(t, ws.fx_over_fz if hasattr(ws, "fx_over_fz") else
+                   np.abs(ws.fx_n) / np.maximum(ws.fz_n, 1e-6), color=colour, lw=1,
+                   label=f"{w} used $|f_x|/f_z$")
+        ax_mu.plot(t, ws.mu, color=colour, lw=1.5, ls="--", label=f"{w} peak $\\mu$")
+    ax_fz.set_ylabel("vertical load $f_z$ [N]")
+    ax_fz.set_title("vertical load per wheel (load transfer)", fontsize=10)
+    ax_fx.set_ylabel("longitudinal force $f_x$ [N]")
+    ax_fx.set_title("longitudinal tyre force (braking < 0)", fontsize=10)
+    ax_mu.set_ylabel("friction [-]")
+    ax_mu.set_title("used friction and peak friction of the surface", fontsize=10)
+    ax_ax.plot(t, result.ax_mps2, color="black", lw=1, label="$a_x$")
+    ax_ax.set_ylabel("forward acceleration [m/s$^2$]")
+    ax_ax.set_title("vehicle acceleration (braking < 0)", fontsize=10)
+    for ax in axes.ravel():
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper right", fontsize=8, ncol=2 if ax is ax_mu else 1)
+    for ax in axes[1]:
+        ax.set_xlabel("time [s]")
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def write_plots(result: Any, out_dir: str | os.PathLike, *, scenario_name: str) -> list[Path]:
+    """Write ``plots.png`` and ``forces.png`` into ``out_dir``; returns their paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [out / "plots.png", out / "forces.png"]
+    _speed_and_control(result, scenario_name, paths[0])
+    _forces(result, scenario_name, paths[1])
+    return paths

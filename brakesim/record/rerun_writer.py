@@ -1,0 +1,287 @@
+"""Rerun recording (.rrd) of a stop: time series and a 3-D view on the ``sim_time`` timeline.
+
+Everything is sent with ``send_columns`` (one call per entity, not one ``log`` per step).
+
+Entities (all time series at every sample, ``sim_time`` is a duration in s):
+
+``plots/speed_mps``            vehicle speed and each wheel's ``omega * r``
+``plots/slip/<W>``             slip, the slip set-point (slip controllers only) and the
+                               activation signal (1 while the closed loop is in authority)
+``plots/brake_torque_nm/<W>``  brake torque demanded, applied, and asked by the driver
+``plots/fx_n``, ``plots/fy_n``, ``plots/fz_n``   tyre forces per wheel
+``plots/mu``                   peak friction under each wheel
+``plots/ax_mps2``              vehicle forward acceleration
+
+3-D (world frame, z up; transforms decimated to ``rate_3d_hz``):
+
+``world/road/<k>``             static flat boxes coloured by peak mu, labelled
+``world/chassis``              ``Transform3D`` over time; ``world/chassis/body`` a box
+``world/wheel_<W>``            ``Transform3D`` over time from ``centre_m`` and
+                               ``quat_wxyz``; ``tyre`` (cylinder) and ``spoke`` (box)
+                               children, so the spin is visible
+``world/forces/<W>``           tyre force arrow at the contact patch, scaled by
+                               ``force_scale_m_per_n``
+"""
+
+from __future__ import annotations
+
+import os
+import uuid
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from brakesim.record._common import colour_for_mu, decimate_indices, region_fields
+
+__all__ = ["write_rrd", "slip_setpoint_is_slip"]
+
+WHEEL_COLOURS = {
+    "FL": (31, 119, 180),
+    "FR": (255, 127, 14),
+    "RL": (44, 160, 44),
+    "RR": (214, 39, 40),
+    "F": (31, 119, 180),
+    "R": (214, 39, 40),
+    "W": (31, 119, 180),
+}
+_OTHER_COLOURS = [(148, 103, 189), (140, 86, 75), (227, 119, 194), (127, 127, 127)]
+
+
+def wheel_colour(name: str, k: int) -> tuple[int, int, int]:
+    """A stable RGB (0..255) per wheel name."""
+    return WHEEL_COLOURS.get(name, _OTHER_COLOURS[k % len(_OTHER_COLOURS)])
+
+
+def slip_setpoint_is_slip(kind: str) -> bool:
+    """Whether a controller of this kind regulates slip (so its set-point is a slip).
+
+    Relative-slip controllers regulate a wheel-speed difference in rad/s and deceleration
+    controllers an acceleration: their set-points are not drawn on the slip axis.
+    """
+    k = kind.lower()
+    return "slip" in k and "relative" not in k
+
+
+def _xyzw(quat_wxyz: np.ndarray) -> np.ndarray:
+    q = np.asarray(quat_wxyz, dtype=float)
+    return np.column_stack([q[:, 1], q[:, 2], q[:, 3], q[:, 0]])
+
+
+def _blueprint(wheels: tuple[str, ...]) -> rrb.Blueprint:
+    slip_views = [rrb.TimeSeriesView(origin=f"plots/slip/{w}", name=f"slip {w}") for w in wheels]
+    torque_views = [
+        rrb.TimeSeriesView(origin=f"plots/brake_torque_nm/{w}", name=f"brake torque {w} [N m]")
+        for w in wheels
+    ]
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(
+                rrb.Spatial3DView(origin="world", name="vehicle"),
+                rrb.TimeSeriesView(origin="plots/speed_mps", name="speed [m/s]"),
+                row_shares=[3, 2],
+            ),
+            rrb.Vertical(
+                rrb.Grid(*slip_views, name="slip"),
+                rrb.Grid(*torque_views, name="brake torque"),
+                rrb.Tabs(
+                    rrb.TimeSeriesView(origin="plots/fz_n", name="fz [N]"),
+                    rrb.TimeSeriesView(origin="plots/fx_n", name="fx [N]"),
+                    rrb.TimeSeriesView(origin="plots/fy_n", name="fy [N]"),
+                    rrb.TimeSeriesView(origin="plots/mu", name="peak mu"),
+                    rrb.TimeSeriesView(origin="plots/ax_mps2", name="ax [m/s^2]"),
+                ),
+            ),
+            column_shares=[2, 3],
+        ),
+        collapse_panels=False,
+    )
+
+
+def _series(
+    rec: rr.RecordingStream,
+    path: str,
+    t: rr.TimeColumn,
+    values: np.ndarray,
+    names: list[str],
+    colours: list[tuple[int, int, int]] | None = None,
+) -> None:
+    """A time-series entity with one or more named lines (``values`` shape (n,) or (n, k))."""
+    rec.log(path, rr.SeriesLines(names=names, colors=colours), static=True)
+    rec.send_columns(path, indexes=[t], columns=rr.Scalars.columns(scalars=values))
+
+
+def write_rrd(
+    result: Any,
+    path: str | os.PathLike,
+    *,
+    scenario_name: str,
+    rate_3d_hz: float | None = 50.0,
+    force_scale_m_per_n: float = 1e-4,
+    recording_id: str | None = None,
+) -> Path:
+    """Write a :class:`~brakesim.result.Result` to a Rerun ``.rrd`` file; returns the path.
+
+    ``rate_3d_hz`` decimates the transforms and force arrows (``None``: every sample);
+    ``force_scale_m_per_n`` is the arrow length per newton (1e-4: 1 m per 10 kN).
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    wheels = tuple(result.wheels)
+    rec = rr.RecordingStream(
+        "brakesim", recording_id=recording_id or f"{scenario_name}-{uuid.uuid4().hex[:12]}"
+    )
+    rec.save(path, default_blueprint=_blueprint(wheels))
+    try:
+        _log_all(rec, result, wheels, scenario_name, rate_3d_hz, force_scale_m_per_n)
+        rec.flush()
+    finally:
+        rec.disconnect()
+    return path
+
+
+def _log_all(
+    rec: rr.RecordingStream,
+    result: Any,
+    wheels: tuple[str, ...],
+    scenario_name: str,
+    rate_3d_hz: float | None,
+    force_scale_m_per_n: float,
+) -> None:
+    geometry = dict(getattr(result, "geometry", {}) or {})
+    radius = float(geometry.get("wheel_radius_m", 0.3))
+    width = float(geometry.get("wheel_width_m", 0.2))
+    t_s = np.asarray(result.time_s, dtype=float)
+    t = rr.TimeColumn("sim_time", duration=t_s)
+    colours = [wheel_colour(w, k) for k, w in enumerate(wheels)]
+
+    rec.log(
+        "run",
+        rr.TextDocument(
+            f"# {scenario_name}\n\nmodel `{result.model}`, dt {result.dt_s:g} s, "
+            f"{t_s.size} samples, status `{getattr(result, 'status', 'ok')}` "
+            f"{getattr(result, 'message', '')}",
+            media_type="text/markdown",
+        ),
+        static=True,
+    )
+
+    # -- time series --------------------------------------------------------------------
+    speed = np.hypot(np.asarray(result.vx_mps), np.asarray(result.vy_mps))
+    wheel_speeds = [np.asarray(result.wheels[w].omega_radps) * radius for w in wheels]
+    _series(
+        rec, "plots/speed_mps", t, np.column_stack([speed, *wheel_speeds]),
+        ["vehicle", *[f"wheel {w} (omega r)" for w in wheels]], [(0, 0, 0), *colours],
+    )
+    for key, attr in (("fx_n", "fx_n"), ("fy_n", "fy_n"), ("fz_n", "fz_n"), ("mu", "mu")):
+        _series(
+            rec, f"plots/{key}", t,
+            np.column_stack([np.asarray(getattr(result.wheels[w], attr)) for w in wheels]),
+            list(wheels), colours,
+        )
+    _series(rec, "plots/ax_mps2", t, np.asarray(result.ax_mps2, dtype=float), ["ax"])
+    control = getattr(result, "control", None) or {}
+    for k, w in enumerate(wheels):
+        ws = result.wheels[w]
+        cols = [np.asarray(ws.slip, dtype=float)]
+        names = ["slip"]
+        styles = [colours[k]]
+        cs = control.get(w)
+        if cs is not None:
+            if slip_setpoint_is_slip(cs.kind):
+                cols.append(np.asarray(cs.setpoint, dtype=float))
+                names.append("slip set-point")
+                styles.append((90, 90, 90))
+            cols.append(np.asarray(cs.active, dtype=float))
+            names.append("activation (1 = closed loop)")
+            styles.append((160, 160, 160))
+        _series(rec, f"plots/slip/{w}", t, np.column_stack(cols), names, styles)
+        _series(
+            rec, f"plots/brake_torque_nm/{w}", t,
+            np.column_stack([ws.brake_torque_cmd_nm, ws.brake_torque_nm, ws.driver_torque_nm]),
+            ["demanded", "applied", "driver"], [(214, 39, 40), (31, 119, 180), (120, 120, 120)],
+        )
+
+    # -- 3-D ----------------------------------------------------------------------------
+    rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    for k, region in enumerate(getattr(result, "road_regions", ()) or ()):
+        x0, x1, y0, y1, surface, mu = region_fields(region)
+        rgb = tuple(int(255 * c) for c in colour_for_mu(mu))
+        rec.log(
+            f"world/road/{k}",
+            rr.Boxes3D(
+                centers=[((x0 + x1) / 2, (y0 + y1) / 2, -0.005)],
+                half_sizes=[((x1 - x0) / 2, (y1 - y0) / 2, 0.005)],
+                colors=[rgb],
+                labels=[f"{surface} (mu {mu:g})"],
+                fill_mode="solid",
+            ),
+            static=True,
+        )
+    idx = decimate_indices(t_s, rate_3d_hz)
+    t3 = rr.TimeColumn("sim_time", duration=t_s[idx])
+    size = np.asarray(geometry.get("chassis_size_m", (4.0, 1.8, 0.6)), dtype=float)
+    rec.log(
+        "world/chassis/body",
+        rr.Boxes3D(half_sizes=[size / 2], colors=[(50, 115, 205, 128)], fill_mode="solid"),
+        static=True,
+    )
+    rec.send_columns(
+        "world/chassis",
+        indexes=[t3],
+        columns=rr.Transform3D.columns(
+            translation=np.column_stack([
+                np.asarray(result.x_m)[idx], np.asarray(result.y_m)[idx],
+                np.asarray(result.z_m)[idx],
+            ]),
+            quaternion=_xyzw(np.asarray(result.quat_wxyz)[idx]),
+        ),
+    )
+    axle = rr.Quaternion(xyzw=[np.sin(np.pi / 4), 0.0, 0.0, np.cos(np.pi / 4)])  # z -> y
+    yaw = np.asarray(result.yaw_rad, dtype=float)
+    for k, w in enumerate(wheels):
+        ws = result.wheels[w]
+        rec.log(
+            f"world/wheel_{w}/tyre",
+            rr.Cylinders3D(
+                lengths=[width], radii=[radius], quaternions=[axle],
+                colors=[(30, 30, 30)], fill_mode="solid",
+            ),
+            static=True,
+        )
+        rec.log(
+            f"world/wheel_{w}/spoke",
+            rr.Boxes3D(
+                half_sizes=[(0.9 * radius, 0.53 * width, 0.02)], colors=[(240, 190, 25)],
+                fill_mode="solid",
+            ),
+            static=True,
+        )
+        rec.send_columns(
+            f"world/wheel_{w}",
+            indexes=[t3],
+            columns=rr.Transform3D.columns(
+                translation=np.asarray(ws.centre_m, dtype=float)[idx],
+                quaternion=_xyzw(np.asarray(ws.quat_wxyz)[idx]),
+            ),
+        )
+        heading = (yaw + np.asarray(ws.steer_rad, dtype=float))[idx]
+        fx = np.asarray(ws.fx_n, dtype=float)[idx]
+        fy = np.asarray(ws.fy_n, dtype=float)[idx]
+        fz = np.asarray(ws.fz_n, dtype=float)[idx]
+        c, s = np.cos(heading), np.sin(heading)
+        vectors = force_scale_m_per_n * np.column_stack([c * fx - s * fy, s * fx + c * fy, fz])
+        rec.log(
+            f"world/forces/{w}", rr.Arrows3D.from_fields(colors=[colours[k]], radii=[0.02]),
+            static=True,
+        )
+        rec.send_columns(
+            f"world/forces/{w}",
+            indexes=[t3],
+            columns=rr.Arrows3D.columns(
+                vectors=np.nan_to_num(vectors),
+                origins=np.asarray(ws.contact_m, dtype=float)[idx],
+            ),
+        )

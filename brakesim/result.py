@@ -1,0 +1,104 @@
+"""The frozen record of a simulated stop: time series with named accessors.
+
+Every array has one sample per logged step (shape ``(n,)`` unless stated). Units are in
+the field names. Sign conventions are those of ``docs/architecture.md``: slip ``lambda``
+is positive when braking, forces are in the world-aligned wheel frame with ``fx``
+positive forward along the wheel heading, ``fy`` positive to the left.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class WheelSeries:
+    """Time series of one wheel (one sample per logged step)."""
+
+    name: str
+    omega_radps: np.ndarray  # spin rate, positive rolling forward
+    speed_mps: np.ndarray  # wheel centre speed along the wheel heading
+    slip: np.ndarray  # lambda = (v - omega r)/v, positive braking (transient slip state)
+    slip_angle_rad: np.ndarray  # ISO-W alpha, tan(alpha) = -v_y/|v_x|
+    fx_n: np.ndarray  # longitudinal tyre force, positive forward (braking < 0)
+    fy_n: np.ndarray  # lateral tyre force, positive left
+    fz_n: np.ndarray  # vertical load, >= 0
+    mu: np.ndarray  # peak friction coefficient of the surface under the wheel
+    surface_index: np.ndarray  # int index into Result.surfaces
+    brake_torque_cmd_nm: np.ndarray  # demand reaching the actuator (after controller)
+    brake_torque_nm: np.ndarray  # torque the EMB applies (after rate limit, delay, lag)
+    driver_torque_nm: np.ndarray  # torque the driver asks for on this wheel
+    steer_rad: np.ndarray  # road-wheel steering angle, positive left
+    centre_m: np.ndarray  # (n, 3) wheel centre in the world
+    contact_m: np.ndarray  # (n, 3) contact patch point in the world
+    spin_angle_rad: np.ndarray  # wheel rotation angle about its axle
+    quat_wxyz: np.ndarray  # (n, 4) wheel body orientation in the world
+
+    @property
+    def fx_over_fz(self) -> np.ndarray:
+        """Used friction |fx|/fz (0 where the wheel is lifted)."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(self.fz_n > 1e-6, np.abs(self.fx_n) / self.fz_n, 0.0)
+
+
+@dataclass(frozen=True)
+class ControlSeries:
+    """Telemetry of one wheel's controller (``/control/<name>``)."""
+
+    name: str
+    kind: str  # controller kind, e.g. "slip_pid"
+    state: np.ndarray  # FSM state name per sample (numpy array of str)
+    active: np.ndarray  # bool: closed loop in authority
+    setpoint: np.ndarray  # regulated variable's set-point (slip, or rad/s for relative slip)
+    measured: np.ndarray  # regulated variable as measured by the sensors
+    driver_torque_nm: np.ndarray
+    controller_torque_nm: np.ndarray  # output the regulator computes (also in manual mode)
+
+
+@dataclass(frozen=True)
+class Result:
+    """A simulated stop. Build with :func:`brakesim.sim.simulate`."""
+
+    model: str  # model name (quarter_car, double_corner, full_car or file stem)
+    dt_s: float  # physics timestep
+    time_s: np.ndarray  # simulation time of each logged sample
+    # chassis / body
+    x_m: np.ndarray
+    y_m: np.ndarray
+    z_m: np.ndarray  # height of the chassis centre of mass
+    yaw_rad: np.ndarray
+    pitch_rad: np.ndarray  # positive nose down
+    roll_rad: np.ndarray
+    vx_mps: np.ndarray  # forward speed of the chassis CoM in the heading frame
+    vy_mps: np.ndarray  # lateral speed, positive left
+    ax_mps2: np.ndarray  # forward acceleration (braking < 0)
+    quat_wxyz: np.ndarray  # (n, 4) chassis orientation
+    wheels: dict[str, WheelSeries]
+    control: dict[str, ControlSeries]
+    driver_brake: np.ndarray  # driver brake demand, normalised pedal 0..1 or N m (see scenario)
+    driver_steer_rad: np.ndarray  # driver steering (road-wheel angle), positive left
+    surfaces: tuple[str, ...]  # names for WheelSeries.surface_index
+    geometry: dict = field(default_factory=dict)  # wheel_radius_m, wheel_width_m,
+    # chassis_size_m (3,), wheel_positions_m {name: (3,)} in the chassis frame, mass_kg
+    road_regions: tuple = ()  # brakesim.road.Region items for drawing
+    status: str = "ok"  # "ok", or what went wrong ("diverged: ...", "interrupted")
+    message: str = ""
+    steps: int = 0  # physics steps taken
+    wall_time_s: float = 0.0
+    energy: dict = field(default_factory=dict)  # kinetic, brake and tyre dissipation [J]
+
+    @property
+    def wheel_names(self) -> tuple[str, ...]:
+        return tuple(self.wheels)
+
+    def wheel(self, name: str) -> WheelSeries:
+        try:
+            return self.wheels[name]
+        except KeyError:
+            raise KeyError(f"no wheel {name!r}; wheels are {', '.join(self.wheels)}") from None
+
+    def speed(self) -> np.ndarray:
+        """Vehicle speed over ground [m/s]."""
+        return np.hypot(self.vx_mps, self.vy_mps)

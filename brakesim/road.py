@@ -1,0 +1,138 @@
+"""Road surfaces and where they are: uniform, split-mu (left/right) and patches along x.
+
+A road answers one question per wheel and step: which named surface is under the contact
+point ``(x, y)`` (world frame, x along the road, y to the left). Surfaces are the names of
+:data:`brakesim.tyre.SURFACES`. ``surface_index(x, y)`` returns an index into
+``road.surfaces`` (the fast path of the stepping loop); ``surface_at`` returns the name.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from brakesim.tyre import SURFACES, peak_mu
+
+
+def _check_surface(name: str, where: str) -> str:
+    if name not in SURFACES:
+        raise ValueError(
+            f"{where}: unknown surface {name!r}; known surfaces are {', '.join(SURFACES)}"
+        )
+    return name
+
+
+@dataclass(frozen=True)
+class Region:
+    """A rectangle of road with one surface, for drawing."""
+
+    x_min_m: float
+    x_max_m: float
+    y_min_m: float
+    y_max_m: float
+    surface: str
+    peak_mu: float
+
+
+@dataclass(frozen=True)
+class Patch:
+    """A stretch of road ``x_start_m <= x < x_end_m`` with another surface.
+
+    ``side`` limits the patch to the left (y > 0) or right (y < 0) half of the road, or
+    covers the whole width (``"both"``).
+    """
+
+    x_start_m: float
+    x_end_m: float
+    surface: str
+    side: str = "both"  # "both", "left" or "right"
+
+    def __post_init__(self) -> None:
+        _check_surface(self.surface, "patch")
+        if not self.x_end_m > self.x_start_m:
+            raise ValueError(
+                f"patch: x_end_m ({self.x_end_m}) must be greater than x_start_m "
+                f"({self.x_start_m})"
+            )
+        if self.side not in ("both", "left", "right"):
+            raise ValueError(f"patch: side must be 'both', 'left' or 'right', got {self.side!r}")
+
+
+class Road:
+    """A road: a base surface (or a left/right split) with patches laid over it.
+
+    Args:
+        surface: surface of the whole road, or of its left half when ``right`` is given.
+        right: surface of the right half (y < split_y_m) for a split-mu road.
+        split_y_m: lateral position of the split line [m].
+        patches: stretches along x with another surface (later patches win).
+        width_m: drawn road width [m] (drawing only).
+    """
+
+    def __init__(
+        self,
+        surface: str = "dry_asphalt",
+        *,
+        right: str | None = None,
+        split_y_m: float = 0.0,
+        patches: Sequence[Patch] = (),
+        width_m: float = 7.0,
+    ) -> None:
+        self.left = _check_surface(surface, "road")
+        self.right = _check_surface(right, "road.right") if right is not None else self.left
+        self.split_y_m = float(split_y_m)
+        self.patches = tuple(patches)
+        self.width_m = float(width_m)
+        names: list[str] = []
+        for s in (self.left, self.right, *(p.surface for p in self.patches)):
+            if s not in names:
+                names.append(s)
+        self.surfaces: tuple[str, ...] = tuple(names)
+        self._left_i = names.index(self.left)
+        self._right_i = names.index(self.right)
+        self._patches = [
+            (p.x_start_m, p.x_end_m, p.side, names.index(p.surface)) for p in reversed(self.patches)
+        ]
+
+    @classmethod
+    def uniform(cls, surface: str) -> Road:
+        return cls(surface)
+
+    @classmethod
+    def split_mu(cls, left: str, right: str, split_y_m: float = 0.0) -> Road:
+        return cls(left, right=right, split_y_m=split_y_m)
+
+    def surface_index(self, x_m: float, y_m: float) -> int:
+        """Index into :attr:`surfaces` of the surface under ``(x, y)``."""
+        for x0, x1, side, i in self._patches:
+            if x0 <= x_m < x1 and (
+                side == "both" or (side == "left") == (y_m >= self.split_y_m)
+            ):
+                return i
+        return self._left_i if y_m >= self.split_y_m else self._right_i
+
+    def surface_at(self, x_m: float, y_m: float) -> str:
+        """Name of the surface under ``(x, y)``."""
+        return self.surfaces[self.surface_index(x_m, y_m)]
+
+    def peak_mu_at(self, x_m: float, y_m: float) -> float:
+        return peak_mu(self.surface_at(x_m, y_m))
+
+    def regions(self, x_min_m: float, x_max_m: float) -> list[Region]:
+        """Rectangles covering ``[x_min, x_max]`` for drawing (patches listed after the base)."""
+        half = self.width_m / 2
+        out = [
+            Region(x_min_m, x_max_m, self.split_y_m, half, self.left, peak_mu(self.left)),
+            Region(x_min_m, x_max_m, -half, self.split_y_m, self.right, peak_mu(self.right)),
+        ]
+        for p in self.patches:
+            y0, y1 = {"both": (-half, half), "left": (self.split_y_m, half),
+                      "right": (-half, self.split_y_m)}[p.side]
+            x0, x1 = max(p.x_start_m, x_min_m), min(p.x_end_m, x_max_m)
+            if x1 > x0:
+                out.append(Region(x0, x1, y0, y1, p.surface, peak_mu(p.surface)))
+        return out
+
+    def __repr__(self) -> str:
+        return (f"Road({self.left!r}, right={self.right!r}, split_y_m={self.split_y_m}, "
+                f"patches={self.patches!r})")

@@ -1,0 +1,592 @@
+"""``simulate(*, ...)``: one stop, stepped with MuJoCo, tyre forces from brakesim.
+
+Each physics step of ``dt`` does, in this order:
+
+1. driver demand ``T_dr(t)`` per wheel; at the control period, the sensors measure and each
+   wheel's controller returns its demand (zero-order hold in between);
+2. the EMB input: saturation and rate limit on the demand, written to the actuator's
+   ``ctrl`` (MuJoCo adds the delay and the first-order lag); the EMB's applied torque
+   (the actuator state) is written to the wheel joint's ``frictionloss``, so the brake acts
+   as dry friction: a locked wheel stays locked and never spins backwards;
+3. ``mj_step1`` (positions and velocities, fresh sensors);
+4. tyre forces at each contact patch from the fresh state: the vertical load from the
+   tyre's radial deflection (``Fz >= 0``; a lifted wheel has no force), the transient slip
+   states, the tyre model on the surface under the wheel, applied through ``xfrc_applied``
+   at the patch (force plus the moment about the wheel centre);
+5. ``mj_step2`` (actuation, acceleration, integration).
+
+Transient slip (relaxation). The tread is joined to the rim by a carcass spring of
+stiffness ``C_x`` [N/m]; the transient slip ``lambda'`` is the slip at which the
+steady-state curve gives the carcass force, and obeys
+
+    sigma(lambda') d(lambda')/dt = (v - omega r) - |v| lambda',
+    sigma(lambda') = F_x(lambda') / (lambda' C_x)     (secant relaxation length, m)
+
+which in the linear range is the usual relaxation length ``C_kappa / C_x`` and shrinks when
+the tyre slides, so that the stored deflection ``sigma lambda' = F / C_x`` stays physical
+(mm, not tenths of a metre) at lock-up. ``C_x`` follows from the tyre's relaxation length
+at the static load: ``C_x = C_kappa(Fz0) / sigma(Fz0)``. The same holds laterally for
+``tan(alpha')`` with the lateral velocity. Each step advances the states by the exact
+solution of the linear equation with ``sigma`` and the slip velocity held over the step.
+
+Standstill. Slip loses its meaning as ``v -> 0``, so below ``stick_speed_mps`` the force
+comes from the carcass spring alone, anchored to the road (an elasto-plastic friction
+element): the deflection integrates the slip velocity, ``du/dt = v - omega r``, is bounded
+by ``|C_x u| <= mu_peak Fz`` (the tread slides beyond), and ``F = -(C_x u + c (v - omega
+r))``, clipped to ``mu_peak Fz``. Between ``stick_speed_mps`` and ``slide_speed_mps`` the two
+forces are blended with ``(1 + cos)/2`` weights. This holds a braked car at rest on its
+tyres (it rocks back by at most ``mu Fz / C_x``, a few mm) and lets a rolling wheel come to
+rest without chatter at ``dt = 1 ms``. The damper ``c`` must keep ``c r^2 dt / J < 1``.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from brakesim.actuator import EmbParams
+from brakesim.result import ControlSeries, Result, WheelSeries
+from brakesim.road import Road
+from brakesim.vehicle import Vehicle, quat_to_euler_zyx
+
+BrakeProfile = Callable[[float], Sequence[float]]  # t [s] -> driver torque per wheel [N m]
+SteerProfile = Callable[[float], float]  # t [s] -> road-wheel angle [rad], positive left
+
+
+class SimulationDiverged(RuntimeError):
+    """The state became non-finite or gained energy it cannot have."""
+
+
+@dataclass(frozen=True)
+class TyreContactParams:
+    """Transient-slip and low-speed parameters of the tyre contact."""
+
+    stick_speed_mps: float = 0.5  # below it the force is the anchored carcass spring [m/s]
+    slide_speed_mps: float = 1.5  # above it the force is the slip model's [m/s]
+    stick_damping_nspm: float = 8000.0  # carcass damper of the anchored contact [N s/m]
+    min_relaxation_m: float = 0.002  # floor of the secant relaxation length [m]
+    slip_speed_floor_mps: float = 0.1  # denominator floor of the logged kinematic slip [m/s]
+
+
+def _constant_zero(_t: float) -> float:
+    return 0.0
+
+
+def simulate(
+    *,
+    vehicle: Vehicle | str = "full_car",
+    tyre,
+    road: Road | str = "dry_asphalt",
+    v0_mps: float,
+    duration_s: float = 20.0,
+    brake: BrakeProfile | None = None,
+    steer: SteerProfile | None = None,
+    controllers: Mapping[str, object] | None = None,
+    sensors=None,
+    actuators: EmbParams | Mapping[str, EmbParams] | None = None,
+    contact: TyreContactParams | None = None,
+    settle_s: float = 0.5,
+    stop_speed_mps: float = 0.01,
+    stop_hold_s: float = 0.5,
+    log_every: int = 1,
+    on_chunk: Callable[[Result], None] | None = None,
+    chunk_steps: int = 2000,
+) -> Result:
+    """Simulate one stop and return its frozen :class:`Result`.
+
+    Args:
+        vehicle: a :class:`Vehicle` or a shipped model name.
+        tyre: a tyre model of :mod:`brakesim.tyre` (it is put on each road surface with
+            ``tyre.on_surface(name)``).
+        road: a :class:`Road` or a surface name for a uniform road.
+        v0_mps: initial forward speed.
+        duration_s: simulated time after settling [s].
+        brake: driver brake torque per wheel as a function of time (default none).
+        steer: road-wheel steering angle as a function of time (default straight).
+        controllers: wheel name -> controller (``brakesim.control``); wheels not named pass
+            the driver torque through.
+        sensors: a ``brakesim.sensors.Sensors`` (default ideal) used when controllers run.
+        actuators: EMB parameters, one for all wheels or per wheel (used when ``vehicle``
+            is a model name).
+        contact: transient-slip parameters.
+        settle_s: time simulated first, unlogged, with no braking, so that the car sits on
+            its springs at ``v0``; the logged run starts at t = 0, x = 0 after it.
+        stop_speed_mps, stop_hold_s: the run ends once the speed stayed below
+            ``stop_speed_mps`` for ``stop_hold_s``.
+        log_every: log one sample every this many physics steps.
+        on_chunk: called with each chunk of logged samples (a partial :class:`Result`) as the
+            run goes, so a recorder can stream; the last chunk comes before return.
+        chunk_steps: samples per chunk for ``on_chunk``.
+    """
+    if isinstance(vehicle, str):
+        vehicle = Vehicle(vehicle, actuators=actuators)
+    if isinstance(road, str):
+        road = Road(road)
+    contact = contact or TyreContactParams()
+    if not v0_mps >= 0:
+        raise ValueError(f"v0_mps must be >= 0, got {v0_mps!r}")
+    if not duration_s > 0:
+        raise ValueError(f"duration_s must be > 0, got {duration_s!r}")
+    if log_every < 1:
+        raise ValueError(f"log_every must be >= 1, got {log_every!r}")
+    loop = _Loop(vehicle, tyre, road, contact, controllers, sensors)
+    return loop.run(
+        v0_mps=float(v0_mps),
+        duration_s=float(duration_s),
+        brake=brake,
+        steer=steer or _constant_zero,
+        settle_s=float(settle_s),
+        stop_speed_mps=float(stop_speed_mps),
+        stop_hold_s=float(stop_hold_s),
+        log_every=int(log_every),
+        on_chunk=on_chunk,
+        chunk_steps=int(chunk_steps),
+    )
+
+
+# Column layout of one logged row (per wheel block after the chassis block).
+_CHASSIS_COLS = ("t", "x", "y", "z", "qw", "qx", "qy", "qz", "vwx", "vwy", "drv_brake", "steer")
+_WHEEL_COLS = (
+    "omega", "v_long", "slip", "alpha", "fx", "fy", "fz", "surface", "cmd", "applied",
+    "driver", "cx", "cy", "cz", "spin", "steer",
+)
+_NC = len(_CHASSIS_COLS)
+_NW = len(_WHEEL_COLS)
+
+
+class _Loop:
+    """The stepping loop of one run (state kept in plain Python floats)."""
+
+    def __init__(self, vehicle: Vehicle, tyre, road: Road, contact, controllers, sensors):
+        self.vehicle = vehicle
+        self.road = road
+        self.contact = contact
+        self.tyres = [tyre.on_surface(s) for s in road.surfaces]
+        self.peak_mu = [_peak_mu(s) for s in road.surfaces]
+        self.controllers = dict(controllers or {})
+        unknown = set(self.controllers) - set(vehicle.wheel_names)
+        if unknown:
+            raise ValueError(
+                f"controllers name unknown wheels {sorted(unknown)}; this model's wheels are "
+                f"{', '.join(vehicle.wheel_names)}"
+            )
+        self.sensors = sensors
+        self.tyre = tyre
+
+    # The loop is long on purpose: every per-step quantity lives in a local variable.
+    def run(self, *, v0_mps, duration_s, brake, steer, settle_s, stop_speed_mps, stop_hold_s,
+            log_every, on_chunk, chunk_steps) -> Result:
+        veh = self.vehicle
+        m = veh.model
+        d = veh.new_data()
+        dt = veh.dt_s
+        wheels = veh.wheels
+        nw = len(wheels)
+        r = veh.rolling_radius_m
+        r0 = veh.unloaded_radius_m
+        kz = veh.tyre_stiffness_npm
+        cz_damp = veh.tyre_damping_nspm
+        c = self.contact
+        v_stick, v_slide = c.stick_speed_mps, c.slide_speed_mps
+        if not 0 <= v_stick < v_slide:
+            raise ValueError("contact: need 0 <= stick_speed_mps < slide_speed_mps")
+        c_stick = c.stick_damping_nspm
+        sig_min = c.min_relaxation_m
+        v_floor = c.slip_speed_floor_mps
+        road_index = self.road.surface_index
+        forces = [t.forces for t in self.tyres]
+        rate_step = [veh.actuator_params[w.name].rate_limit_nmps * dt for w in wheels]
+        t_max = [veh.actuator_params[w.name].max_torque_nm for w in wheels]
+        act_adr = [int(m.actuator_actadr[w.actuator]) for w in wheels]
+        act_id = [w.actuator for w in wheels]
+        steer_id = [w.steer_actuator for w in wheels]
+        steer_ids = sorted({s for s in steer_id if s >= 0})
+        dofs = [w.spin_dof for w in wheels]
+        spin_q = [w.spin_qpos for w in wheels]
+        bodies = [w.body for w in wheels]
+        pos_a = [w.pos_adr for w in wheels]
+        vel_a = [w.vel_adr for w in wheels]
+        axis_a = [w.axis_adr for w in wheels]
+        om_a = [w.omega_adr for w in wheels]
+        cpos = veh.chassis_pos_adr
+        cquat = veh.chassis_quat_adr
+        cvel = veh.chassis_vel_adr
+        frictionloss = m.dof_frictionloss
+        ctrl = d.ctrl
+        act = d.act
+        xfrc = d.xfrc_applied
+        qpos = d.qpos
+
+        # Static load per wheel for the carcass stiffness (the chassis CoG splits the weight).
+        mujoco.mj_forward(m, d)
+        weight = veh.mass_kg * -m.opt.gravity[2]
+        front_share = veh.static_load_split(d)
+        n_front = sum(1 for w in wheels if w.is_front)
+        fz0 = [
+            weight * (front_share / n_front if w.is_front else (1 - front_share) / (nw - n_front))
+            for w in wheels
+        ]
+        # Carcass stiffnesses from the tyre's slip stiffness and relaxation lengths at Fz0.
+        cx_carc, cy_carc, sig_x, sig_y = [], [], [], []
+        for i in range(nw):
+            t0 = self.tyres[0]
+            ck = -t0.forces(-1e-4, 0.0, fz0[i])[0] / 1e-4
+            ca = t0.forces(0.0, 1e-4, fz0[i])[1] / 1e-4
+            sx = t0.relaxation_length_x(fz0[i])
+            sy = t0.relaxation_length_y(fz0[i])
+            cx_carc.append(ck / sx)
+            cy_carc.append(ca / sy)
+            sig_x.append(sx)
+            sig_y.append(sy)
+        # peak friction per surface at the static load, bounding the anchored contact
+        pmu = [t.peak_mu_x(sum(fz0) / nw) for t in self.tyres]
+        ux = [0.0] * nw  # anchored carcass deflection, longitudinal [m]
+        uy = [0.0] * nw  # anchored carcass deflection, lateral [m]
+        lam = [0.0] * nw  # transient slip lambda' (positive braking)
+        tan_a = [0.0] * nw  # transient tan(alpha') (ISO-W)
+        cmd = [0.0] * nw  # rate-limited, saturated EMB input
+        demand = [0.0] * nw  # torque demand reaching the EMB (driver or controller)
+        ctrls = [self.controllers.get(w.name) for w in wheels]
+        has_ctrl = any(cc is not None for cc in ctrls)
+        n_ctrl = 1
+        if has_ctrl:
+            periods = {round(cc.sample_time_s / dt) for cc in ctrls if cc is not None}
+            for cc in ctrls:
+                if cc is not None:
+                    n = cc.sample_time_s / dt
+                    if abs(n - round(n)) > 1e-6 or round(n) < 1:
+                        raise ValueError(
+                            f"controller sample time {cc.sample_time_s} s is not a whole "
+                            f"number of physics steps dt = {dt} s"
+                        )
+                    cc.reset()
+            if len(periods) != 1:
+                raise ValueError("all controllers must share one sample time")
+            n_ctrl = periods.pop()
+        sensors = self.sensors
+        if has_ctrl and sensors is None:
+            from brakesim.sensors import Sensors
+
+            sensors = Sensors()
+        front_of = [veh.wheel_names.index(veh.front_of[w.name]) for w in wheels]
+        ctrl_log: list[tuple] = []
+
+        veh.set_speed(d, v0_mps)
+        mujoco.mj_forward(m, d)
+        fz_prev = [0.0] * nw
+        rows: list[tuple] = []
+        chunk_start = 0
+        t_start = d.time + settle_s
+        t_end = t_start + duration_s
+        settled = settle_s <= 0
+        if settled:
+            t_start = d.time
+        still_since = None
+        status, message = "ok", ""
+        v_limit = 2.0 * v0_mps + 10.0
+        steps = 0
+        e_brake = 0.0
+        e_tyre = 0.0
+        k_log = 0
+        drv = [0.0] * nw
+        steer_now = 0.0
+        wall0 = _time.perf_counter()
+        try:
+            while True:
+                t_rel = d.time - t_start
+                if settled:
+                    if t_rel >= duration_s - 0.5 * dt:
+                        break
+                    drv = list(brake(t_rel)) if brake is not None else [0.0] * nw
+                    steer_now = steer(t_rel)
+                    if has_ctrl and steps % n_ctrl == 0:
+                        self._control(
+                            sensors, ctrls, drv, steer_now, d.time, wheels, front_of, demand,
+                            ctrl_log, act, act_adr, r, veh,
+                        )
+                    elif not has_ctrl:
+                        demand = drv
+                    else:
+                        for i in range(nw):
+                            if ctrls[i] is None:
+                                demand[i] = drv[i]
+                elif d.time >= t_start - 0.5 * dt:
+                    settled = True
+                    veh.shift_x(d, -veh.chassis_x(d))
+                    t_start = d.time
+                    t_end = t_start + duration_s
+                    continue
+                # 2. EMB input and the brake as joint friction
+                for i in range(nw):
+                    u = demand[i]
+                    u = 0.0 if u < 0.0 else (t_max[i] if u > t_max[i] else u)
+                    prev = cmd[i]
+                    s = rate_step[i]
+                    u = prev + s if u > prev + s else (prev - s if u < prev - s else u)
+                    cmd[i] = u
+                    ctrl[act_id[i]] = u
+                    frictionloss[dofs[i]] = act[act_adr[i]]
+                for sid in steer_ids:
+                    ctrl[sid] = steer_now
+                # 3. positions and velocities
+                mujoco.mj_step1(m, d)
+                sd = d.sensordata.tolist()
+                # 4. tyre forces
+                wrow = []
+                for i in range(nw):
+                    pa, va, aa = pos_a[i], vel_a[i], axis_a[i]
+                    px, py, pz = sd[pa], sd[pa + 1], sd[pa + 2]
+                    vx, vy, vz = sd[va], sd[va + 1], sd[va + 2]
+                    ax_, ay_ = sd[aa], sd[aa + 1]
+                    om = sd[om_a[i]]
+                    hn = math.hypot(ax_, ay_)
+                    hx, hy = ay_ / hn, -ax_ / hn  # heading = spin axis x up
+                    v_long = vx * hx + vy * hy
+                    v_lat = vy * hx - vx * hy  # lateral axis = up x heading = (-hy, hx)
+                    defl = r0 - pz
+                    fz = kz * defl - cz_damp * vz if defl > 0.0 else 0.0
+                    if fz < 0.0:
+                        fz = 0.0
+                    vsx = v_long - om * r
+                    av = abs(v_long)
+                    # transient slip states, exact for sigma and slip velocity held
+                    sx = sig_x[i]
+                    a = av / sx
+                    if a * dt > 1e-9:
+                        g = -math.expm1(-a * dt)
+                        lam[i] = lam[i] * (1.0 - g) + vsx * g / av
+                    else:
+                        lam[i] += vsx * dt / sx
+                    sy = sig_y[i]
+                    a = av / sy
+                    if a * dt > 1e-9:
+                        g = -math.expm1(-a * dt)
+                        tan_a[i] = tan_a[i] * (1.0 - g) - v_lat * g / av
+                    else:
+                        tan_a[i] -= v_lat * dt / sy
+                    si = road_index(px, py)
+                    li = lam[i]
+                    ti = tan_a[i]
+                    if fz > 0.0:
+                        fx, fy = forces[si](-li, math.atan(ti), fz)
+                        # secant relaxation lengths for the next step
+                        if li > 1e-7 or li < -1e-7:
+                            s_new = abs(fx / li) / cx_carc[i]
+                            sig_x[i] = s_new if s_new > sig_min else sig_min
+                        if ti > 1e-7 or ti < -1e-7:
+                            s_new = abs(fy / ti) / cy_carc[i]
+                            sig_y[i] = s_new if s_new > sig_min else sig_min
+                        # anchored carcass spring (elasto-plastic), always integrated
+                        f_max = pmu[si] * fz
+                        ckx, cky = cx_carc[i], cy_carc[i]
+                        u = ux[i] + vsx * dt
+                        lim = f_max / ckx
+                        ux[i] = u = lim if u > lim else (-lim if u < -lim else u)
+                        u2 = uy[i] + v_lat * dt
+                        lim = f_max / cky
+                        uy[i] = u2 = lim if u2 > lim else (-lim if u2 < -lim else u2)
+                        if av < v_slide:
+                            sxf = -(ckx * u + c_stick * vsx)
+                            syf = -(cky * u2 + c_stick * v_lat)
+                            n2 = math.hypot(sxf, syf)
+                            if n2 > f_max:
+                                sxf *= f_max / n2
+                                syf *= f_max / n2
+                            if av <= v_stick:
+                                fx, fy = sxf, syf
+                            else:
+                                w_s = 0.5 * (1.0 + math.cos(math.pi * (av - v_stick)
+                                                            / (v_slide - v_stick)))
+                                fx += w_s * (sxf - fx)
+                                fy += w_s * (syf - fy)
+                    else:
+                        fx = fy = 0.0
+                        ux[i] = uy[i] = 0.0
+                    if not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(v_long)):
+                        raise SimulationDiverged(
+                            f"non-finite tyre state at wheel {wheels[i].name}: "
+                            f"fx={fx}, fy={fy}, v={v_long}, omega={om}"
+                        )
+                    # world force at the patch (r below the centre) and its moment about the centre
+                    fwx = fx * hx - fy * hy
+                    fwy = fx * hy + fy * hx
+                    b = bodies[i]
+                    xfrc[b, 0] = fwx
+                    xfrc[b, 1] = fwy
+                    xfrc[b, 2] = fz
+                    xfrc[b, 3] = r * fwy
+                    xfrc[b, 4] = -r * fwx
+                    tb = act[act_adr[i]]
+                    e_brake += tb * abs(om) * dt
+                    e_tyre -= (fx * vsx + fy * v_lat) * dt
+                    fz_prev[i] = fz
+                    if k_log == 0:
+                        slip_k = vsx / (av if av > v_floor else v_floor)
+                        wrow.extend((
+                            om, v_long, slip_k, math.atan(ti), fx, fy, fz, si, cmd[i], tb,
+                            drv[i], px, py, pz, qpos[spin_q[i]], steer_now if steer_id[i] >= 0
+                            else 0.0,
+                        ))
+                if settled and k_log == 0:
+                    cx, cy = sd[cvel], sd[cvel + 1]
+                    rows.append((
+                        d.time - t_start, sd[cpos], sd[cpos + 1], sd[cpos + 2], sd[cquat],
+                        sd[cquat + 1], sd[cquat + 2], sd[cquat + 3], cx, cy,
+                        max(drv) if drv else 0.0, steer_now, *wrow,
+                    ))
+                    if on_chunk is not None and len(rows) - chunk_start >= chunk_steps:
+                        on_chunk(self._result(rows[chunk_start:], ctrl_log[chunk_start:],
+                                              status, message, steps, 0.0, {}))
+                        chunk_start = len(rows)
+                # 5. dynamics
+                mujoco.mj_step2(m, d)
+                if settled:
+                    steps += 1
+                    k_log = steps % log_every
+                    speed = math.hypot(sd[cvel], sd[cvel + 1])
+                    if not speed < v_limit:
+                        raise SimulationDiverged(
+                            f"speed {speed:.3g} m/s exceeds twice the initial speed: energy "
+                            "is being created"
+                        )
+                    if speed < stop_speed_mps:
+                        if still_since is None:
+                            still_since = d.time
+                        elif d.time - still_since >= stop_hold_s:
+                            break
+                    else:
+                        still_since = None
+                else:
+                    k_log = 0
+        except SimulationDiverged as exc:
+            status = "diverged"
+            message = f"t = {d.time - t_start:.4f} s: {exc}"
+        except KeyboardInterrupt:
+            status = "interrupted"
+            message = f"interrupted at t = {d.time - t_start:.4f} s"
+        wall = _time.perf_counter() - wall0
+        energy = {"brake_J": e_brake, "tyre_J": e_tyre}
+        result = self._result(rows, ctrl_log, status, message, steps, wall, energy)
+        if on_chunk is not None and len(rows) > chunk_start:
+            on_chunk(self._result(rows[chunk_start:], ctrl_log[chunk_start:], status, message,
+                                  steps, wall, energy))
+        return result
+
+    def _control(self, sensors, ctrls, drv, steer_now, t, wheels, front_of, demand, ctrl_log,
+                 act, act_adr, r, veh):
+        raise NotImplementedError  # replaced below once brakesim.sensors exists
+
+    def _result(self, rows, ctrl_log, status, message, steps, wall, energy) -> Result:
+        veh = self.vehicle
+        nw = len(veh.wheels)
+        ncols = _NC + _NW * nw
+        arr = np.asarray(rows, dtype=float).reshape(-1, ncols)
+        col = {name: arr[:, i] for i, name in enumerate(_CHASSIS_COLS)}
+        t = col["t"]
+        quat = arr[:, 4:8]
+        yaw = np.empty(len(t))
+        pitch = np.empty(len(t))
+        roll = np.empty(len(t))
+        for k, q in enumerate(quat.tolist()):
+            yaw[k], pitch[k], roll[k] = quat_to_euler_zyx(*q)
+        cyaw, syaw = np.cos(yaw), np.sin(yaw)
+        vx = col["vwx"] * cyaw + col["vwy"] * syaw
+        vy = -col["vwx"] * syaw + col["vwy"] * cyaw
+        ax = np.gradient(vx, t) if len(t) > 1 else np.zeros_like(t)
+        wheels = {}
+        r = veh.rolling_radius_m
+        surfaces = self.road.surfaces
+        peak = np.asarray(self.peak_mu)
+        for j, wi in enumerate(veh.wheels):
+            base = _NC + _NW * j
+            wc = {name: arr[:, base + i] for i, name in enumerate(_WHEEL_COLS)}
+            centre = np.stack([wc["cx"], wc["cy"], wc["cz"]], axis=1)
+            contact = centre.copy()
+            contact[:, 2] -= r
+            sidx = wc["surface"].astype(int)
+            wheels[wi.name] = WheelSeries(
+                name=wi.name,
+                omega_radps=wc["omega"],
+                speed_mps=wc["v_long"],
+                slip=wc["slip"],
+                slip_angle_rad=wc["alpha"],
+                fx_n=wc["fx"],
+                fy_n=wc["fy"],
+                fz_n=wc["fz"],
+                mu=peak[sidx] if len(sidx) else np.zeros(0),
+                surface_index=sidx,
+                brake_torque_cmd_nm=wc["cmd"],
+                brake_torque_nm=wc["applied"],
+                driver_torque_nm=wc["driver"],
+                steer_rad=wc["steer"],
+                centre_m=centre,
+                contact_m=contact,
+                spin_angle_rad=wc["spin"],
+                quat_wxyz=_wheel_quats(quat, wc["steer"], wc["spin"]),
+            )
+        control = self._control_series(ctrl_log, len(t))
+        regions = ()
+        if len(t):
+            x0 = float(np.min(col["x"])) - 10.0
+            x1 = float(np.max(col["x"])) + 10.0
+            regions = tuple(self.road.regions(x0, x1))
+        return Result(
+            model=veh.name,
+            dt_s=veh.dt_s,
+            time_s=t,
+            x_m=col["x"],
+            y_m=col["y"],
+            z_m=col["z"],
+            yaw_rad=yaw,
+            pitch_rad=pitch,
+            roll_rad=roll,
+            vx_mps=vx,
+            vy_mps=vy,
+            ax_mps2=ax,
+            quat_wxyz=quat,
+            wheels=wheels,
+            control=control,
+            driver_brake=col["drv_brake"],
+            driver_steer_rad=col["steer"],
+            surfaces=surfaces,
+            geometry=veh.geometry(),
+            road_regions=regions,
+            status=status,
+            message=message,
+            steps=steps,
+            wall_time_s=wall,
+            energy=energy,
+        )
+
+    def _control_series(self, ctrl_log, n) -> dict[str, ControlSeries]:
+        return {}
+
+
+def _peak_mu(surface: str) -> float:
+    from brakesim.tyre import peak_mu
+
+    return peak_mu(surface)
+
+
+def _wheel_quats(chassis: np.ndarray, steer: np.ndarray, spin: np.ndarray) -> np.ndarray:
+    """World orientation of a wheel: chassis * rot_z(steer) * rot_y(spin) (w, x, y, z)."""
+    n = len(steer)
+    qs = np.stack([np.cos(steer / 2), np.zeros(n), np.zeros(n), np.sin(steer / 2)], axis=1)
+    qy = np.stack([np.cos(spin / 2), np.zeros(n), np.sin(spin / 2), np.zeros(n)], axis=1)
+    return _qmul(_qmul(chassis, qs), qy)
+
+
+def _qmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    w1, x1, y1, z1 = a.T
+    w2, x2, y2, z2 = b.T
+    return np.stack([
+        w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+        w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+        w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+        w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+    ], axis=1)

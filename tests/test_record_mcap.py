@@ -1,0 +1,272 @@
+"""MCAP recorder: topics, schemas, counts, times, values, nulls, streaming and interruption."""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import json
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap.records import Chunk, MessageIndex
+from mcap.stream_reader import StreamReader
+
+from brakesim.record import McapStream, slice_result, write_mcap
+from brakesim.record.mcap_writer import CONTROL_FIELDS, DRIVER_FIELDS, VEHICLE_FIELDS, WHEEL_FIELDS
+from factories import make_result
+
+WHEELS = ("FL", "FR", "RL", "RR")
+
+
+def read_all(path):
+    """topic -> list of (log_time, publish_time, decoded message), plus summary and metadata."""
+    out: dict[str, list] = {}
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        metadata = {m.name: m.metadata for m in reader.iter_metadata()}
+        for schema, channel, message in reader.iter_messages(log_time_order=False):
+            out.setdefault(channel.topic, []).append(
+                (message.log_time, message.publish_time, json.loads(message.data), schema)
+            )
+    return out, summary, metadata
+
+
+@pytest.fixture(scope="module")
+def full_run(tmp_path_factory):
+    result = make_result(400, WHEELS, with_control=True)
+    path = tmp_path_factory.mktemp("mcap") / "run.mcap"
+    write_mcap(result, path, scenario_name="abs_dry", metadata={"note": "test"})
+    return result, path, read_all(path)
+
+
+def test_topics_schemas_and_counts(full_run):
+    result, _, (topics, summary, _) = full_run
+    expected = {"/vehicle", "/driver", "/tf", "/scene"}
+    expected |= {f"/wheel/{w}" for w in WHEELS} | {f"/control/{w}" for w in WHEELS}
+    assert set(topics) == expected
+    names = {
+        "/vehicle": "brakesim.Vehicle", "/driver": "brakesim.Driver",
+        "/tf": "foxglove.FrameTransform", "/scene": "foxglove.SceneUpdate",
+        "/wheel/FL": "brakesim.Wheel", "/control/RR": "brakesim.Control",
+    }
+    for topic, name in names.items():
+        schema = topics[topic][0][3]
+        assert schema.name == name
+        assert schema.encoding == "jsonschema"
+        json.loads(schema.data)  # a valid JSON document
+    for channel in summary.channels.values():
+        assert channel.message_encoding == "json"
+    n = result.time_s.size
+    for topic, messages in topics.items():
+        if topic == "/tf":
+            # 50 Hz over 0.4 s: 20 instants, chassis + 4 wheels each
+            assert len(messages) == 20 * (1 + len(WHEELS))
+        elif topic == "/scene":
+            assert len(messages) == 1
+        else:
+            assert len(messages) == n, topic
+    counts = {summary.channels[k].topic: v
+              for k, v in summary.statistics.channel_message_counts.items()}
+    assert counts["/vehicle"] == n
+
+
+def test_log_times_are_sim_time_in_ns(full_run):
+    result, _, (topics, _, _) = full_run
+    t_ns = np.rint(result.time_s * 1e9).astype(np.int64)
+    for topic in ("/vehicle", "/wheel/FL", "/driver", "/control/FL"):
+        log = np.array([m[0] for m in topics[topic]])
+        pub = np.array([m[1] for m in topics[topic]])
+        np.testing.assert_array_equal(log, t_ns)
+        np.testing.assert_array_equal(pub, log)
+    tf_times = np.array([m[0] for m in topics["/tf"]])
+    assert np.all(np.diff(tf_times) >= 0)
+
+
+def test_file_is_globally_time_ordered(full_run):
+    _, path, _ = full_run
+    with open(path, "rb") as f:
+        times = [m.log_time for _, _, m in make_reader(f).iter_messages(log_time_order=False)]
+    assert times == sorted(times)
+
+
+def test_values_round_trip(full_run):
+    result, _, (topics, _, metadata) = full_run
+    rtol = 1e-11  # 12 significant digits
+    vehicle = topics["/vehicle"]
+    assert list(vehicle[0][2]) == [f.key for f in VEHICLE_FIELDS]
+    for f in VEHICLE_FIELDS:
+        got = np.array([m[2][f.key] for m in vehicle])
+        np.testing.assert_allclose(got, getattr(result, f.source), rtol=rtol, atol=1e-300)
+    for w in WHEELS:
+        msgs = topics[f"/wheel/{w}"]
+        assert list(msgs[0][2]) == [f.key for f in WHEEL_FIELDS]
+        ws = result.wheels[w]
+        for f in WHEEL_FIELDS:
+            got = [m[2][f.key] for m in msgs]
+            if f.kind == "str":
+                assert got == [result.surfaces[i] for i in ws.surface_index]
+            else:
+                np.testing.assert_allclose(got, getattr(ws, f.source), rtol=rtol, atol=1e-300)
+        cs = result.control[w]
+        cmsgs = topics[f"/control/{w}"]
+        assert list(cmsgs[0][2]) == [f.key for f in CONTROL_FIELDS]
+        assert [m[2]["state"] for m in cmsgs] == cs.state.tolist()
+        assert [m[2]["active"] for m in cmsgs] == cs.active.tolist()
+        np.testing.assert_allclose([m[2]["measured"] for m in cmsgs], cs.measured, rtol=rtol)
+    driver = topics["/driver"]
+    assert list(driver[0][2]) == [f.key for f in DRIVER_FIELDS]
+    np.testing.assert_allclose([m[2]["brake_demand"] for m in driver], result.driver_brake,
+                               rtol=rtol)
+    info = metadata["brakesim"]
+    assert info["scenario_name"] == "abs_dry"
+    assert info["model"] == "full_car"
+    assert float(info["dt_s"]) == result.dt_s
+    assert info["status"] == "ok" and info["samples"] == "400" and info["note"] == "test"
+    assert "brakesim_version" in info
+
+
+def test_frame_transforms(full_run):
+    result, _, (topics, _, _) = full_run
+    by_child: dict[str, list] = {}
+    for log_time, _, msg, _ in topics["/tf"]:
+        assert msg["parent_frame_id"] == "world"
+        stamp = msg["timestamp"]
+        assert stamp["sec"] * 1_000_000_000 + stamp["nsec"] == log_time
+        by_child.setdefault(msg["child_frame_id"], []).append((log_time, msg))
+    assert set(by_child) == {"chassis"} | {f"wheel_{w}" for w in WHEELS}
+    step = 20  # 50 Hz at 1 kHz samples
+    ws = result.wheels["RL"]
+    for k, (_, msg) in enumerate(by_child["wheel_RL"]):
+        i = k * step
+        tr, rot = msg["translation"], msg["rotation"]
+        np.testing.assert_allclose([tr["x"], tr["y"], tr["z"]], ws.centre_m[i], rtol=1e-11)
+        np.testing.assert_allclose([rot["w"], rot["x"], rot["y"], rot["z"]], ws.quat_wxyz[i],
+                                   rtol=1e-11, atol=1e-15)
+    scene = topics["/scene"][0][2]
+    ids = {e["id"] for e in scene["entities"]}
+    assert {"chassis", "wheel_FL", "road_0", "road_1"} <= ids
+
+
+def test_message_indexes_point_at_their_messages(full_run):
+    """Foxglove seeks through the message indexes: every entry must hit its message."""
+    _, path, _ = full_run
+    with open(path, "rb") as f:
+        records = list(StreamReader(f, emit_chunks=True, validate_crcs=True).records)
+    chunk = None
+    checked = 0
+    for rec in records:
+        if isinstance(rec, Chunk):
+            import zstandard
+
+            chunk = zstandard.ZstdDecompressor().decompress(
+                rec.data, max_output_size=rec.uncompressed_size
+            )
+        elif isinstance(rec, MessageIndex):
+            for log_time, offset in rec.records:
+                assert chunk[offset] == 0x05  # a message record starts there
+                channel = int.from_bytes(chunk[offset + 9:offset + 11], "little")
+                t = int.from_bytes(chunk[offset + 15:offset + 23], "little")
+                assert channel == rec.channel_id and t == log_time
+                checked += 1
+    assert checked > 4000
+
+
+def test_nan_and_inf_are_written_as_null(tmp_path):
+    result = make_result(200, WHEELS, with_control=False)
+    slip = result.wheels["FR"].slip.copy()
+    slip[[3, 50]] = np.nan
+    fz = result.wheels["FR"].fz_n.copy()
+    fz[7] = np.inf
+    wheels = dict(result.wheels)
+    wheels["FR"] = dataclasses.replace(wheels["FR"], slip=slip, fz_n=fz)
+    result = dataclasses.replace(result, wheels=wheels, ax_mps2=np.full(200, np.nan))
+    path = tmp_path / "nan.mcap"
+    write_mcap(result, path, scenario_name="nan")
+    topics, _, _ = read_all(path)
+    assert not any(t.startswith("/control") for t in topics)
+    fr = [m[2] for m in topics["/wheel/FR"]]
+    assert fr[3]["slip"] is None and fr[50]["slip"] is None and fr[7]["fz"] is None
+    assert fr[4]["slip"] == pytest.approx(slip[4], rel=1e-11)
+    assert fr[7]["slip"] == pytest.approx(slip[7], rel=1e-11)
+    assert all(m[2]["ax"] is None for m in topics["/vehicle"])
+    schema = json.loads(topics["/wheel/FR"][0][3].data)
+    assert "null" in schema["properties"]["slip"]["type"]
+
+
+def test_decimation_keeps_first_sample_of_each_period(tmp_path):
+    result = make_result(1000, ("W",), with_control=True)
+    path = tmp_path / "dec.mcap"
+    write_mcap(result, path, scenario_name="dec", rate_hz=100.0, tf_rate_hz=None)
+    topics, _, _ = read_all(path)
+    t_ns = np.rint(result.time_s[::10] * 1e9).astype(np.int64)
+    np.testing.assert_array_equal([m[0] for m in topics["/wheel/W"]], t_ns)
+    assert len(topics["/control/W"]) == 100
+    assert len(topics["/tf"]) == 2 * 1000
+
+
+@pytest.mark.parametrize("wheels", [("F", "R"), ("W",)])
+def test_other_models_and_chunked_stream_equals_one_shot(tmp_path, wheels):
+    result = make_result(333, wheels, with_control=True)
+    one = tmp_path / "one.mcap"
+    write_mcap(result, one, scenario_name="s", rate_hz=250.0)
+    many = tmp_path / "many.mcap"
+    with McapStream(rate_hz=250.0, chunk_size_bytes=4096) as stream:
+        stream.open(many, wheels, has_control=True, scenario_name="s")
+        for start in range(0, 333, 50):
+            stream.write_chunk(slice_result(result, start, start + 50))
+    a, _, _ = read_all(one)
+    b, summary, _ = read_all(many)
+    assert summary.statistics.chunk_count > 1
+    assert set(a) == set(b) == {"/vehicle", "/driver", "/tf", "/scene"} | {
+        f"/{k}/{w}" for k in ("wheel", "control") for w in wheels
+    }
+    for topic in a:
+        assert [m[:3] for m in a[topic]] == [m[:3] for m in b[topic]], topic
+
+
+def test_interrupted_stream_leaves_a_finished_readable_file(tmp_path):
+    result = make_result(300, WHEELS, with_control=True)
+    path = tmp_path / "interrupted.mcap"
+    with pytest.raises(KeyboardInterrupt):
+        with McapStream() as stream:
+            stream.open(path, WHEELS, has_control=True, scenario_name="ctrl_c")
+            stream.write_chunk(slice_result(result, 0, 120))
+            raise KeyboardInterrupt
+    topics, summary, metadata = read_all(path)  # make_reader needs the summary and footer
+    assert summary is not None
+    assert len(topics["/vehicle"]) == 120
+    assert len(topics["/control/RR"]) == 120
+    assert topics["/vehicle"][-1][2]["t"] == pytest.approx(result.time_s[119])
+    assert metadata["brakesim"]["status"] == "interrupted"
+    assert metadata["brakesim"]["samples"] == "120"
+    with open(path, "rb") as f:
+        assert f.read()[-8:] == b"\x89MCAP0\r\n"
+
+
+def test_write_rows_and_misuse(tmp_path):
+    result = make_result(50, ("W",), with_control=False)
+    path = tmp_path / "rows.mcap"
+    stream = McapStream()
+    with pytest.raises(RuntimeError):
+        stream.write_chunk(result)
+    stream.open(path, ("W",), has_control=False)
+    fields = {f.name: getattr(result, f.name) for f in dataclasses.fields(result)}
+    stream.write_rows(**fields)
+    with pytest.raises(ValueError):
+        stream.write_chunk(slice_result(result, 0, 10))  # going back in time
+    stream.close()
+    stream.close()  # idempotent
+    topics, _, _ = read_all(path)
+    assert len(topics["/wheel/W"]) == 50
+
+
+def test_reads_back_from_a_byte_stream(tmp_path):
+    """The non-seeking reader (pipes, web uploads) accepts the file too."""
+    result = make_result(100, ("W",), with_control=True)
+    path = tmp_path / "s.mcap"
+    write_mcap(result, path, scenario_name="s")
+    data = io.BytesIO(path.read_bytes())
+    reader = make_reader(data)
+    assert sum(1 for _ in reader.iter_messages(topics=["/wheel/W"])) == 100

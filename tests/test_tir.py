@@ -1,0 +1,166 @@
+"""The .tir reader and the errors a tyre property file can raise."""
+
+import re
+from pathlib import Path
+
+import pytest
+
+from brakesim.tyre import MagicFormula, TirError, read_tir
+
+DATA = Path("/work/shared/data/tyres")
+_here = Path(__file__).resolve().parents[2] / "shared" / "data" / "tyres"
+if _here.is_dir():
+    DATA = _here
+BOOK = DATA / "PacejkaBook_Defaults.tir"
+
+needs_data = pytest.mark.skipif(not BOOK.is_file(), reason="tyre data files not found")
+
+
+def line_of(text: str, key: str) -> int:
+    for i, line in enumerate(text.splitlines(), start=1):
+        if re.match(rf"^\s*{key}\s*=", line):
+            return i
+    raise AssertionError(key)
+
+
+def write(tmp_path: Path, text: str, name: str = "tyre.tir") -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+SMALL = """[MDI_HEADER]
+FILE_TYPE = 'tir'
+$ a comment line
+! another comment line
+[MODEL]
+FITTYP = 61            $Magic Formula version
+TyreSide = 'Left $ not a comment'
+[Dimension]
+unloaded_radius = 0.3135 ! trailing text after a bang is not a comment marker
+"""
+
+
+def test_values_comments_and_case(tmp_path):
+    text = SMALL.replace(" ! trailing text after a bang is not a comment marker", "")
+    text += "[VERTICAL]\nFNOMIN = 4.0D3\nQ_V1 = -1.5e-4\n"
+    tir = read_tir(write(tmp_path, text))
+    assert tir.get("fittyp") == 61.0 and tir.get("FITTYP") == 61.0
+    assert tir.get("TYRESIDE") == "Left $ not a comment"
+    assert tir.get("file_type") == "tir"
+    assert tir.number("UNLOADED_RADIUS") == 0.3135
+    assert tir.number("FNOMIN") == 4000.0  # Fortran exponent
+    assert tir.number("Q_V1") == -1.5e-4
+    assert tir.sections["DIMENSION"]["UNLOADED_RADIUS"] == 0.3135
+    assert tir.lines["FITTYP"] == 6
+    assert "fnomin" in tir and "PCX1" not in tir
+    assert tir.number("PCX1", 1.6) == 1.6
+    assert tir.get("PCX1") is None
+
+
+def test_bang_after_value_is_an_error(tmp_path):
+    path = write(tmp_path, SMALL)
+    with pytest.raises(TirError) as err:
+        read_tir(path)
+    msg = str(err.value)
+    assert f"{path}:9" in msg and "UNLOADED_RADIUS" in msg
+    assert err.value.line == 9 and err.value.key == "UNLOADED_RADIUS"
+
+
+@needs_data
+def test_reads_the_book_file():
+    text = BOOK.read_text()
+    tir = read_tir(BOOK)
+    for key, value in (("FNOMIN", 4000.0), ("PCX1", 1.6), ("PKY1", -15.0), ("FITTYP", 61.0)):
+        assert tir.number(key) == value
+        assert tir.lines[key] == line_of(text, key)
+    assert tir.get("TYRESIDE") == "Left"
+    assert tir.sections["LONGITUDINAL_COEFFICIENTS"]["PDX2"] == -0.1
+    keys = {m.group(1) for m in re.finditer(r"(?m)^\s*(\w+)\s*=", text)}
+    assert set(tir.lines) == keys
+    # MASS is in [UNITS] ('kg') and in [INERTIA] (9.3): both kept, get() finds the last
+    assert tir.sections["UNITS"]["MASS"] == "kg"
+    assert tir.sections["INERTIA"]["MASS"] == 9.3
+    assert tir.get("MASS") == 9.3
+
+
+def test_shape_table(tmp_path):
+    text = SMALL.splitlines()[:7]
+    text += ["[SHAPE]", "{radial width}", " 1.0 0.0", " 1.0 0.4", " 0.9 0.9 $ last row"]
+    tir = read_tir(write(tmp_path, "\n".join(text)))
+    columns, rows = tir.tables["SHAPE"]
+    assert columns == "radial width"
+    assert rows == [(1.0, 0.0), (1.0, 0.4), (0.9, 0.9)]
+
+
+def test_missing_file(tmp_path):
+    path = tmp_path / "nope.tir"
+    with pytest.raises(TirError) as err:
+        MagicFormula.from_tir(path)
+    assert str(path) in str(err.value) and "not found" in str(err.value)
+
+
+@needs_data
+def test_unsupported_fittyp(tmp_path):
+    text = BOOK.read_text()
+    edited = re.sub(r"(?m)^(FITTYP\s*=\s*)61", r"\g<1>5", text)
+    assert edited != text
+    path = write(tmp_path, edited)
+    with pytest.raises(TirError) as err:
+        MagicFormula.from_tir(path)
+    msg = str(err.value)
+    assert f"{path}:{line_of(edited, 'FITTYP')}" in msg
+    assert "FITTYP" in msg and "5" in msg and "61" in msg and "62" in msg
+    assert err.value.key == "FITTYP"
+
+
+@needs_data
+def test_malformed_line(tmp_path):
+    lines = BOOK.read_text().splitlines()
+    n = line_of("\n".join(lines), "PCX1")
+    lines.insert(n, "PCX2 1.3")  # no '=' -> becomes line n + 1
+    path = write(tmp_path, "\n".join(lines))
+    with pytest.raises(TirError) as err:
+        read_tir(path)
+    assert f"{path}:{n + 1}" in str(err.value) and "PCX2 1.3" in str(err.value)
+    assert err.value.line == n + 1
+
+
+@needs_data
+def test_malformed_value(tmp_path):
+    text = BOOK.read_text()
+    edited = re.sub(r"(?m)^(PDX1\s*=\s*)1\b", r"\g<1>1.0.2", text)
+    path = write(tmp_path, edited)
+    with pytest.raises(TirError) as err:
+        MagicFormula.from_tir(path)
+    msg = str(err.value)
+    assert f"{path}:{line_of(edited, 'PDX1')}" in msg and "PDX1" in msg and "1.0.2" in msg
+
+
+@needs_data
+@pytest.mark.parametrize("key", ["PCX1", "FNOMIN", "PKY1", "FITTYP"])
+def test_missing_required_parameter(tmp_path, key):
+    text = BOOK.read_text()
+    edited = re.sub(rf"(?m)^{key}\s*=.*\n", "", text)
+    assert edited != text
+    path = write(tmp_path, edited)
+    with pytest.raises(TirError) as err:
+        MagicFormula.from_tir(path)
+    msg = str(err.value)
+    assert str(path) in msg and key in msg and "missing" in msg
+    assert err.value.key == key
+
+
+@needs_data
+def test_string_where_number_expected(tmp_path):
+    text = BOOK.read_text()
+    edited = re.sub(r"(?m)^(FNOMIN\s*=\s*)4000", r"\g<1>'heavy'", text)
+    path = write(tmp_path, edited)
+    with pytest.raises(TirError) as err:
+        MagicFormula.from_tir(path)
+    msg = str(err.value)
+    assert f"{path}:{line_of(edited, 'FNOMIN')}" in msg and "FNOMIN" in msg
+
+
+def test_tir_error_is_a_value_error():
+    assert issubclass(TirError, ValueError)
