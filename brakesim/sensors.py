@@ -7,10 +7,12 @@ Wheel spin (in this order)
 --------------------------
 1. *Encoder quantisation* (``encoder_teeth = N > 0``): a toothed wheel with pitch
    ``d = 2 pi / N``; the sensor counts the edges passed during the last window of
-   ``encoder_window_s`` (0 = one sample period ``h``) and reports
-   ``omega = d (n(theta_k) - n(theta_{k-W})) / (W h)``, ``n(theta) = floor(theta / d)``.
-   The error against the mean spin over the window is below one tooth per window,
-   ``|omega_meas - (theta_k - theta_{k-W}) / (W h)| < d / (W h)``. The wheel angle comes
+   ``encoder_window_s`` (``W`` samples; 0 = one sample period ``h``) and reports
+   ``omega = d (n(theta_k) - n(theta_{k-W})) / (t_k - t_{k-W})``,
+   ``n(theta) = floor(theta / d)``. The error against the mean spin over the window is
+   below one tooth per window, ``|omega_meas - (theta_k - theta_{k-W}) / (W h)| < d / (W h)``
+   at a constant sample period. On the very first sample (no edge history) the true rate is
+   reported; until ``W`` samples exist the window is shorter. The wheel angle comes
    from the simulator (``spin_angles_rad``) or, if not given, is integrated here from the
    true spin rate with the sample times (rectangle rule). With ``N = 48`` at 1 kHz the
    resolution is 131 rad/s per single-period window, which is why a longer window (or the
@@ -43,7 +45,8 @@ Derived signals
   wheel, its own).
 
 With ``SensorParams()`` (no noise, no quantisation, true speed) the spin, speeds and slip
-are the truth; the cost is a few float operations per wheel.
+are the truth and :meth:`Sensors.measure` skips the sensor model entirely; its cost
+(about 9 us for four wheels in CPython 3.11) is mostly building the four frozen records.
 """
 
 from __future__ import annotations
@@ -95,15 +98,17 @@ class SensorParams:
 
         if not (self.omega_noise_std_radps >= 0.0 and math.isfinite(self.omega_noise_std_radps)):
             raise bad("omega_noise_std_radps", "a finite number >= 0 (rad/s)")
-        if isinstance(self.encoder_teeth, bool) or not isinstance(self.encoder_teeth, int) \
-                or self.encoder_teeth < 0:
+        if (
+            isinstance(self.encoder_teeth, bool)
+            or not isinstance(self.encoder_teeth, int)
+            or self.encoder_teeth < 0
+        ):
             raise bad("encoder_teeth", "an integer >= 0 (0 = ideal)")
         if not self.encoder_window_s >= 0.0:
             raise bad("encoder_window_s", "a number >= 0 (s)")
         if self.speed_source not in SPEED_SOURCES:
             raise bad("speed_source", "one of " + ", ".join(SPEED_SOURCES))
-        for name in ("estimate_decel_max_mps2", "estimate_accel_max_mps2",
-                     "slip_speed_min_mps"):
+        for name in ("estimate_decel_max_mps2", "estimate_accel_max_mps2", "slip_speed_min_mps"):
             if not getattr(self, name) > 0.0:
                 raise bad(name, "a number > 0")
         if not self.accel_filter_s >= 0.0:
@@ -119,13 +124,15 @@ class Sensors:
     ``t_s``.
     """
 
-    def __init__(self, params: SensorParams, front_index: Sequence[int], *,
-                 sample_time_s: float = 0.001) -> None:
+    def __init__(
+        self, params: SensorParams, front_index: Sequence[int], *, sample_time_s: float = 0.001
+    ) -> None:
         n = len(front_index)
         for i, f in enumerate(front_index):
             if not 0 <= f < n:
-                raise ValueError(f"front_index[{i}]: expected a wheel index in 0..{n - 1}, "
-                                 f"got {f!r}")
+                raise ValueError(
+                    f"front_index[{i}]: expected a wheel index in 0..{n - 1}, got {f!r}"
+                )
         if not sample_time_s > 0.0:
             raise ValueError(f"sample_time_s: expected a number > 0 (s), got {sample_time_s!r}")
         self.params = params
@@ -135,7 +142,7 @@ class Sensors:
         win = params.encoder_window_s if params.encoder_window_s > 0.0 else sample_time_s
         self._window_samples = max(1, round(win / sample_time_s))
         self._pitch = 2.0 * math.pi / params.encoder_teeth if params.encoder_teeth else 0.0
-        self._ideal = (params.encoder_teeth == 0 and params.omega_noise_std_radps == 0.0)
+        self._ideal = params.encoder_teeth == 0 and params.omega_noise_std_radps == 0.0
         self._estimated = params.speed_source == "estimated"
         self._accel_tf = params.accel_filter_s
         self.reset()
@@ -198,8 +205,10 @@ class Sensors:
             accels = [0.0] * n
         elif self._accel_tf > 0.0:
             alpha = -math.expm1(-dt / self._accel_tf)
-            accels = [a + alpha * ((omegas[i] - prev[i]) * radii_m[i] / dt - a)
-                      for i, a in enumerate(accels)]
+            accels = [
+                a + alpha * ((omegas[i] - prev[i]) * radii_m[i] / dt - a)
+                for i, a in enumerate(accels)
+            ]
         else:
             accels = [(omegas[i] - prev[i]) * radii_m[i] / dt for i in range(n)]
         self._accel = accels
@@ -221,18 +230,34 @@ class Sensors:
         else:
             vs = vehicle_speeds_mps
         vmin = p.slip_speed_min_mps
-        slips = [(v - w) / (v if v > vmin else vmin) for v, w in zip(vs, speeds)]
+        slips = [(v - w) / (v if v > vmin else vmin) for v, w in zip(vs, speeds, strict=True)]
         fi = self.front_index
         wm = WheelMeasurement
         return tuple(
-            wm(t_s, omegas[i], speeds[i], vs[i], slips[i], accels[i], driver_torques_nm[i],
-               applied_torques_nm[i], steering_rad[i], omegas[f], slips[f])
+            wm(
+                t_s,
+                omegas[i],
+                speeds[i],
+                vs[i],
+                slips[i],
+                accels[i],
+                driver_torques_nm[i],
+                applied_torques_nm[i],
+                steering_rad[i],
+                omegas[f],
+                slips[f],
+            )
             for i, f in enumerate(fi)
         )
 
-    def _measured_omegas(self, t_s: float, dt: float, first: bool,
-                         omegas_radps: Sequence[float],
-                         spin_angles_rad: Sequence[float] | None) -> list[float]:
+    def _measured_omegas(
+        self,
+        t_s: float,
+        dt: float,
+        first: bool,
+        omegas_radps: Sequence[float],
+        spin_angles_rad: Sequence[float] | None,
+    ) -> list[float]:
         """Quantised and noisy spin rates (module docstring, steps 1 and 2)."""
         n = self.n_wheels
         omegas = [0.0] * n

@@ -208,7 +208,7 @@ class _Loop:
         steer_ids = sorted({s for s in steer_id if s >= 0})
         dofs = [w.spin_dof for w in wheels]
         spin_q = [w.spin_qpos for w in wheels]
-        bodies = [w.body for w in wheels]
+        bodies6 = [6 * w.body for w in wheels]
         pos_a = [w.pos_adr for w in wheels]
         vel_a = [w.vel_adr for w in wheels]
         axis_a = [w.axis_adr for w in wheels]
@@ -216,11 +216,15 @@ class _Loop:
         cpos = veh.chassis_pos_adr
         cquat = veh.chassis_quat_adr
         cvel = veh.chassis_vel_adr
-        frictionloss = m.dof_frictionloss
-        ctrl = d.ctrl
-        act = d.act
-        xfrc = d.xfrc_applied
+        # memoryviews: element access is ~3x cheaper than numpy scalar indexing
+        frictionloss = memoryview(m.dof_frictionloss)
+        ctrl = memoryview(d.ctrl)
+        act = memoryview(d.act) if m.na else [0.0]
+        xfrc = memoryview(d.xfrc_applied).cast("B").cast("d")
+        single_surface = len(self.road.surfaces) == 1
         qpos = d.qpos
+        qvel = d.qvel
+        qfrc_c = d.qfrc_constraint
 
         # Static load per wheel for the carcass stiffness (the chassis CoG splits the weight).
         mujoco.mj_forward(m, d)
@@ -369,11 +373,12 @@ class _Loop:
                         tan_a[i] = tan_a[i] * (1.0 - g) - v_lat * g / av
                     else:
                         tan_a[i] -= v_lat * dt / sy
-                    si = road_index(px, py)
+                    si = 0 if single_surface else road_index(px, py)
                     li = lam[i]
                     ti = tan_a[i]
+                    alpha = math.atan(ti)
                     if fz > 0.0:
-                        fx, fy = forces[si](-li, math.atan(ti), fz)
+                        fx, fy = forces[si](-li, alpha, fz)
                         # secant relaxation lengths for the next step
                         if li > 1e-7 or li < -1e-7:
                             s_new = abs(fx / li) / cx_carc[i]
@@ -415,20 +420,19 @@ class _Loop:
                     # world force at the patch (r below the centre) and its moment about the centre
                     fwx = fx * hx - fy * hy
                     fwy = fx * hy + fy * hx
-                    b = bodies[i]
-                    xfrc[b, 0] = fwx
-                    xfrc[b, 1] = fwy
-                    xfrc[b, 2] = fz
-                    xfrc[b, 3] = r * fwy
-                    xfrc[b, 4] = -r * fwx
+                    b = bodies6[i]
+                    xfrc[b] = fwx
+                    xfrc[b + 1] = fwy
+                    xfrc[b + 2] = fz
+                    xfrc[b + 3] = r * fwy
+                    xfrc[b + 4] = -r * fwx
                     tb = act[act_adr[i]]
-                    e_brake += tb * abs(om) * dt
                     e_tyre -= (fx * vsx + fy * v_lat) * dt
                     fz_prev[i] = fz
                     if k_log == 0:
                         slip_k = vsx / (av if av > v_floor else v_floor)
                         wrow.extend((
-                            om, v_long, slip_k, math.atan(ti), fx, fy, fz, si, cmd[i], tb,
+                            om, v_long, slip_k, alpha, fx, fy, fz, si, cmd[i], tb,
                             drv[i], px, py, pz, qpos[spin_q[i]], steer_now if steer_id[i] >= 0
                             else 0.0,
                         ))
@@ -445,6 +449,8 @@ class _Loop:
                         chunk_start = len(rows)
                 # 5. dynamics
                 mujoco.mj_step2(m, d)
+                for i in range(nw):  # brake work: the friction torque the joint transmits
+                    e_brake -= qfrc_c[dofs[i]] * qvel[dofs[i]] * dt
                 if settled:
                     steps += 1
                     k_log = steps % log_every

@@ -168,9 +168,7 @@ def make_result(
             "wheel_radius_m": radius,
             "wheel_width_m": 0.22,
             "chassis_size_m": (4.5, 1.8, 1.2),
-            "wheel_positions_m": {
-                name: _wheel_position(name, wheelbase, track) for name in wheels
-            },
+            "wheel_positions_m": {name: _wheel_position(name, wheelbase, track) for name in wheels},
             "mass_kg": mass,
         },
         road_regions=(

@@ -8,13 +8,13 @@ import json
 
 import numpy as np
 import pytest
+from factories import make_result
 from mcap.reader import make_reader
 from mcap.records import Chunk, MessageIndex
 from mcap.stream_reader import StreamReader
 
 from brakesim.record import McapStream, slice_result, write_mcap
 from brakesim.record.mcap_writer import CONTROL_FIELDS, DRIVER_FIELDS, VEHICLE_FIELDS, WHEEL_FIELDS
-from factories import make_result
 
 WHEELS = ("FL", "FR", "RL", "RR")
 
@@ -47,9 +47,12 @@ def test_topics_schemas_and_counts(full_run):
     expected |= {f"/wheel/{w}" for w in WHEELS} | {f"/control/{w}" for w in WHEELS}
     assert set(topics) == expected
     names = {
-        "/vehicle": "brakesim.Vehicle", "/driver": "brakesim.Driver",
-        "/tf": "foxglove.FrameTransform", "/scene": "foxglove.SceneUpdate",
-        "/wheel/FL": "brakesim.Wheel", "/control/RR": "brakesim.Control",
+        "/vehicle": "brakesim.Vehicle",
+        "/driver": "brakesim.Driver",
+        "/tf": "foxglove.FrameTransform",
+        "/scene": "foxglove.SceneUpdate",
+        "/wheel/FL": "brakesim.Wheel",
+        "/control/RR": "brakesim.Control",
     }
     for topic, name in names.items():
         schema = topics[topic][0][3]
@@ -67,8 +70,9 @@ def test_topics_schemas_and_counts(full_run):
             assert len(messages) == 1
         else:
             assert len(messages) == n, topic
-    counts = {summary.channels[k].topic: v
-              for k, v in summary.statistics.channel_message_counts.items()}
+    counts = {
+        summary.channels[k].topic: v for k, v in summary.statistics.channel_message_counts.items()
+    }
     assert counts["/vehicle"] == n
 
 
@@ -117,8 +121,9 @@ def test_values_round_trip(full_run):
         np.testing.assert_allclose([m[2]["measured"] for m in cmsgs], cs.measured, rtol=rtol)
     driver = topics["/driver"]
     assert list(driver[0][2]) == [f.key for f in DRIVER_FIELDS]
-    np.testing.assert_allclose([m[2]["brake_demand"] for m in driver], result.driver_brake,
-                               rtol=rtol)
+    np.testing.assert_allclose(
+        [m[2]["brake_demand"] for m in driver], result.driver_brake, rtol=rtol
+    )
     info = metadata["brakesim"]
     assert info["scenario_name"] == "abs_dry"
     assert info["model"] == "full_car"
@@ -142,8 +147,9 @@ def test_frame_transforms(full_run):
         i = k * step
         tr, rot = msg["translation"], msg["rotation"]
         np.testing.assert_allclose([tr["x"], tr["y"], tr["z"]], ws.centre_m[i], rtol=1e-11)
-        np.testing.assert_allclose([rot["w"], rot["x"], rot["y"], rot["z"]], ws.quat_wxyz[i],
-                                   rtol=1e-11, atol=1e-15)
+        np.testing.assert_allclose(
+            [rot["w"], rot["x"], rot["y"], rot["z"]], ws.quat_wxyz[i], rtol=1e-11, atol=1e-15
+        )
     scene = topics["/scene"][0][2]
     ids = {e["id"] for e in scene["entities"]}
     assert {"chassis", "wheel_FL", "road_0", "road_1"} <= ids
@@ -166,8 +172,8 @@ def test_message_indexes_point_at_their_messages(full_run):
         elif isinstance(rec, MessageIndex):
             for log_time, offset in rec.records:
                 assert chunk[offset] == 0x05  # a message record starts there
-                channel = int.from_bytes(chunk[offset + 9:offset + 11], "little")
-                t = int.from_bytes(chunk[offset + 15:offset + 23], "little")
+                channel = int.from_bytes(chunk[offset + 9 : offset + 11], "little")
+                t = int.from_bytes(chunk[offset + 15 : offset + 23], "little")
                 assert channel == rec.channel_id and t == log_time
                 checked += 1
     assert checked > 4000
@@ -219,9 +225,12 @@ def test_other_models_and_chunked_stream_equals_one_shot(tmp_path, wheels):
     a, _, _ = read_all(one)
     b, summary, _ = read_all(many)
     assert summary.statistics.chunk_count > 1
-    assert set(a) == set(b) == {"/vehicle", "/driver", "/tf", "/scene"} | {
-        f"/{k}/{w}" for k in ("wheel", "control") for w in wheels
-    }
+    assert (
+        set(a)
+        == set(b)
+        == {"/vehicle", "/driver", "/tf", "/scene"}
+        | {f"/{k}/{w}" for k in ("wheel", "control") for w in wheels}
+    )
     for topic in a:
         assert [m[:3] for m in a[topic]] == [m[:3] for m in b[topic]], topic
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import matplotlib.image as mpimg
 import numpy as np
 import pytest
+from factories import make_result
 
 from brakesim.record import write_plots
-from factories import make_result
 
 
 @pytest.mark.parametrize(

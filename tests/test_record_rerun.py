@@ -8,9 +8,9 @@ import sys
 from collections import Counter
 
 import pytest
+from factories import make_result
 
 from brakesim.record import write_rrd
-from factories import make_result
 
 WHEELS = ("FL", "FR", "RL", "RR")
 

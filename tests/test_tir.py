@@ -7,13 +7,9 @@ import pytest
 
 from brakesim.tyre import MagicFormula, TirError, read_tir
 
-DATA = Path("/work/shared/data/tyres")
-_here = Path(__file__).resolve().parents[2] / "shared" / "data" / "tyres"
-if _here.is_dir():
-    DATA = _here
+DATA = Path(__file__).resolve().parents[1] / "models" / "tyres"  # shipped .tir files
 BOOK = DATA / "PacejkaBook_Defaults.tir"
 
-needs_data = pytest.mark.skipif(not BOOK.is_file(), reason="tyre data files not found")
 
 
 def line_of(text: str, key: str) -> int:
@@ -67,7 +63,6 @@ def test_bang_after_value_is_an_error(tmp_path):
     assert err.value.line == 9 and err.value.key == "UNLOADED_RADIUS"
 
 
-@needs_data
 def test_reads_the_book_file():
     text = BOOK.read_text()
     tir = read_tir(BOOK)
@@ -100,7 +95,6 @@ def test_missing_file(tmp_path):
     assert str(path) in str(err.value) and "not found" in str(err.value)
 
 
-@needs_data
 def test_unsupported_fittyp(tmp_path):
     text = BOOK.read_text()
     edited = re.sub(r"(?m)^(FITTYP\s*=\s*)61", r"\g<1>5", text)
@@ -114,7 +108,6 @@ def test_unsupported_fittyp(tmp_path):
     assert err.value.key == "FITTYP"
 
 
-@needs_data
 def test_malformed_line(tmp_path):
     lines = BOOK.read_text().splitlines()
     n = line_of("\n".join(lines), "PCX1")
@@ -126,7 +119,6 @@ def test_malformed_line(tmp_path):
     assert err.value.line == n + 1
 
 
-@needs_data
 def test_malformed_value(tmp_path):
     text = BOOK.read_text()
     edited = re.sub(r"(?m)^(PDX1\s*=\s*)1\b", r"\g<1>1.0.2", text)
@@ -137,7 +129,6 @@ def test_malformed_value(tmp_path):
     assert f"{path}:{line_of(edited, 'PDX1')}" in msg and "PDX1" in msg and "1.0.2" in msg
 
 
-@needs_data
 @pytest.mark.parametrize("key", ["PCX1", "FNOMIN", "PKY1", "FITTYP"])
 def test_missing_required_parameter(tmp_path, key):
     text = BOOK.read_text()
@@ -151,7 +142,6 @@ def test_missing_required_parameter(tmp_path, key):
     assert err.value.key == key
 
 
-@needs_data
 def test_string_where_number_expected(tmp_path):
     text = BOOK.read_text()
     edited = re.sub(r"(?m)^(FNOMIN\s*=\s*)4000", r"\g<1>'heavy'", text)

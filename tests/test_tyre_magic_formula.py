@@ -15,13 +15,10 @@ import pytest
 
 from brakesim.tyre import MagicFormula, TyreModel
 
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "tyres"
-if not DATA.is_dir():  # the shared data next to the checkout
-    DATA = Path("/work/shared/data/tyres")
+DATA = Path(__file__).resolve().parents[1] / "models" / "tyres"  # shipped .tir files
 BOOK = DATA / "PacejkaBook_Defaults.tir"
 MF62 = DATA / "MagicFormula62_Parameters.tir"
 
-pytestmark = pytest.mark.skipif(not BOOK.is_file(), reason="tyre data files not found")
 
 
 def raw_numbers(path: Path) -> dict[str, float]:

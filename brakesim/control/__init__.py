@@ -137,17 +137,19 @@ def params_class(kind: str) -> type | None:
 
 def _check_kind(kind: str) -> None:
     if kind not in _PARAMS:
-        raise ValueError(f"kind: unknown controller kind {kind!r}; allowed: "
-                         + ", ".join(KINDS))
+        raise ValueError(f"kind: unknown controller kind {kind!r}; allowed: " + ", ".join(KINDS))
 
 
 def _pid_parser(default: PidParams):
     def parse(value: Any, where: str) -> PidParams:
         if isinstance(value, str):
             if value not in PID_TUNINGS:
-                raise ValueError(f"{where}: unknown tuning {value!r}; allowed: "
-                                 + ", ".join(PID_TUNINGS) + ", or a mapping of PidParams "
-                                 "fields")
+                raise ValueError(
+                    f"{where}: unknown tuning {value!r}; allowed: "
+                    + ", ".join(PID_TUNINGS)
+                    + ", or a mapping of PidParams "
+                    "fields"
+                )
             return PID_TUNINGS[value]
         return from_mapping(PidParams, value, where, base=default)
 
@@ -158,8 +160,14 @@ def _activation_parser(value: Any, where: str) -> ActivationParams:
     return from_mapping(ActivationParams, value, where)
 
 
-def make_controller(kind: str, params: Mapping[str, Any] | None, *, wheel: str,
-                    is_front: bool, sample_time_s: float = 0.001) -> WheelController:
+def make_controller(
+    kind: str,
+    params: Mapping[str, Any] | None,
+    *,
+    wheel: str,
+    is_front: bool,
+    sample_time_s: float = 0.001,
+) -> WheelController:
     """Build the controller ``kind`` for one wheel from a parameter mapping.
 
     ``is_front`` tells front from rear wheels: ``relative_slip`` needs a rear wheel.
@@ -172,8 +180,10 @@ def make_controller(kind: str, params: Mapping[str, Any] | None, *, wheel: str,
     params = {} if params is None else params
     if kind == "none":
         if params:
-            raise ValueError(f"{next(iter(params))}: unknown parameter; controller kind "
-                             "'none' takes no parameters")
+            raise ValueError(
+                f"{next(iter(params))}: unknown parameter; controller kind "
+                "'none' takes no parameters"
+            )
         return PassThrough(wheel=wheel, sample_time_s=sample_time_s)
     if kind == "rule_based":
         p = from_mapping(RuleBasedParams, params, "")
@@ -187,7 +197,9 @@ def make_controller(kind: str, params: Mapping[str, Any] | None, *, wheel: str,
     if kind == "deceleration":
         return DecelerationController(p, wheel=wheel, sample_time_s=sample_time_s)
     if is_front:
-        raise ValueError(f"kind: 'relative_slip' regulates a rear wheel against the front "
-                         f"one; wheel {wheel!r} is a front wheel (allowed there: "
-                         "none, slip_pid, deceleration, rule_based)")
+        raise ValueError(
+            f"kind: 'relative_slip' regulates a rear wheel against the front "
+            f"one; wheel {wheel!r} is a front wheel (allowed there: "
+            "none, slip_pid, deceleration, rule_based)"
+        )
     return RelativeSlipController(p, wheel=wheel, sample_time_s=sample_time_s)

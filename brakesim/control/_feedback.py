@@ -48,8 +48,9 @@ class FeedbackController:
 
     kind = "feedback"
 
-    def __init__(self, pid: PidParams, activation: ActivationParams, *, wheel: str,
-                 sample_time_s: float) -> None:
+    def __init__(
+        self, pid: PidParams, activation: ActivationParams, *, wheel: str, sample_time_s: float
+    ) -> None:
         self.wheel = wheel
         self.sample_time_s = sample_time_s
         self.pid_params = pid

@@ -75,8 +75,9 @@ def from_mapping(
     if values is None:
         values = {}
     if not isinstance(values, Mapping):
-        raise ValueError(f"{where or cls.__name__}: expected a mapping of parameters, got "
-                         f"{values!r}")
+        raise ValueError(
+            f"{where or cls.__name__}: expected a mapping of parameters, got {values!r}"
+        )
     fields = {f.name: f for f in dataclasses.fields(cls)}
     unknown = [k for k in values if k not in fields]
     if unknown:

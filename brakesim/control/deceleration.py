@@ -41,8 +41,12 @@ class DecelerationParams:
     activation: ActivationParams = field(default_factory=ActivationParams)  # Table 3.1
 
     def __post_init__(self) -> None:
-        require(self.setpoint > 0.0 and math.isfinite(self.setpoint), "setpoint",
-                "a finite normalised deceleration > 0 (g)", self.setpoint)
+        require(
+            self.setpoint > 0.0 and math.isfinite(self.setpoint),
+            "setpoint",
+            "a finite normalised deceleration > 0 (g)",
+            self.setpoint,
+        )
 
 
 class DecelerationController(FeedbackController):
@@ -50,12 +54,10 @@ class DecelerationController(FeedbackController):
 
     kind = "deceleration"
 
-    def __init__(self, params: DecelerationParams, *, wheel: str,
-                 sample_time_s: float) -> None:
+    def __init__(self, params: DecelerationParams, *, wheel: str, sample_time_s: float) -> None:
         self.params = params
         self._sp = params.setpoint
-        super().__init__(params.pid, params.activation, wheel=wheel,
-                         sample_time_s=sample_time_s)
+        super().__init__(params.pid, params.activation, wheel=wheel, sample_time_s=sample_time_s)
 
     def regulated(self, m: WheelMeasurement) -> tuple[float, float]:
         """``(eta_set, eta)``, both in units of g."""

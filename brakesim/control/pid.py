@@ -97,23 +97,34 @@ class PidParams:
     track_measured_torque: bool = False  # back-calculate with the EMB's measured torque
 
     def __post_init__(self) -> None:
-        require(self.gain > 0.0 and math.isfinite(self.gain), "gain", "a finite number > 0",
-                self.gain)
+        require(
+            self.gain > 0.0 and math.isfinite(self.gain), "gain", "a finite number > 0", self.gain
+        )
         for name in ("tau1_s", "tau2_s", "filter_s", "tracking_s"):
             v = getattr(self, name)
             require(v >= 0.0 and math.isfinite(v), name, "a finite number >= 0 (s)", v)
         if self.filter_s == 0.0 and self.integral:
-            require(self.tau1_s * self.tau2_s == 0.0, "tau2_s",
-                    "0 when filter_s = 0 (two zeros need the filter pole to be proper)",
-                    self.tau2_s)
+            require(
+                self.tau1_s * self.tau2_s == 0.0,
+                "tau2_s",
+                "0 when filter_s = 0 (two zeros need the filter pole to be proper)",
+                self.tau2_s,
+            )
         if not self.integral:
             if self.filter_s == 0.0:
-                require(self.tau1_s == 0.0 and self.tau2_s == 0.0, "tau1_s",
-                        "0 (with integral = false and filter_s = 0 only P is proper)",
-                        (self.tau1_s, self.tau2_s))
+                require(
+                    self.tau1_s == 0.0 and self.tau2_s == 0.0,
+                    "tau1_s",
+                    "0 (with integral = false and filter_s = 0 only P is proper)",
+                    (self.tau1_s, self.tau2_s),
+                )
             else:
-                require(self.tau1_s * self.tau2_s == 0.0, "tau2_s",
-                        "0 (with integral = false at most one zero is proper)", self.tau2_s)
+                require(
+                    self.tau1_s * self.tau2_s == 0.0,
+                    "tau2_s",
+                    "0 (with integral = false at most one zero is proper)",
+                    self.tau2_s,
+                )
 
     def parallel_form(self) -> tuple[float, float, float]:
         """``(D, B, Ki)`` of ``R(s) = D + Ki/s + B/(T s + 1)`` (see the module docstring)."""
@@ -142,16 +153,19 @@ class PidParams:
 #: Shipped tunings, by name. ``seed_3_17`` is (3.17): 12000 (1 + s/20)^2 / (s (1 + s/500)),
 #: designed for slip on the front wheel with a 70 rad/s, 10 ms EMB.
 PID_TUNINGS: dict[str, PidParams] = {
-    "seed_3_17": PidParams(gain=12000.0, tau1_s=1.0 / 20.0, tau2_s=1.0 / 20.0,
-                           filter_s=1.0 / 500.0),
+    "seed_3_17": PidParams(
+        gain=12000.0, tau1_s=1.0 / 20.0, tau2_s=1.0 / 20.0, filter_s=1.0 / 500.0
+    ),
     # (3.17) rescaled for omega_f - omega_r by (3.28), r / v = 0.3 m / 25 m/s: a starting
     # point for relative slip control, N m/s per rad/s.
-    "relative_slip_default": PidParams(gain=144.0, tau1_s=1.0 / 20.0, tau2_s=1.0 / 20.0,
-                                       filter_s=1.0 / 500.0),
+    "relative_slip_default": PidParams(
+        gain=144.0, tau1_s=1.0 / 20.0, tau2_s=1.0 / 20.0, filter_s=1.0 / 500.0
+    ),
     # PI on the normalised wheel deceleration eta (Section 3.3): Kp = 20 N m, Ki = 400 N m/s
     # per unit eta. The plant has a direct feedthrough r / (J g) ~ 0.025 per N m.
-    "deceleration_pi": PidParams(gain=400.0, tau1_s=0.05, tau2_s=0.0, filter_s=0.0,
-                                 tracking_s=0.05),
+    "deceleration_pi": PidParams(
+        gain=400.0, tau1_s=0.05, tau2_s=0.0, filter_s=0.0, tracking_s=0.05
+    ),
 }
 
 
@@ -162,12 +176,27 @@ class Pid:
     ``pid.advance(u_a)``. See the module docstring for the difference equations.
     """
 
-    __slots__ = ("params", "sample_time_s", "_d", "_b", "_ki_h", "_a", "_beta", "_xi",
-                 "_xf", "_e", "_u")
+    __slots__ = (
+        "params",
+        "sample_time_s",
+        "_d",
+        "_b",
+        "_ki_h",
+        "_a",
+        "_beta",
+        "_xi",
+        "_xf",
+        "_e",
+        "_u",
+    )
 
     def __init__(self, params: PidParams, sample_time_s: float) -> None:
-        require(sample_time_s > 0.0 and math.isfinite(sample_time_s), "sample_time_s",
-                "a finite number > 0 (s)", sample_time_s)
+        require(
+            sample_time_s > 0.0 and math.isfinite(sample_time_s),
+            "sample_time_s",
+            "a finite number > 0 (s)",
+            sample_time_s,
+        )
         self.params = params
         self.sample_time_s = sample_time_s
         d, b, ki = params.parallel_form()

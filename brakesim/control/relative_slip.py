@@ -44,11 +44,9 @@ class RelativeSlipController(FeedbackController):
 
     kind = "relative_slip"
 
-    def __init__(self, params: RelativeSlipParams, *, wheel: str,
-                 sample_time_s: float) -> None:
+    def __init__(self, params: RelativeSlipParams, *, wheel: str, sample_time_s: float) -> None:
         self.params = params
-        super().__init__(params.pid, params.activation, wheel=wheel,
-                         sample_time_s=sample_time_s)
+        super().__init__(params.pid, params.activation, wheel=wheel, sample_time_s=sample_time_s)
 
     def regulated(self, m: WheelMeasurement) -> tuple[float, float]:
         """``(0, omega_f - omega_r)`` in rad/s."""

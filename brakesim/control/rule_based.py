@@ -78,15 +78,30 @@ class RuleBasedParams:
     v_min_mps: float = 2.5  # below this vehicle speed the driver torque passes, m/s
 
     def __post_init__(self) -> None:
-        for name in ("decel_threshold_g", "accel_threshold_g", "dump_rate_nmps",
-                     "build_rate_nmps", "stage_step_nm", "stage_period_s",
-                     "reaccel_timeout_s", "v_min_mps"):
+        for name in (
+            "decel_threshold_g",
+            "accel_threshold_g",
+            "dump_rate_nmps",
+            "build_rate_nmps",
+            "stage_step_nm",
+            "stage_period_s",
+            "reaccel_timeout_s",
+            "v_min_mps",
+        ):
             v = getattr(self, name)
             require(v > 0.0 and math.isfinite(v), name, "a finite number > 0", v)
-        require(self.accel_high_g > self.accel_threshold_g, "accel_high_g",
-                f"a number > accel_threshold_g = {self.accel_threshold_g}", self.accel_high_g)
-        require(0.0 < self.slip_threshold < 1.0, "slip_threshold", "a slip in (0, 1)",
-                self.slip_threshold)
+        require(
+            self.accel_high_g > self.accel_threshold_g,
+            "accel_high_g",
+            f"a number > accel_threshold_g = {self.accel_threshold_g}",
+            self.accel_high_g,
+        )
+        require(
+            0.0 < self.slip_threshold < 1.0,
+            "slip_threshold",
+            "a slip in (0, 1)",
+            self.slip_threshold,
+        )
 
 
 class RuleBasedController:

@@ -43,14 +43,20 @@ class SlipPidParams:
 
     def __post_init__(self) -> None:
         require(0.0 < self.setpoint < 1.0, "setpoint", "a slip in (0, 1)", self.setpoint)
-        require(self.curve_gain_per_rad >= 0.0 and math.isfinite(self.curve_gain_per_rad),
-                "curve_gain_per_rad", "a finite number >= 0 (1/rad)", self.curve_gain_per_rad)
-        require(0.0 < self.curve_floor <= 1.0, "curve_floor", "a number in (0, 1]",
-                self.curve_floor)
+        require(
+            self.curve_gain_per_rad >= 0.0 and math.isfinite(self.curve_gain_per_rad),
+            "curve_gain_per_rad",
+            "a finite number >= 0 (1/rad)",
+            self.curve_gain_per_rad,
+        )
+        require(
+            0.0 < self.curve_floor <= 1.0, "curve_floor", "a number in (0, 1]", self.curve_floor
+        )
 
 
-def curve_setpoint(setpoint: float, steering_rad: float, gain_per_rad: float,
-                   floor: float) -> float:
+def curve_setpoint(
+    setpoint: float, steering_rad: float, gain_per_rad: float, floor: float
+) -> float:
     """``setpoint * max(floor, 1 - gain_per_rad * |steering_rad|)`` (Section 3.8.3)."""
     f = 1.0 - gain_per_rad * abs(steering_rad)
     return setpoint * (f if f > floor else floor)
@@ -66,8 +72,7 @@ class SlipPidController(FeedbackController):
         self._sp = params.setpoint
         self._k = params.curve_gain_per_rad
         self._floor = params.curve_floor
-        super().__init__(params.pid, params.activation, wheel=wheel,
-                         sample_time_s=sample_time_s)
+        super().__init__(params.pid, params.activation, wheel=wheel, sample_time_s=sample_time_s)
 
     def regulated(self, m: WheelMeasurement) -> tuple[float, float]:
         """``(lambda_set(delta), lambda)``."""

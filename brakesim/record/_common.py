@@ -21,7 +21,8 @@ def brakesim_version() -> str:
     except ImportError:  # pragma: no cover - brakesim is importable wherever this runs
         pass
     try:
-        from importlib.metadata import PackageNotFoundError, version as dist_version
+        from importlib.metadata import PackageNotFoundError
+        from importlib.metadata import version as dist_version
 
         return dist_version("brakesim")
     except (ImportError, PackageNotFoundError):

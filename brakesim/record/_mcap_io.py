@@ -150,7 +150,9 @@ class BulkMcapWriter:
         pack = _MESSAGE_HEADER.pack
         self._headers.extend(
             pack(5, size - 9, c, s, t, t)
-            for size, c, s, t in zip(lengths.tolist(), cids.tolist(), seq.tolist(), times.tolist())
+            for size, c, s, t in zip(
+                lengths.tolist(), cids.tolist(), seq.tolist(), times.tolist(), strict=True
+            )
         )
         self._payloads.extend(payloads)
         self._lengths.append(lengths)

@@ -115,8 +115,12 @@ DRIVER_FIELDS = (
 CONTROL_FIELDS = (
     _Field("state", "str", "state", "activation-logic (FSM) state"),
     _Field("active", "bool", "active", "true while the closed loop is in authority"),
-    _Field("setpoint", "num", "setpoint", "set-point of the regulated variable (slip [-], or "
-           "rad/s for relative-slip control)"),
+    _Field(
+        "setpoint",
+        "num",
+        "setpoint",
+        "set-point of the regulated variable (slip [-], or rad/s for relative-slip control)",
+    ),
     _Field("measured", "num", "measured", "regulated variable as the sensors measure it"),
     _Field("driver_torque", "num", "driver_torque_nm", "driver brake torque [N m]"),
     _Field("controller_torque", "num", "controller_torque_nm", "regulator output [N m]"),
@@ -198,7 +202,7 @@ def _format_rows(fields: Sequence[_Field], columns: list) -> list[bytes]:
     specs: list[bytes] = []
     args: list[list] = []
     direct: list[int] = []  # positions of columns formatted by the template
-    for f, col in zip(fields, columns):
+    for f, col in zip(fields, columns, strict=True):
         key = f.key.encode()
         if f.kind != "num":
             specs.append(b'"%s":%%s' % key)
@@ -222,7 +226,7 @@ def _format_rows(fields: Sequence[_Field], columns: list) -> list[bytes]:
     for j in direct:
         bad |= ~np.isfinite(args[j])
         args[j] = args[j].tolist()
-    rows = list(zip(*args))
+    rows = list(zip(*args, strict=True))
     out = [template % r for r in rows]
     if bad.any():
         safe = template.replace(_NUMBER_FORMAT_B, b"%s")
@@ -259,7 +263,7 @@ def _frame_transform_messages(
     sec, nsec = np.divmod(t_ns, 1_000_000_000)
     return [
         (tmpl % (s, ns, *p)).encode()
-        for s, ns, p in zip(sec.tolist(), nsec.tolist(), strs.tolist())
+        for s, ns, p in zip(sec.tolist(), nsec.tolist(), strs.tolist(), strict=True)
     ]
 
 
@@ -284,39 +288,81 @@ def _scene_update(result: Any, t_ns: int, wheel_names: Sequence[str]) -> bytes:
 
     def entity(frame: str, ident: str, **primitives: list) -> dict:
         base = {
-            "timestamp": stamp, "frame_id": frame, "id": ident, "lifetime": forever,
-            "frame_locked": True, "metadata": [], "arrows": [], "cubes": [], "spheres": [],
-            "cylinders": [], "lines": [], "triangles": [], "texts": [], "models": [],
+            "timestamp": stamp,
+            "frame_id": frame,
+            "id": ident,
+            "lifetime": forever,
+            "frame_locked": True,
+            "metadata": [],
+            "arrows": [],
+            "cubes": [],
+            "spheres": [],
+            "cylinders": [],
+            "lines": [],
+            "triangles": [],
+            "texts": [],
+            "models": [],
         }
         base.update(primitives)
         return base
 
     entities = [
-        entity("chassis", "chassis", cubes=[{
-            "pose": _pose((0, 0, 0)), "size": {"x": lx, "y": ly, "z": lz},
-            "color": {"r": 0.2, "g": 0.45, "b": 0.8, "a": 0.5},
-        }])
+        entity(
+            "chassis",
+            "chassis",
+            cubes=[
+                {
+                    "pose": _pose((0, 0, 0)),
+                    "size": {"x": lx, "y": ly, "z": lz},
+                    "color": {"r": 0.2, "g": 0.45, "b": 0.8, "a": 0.5},
+                }
+            ],
+        )
     ]
     axle = (math.sin(math.pi / 4), 0.0, 0.0, math.cos(math.pi / 4))  # cylinder z -> wheel y
     for name in wheel_names:
-        entities.append(entity(f"wheel_{name}", f"wheel_{name}", cylinders=[{
-            "pose": _pose((0, 0, 0), axle),
-            "size": {"x": 2 * radius, "y": 2 * radius, "z": width},
-            "bottom_scale": 1.0, "top_scale": 1.0,
-            "color": {"r": 0.1, "g": 0.1, "b": 0.1, "a": 0.9},
-        }], cubes=[{  # a spoke, so the spin is visible
-            "pose": _pose((0, 0, 0)), "size": {"x": 1.8 * radius, "y": 1.05 * width, "z": 0.04},
-            "color": {"r": 0.95, "g": 0.75, "b": 0.1, "a": 1.0},
-        }]))
+        entities.append(
+            entity(
+                f"wheel_{name}",
+                f"wheel_{name}",
+                cylinders=[
+                    {
+                        "pose": _pose((0, 0, 0), axle),
+                        "size": {"x": 2 * radius, "y": 2 * radius, "z": width},
+                        "bottom_scale": 1.0,
+                        "top_scale": 1.0,
+                        "color": {"r": 0.1, "g": 0.1, "b": 0.1, "a": 0.9},
+                    }
+                ],
+                cubes=[
+                    {  # a spoke, so the spin is visible
+                        "pose": _pose((0, 0, 0)),
+                        "size": {"x": 1.8 * radius, "y": 1.05 * width, "z": 0.04},
+                        "color": {"r": 0.95, "g": 0.75, "b": 0.1, "a": 1.0},
+                    }
+                ],
+            )
+        )
     for k, region in enumerate(getattr(result, "road_regions", ()) or ()):
         x0, x1, y0, y1, surface, mu = region_fields(region)
         r, g, b = colour_for_mu(mu)
-        entities.append(entity("world", f"road_{k}", cubes=[{
-            "pose": _pose(((x0 + x1) / 2, (y0 + y1) / 2, -0.005)),
-            "size": {"x": x1 - x0, "y": y1 - y0, "z": 0.01},
-            "color": {"r": r, "g": g, "b": b, "a": 1.0},
-        }], metadata=[{"key": "surface", "value": str(surface)},
-                      {"key": "peak_mu", "value": f"{mu:g}"}]))
+        entities.append(
+            entity(
+                "world",
+                f"road_{k}",
+                cubes=[
+                    {
+                        "pose": _pose(((x0 + x1) / 2, (y0 + y1) / 2, -0.005)),
+                        "size": {"x": x1 - x0, "y": y1 - y0, "z": 0.01},
+                        "color": {"r": r, "g": g, "b": b, "a": 1.0},
+                    }
+                ],
+                metadata=[
+                    {"key": "surface", "value": str(surface)},
+                    {"key": "peak_mu", "value": f"{mu:g}"},
+                ],
+            )
+        )
     return json.dumps({"deletions": [], "entities": entities}).encode()
 
 
@@ -461,9 +507,13 @@ class McapStream:
             kept_ns = t_ns[idx]
             per_topic: list[tuple[int, list[bytes]]] = []
             per_topic.append(
-                (self._vehicle_ch, _format_rows(
-                    VEHICLE_FIELDS, [np.asarray(getattr(r, f.source))[idx] for f in VEHICLE_FIELDS]
-                ))
+                (
+                    self._vehicle_ch,
+                    _format_rows(
+                        VEHICLE_FIELDS,
+                        [np.asarray(getattr(r, f.source))[idx] for f in VEHICLE_FIELDS],
+                    ),
+                )
             )
             surfaces = [json.dumps(s).encode() for s in getattr(r, "surfaces", ())]
             for name, ch in self._wheel_ch.items():
@@ -472,16 +522,20 @@ class McapStream:
                 for f in WHEEL_FIELDS:
                     if f.kind == "str":
                         si = np.asarray(ws.surface_index)[idx].astype(np.int64).tolist()
-                        cols.append([
-                            surfaces[i] if 0 <= i < len(surfaces) else b'"unknown"' for i in si
-                        ])
+                        cols.append(
+                            [surfaces[i] if 0 <= i < len(surfaces) else b'"unknown"' for i in si]
+                        )
                     else:
                         cols.append(np.asarray(getattr(ws, f.source))[idx])
                 per_topic.append((ch, _format_rows(WHEEL_FIELDS, cols)))
             per_topic.append(
-                (self._driver_ch, _format_rows(
-                    DRIVER_FIELDS, [np.asarray(getattr(r, f.source))[idx] for f in DRIVER_FIELDS]
-                ))
+                (
+                    self._driver_ch,
+                    _format_rows(
+                        DRIVER_FIELDS,
+                        [np.asarray(getattr(r, f.source))[idx] for f in DRIVER_FIELDS],
+                    ),
+                )
             )
             for name, cs in (getattr(r, "control", None) or {}).items():
                 ch = self._control_channel(name)
@@ -491,14 +545,15 @@ class McapStream:
                     if f.kind == "str":
                         cols.append(_json_strings(values))
                     elif f.kind == "bool":
-                        cols.append([b"true" if v else b"false" for v in values.astype(bool).tolist()])
+                        flags = values.astype(bool).tolist()
+                        cols.append([b"true" if v else b"false" for v in flags])
                     else:
                         cols.append(values)
                 per_topic.append((ch, _format_rows(CONTROL_FIELDS, cols)))
             k = len(per_topic)
             channels = [ch for ch, _ in per_topic] * idx.size
             times = np.repeat(kept_ns, k).tolist()
-            payloads = [p for group in zip(*(msgs for _, msgs in per_topic)) for p in group]
+            payloads = [p for group in zip(*(m for _, m in per_topic), strict=True) for p in group]
 
         tf_channels, tf_times, tf_payloads = self._tf_messages(r, t, t_ns)
         if not self._scene_written:
@@ -532,22 +587,27 @@ class McapStream:
             _frame_transform_messages(
                 kept_ns,
                 "chassis",
-                np.column_stack([np.asarray(r.x_m)[idx], np.asarray(r.y_m)[idx],
-                                 np.asarray(r.z_m)[idx]]),
+                np.column_stack(
+                    [np.asarray(r.x_m)[idx], np.asarray(r.y_m)[idx], np.asarray(r.z_m)[idx]]
+                ),
                 np.asarray(r.quat_wxyz)[idx],
             )
         ]
         for name in self._wheel_names:
             ws = r.wheels[name]
-            frames.append(_frame_transform_messages(
-                kept_ns, f"wheel_{name}", np.asarray(ws.centre_m)[idx],
-                np.asarray(ws.quat_wxyz)[idx],
-            ))
+            frames.append(
+                _frame_transform_messages(
+                    kept_ns,
+                    f"wheel_{name}",
+                    np.asarray(ws.centre_m)[idx],
+                    np.asarray(ws.quat_wxyz)[idx],
+                )
+            )
         k = len(frames)
         return (
             [self._tf_ch] * (k * idx.size),
             np.repeat(kept_ns, k).tolist(),
-            [p for group in zip(*frames) for p in group],
+            [p for group in zip(*frames, strict=True) for p in group],
         )
 
     def close(self, status: str | None = None) -> None:
@@ -617,4 +677,3 @@ def write_mcap(
         stream.write_chunk(result)
         stream.close(getattr(result, "status", "ok"))
     return Path(path)
-

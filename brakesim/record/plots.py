@@ -39,8 +39,14 @@ def _speed_and_control(result: Any, scenario_name: str, path: Path) -> None:
     height = 2.6 * rows + 0.8
     fig = plt.figure(figsize=(13, height), dpi=_DPI)
     grid = fig.add_gridspec(
-        rows, 2, left=0.06, right=0.95, wspace=0.22, hspace=0.42,
-        top=1 - 0.75 / height, bottom=0.5 / height,
+        rows,
+        2,
+        left=0.06,
+        right=0.95,
+        wspace=0.22,
+        hspace=0.42,
+        top=1 - 0.75 / height,
+        bottom=0.5 / height,
     )
     fig.suptitle(
         f"{scenario_name}: {result.model}, dt {result.dt_s * 1e3:g} ms, "
@@ -51,8 +57,13 @@ def _speed_and_control(result: Any, scenario_name: str, path: Path) -> None:
     ax = fig.add_subplot(grid[0, :])
     ax.plot(t, np.hypot(result.vx_mps, result.vy_mps), color="black", lw=2, label="vehicle")
     for k, w in enumerate(wheels):
-        ax.plot(t, np.asarray(result.wheels[w].omega_radps) * radius, color=_rgb(w, k),
-                lw=1, label=f"wheel {w} ($\\omega r$)")
+        ax.plot(
+            t,
+            np.asarray(result.wheels[w].omega_radps) * radius,
+            color=_rgb(w, k),
+            lw=1,
+            label=f"wheel {w} ($\\omega r$)",
+        )
     ax.set_ylabel("speed [m/s]")
     ax.set_title("vehicle speed and wheel speeds", fontsize=10)
     ax.legend(loc="upper right", ncol=min(len(wheels) + 1, 5), fontsize=8)
@@ -69,14 +80,21 @@ def _speed_and_control(result: Any, scenario_name: str, path: Path) -> None:
             if slip_setpoint_is_slip(cs.kind):
                 lines += ax_s.plot(t, cs.setpoint, color="0.3", lw=1, ls=":", label="set-point")
             ax_a = ax_s.twinx()
-            lines += ax_a.plot(t, np.asarray(cs.active, dtype=float), color="0.45", lw=1,
-                               ls="--", label="activation")
+            lines += ax_a.plot(
+                t,
+                np.asarray(cs.active, dtype=float),
+                color="0.45",
+                lw=1,
+                ls="--",
+                label="activation",
+            )
             ax_a.set_ylim(-0.05, 1.6)
             ax_a.set_yticks([0, 1])
             ax_a.set_ylabel("activation [-]")
         ax_s.set_ylabel("slip $\\lambda$ [-]")
-        ax_s.set_title(f"{w}: longitudinal slip" + (f" ({cs.kind})" if cs is not None else ""),
-                       fontsize=10)
+        ax_s.set_title(
+            f"{w}: longitudinal slip" + (f" ({cs.kind})" if cs is not None else ""), fontsize=10
+        )
         top = ax_a if cs is not None else ax_s  # the legend above every line
         top.legend(lines, [ln.get_label() for ln in lines], loc="upper right", fontsize=8)
         ax_s.grid(alpha=0.3)
@@ -108,9 +126,15 @@ def _forces(result: Any, scenario_name: str, path: Path) -> None:
         colour = _rgb(w, k)
         ax_fz.plot(t, ws.fz_n, color=colour, lw=1.2, label=w)
         ax_fx.plot(t, ws.fx_n, color=colour, lw=1, label=w)
-        ax_mu.plot(t, ws.fx_over_fz if hasattr(ws, "fx_over_fz") else
-                   np.abs(ws.fx_n) / np.maximum(ws.fz_n, 1e-6), color=colour, lw=1,
-                   label=f"{w} used $|f_x|/f_z$")
+        ax_mu.plot(
+            t,
+            ws.fx_over_fz
+            if hasattr(ws, "fx_over_fz")
+            else np.abs(ws.fx_n) / np.maximum(ws.fz_n, 1e-6),
+            color=colour,
+            lw=1,
+            label=f"{w} used $|f_x|/f_z$",
+        )
         ax_mu.plot(t, ws.mu, color=colour, lw=1.5, ls="--", label=f"{w} peak $\\mu$")
     ax_fz.set_ylabel("vertical load $f_z$ [N]")
     ax_fz.set_title("vertical load per wheel (load transfer)", fontsize=10)

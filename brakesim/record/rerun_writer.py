@@ -172,14 +172,21 @@ def _log_all(
     speed = np.hypot(np.asarray(result.vx_mps), np.asarray(result.vy_mps))
     wheel_speeds = [np.asarray(result.wheels[w].omega_radps) * radius for w in wheels]
     _series(
-        rec, "plots/speed_mps", t, np.column_stack([speed, *wheel_speeds]),
-        ["vehicle", *[f"wheel {w} (omega r)" for w in wheels]], [(0, 0, 0), *colours],
+        rec,
+        "plots/speed_mps",
+        t,
+        np.column_stack([speed, *wheel_speeds]),
+        ["vehicle", *[f"wheel {w} (omega r)" for w in wheels]],
+        [(0, 0, 0), *colours],
     )
     for key, attr in (("fx_n", "fx_n"), ("fy_n", "fy_n"), ("fz_n", "fz_n"), ("mu", "mu")):
         _series(
-            rec, f"plots/{key}", t,
+            rec,
+            f"plots/{key}",
+            t,
             np.column_stack([np.asarray(getattr(result.wheels[w], attr)) for w in wheels]),
-            list(wheels), colours,
+            list(wheels),
+            colours,
         )
     _series(rec, "plots/ax_mps2", t, np.asarray(result.ax_mps2, dtype=float), ["ax"])
     control = getattr(result, "control", None) or {}
@@ -199,9 +206,12 @@ def _log_all(
             styles.append((160, 160, 160))
         _series(rec, f"plots/slip/{w}", t, np.column_stack(cols), names, styles)
         _series(
-            rec, f"plots/brake_torque_nm/{w}", t,
+            rec,
+            f"plots/brake_torque_nm/{w}",
+            t,
             np.column_stack([ws.brake_torque_cmd_nm, ws.brake_torque_nm, ws.driver_torque_nm]),
-            ["demanded", "applied", "driver"], [(214, 39, 40), (31, 119, 180), (120, 120, 120)],
+            ["demanded", "applied", "driver"],
+            [(214, 39, 40), (31, 119, 180), (120, 120, 120)],
         )
 
     # -- 3-D ----------------------------------------------------------------------------
@@ -232,10 +242,13 @@ def _log_all(
         "world/chassis",
         indexes=[t3],
         columns=rr.Transform3D.columns(
-            translation=np.column_stack([
-                np.asarray(result.x_m)[idx], np.asarray(result.y_m)[idx],
-                np.asarray(result.z_m)[idx],
-            ]),
+            translation=np.column_stack(
+                [
+                    np.asarray(result.x_m)[idx],
+                    np.asarray(result.y_m)[idx],
+                    np.asarray(result.z_m)[idx],
+                ]
+            ),
             quaternion=_xyzw(np.asarray(result.quat_wxyz)[idx]),
         ),
     )
@@ -246,15 +259,19 @@ def _log_all(
         rec.log(
             f"world/wheel_{w}/tyre",
             rr.Cylinders3D(
-                lengths=[width], radii=[radius], quaternions=[axle],
-                colors=[(30, 30, 30)], fill_mode="solid",
+                lengths=[width],
+                radii=[radius],
+                quaternions=[axle],
+                colors=[(30, 30, 30)],
+                fill_mode="solid",
             ),
             static=True,
         )
         rec.log(
             f"world/wheel_{w}/spoke",
             rr.Boxes3D(
-                half_sizes=[(0.9 * radius, 0.53 * width, 0.02)], colors=[(240, 190, 25)],
+                half_sizes=[(0.9 * radius, 0.53 * width, 0.02)],
+                colors=[(240, 190, 25)],
                 fill_mode="solid",
             ),
             static=True,
@@ -274,7 +291,8 @@ def _log_all(
         c, s = np.cos(heading), np.sin(heading)
         vectors = force_scale_m_per_n * np.column_stack([c * fx - s * fy, s * fx + c * fy, fz])
         rec.log(
-            f"world/forces/{w}", rr.Arrows3D.from_fields(colors=[colours[k]], radii=[0.02]),
+            f"world/forces/{w}",
+            rr.Arrows3D.from_fields(colors=[colours[k]], radii=[0.02]),
             static=True,
         )
         rec.send_columns(

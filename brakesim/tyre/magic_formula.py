@@ -17,7 +17,7 @@ a TNO file are fitted in the TNO ISO-W axis system, whose slip angle is
 
 FITTYP 61 and 62 share the force equations (pressure terms PPX1-4, PPY1-5, ``Fz0' = LFZO
 FNOMIN``); MF 6.2 differs from 6.1 in the vertical stiffness, loaded radius and contact
-patch (Q_CAM*, Q_FYS*, Q_FCY2, ENV_C*), which do not enter Fx and Fy here.
+patch (Q_CAM*, Q_FYS*, Q_FCY2, ENV_C*), which do not enter Fx and Fy (as in MFeval).
 
 Not modelled: camber, turn slip, speed-dependent friction, the low-speed slip reductions of
 MF (they act on the slips, which the caller computes from velocities), and clipping of the

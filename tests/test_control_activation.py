@@ -1,0 +1,252 @@
+"""Activation FSM (Figure 3.10, (3.19), Table 3.1), transition by transition.
+
+References: the conditions as written in Section 3.7 with the Table 3.1 values, and, for
+the low-speed hold torque, an independent first-order filter of the controller's own
+outputs computed here.
+"""
+
+from __future__ import annotations
+
+import math
+from itertools import pairwise
+
+import pytest
+
+from brakesim.control import make_controller
+from brakesim.control.activation import ActivationParams
+from brakesim.sensors import WheelMeasurement
+
+H = 0.001
+T_DR = 1500.0
+
+
+def meas(slip: float = 0.02, v: float = 20.0, t_dr: float = T_DR, **kw: float) -> WheelMeasurement:
+    r = 0.3
+    omega = v * (1.0 - slip) / r
+    fields = dict(
+        t_s=0.0,
+        omega_radps=omega,
+        wheel_speed_mps=omega * r,
+        vehicle_speed_mps=v,
+        slip=slip,
+        wheel_accel_mps2=-9.0,
+        driver_torque_nm=t_dr,
+        applied_torque_nm=t_dr,
+        steering_rad=0.0,
+        front_omega_radps=omega,
+        front_slip=slip,
+    )
+    fields.update(kw)
+    return WheelMeasurement(**fields)
+
+
+def slip_ctrl(**params):
+    return make_controller("slip_pid", params, wheel="FL", is_front=True, sample_time_s=H)
+
+
+def warm(c, n: int = 500, **kw) -> float:
+    out = 0.0
+    for _ in range(n):
+        out = c.update(meas(**kw))
+    return out
+
+
+def ramp(c, slip0: float, slip1: float, n: int, **kw) -> float:
+    """Move the slip linearly (measured signals are continuous, no test-made kicks)."""
+    out = 0.0
+    for k in range(1, n + 1):
+        out = c.update(meas(slip=slip0 + (slip1 - slip0) * k / n, **kw))
+    return out
+
+
+def test_table_3_1_defaults() -> None:
+    p = ActivationParams()
+    assert (p.rho_off, p.rho_on, p.rho) == (0.9, 1.02, 0.97)
+    assert (p.lambda1_th, p.lambda2_th, p.tb_rate_max) == (0.2, 0.1, 5000.0)
+    assert (p.v_on_mps, p.v_stop_mps, p.h_v_mps) == (2.5, 0.05, 0.5)
+
+
+def test_all_conditions_true_activates() -> None:
+    c = slip_ctrl()
+    warm(c)
+    assert c.state == "off" and not c.active
+    c.update(meas(slip=0.25))
+    assert c.state == "active" and c.active
+
+
+def test_slip_condition_alone_false_stays_off() -> None:
+    # slip 0.15 < lambda1_th = 0.2 at constant driver torque; the torque condition holds.
+    c = slip_ctrl()
+    warm(c)
+    for _ in range(300):
+        c.update(meas(slip=0.15))
+        assert c.state == "off"
+        assert T_DR > 1.02 * c.controller_torque_nm  # condition 2 true meanwhile
+
+
+def test_torque_condition_alone_false_stays_off() -> None:
+    # Set-point 0.3 above the slip 0.25: the controller wants more than the driver.
+    c = slip_ctrl(setpoint=0.3)
+    for _ in range(300):
+        c.update(meas(slip=0.25))
+        assert c.state == "off"
+        assert not T_DR > 1.02 * c.controller_torque_nm
+
+
+def test_speed_condition_alone_false_stays_off() -> None:
+    c = slip_ctrl()
+    warm(c, v=2.4)
+    for _ in range(300):
+        c.update(meas(slip=0.25, v=2.4))
+        assert c.state == "off_low_speed" and not c.active
+        assert T_DR > 1.02 * c.controller_torque_nm
+
+
+def test_threshold_falls_to_lambda2_under_hard_braking() -> None:
+    # Driver ramping at Tdot_bMax = 5000 N m/s: threshold -> lambda2_th = 0.1, so slip 0.15
+    # activates; at constant torque the same slip does not (test above).
+    c = slip_ctrl()
+    t = 200.0
+    for _ in range(200):
+        c.update(meas(slip=0.05, t_dr=t))
+        t += 5000.0 * H
+    assert c.fsm.slip_threshold == pytest.approx(0.1, abs=1e-6)
+    assert c.state == "off"
+    c.update(meas(slip=0.15, t_dr=t))
+    assert c.state == "active"
+
+
+def test_half_rate_gives_interpolated_threshold() -> None:
+    c = slip_ctrl()
+    t = 200.0
+    for _ in range(300):
+        c.update(meas(slip=0.05, t_dr=t))
+        t += 2500.0 * H
+    assert c.fsm.slip_threshold == pytest.approx(0.15, abs=1e-6)  # linear interpolation
+
+
+def _activate(c) -> None:
+    warm(c)
+    c.update(meas(slip=0.25))
+    assert c.state == "active"
+
+
+def test_release_deactivates_and_resets() -> None:
+    c = slip_ctrl()
+    _activate(c)
+    ramp(c, 0.25, 0.12, 100)
+    assert c.state == "active"
+    out = c.update(meas(slip=0.12, t_dr=0.0))
+    assert c.state == "off" and out == 0.0
+    # reset: integral state = driver torque (0), filter empty
+    assert c.pid.integral_state == 0.0 and c.pid.filter_state == 0.0
+
+
+def test_partial_release_below_rho_off_deactivates() -> None:
+    c = slip_ctrl()
+    _activate(c)
+    ramp(c, 0.25, 0.12, 100)
+    assert c.state == "active"
+    t_contr = c.controller_torque_nm
+    c.update(meas(slip=0.12, t_dr=0.95 * t_contr))  # not below rho_off: stays
+    assert c.state == "active"
+    t_dr = 0.85 * c.controller_torque_nm
+    out = c.update(meas(slip=0.12, t_dr=t_dr))
+    assert c.state == "off" and out == t_dr
+    assert c.pid.integral_state == t_dr  # reset to track the driver
+
+
+def test_low_speed_hold_applies_rho_times_filtered_torque() -> None:
+    c = slip_ctrl()
+    warm(c)
+    outs = [c.update(meas(slip=0.25))]
+    assert c.state == "active"
+    # independent T_bLPF: first-order filter (tau = 0.1 s) of the outputs, starting from
+    # the driver torque at activation
+    alpha = 1.0 - math.exp(-H / 0.1)
+    lpf = T_DR + alpha * (outs[0] - T_DR)
+    for k in range(400):
+        slip = 0.25 - 0.16 * min(k, 200) / 200  # back to the set-point 0.09
+        outs.append(c.update(meas(slip=slip, v=10.0)))
+        lpf += alpha * (outs[-1] - lpf)
+    assert c.state == "active"
+    c.update(meas(slip=0.09, v=2.5))
+    assert c.state == "low_speed_hold" and not c.active
+    hold = [c.update(meas(slip=0.09, v=2.0)) for _ in range(300)]
+    assert c.state == "low_speed_hold"
+    assert hold[-1] == pytest.approx(0.97 * lpf, rel=1e-9)
+    assert hold[-1] == hold[-2]  # constant torque
+
+
+def test_stop_ends_low_speed_hold() -> None:
+    c = slip_ctrl()
+    _activate(c)
+    ramp(c, 0.25, 0.1, 100)
+    warm(c, n=100, slip=0.1, v=2.0)
+    assert c.state == "low_speed_hold"
+    out = c.update(meas(slip=0.3, v=0.04))
+    assert c.state == "off_low_speed" and out == T_DR
+    assert c.pid.integral_state == T_DR  # reset to track the driver
+
+
+def test_release_ends_low_speed_hold() -> None:
+    c = slip_ctrl()
+    _activate(c)
+    ramp(c, 0.25, 0.1, 100)
+    warm(c, n=100, slip=0.1, v=2.0)
+    assert c.state == "low_speed_hold"
+    lpf = c.fsm.torque_lpf_nm
+    c.update(meas(slip=0.1, v=2.0, t_dr=0.91 * lpf))
+    assert c.state == "low_speed_hold"
+    c.update(meas(slip=0.1, v=2.0, t_dr=0.89 * lpf))
+    assert c.state == "off_low_speed"
+
+
+def test_hysteresis_prevents_chatter_near_v_on() -> None:
+    c = slip_ctrl()
+    states = []
+    for k in range(400):
+        v = 2.4 if k % 2 else 2.9  # around v_on = 2.5, inside v_on + h_v = 3.0
+        c.update(meas(v=v))
+        states.append(c.state)
+    changes = sum(1 for a, b in pairwise(states) if a != b)
+    assert states[0] == "off" and changes == 1 and states[-1] == "off_low_speed"
+    c.update(meas(v=3.01))
+    assert c.state == "off"
+
+
+def test_bumpless_activation_step_below_2_percent() -> None:
+    c = slip_ctrl()
+    prev = warm(c, n=300)
+    prev_contr = c.controller_torque_nm
+    slip = 0.02
+    while c.state == "off":
+        slip += 0.001  # slip rising at 1 /s towards lock
+        prev_contr = c.controller_torque_nm
+        out = c.update(meas(slip=slip))
+        if c.state == "off":
+            prev = out
+    assert c.state == "active"
+    assert abs(out - prev) < 0.02 * T_DR
+    # The re-initialisation is what makes it bumpless: the tracking controller's torque
+    # just before activation was far below the driver's.
+    assert T_DR - prev_contr > 0.05 * T_DR
+
+
+def test_reactivation_after_reset_is_bumpless() -> None:
+    c = slip_ctrl()
+    _activate(c)
+    ramp(c, 0.25, 0.12, 100)
+    c.update(meas(slip=0.12, t_dr=0.0))
+    assert c.state == "off"
+    prev = 0.0
+    t = 0.0
+    for _ in range(400):  # new stop: driver ramps up, slip rises
+        t = min(T_DR, t + 5.0)
+        slip = 0.02 + 0.2 * t / T_DR
+        out = c.update(meas(slip=slip, t_dr=t))
+        if c.state == "active":
+            break
+        prev = out
+    assert c.state == "active"
+    assert abs(out - prev) < 0.02 * t
