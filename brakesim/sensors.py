@@ -119,25 +119,24 @@ class Sensors:
     """Wheel-speed sensing for ``n`` wheels; see the module docstring for the model.
 
     ``front_index[i]`` is the index of the front wheel on the same side as wheel ``i``
-    (``front_index[i] == i`` for a front wheel). ``sample_time_s`` is the controller
+    (``front_index[i] == i`` for a front wheel), given here or to :meth:`measure`;
+    ``Sensors()`` is the ideal sensor. ``sample_time_s`` is the controller
     period, used for the encoder window; the actual ``dt`` between calls comes from
     ``t_s``.
     """
 
     def __init__(
-        self, params: SensorParams, front_index: Sequence[int], *, sample_time_s: float = 0.001
+        self,
+        params: SensorParams | None = None,
+        front_index: Sequence[int] | None = None,
+        *,
+        sample_time_s: float = 0.001,
     ) -> None:
-        n = len(front_index)
-        for i, f in enumerate(front_index):
-            if not 0 <= f < n:
-                raise ValueError(
-                    f"front_index[{i}]: expected a wheel index in 0..{n - 1}, got {f!r}"
-                )
+        if params is None:
+            params = SensorParams()
         if not sample_time_s > 0.0:
             raise ValueError(f"sample_time_s: expected a number > 0 (s), got {sample_time_s!r}")
         self.params = params
-        self.front_index = tuple(int(f) for f in front_index)
-        self.n_wheels = n
         self.sample_time_s = sample_time_s
         win = params.encoder_window_s if params.encoder_window_s > 0.0 else sample_time_s
         self._window_samples = max(1, round(win / sample_time_s))
@@ -145,7 +144,25 @@ class Sensors:
         self._ideal = params.encoder_teeth == 0 and params.omega_noise_std_radps == 0.0
         self._estimated = params.speed_source == "estimated"
         self._accel_tf = params.accel_filter_s
+        self.front_index: tuple[int, ...] = ()
+        self.n_wheels = 0
+        self._front_src: object = None
+        if front_index is not None:
+            self._set_front_index(front_index)
         self.reset()
+
+    def _set_front_index(self, front_index: Sequence[int]) -> None:
+        n = len(front_index)
+        for i, f in enumerate(front_index):
+            if not 0 <= f < n:
+                raise ValueError(
+                    f"front_index[{i}]: expected a wheel index in 0..{n - 1}, got {f!r}"
+                )
+        self.front_index = tuple(int(f) for f in front_index)
+        self._front_src = front_index
+        if n != self.n_wheels:
+            self.n_wheels = n
+            self.reset()
 
     def reset(self) -> None:
         """Forget the history (angles, filters, speed estimate) and re-seed the noise."""
@@ -179,6 +196,7 @@ class Sensors:
         applied_torques_nm: Sequence[float],
         steering_rad: Sequence[float],
         spin_angles_rad: Sequence[float] | None = None,
+        front_index: Sequence[int] | None = None,
     ) -> tuple[WheelMeasurement, ...]:
         """Measurements of every wheel at time ``t_s`` from the simulator's truth.
 
@@ -186,8 +204,16 @@ class Sensors:
         (rad/s, positive rolling forward), rolling radius (m), true speed of the wheel
         centre along its heading (m/s), driver torque and actuator torque (N m), road-wheel
         steering angle (rad, positive left), and optionally the true wheel spin angle
-        (rad) for the encoder.
+        (rad) for the encoder. ``front_index`` may be given here instead of to the
+        constructor (it is validated once per new sequence object).
         """
+        if front_index is not None and front_index is not self._front_src:
+            self._set_front_index(front_index)
+        elif not self.n_wheels:
+            raise ValueError(
+                "front_index: expected the front wheel index of every wheel, "
+                "given to Sensors() or to measure()"
+            )
         p = self.params
         n = self.n_wheels
         first = self._t_prev is None

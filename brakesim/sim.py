@@ -249,6 +249,7 @@ class _Loop:
             sig_y.append(sy)
         # peak friction per surface at the static load, bounding the anchored contact
         pmu = [t.peak_mu_x(sum(fz0) / nw) for t in self.tyres]
+        self.peak_mu = pmu  # the tyre's own peak friction per surface (logged as mu)
         ux = [0.0] * nw  # anchored carcass deflection, longitudinal [m]
         uy = [0.0] * nw  # anchored carcass deflection, lateral [m]
         lam = [0.0] * nw  # transient slip lambda' (positive braking)
@@ -276,71 +277,50 @@ class _Loop:
         if has_ctrl and sensors is None:
             from brakesim.sensors import Sensors
 
-            sensors = Sensors()
+            sensors = Sensors(sample_time_s=n_ctrl * dt)
         front_of = [veh.wheel_names.index(veh.front_of[w.name]) for w in wheels]
         ctrl_log: list[tuple] = []
 
         veh.set_speed(d, v0_mps)
         mujoco.mj_forward(m, d)
-        fz_prev = [0.0] * nw
+        omegas = [0.0] * nw
+        speeds = [0.0] * nw
+        radii = [r] * nw
+        applied = [0.0] * nw
+        steer_w = [0.0] * nw
         rows: list[tuple] = []
         chunk_start = 0
         t_start = d.time + settle_s
-        t_end = t_start + duration_s
         settled = settle_s <= 0
-        if settled:
-            t_start = d.time
         still_since = None
         status, message = "ok", ""
         v_limit = 2.0 * v0_mps + 10.0
         steps = 0
         e_brake = 0.0
         e_tyre = 0.0
-        k_log = 0
+        log_now = settled
         drv = [0.0] * nw
         steer_now = 0.0
         wall0 = _time.perf_counter()
         try:
             while True:
-                t_rel = d.time - t_start
-                if settled:
-                    if t_rel >= duration_s - 0.5 * dt:
-                        break
-                    drv = list(brake(t_rel)) if brake is not None else [0.0] * nw
-                    steer_now = steer(t_rel)
-                    if has_ctrl and steps % n_ctrl == 0:
-                        self._control(
-                            sensors, ctrls, drv, steer_now, d.time, wheels, front_of, demand,
-                            ctrl_log, act, act_adr, r, veh,
-                        )
-                    elif not has_ctrl:
-                        demand = drv
-                    else:
-                        for i in range(nw):
-                            if ctrls[i] is None:
-                                demand[i] = drv[i]
-                elif d.time >= t_start - 0.5 * dt:
-                    settled = True
+                if not settled and d.time >= t_start - 0.5 * dt:
+                    settled = log_now = True
                     veh.shift_x(d, -veh.chassis_x(d))
                     t_start = d.time
-                    t_end = t_start + duration_s
-                    continue
-                # 2. EMB input and the brake as joint friction
+                t_rel = d.time - t_start
+                if settled and t_rel >= duration_s - 0.5 * dt:
+                    break
+                # 1. the brake as joint friction: the EMB's torque now (actuator state)
                 for i in range(nw):
-                    u = demand[i]
-                    u = 0.0 if u < 0.0 else (t_max[i] if u > t_max[i] else u)
-                    prev = cmd[i]
-                    s = rate_step[i]
-                    u = prev + s if u > prev + s else (prev - s if u < prev - s else u)
-                    cmd[i] = u
-                    ctrl[act_id[i]] = u
                     frictionloss[dofs[i]] = act[act_adr[i]]
-                for sid in steer_ids:
-                    ctrl[sid] = steer_now
-                # 3. positions and velocities
+                # 2. positions and velocities, fresh sensors
                 mujoco.mj_step1(m, d)
                 sd = d.sensordata.tolist()
-                # 4. tyre forces
+                if settled:
+                    drv = list(brake(t_rel)) if brake is not None else [0.0] * nw
+                    steer_now = steer(t_rel)
+                # 3. tyre forces at the contact patches
                 wrow = []
                 for i in range(nw):
                     pa, va, aa = pos_a[i], vel_a[i], axis_a[i]
@@ -417,7 +397,7 @@ class _Loop:
                             f"non-finite tyre state at wheel {wheels[i].name}: "
                             f"fx={fx}, fy={fy}, v={v_long}, omega={om}"
                         )
-                    # world force at the patch (r below the centre) and its moment about the centre
+                    # world force at the patch (r below the centre), moment about the centre
                     fwx = fx * hx - fy * hy
                     fwy = fx * hy + fy * hx
                     b = bodies6[i]
@@ -426,34 +406,66 @@ class _Loop:
                     xfrc[b + 2] = fz
                     xfrc[b + 3] = r * fwy
                     xfrc[b + 4] = -r * fwx
-                    tb = act[act_adr[i]]
                     e_tyre -= (fx * vsx + fy * v_lat) * dt
-                    fz_prev[i] = fz
-                    if k_log == 0:
-                        slip_k = vsx / (av if av > v_floor else v_floor)
+                    omegas[i] = om
+                    speeds[i] = v_long
+                    if log_now:
                         wrow.extend((
-                            om, v_long, slip_k, alpha, fx, fy, fz, si, cmd[i], tb,
-                            drv[i], px, py, pz, qpos[spin_q[i]], steer_now if steer_id[i] >= 0
-                            else 0.0,
+                            om, v_long, vsx / (av if av > v_floor else v_floor), alpha, fx, fy,
+                            fz, si, cmd[i], act[act_adr[i]], drv[i], px, py, pz,
+                            qpos[spin_q[i]], steer_now if steer_id[i] >= 0 else 0.0,
                         ))
-                if settled and k_log == 0:
+                # 4. brake demands: the driver's, or the controllers' at their period
+                if not settled:
+                    demand = drv
+                elif has_ctrl:
+                    if steps % n_ctrl == 0:
+                        for i in range(nw):
+                            applied[i] = act[act_adr[i]]
+                            steer_w[i] = steer_now if steer_id[i] >= 0 else 0.0
+                        meas = sensors.measure(d.time, omegas, radii, speeds, drv, applied,
+                                               steer_w, None, front_of)
+                        demand = [drv[i] if ctrls[i] is None else ctrls[i].update(meas[i])
+                                  for i in range(nw)]
+                    else:  # zero-order hold of the controllers, the driver's torque live
+                        demand = [drv[i] if ctrls[i] is None else demand[i] for i in range(nw)]
+                else:
+                    demand = drv
+                # 5. EMB input: saturation and rate limit (MuJoCo adds delay and lag)
+                for i in range(nw):
+                    u = demand[i]
+                    u = 0.0 if u < 0.0 else (t_max[i] if u > t_max[i] else u)
+                    prev = cmd[i]
+                    s_ = rate_step[i]
+                    u = prev + s_ if u > prev + s_ else (prev - s_ if u < prev - s_ else u)
+                    cmd[i] = u
+                    ctrl[act_id[i]] = u
+                for sid in steer_ids:
+                    ctrl[sid] = steer_now
+                if log_now:
                     cx, cy = sd[cvel], sd[cvel + 1]
                     rows.append((
-                        d.time - t_start, sd[cpos], sd[cpos + 1], sd[cpos + 2], sd[cquat],
+                        t_rel, sd[cpos], sd[cpos + 1], sd[cpos + 2], sd[cquat],
                         sd[cquat + 1], sd[cquat + 2], sd[cquat + 3], cx, cy,
                         max(drv) if drv else 0.0, steer_now, *wrow,
                     ))
+                    if has_ctrl:
+                        ctrl_log.append(tuple(
+                            (cc.state, cc.active, cc.setpoint, cc.measured, cc.driver_torque_nm,
+                             cc.controller_torque_nm) if cc is not None else None
+                            for cc in ctrls
+                        ))
                     if on_chunk is not None and len(rows) - chunk_start >= chunk_steps:
                         on_chunk(self._result(rows[chunk_start:], ctrl_log[chunk_start:],
                                               status, message, steps, 0.0, {}))
                         chunk_start = len(rows)
-                # 5. dynamics
+                # 6. dynamics
                 mujoco.mj_step2(m, d)
                 for i in range(nw):  # brake work: the friction torque the joint transmits
                     e_brake -= qfrc_c[dofs[i]] * qvel[dofs[i]] * dt
                 if settled:
                     steps += 1
-                    k_log = steps % log_every
+                    log_now = steps % log_every == 0
                     speed = math.hypot(sd[cvel], sd[cvel + 1])
                     if not speed < v_limit:
                         raise SimulationDiverged(
@@ -467,8 +479,6 @@ class _Loop:
                             break
                     else:
                         still_since = None
-                else:
-                    k_log = 0
         except SimulationDiverged as exc:
             status = "diverged"
             message = f"t = {d.time - t_start:.4f} s: {exc}"
@@ -482,10 +492,6 @@ class _Loop:
             on_chunk(self._result(rows[chunk_start:], ctrl_log[chunk_start:], status, message,
                                   steps, wall, energy))
         return result
-
-    def _control(self, sensors, ctrls, drv, steer_now, t, wheels, front_of, demand, ctrl_log,
-                 act, act_adr, r, veh):
-        raise NotImplementedError  # replaced below once brakesim.sensors exists
 
     def _result(self, rows, ctrl_log, status, message, steps, wall, energy) -> Result:
         veh = self.vehicle
@@ -570,7 +576,25 @@ class _Loop:
         )
 
     def _control_series(self, ctrl_log, n) -> dict[str, ControlSeries]:
-        return {}
+        out: dict[str, ControlSeries] = {}
+        if not ctrl_log:
+            return out
+        for j, wi in enumerate(self.vehicle.wheels):
+            cc = self.controllers.get(wi.name)
+            if cc is None:
+                continue
+            col = [row[j] for row in ctrl_log]
+            out[wi.name] = ControlSeries(
+                name=wi.name,
+                kind=cc.kind,
+                state=np.array([c[0] for c in col], dtype=str),
+                active=np.array([c[1] for c in col], dtype=bool),
+                setpoint=np.array([c[2] for c in col], dtype=float),
+                measured=np.array([c[3] for c in col], dtype=float),
+                driver_torque_nm=np.array([c[4] for c in col], dtype=float),
+                controller_torque_nm=np.array([c[5] for c in col], dtype=float),
+            )
+        return out
 
 
 def _peak_mu(surface: str) -> float:

@@ -182,3 +182,13 @@ def test_invalid_sensor_params(kwargs: dict, field: str) -> None:
 def test_bad_front_index() -> None:
     with pytest.raises(ValueError, match=r"front_index\[2\]"):
         Sensors(SensorParams(), (0, 1, 7, 1))
+
+
+def test_default_sensors_take_front_index_at_measure_time() -> None:
+    s = Sensors()
+    with pytest.raises(ValueError, match="front_index"):
+        s.measure(0.0, (80.0,) * 4, R, (25.0,) * 4, Z, Z, Z)
+    front = [0, 1, 0, 1]
+    out = s.measure(0.0, (80.0, 81.0, 70.0, 71.0), R, (25.0,) * 4, Z, Z, Z, front_index=front)
+    assert out[3].front_omega_radps == 81.0 and out[2].omega_radps == 70.0
+    assert s.measure(H, (80.0,) * 4, R, (25.0,) * 4, Z, Z, Z, front_index=front)[0].t_s == H

@@ -92,7 +92,7 @@ class FeedbackController:
             self._fresh = False
         u_c = pid.output(sp - y)
         fsm = self.fsm
-        state = fsm.step(m.slip, m.vehicle_speed_mps, t_dr, u_c)
+        state = fsm.step(m.slip, m.vehicle_speed_mps, t_dr, u_c, m.applied_torque_nm)
         prev = self._out_nm
         if state == ACTIVE:
             if fsm.activated:
@@ -120,14 +120,17 @@ class FeedbackController:
                 u = t_dr
             applied = u
         else:
+            # manual: the driver's torque goes to the EMB; the regulator tracks the torque the
+            # EMB really applies (rate limit, delay, lag), so that an activation continues
+            # from it without a step
             u = t_dr
-            applied = t_dr
+            applied = m.applied_torque_nm if m.applied_torque_nm < t_dr else t_dr
         if fsm.deactivated:
             pid.reset(t_dr)
         else:
             pid.advance(m.applied_torque_nm if self._track_measured else applied)
         fsm.observe(u, t_dr)
-        self._out_nm = u
+        self._out_nm = u if state == ACTIVE or state == LOW_SPEED_HOLD else applied
         self.state = state
         self.active = state == ACTIVE
         self.setpoint = sp

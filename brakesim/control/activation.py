@@ -156,15 +156,30 @@ class ActivationFsm:
         self._t_dr_prev = 0.0
         self._fresh = True
 
-    def step(self, slip: float, v_mps: float, driver_nm: float, controller_nm: float) -> str:
-        """Advance the FSM by one sample and return the new state name."""
+    def step(
+        self,
+        slip: float,
+        v_mps: float,
+        driver_nm: float,
+        controller_nm: float,
+        brake_torque_nm: float | None = None,
+    ) -> str:
+        """Advance the FSM by one sample and return the new state name.
+
+        ``brake_torque_nm`` is the brake torque whose rate ``Tdot_b`` modulates the slip
+        threshold of (3.19): the EMB's applied torque, which rises at ``Tdot_bMax`` during
+        a panic application (the driver's pedal moves in a few ms and then stops, so its
+        own rate says little about the braking intensity). Without it the driver torque
+        is used.
+        """
         p = self.params
+        tb = driver_nm if brake_torque_nm is None else brake_torque_nm
         if self._fresh:
-            self._t_dr_prev = driver_nm
+            self._t_dr_prev = tb
             self.torque_lpf_nm = driver_nm
             self._fresh = False
-        rate = (driver_nm - self._t_dr_prev) / self.sample_time_s
-        self._t_dr_prev = driver_nm
+        rate = (tb - self._t_dr_prev) / self.sample_time_s
+        self._t_dr_prev = tb
         self.driver_rate_nmps += self._alpha_rate * (rate - self.driver_rate_nmps)
         self.deactivated = False
         self.activated = False

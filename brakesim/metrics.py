@@ -1,0 +1,122 @@
+"""Key performance indicators of a stop, computed from a :class:`~brakesim.result.Result`.
+
+Definitions (SI units):
+
+- braking starts at the first sample with a driver brake demand > 0 (``t_b``, ``v_b``);
+- the vehicle has stopped at the first later sample with speed <= ``stop_speed_mps``
+  (default 0.05 m/s, the ``v_stop`` of the activation logic);
+- ``stopping_distance_m``: path length (integral of the speed) from ``t_b`` to the stop;
+  ``stopping_time_s`` likewise;
+- ``mfdd_mps2``: mean fully developed deceleration, ECE R13-H annex 4:
+  ``(v_80^2 - v_10^2) / (2 (s_10 - s_80))`` between 80 % and 10 % of ``v_b``;
+- ``mean_decel_mps2``: ``(v_b - v_end) / stopping_time_s``;
+- ``peak_mu``: load-weighted peak friction of the road under the wheels when braking starts,
+  ``sum(mu_i Fz_i) / sum(Fz_i)``, with ``mu_i`` the tyre's own peak on that surface;
+- ``adhesion_utilisation``: ``mfdd / (peak_mu g)`` (the ABS adhesion-utilisation measure);
+- per wheel: ``max_slip`` (while v > ``v_on``), ``locked_time_s`` (slip > 0.9 while
+  v > ``v_on`` = 2.5 m/s), ``abs_activations`` (entries into the active state),
+  ``slip_rms_error`` (RMS of measured - set-point while a slip controller is active),
+  ``active_time_s``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from brakesim.result import Result
+
+G = 9.81
+V_ON_MPS = 2.5  # speed above which a locked wheel counts (v_on of Table 3.1)
+LOCK_SLIP = 0.9  # slip above which a wheel counts as locked
+
+
+def _cumulative_distance(t: np.ndarray, v: np.ndarray) -> np.ndarray:
+    if len(t) < 2:
+        return np.zeros_like(t)
+    seg = 0.5 * (v[1:] + v[:-1]) * np.diff(t)
+    return np.concatenate([[0.0], np.cumsum(seg)])
+
+
+def _cross(t: np.ndarray, v: np.ndarray, s: np.ndarray, level: float, start: int):
+    """First time after ``start`` the speed falls to ``level``: (t, s), interpolated."""
+    below = np.nonzero(v[start:] <= level)[0]
+    if len(below) == 0:
+        return None
+    k = start + int(below[0])
+    if k == start:
+        return float(t[k]), float(s[k])
+    v0, v1 = v[k - 1], v[k]
+    f = (v0 - level) / (v0 - v1) if v0 != v1 else 1.0
+    return float(t[k - 1] + f * (t[k] - t[k - 1])), float(s[k - 1] + f * (s[k] - s[k - 1]))
+
+
+def summarize(result: Result, *, stop_speed_mps: float = 0.05) -> dict:
+    """The KPIs of a stop as a JSON-ready dict (``None`` where a KPI is undefined)."""
+    t = result.time_s
+    v = result.speed()
+    s = _cumulative_distance(t, v)
+    out: dict = {
+        "model": result.model,
+        "status": result.status,
+        "message": result.message,
+        "sim_time_s": float(t[-1]) if len(t) else 0.0,
+        "wall_time_s": result.wall_time_s,
+        "steps": result.steps,
+        "v0_mps": float(v[0]) if len(v) else None,
+        "final_speed_mps": float(v[-1]) if len(v) else None,
+    }
+    braking = np.nonzero(result.driver_brake > 0.0)[0]
+    kpis = dict.fromkeys(
+        ("stopping_distance_m", "stopping_time_s", "mfdd_mps2", "mean_decel_mps2", "peak_mu",
+         "adhesion_utilisation", "v_brake_mps"))
+    if len(braking):
+        b = int(braking[0])
+        vb = float(v[b])
+        kpis["v_brake_mps"] = vb
+        fz = np.array([w.fz_n[b] for w in result.wheels.values()])
+        mu = np.array([w.mu[b] for w in result.wheels.values()])
+        peak = float(np.sum(mu * fz) / np.sum(fz)) if np.sum(fz) > 0 else None
+        kpis["peak_mu"] = peak
+        stop = _cross(t, v, s, stop_speed_mps, b)
+        if stop is not None:
+            ts, ss = stop
+            kpis["stopping_time_s"] = ts - float(t[b])
+            kpis["stopping_distance_m"] = ss - float(s[b])
+            if kpis["stopping_time_s"] > 0:
+                kpis["mean_decel_mps2"] = (vb - stop_speed_mps) / kpis["stopping_time_s"]
+        p80 = _cross(t, v, s, 0.8 * vb, b)
+        p10 = _cross(t, v, s, 0.1 * vb, b)
+        if p80 is not None and p10 is not None and p10[1] > p80[1]:
+            mfdd = ((0.8 * vb) ** 2 - (0.1 * vb) ** 2) / (2 * (p10[1] - p80[1]))
+            kpis["mfdd_mps2"] = mfdd
+            if peak:
+                kpis["adhesion_utilisation"] = mfdd / (peak * G)
+    out.update(kpis)
+    fast = v > V_ON_MPS
+    wheels = {}
+    for name, w in result.wheels.items():
+        entry = {
+            "max_slip": float(np.max(w.slip[fast])) if fast.any() else 0.0,
+            "locked_time_s": float(np.sum((w.slip > LOCK_SLIP) & fast) * _sample_dt(t)),
+            "abs_activations": 0,
+            "active_time_s": 0.0,
+            "slip_rms_error": None,
+        }
+        c = result.control.get(name)
+        if c is not None:
+            active = c.active.astype(bool)
+            entry["abs_activations"] = int(np.sum(active[1:] & ~active[:-1]) + int(active[:1].sum()))
+            entry["active_time_s"] = float(np.sum(active) * _sample_dt(t))
+            if "slip" in c.kind and "relative" not in c.kind and active.any():
+                err = c.measured[active] - c.setpoint[active]
+                entry["slip_rms_error"] = float(math.sqrt(np.mean(err**2)))
+            entry["controller"] = c.kind
+        wheels[name] = entry
+    out["wheels"] = wheels
+    return out
+
+
+def _sample_dt(t: np.ndarray) -> float:
+    return float(np.median(np.diff(t))) if len(t) > 1 else 0.0

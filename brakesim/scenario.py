@@ -1,0 +1,493 @@
+"""Scenario files: typed dataclasses loaded from YAML, with errors that say where.
+
+A scenario describes one manoeuvre: the model, the tyre, the road, the initial speed, the
+driver (brake and steering profiles), the EMB actuators, the controllers, the timestep and
+stop conditions, and the outputs. Every field has a default; a file names only what it
+changes. ``load_scenario(path, overrides=["sim.dt_s=0.0005"])`` reads it with a safe YAML
+loader and checks every key and value: an error names the file and line, the key path,
+what was expected and what is allowed, and nothing runs.
+
+Units are in the field names (``_s``, ``_mps``, ``_kmh``, ``_nm``, ``_deg``, ...).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+
+from brakesim.tyre import SURFACES
+
+
+class ScenarioError(ValueError):
+    """A scenario file is wrong; the message says where and what is allowed."""
+
+
+# --------------------------------------------------------------------------- sections
+@dataclass(frozen=True)
+class VehicleSection:
+    """Changes to the model before it is compiled."""
+
+    mass_kg: float | None = None  # total vehicle mass [kg]; the chassis absorbs the change
+    cog_height_m: float | None = None  # total CoG height at rest [m]
+    wheel_inertia_kgm2: float | None = None  # spin inertia of every wheel [kg m^2]
+
+
+@dataclass(frozen=True)
+class TyreSection:
+    """The tyre model, put on each road surface."""
+
+    model: Literal["burckhardt", "magic_formula"] = "burckhardt"
+    tir: str | None = None  # .tir file (magic_formula): a path, or a shipped file name
+    relaxation_length_x_m: float = 0.25  # burckhardt: longitudinal relaxation length [m]
+    relaxation_length_y_m: float = 0.5  # burckhardt: lateral relaxation length [m]
+    inflation_pressure_pa: float | None = None  # magic_formula: overrides INFLPRES [Pa]
+
+
+@dataclass(frozen=True)
+class PatchSection:
+    """A stretch of road with another surface."""
+
+    x_start_m: float = 0.0  # start of the patch along the road [m]
+    x_end_m: float = 1e6  # end of the patch [m]
+    surface: str = "snow"  # surface name
+    side: Literal["both", "left", "right"] = "both"  # half of the road it covers
+
+
+@dataclass(frozen=True)
+class RoadSection:
+    """Surfaces under the wheels."""
+
+    surface: str = "dry_asphalt"  # surface of the road (of its left half when split)
+    right: str | None = None  # split-mu: surface of the right half (y < split_y_m)
+    split_y_m: float = 0.0  # lateral position of the split line [m]
+    patches: tuple[PatchSection, ...] = ()  # stretches along x with another surface
+
+
+@dataclass(frozen=True)
+class BrakeProfile:
+    """Driver brake pedal (0..1) over time.
+
+    ``step``: pedal to ``level`` at ``start_s`` in ``ramp_s``, held until ``release_s``
+    (if given), released in ``ramp_s``. ``ramp``: the same with a slow ``ramp_s``.
+    ``pulses``: ``count`` applications of ``on_s`` every ``period_s`` from ``start_s``
+    (repeated braking). ``none``: no braking.
+    """
+
+    profile: Literal["none", "step", "ramp", "pulses"] = "step"
+    level: float = 1.0  # pedal level 0..1
+    start_s: float = 0.0  # first application [s]
+    ramp_s: float = 0.05  # time from 0 to level (and back on release) [s]
+    release_s: float | None = None  # release time [s] (step, ramp)
+    period_s: float = 4.0  # pulses: time between applications [s]
+    on_s: float = 2.0  # pulses: duration of each application [s]
+    count: int = 3  # pulses: number of applications
+    front_torque_nm: float = 2500.0  # torque per front wheel at full pedal [N m]
+    rear_torque_nm: float = 1200.0  # torque per rear wheel at full pedal [N m]
+
+
+@dataclass(frozen=True)
+class SteerProfile:
+    """Road-wheel steering angle over time (positive left)."""
+
+    profile: Literal["constant", "ramp", "sine"] = "constant"
+    angle_deg: float = 0.0  # constant / final ramp angle, or sine amplitude [deg]
+    start_s: float = 0.0  # ramp / sine start [s]
+    ramp_s: float = 1.0  # ramp duration [s]
+    frequency_hz: float = 0.5  # sine frequency [Hz]
+
+
+@dataclass(frozen=True)
+class DriverSection:
+    brake: BrakeProfile = field(default_factory=BrakeProfile)
+    steer: SteerProfile = field(default_factory=SteerProfile)
+
+
+@dataclass(frozen=True)
+class ActuatorParams:
+    """EMB of one wheel (see brakesim.actuator)."""
+
+    bandwidth_radps: float = 70.0  # first-order lag pole [rad/s]
+    delay_s: float = 0.010  # pure delay [s], a whole number of timesteps
+    rate_limit_nmps: float = 5000.0  # torque rate limit [N m/s]
+    max_torque_nm: float = 5000.0  # saturation [N m]
+
+
+@dataclass(frozen=True)
+class ActuatorSection(ActuatorParams):
+    """EMB of every wheel, with per-wheel changes."""
+
+    per_wheel: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)  # wheel -> changes
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    kind: str = "none"  # none, slip_pid, relative_slip, deceleration, rule_based
+    params: Mapping[str, Any] = field(default_factory=dict)  # the kind's parameters
+
+
+@dataclass(frozen=True)
+class ControlSection:
+    """The controller of every wheel, with per-wheel changes."""
+
+    kind: str = "none"  # controller of all wheels (see `brakesim list`)
+    params: Mapping[str, Any] = field(default_factory=dict)  # its parameters
+    sample_time_s: float = 0.001  # controller period [s], a whole number of timesteps
+    per_wheel: Mapping[str, ControllerSpec] = field(default_factory=dict)  # wheel -> spec
+    rear: ControllerSpec | None = None  # controller of the rear wheels (overrides kind)
+
+
+@dataclass(frozen=True)
+class SensorSection:
+    """What the controllers measure."""
+
+    omega_noise_radps: float = 0.0  # white noise std on wheel speed [rad/s]
+    encoder_teeth: int = 0  # wheel-encoder teeth for quantisation (0 = ideal)
+    speed_source: Literal["true", "estimated"] = "true"  # vehicle speed seen by controllers
+    seed: int = 0  # noise seed
+
+
+@dataclass(frozen=True)
+class SimSection:
+    dt_s: float = 0.001  # physics timestep [s]
+    duration_s: float = 15.0  # longest simulated time [s]
+    settle_s: float = 0.5  # unlogged settling on the springs before t = 0 [s]
+    stop_speed_mps: float = 0.01  # the run ends once the speed stays below this ... [m/s]
+    stop_hold_s: float = 0.5  # ... for this long [s]
+
+
+@dataclass(frozen=True)
+class OutputSection:
+    summary: bool = True  # summary.json
+    mcap: bool = True  # run.mcap (Foxglove)
+    rrd: bool = True  # run.rrd (Rerun)
+    plots: bool = True  # plots.png, forces.png
+    rate_hz: float | None = 200.0  # recording rate of MCAP and Rerun (None = every step) [Hz]
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One manoeuvre."""
+
+    name: str = "scenario"  # short name (the output folder)
+    description: str = ""  # one line for `brakesim list`
+    model: str = "full_car"  # quarter_car, double_corner, double_corner_two_wheeler,
+    # full_car, or a path to an MJCF file (relative to the scenario file)
+    vehicle: VehicleSection = field(default_factory=VehicleSection)
+    tyre: TyreSection = field(default_factory=TyreSection)
+    road: RoadSection = field(default_factory=RoadSection)
+    v0_kmh: float | None = None  # initial speed [km/h] (or give v0_mps)
+    v0_mps: float | None = None  # initial speed [m/s]
+    driver: DriverSection = field(default_factory=DriverSection)
+    actuator: ActuatorSection = field(default_factory=ActuatorSection)
+    control: ControlSection = field(default_factory=ControlSection)
+    sensors: SensorSection = field(default_factory=SensorSection)
+    sim: SimSection = field(default_factory=SimSection)
+    outputs: OutputSection = field(default_factory=OutputSection)
+    source: str = ""  # file the scenario was read from (set by the loader)
+
+    @property
+    def initial_speed_mps(self) -> float:
+        if self.v0_mps is not None:
+            return self.v0_mps
+        if self.v0_kmh is not None:
+            return self.v0_kmh / 3.6
+        return 100 / 3.6
+
+    @property
+    def base_dir(self) -> Path:
+        return Path(self.source).parent if self.source else Path.cwd()
+
+
+# --------------------------------------------------------------------------- loading
+_RANGES: dict[str, tuple[float, float]] = {
+    # key path suffix -> (min, max), inclusive; checked after typing
+    "v0_kmh": (0.0, 400.0),
+    "v0_mps": (0.0, 120.0),
+    "sim.dt_s": (1e-5, 0.01),
+    "sim.duration_s": (1e-3, 3600.0),
+    "sim.settle_s": (0.0, 60.0),
+    "driver.brake.level": (0.0, 1.0),
+    "driver.brake.ramp_s": (0.0, 60.0),
+    "vehicle.mass_kg": (1.0, 1e5),
+    "vehicle.cog_height_m": (0.01, 10.0),
+    "actuator.bandwidth_radps": (1e-3, 1e6),
+    "actuator.delay_s": (0.0, 1.0),
+    "actuator.rate_limit_nmps": (1e-3, 1e9),
+    "actuator.max_torque_nm": (1e-3, 1e6),
+    "control.sample_time_s": (1e-5, 1.0),
+    "outputs.rate_hz": (0.1, 1e5),
+}
+
+
+class _Lines:
+    """Line numbers of key paths in the YAML file (1-based)."""
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+        self.lines: dict[str, int | str] = {}
+
+    def where(self, path: str) -> str:
+        p = path
+        while p:
+            if p in self.lines:
+                line = self.lines[p]
+                return f"{self.source}:{line}" if isinstance(line, int) else f"{line}"
+            p = p.rpartition(".")[0]
+        return self.source
+
+
+def _to_python(node: yaml.Node, path: str, lines: _Lines) -> Any:
+    """A YAML node tree to plain Python, recording the line of every key path."""
+    lines.lines.setdefault(path, node.start_mark.line + 1)
+    if isinstance(node, yaml.MappingNode):
+        out: dict[str, Any] = {}
+        for k, v in node.value:
+            key = yaml.safe_load(yaml.serialize(k)) if not isinstance(k, yaml.ScalarNode) else k.value
+            if not isinstance(key, str):
+                raise ScenarioError(f"{lines.source}:{k.start_mark.line + 1}: keys must be text")
+            sub = f"{path}.{key}" if path else key
+            if key in out:
+                raise ScenarioError(f"{lines.source}:{k.start_mark.line + 1}: {sub}: duplicate key")
+            lines.lines[sub] = k.start_mark.line + 1
+            out[key] = _to_python(v, sub, lines)
+        return out
+    if isinstance(node, yaml.SequenceNode):
+        return [_to_python(v, f"{path}[{i}]", lines) for i, v in enumerate(node.value)]
+    return yaml.safe_load(yaml.serialize(node))
+
+
+def _type_name(tp: Any) -> str:
+    origin = typing.get_origin(tp)
+    if origin is Literal:
+        return "one of " + ", ".join(repr(a) for a in typing.get_args(tp))
+    if origin in (typing.Union, types.UnionType):
+        return " or ".join(_type_name(a) for a in typing.get_args(tp))
+    if tp is type(None):
+        return "null"
+    if dataclasses.is_dataclass(tp):
+        return "a mapping"
+    if origin in (tuple, list, Sequence):
+        return "a list"
+    if origin in (dict, Mapping):
+        return "a mapping"
+    return getattr(tp, "__name__", str(tp))
+
+
+def _build(tp: Any, value: Any, path: str, lines: _Lines) -> Any:
+    where = lines.where(path)
+
+    def fail(msg: str) -> ScenarioError:
+        return ScenarioError(f"{where}: {path}: {msg}")
+
+    origin = typing.get_origin(tp)
+    if origin in (typing.Union, types.UnionType):
+        args = typing.get_args(tp)
+        if value is None and type(None) in args:
+            return None
+        errors = []
+        for a in args:
+            if a is type(None):
+                continue
+            try:
+                return _build(a, value, path, lines)
+            except ScenarioError as exc:
+                errors.append(exc)
+        raise fail(f"expected {_type_name(tp)}, got {value!r}")
+    if origin is Literal:
+        allowed = typing.get_args(tp)
+        if value not in allowed:
+            raise fail(f"expected one of {', '.join(repr(a) for a in allowed)}, got {value!r}")
+        return value
+    if dataclasses.is_dataclass(tp):
+        if value is None:
+            value = {}
+        if not isinstance(value, dict):
+            raise fail(f"expected a mapping of {', '.join(f.name for f in _fields(tp))}, "
+                       f"got {value!r}")
+        hints = typing.get_type_hints(tp)
+        names = {f.name for f in _fields(tp)} - {"source"}
+        for key in value:
+            if key not in names:
+                sub = f"{path}.{key}" if path else key
+                raise ScenarioError(
+                    f"{lines.where(sub)}: {sub}: unknown key; allowed keys are "
+                    f"{', '.join(sorted(names))}"
+                )
+        kwargs = {}
+        for key, v in value.items():
+            sub = f"{path}.{key}" if path else key
+            kwargs[key] = _build(hints[key], v, sub, lines)
+        try:
+            return tp(**kwargs)
+        except (TypeError, ValueError) as exc:
+            raise fail(str(exc)) from None
+    if origin in (tuple, list) or origin is Sequence:
+        if not isinstance(value, list):
+            raise fail(f"expected a list, got {value!r}")
+        (item,) = typing.get_args(tp)[:1]
+        return tuple(_build(item, v, f"{path}[{i}]", lines) for i, v in enumerate(value))
+    if origin in (dict, Mapping):
+        if value is None:
+            return {}
+        if not isinstance(value, dict):
+            raise fail(f"expected a mapping, got {value!r}")
+        _, vt = typing.get_args(tp)
+        return {k: _build(vt, v, f"{path}.{k}", lines) for k, v in value.items()}
+    if tp is Any:
+        return value
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise fail(f"expected true or false, got {value!r}")
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise fail(f"expected a whole number, got {value!r}")
+        return value
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise fail(f"expected a number, got {value!r}")
+        if not math.isfinite(value):
+            raise fail(f"expected a finite number, got {value!r}")
+        return float(value)
+    if tp is str:
+        if not isinstance(value, str):
+            raise fail(f"expected text, got {value!r}")
+        return value
+    raise fail(f"cannot read a value of type {tp!r}")
+
+
+def _fields(tp) -> tuple[dataclasses.Field, ...]:
+    return dataclasses.fields(tp)
+
+
+def _set_path(data: dict, path: str, value: Any) -> None:
+    keys = path.split(".")
+    node = data
+    for k in keys[:-1]:
+        nxt = node.get(k)
+        if nxt is None:
+            nxt = node[k] = {}
+        if not isinstance(nxt, dict):
+            raise ScenarioError(f"--set {path}: {k} is not a mapping")
+        node = nxt
+    node[keys[-1]] = value
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """``"a.b=1.5"`` -> ``("a.b", 1.5)`` (the value is read as YAML)."""
+    key, sep, raw = text.partition("=")
+    if not sep or not key.strip():
+        raise ScenarioError(f"--set {text!r}: expected key.path=value")
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else None
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"--set {text!r}: the value is not valid YAML: {exc}") from None
+    return key.strip(), value
+
+
+def scenario_from_dict(
+    data: Mapping[str, Any], *, source: str = "<dict>", lines: _Lines | None = None
+) -> Scenario:
+    """Build and check a :class:`Scenario` from plain data."""
+    lines = lines or _Lines(source)
+    scenario = _build(Scenario, dict(data), "", lines)
+    scenario = dataclasses.replace(scenario, source=source if source != "<dict>" else "")
+    _check(scenario, lines)
+    return scenario
+
+
+def load_scenario(path: str | Path, overrides: Sequence[str] = ()) -> Scenario:
+    """Read a scenario file (safe YAML), apply ``key.path=value`` overrides, check it."""
+    path = Path(path)
+    if not path.is_file():
+        raise ScenarioError(f"{path}: no such scenario file")
+    text = path.read_text()
+    lines = _Lines(str(path))
+    try:
+        node = yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        at = f"{path}:{mark.line + 1}" if mark is not None else str(path)
+        raise ScenarioError(f"{at}: not valid YAML: {getattr(exc, 'problem', exc)}") from None
+    data = _to_python(node, "", lines) if node is not None else {}
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{path}:1: a scenario is a mapping of keys, got {type(data).__name__}")
+    for text_override in overrides:
+        key, value = parse_override(text_override)
+        _set_path(data, key, value)
+        lines.lines[key] = f"--set {key}"
+    data.setdefault("name", path.stem)
+    return scenario_from_dict(data, source=str(path), lines=lines)
+
+
+def _check(s: Scenario, lines: _Lines) -> None:
+    def fail(path: str, msg: str) -> ScenarioError:
+        return ScenarioError(f"{lines.where(path)}: {path}: {msg}")
+
+    values = _flatten(s)
+    for key, (lo, hi) in _RANGES.items():
+        for path, v in values.items():
+            if path == key and v is not None and not (lo <= v <= hi):
+                raise fail(path, f"{v!r} is out of range; allowed {lo:g} .. {hi:g}")
+    if s.v0_kmh is not None and s.v0_mps is not None:
+        raise fail("v0_mps", "give v0_kmh or v0_mps, not both")
+    surfaces = ", ".join(SURFACES)
+    for path, name in [("road.surface", s.road.surface), ("road.right", s.road.right)] + [
+        (f"road.patches[{i}].surface", p.surface) for i, p in enumerate(s.road.patches)
+    ]:
+        if name is not None and name not in SURFACES:
+            raise fail(path, f"unknown surface {name!r}; allowed: {surfaces}")
+    for i, p in enumerate(s.road.patches):
+        if not p.x_end_m > p.x_start_m:
+            raise fail(f"road.patches[{i}].x_end_m", "must be greater than x_start_m")
+    if s.tyre.model == "magic_formula":
+        if not s.tyre.tir:
+            raise fail("tyre.tir", "magic_formula needs a .tir file")
+        if resolve_tir(s.tyre.tir, s.base_dir) is None:
+            raise fail("tyre.tir", f"no such .tir file {s.tyre.tir!r} (looked next to the "
+                       "scenario and in the shipped tyres)")
+    if s.driver.brake.count < 0:
+        raise fail("driver.brake.count", "must be >= 0")
+    from brakesim.control import KINDS  # the controller kinds brakesim knows
+
+    specs = [("control.kind", s.control.kind)]
+    if s.control.rear is not None:
+        specs.append(("control.rear.kind", s.control.rear.kind))
+    specs += [(f"control.per_wheel.{w}.kind", c.kind) for w, c in s.control.per_wheel.items()]
+    for path, kind in specs:
+        if kind not in KINDS:
+            raise fail(path, f"unknown controller {kind!r}; allowed: {', '.join(KINDS)}")
+
+
+def _flatten(obj: Any, prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    if dataclasses.is_dataclass(obj):
+        for f in _fields(obj):
+            sub = f"{prefix}.{f.name}" if prefix else f.name
+            out.update(_flatten(getattr(obj, f.name), sub))
+    else:
+        out[prefix] = obj
+    return out
+
+
+def resolve_tir(name: str, base_dir: Path) -> Path | None:
+    """A .tir path: as given, next to the scenario, or among the shipped tyres."""
+    from brakesim.vehicle import models_dir
+
+    for candidate in (Path(name), base_dir / name, models_dir() / "tyres" / name):
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def scenario_to_dict(s: Scenario) -> dict[str, Any]:
+    """Plain data of a scenario (for summaries and sweeps)."""
+    return dataclasses.asdict(s)
