@@ -18,6 +18,7 @@ from brakesim.analysis import (
 from brakesim.analysis._friction import BURCKHARDT
 
 G = 9.81
+RHO_V, GAMMA_V = 0.3, -60.0  # plant (3.4)
 M, J, R, N = 225.0, 1.0, 0.3, 1.5
 
 
@@ -37,17 +38,15 @@ def _max_real(poly):
 
 @pytest.mark.parametrize("v", [2.0, 10.0, 40.0])
 def test_p_bound_3_1_worst_case_over_surfaces(v):
-    kap = kappa_worst_case(m_kg=M, j_kgm2=J, r_m=R, load_factor=N)
+    kap = kappa_worst_case(m_kg=M, j_kgm2=J, r_m=R, load_factor=N).value_nm
     lam = np.linspace(0, 1, 4001)
-    worst = -np.inf
+    root_above, root_below = -np.inf, -np.inf
     for c in BURCKHARDT.values():
         rho, gamma = _rho_gamma(v, lam, c)
-        for k, sign in [(1.001 * kap.value_nm, -1), (0.999 * kap.value_nm, +1)]:
-            root = -(gamma + k * rho)  # chi = s + gamma + K rho
-            if sign < 0:
-                assert np.all(root < 0)
-        worst = max(worst, float(np.max(-(gamma + 0.999 * kap.value_nm * rho))))
-    assert worst > 0  # just below the bound some operating point is unstable
+        # chi = s + gamma + K rho (single real root)
+        root_above = max(root_above, float(np.max(-(gamma + 1.001 * kap * rho))))
+        root_below = max(root_below, float(np.max(-(gamma + 0.999 * kap * rho))))
+    assert root_above < 0 < root_below
 
 
 @pytest.mark.parametrize("v", [2.0, 10.0, 40.0])
@@ -64,9 +63,6 @@ def test_integral_only_never_stabilises_unstable_plant():
     rho, gamma = RHO_V / 10, GAMMA_V / 10
     for k in [1.0, 1e3, 1e6]:
         assert _max_real([1.0, gamma, k * rho]) > 0  # (3.6)
-
-
-RHO_V, GAMMA_V = 0.3, -60.0
 
 
 @pytest.mark.parametrize("v", [2.0, 10.0, 40.0])

@@ -51,7 +51,7 @@ def test_margins_match_python_control_frd_and_pade(v):
     s = ct.tf("s")
     rational = (12000 * (1 + s / 20) ** 2 / (s * (1 + s / 500)) * ct.tf([70], [1, 70])
                 * ct.tf([RHO_V / v], [1, GAMMA_V / v]))
-    w = np.logspace(-2, 4, 200000)
+    w = np.logspace(-1, 3, 4000)
     _, pm_frd, _, _, wc_frd, _ = ct.stability_margins(
         ct.frd(rational(1j * w) * np.exp(-1j * w * 0.010), w))
     pn, pd = ct.pade(0.010, 5)

@@ -63,8 +63,8 @@ def _mu(lam: np.ndarray, surface: str) -> np.ndarray:
 def loads(lam_f, lam_r, surface: str, p: DoubleCorner):
     """(Fz_f, Fz_r) in N for slips (lambda_f, lambda_r) on one surface."""
     mu_f, mu_r = _mu(lam_f, surface), _mu(lam_r, surface)
-    l = p.a_m + p.b_m
-    den = l - p.h_m * (mu_f - mu_r)
+    wheelbase = p.a_m + p.b_m
+    den = wheelbase - p.h_m * (mu_f - mu_r)
     mg = p.m_kg * G_MPS2
     return mg * (p.b_m + p.h_m * mu_r) / den, mg * (p.a_m - p.h_m * mu_f) / den
 

@@ -1,0 +1,18 @@
+# Full car braking in a left-hand curve on dry asphalt (section 3.8.3): the slip set-point
+# is lowered with the steering angle so that the tyres keep lateral grip for the curve.
+name: braking_in_turn
+description: Full car, ABS stop from 80 km/h in a left-hand curve, set-point adapted to steering
+model: full_car
+road: {surface: dry_asphalt}
+v0_kmh: 80
+driver:
+  brake: {profile: step, level: 1.0, start_s: 1.0, ramp_s: 0.05, front_torque_nm: 2500, rear_torque_nm: 1200}
+  steer: {profile: ramp, angle_deg: 3.0, start_s: 0.0, ramp_s: 0.8}
+control:
+  kind: slip_pid
+  params:
+    setpoint: 0.17
+    pid: seed_3_17
+    curve_gain_per_rad: 6.0   # set-point x max(floor, 1 - 6 |delta|): 0.69 at 3 deg
+    curve_floor: 0.5
+sim: {duration_s: 12}

@@ -1,0 +1,23 @@
+# Repeated panic applications and releases on snow from 100 km/h (the activation
+# logic's test of figure 3.12): each application activates the controller, each release
+# switches it off, and every stop starts from a clean controller state.
+name: repeated_braking_snow
+description: Full car, three ABS applications and releases from 100 km/h on snow
+model: full_car
+road: {surface: snow}
+v0_kmh: 100
+driver:
+  brake:
+    profile: pulses
+    level: 1.0
+    start_s: 0.2
+    ramp_s: 0.05
+    on_s: 2.0        # each application lasts 2 s ...
+    period_s: 3.0    # ... and the pedal is free for 1 s between them
+    count: 3
+    front_torque_nm: 2500
+    rear_torque_nm: 1200
+control:
+  kind: slip_pid
+  params: {setpoint: 0.17, pid: seed_3_17}
+sim: {duration_s: 9.5, stop_speed_mps: 0.01}

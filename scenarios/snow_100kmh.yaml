@@ -1,0 +1,25 @@
+# Full car, ABS panic stop from 100 km/h on snow.
+name: snow_100kmh
+description: Full car, ABS panic stop from 100 km/h on snow
+model: full_car
+tyre: {model: burckhardt}
+road: {surface: snow}
+v0_kmh: 100
+driver:
+  brake:
+    profile: step
+    level: 1.0
+    start_s: 0.2
+    ramp_s: 0.05
+    front_torque_nm: 2500   # per wheel at full pedal: above the lock torque
+    rear_torque_nm: 1200
+actuator:                   # EMB of section 3.5
+  bandwidth_radps: 70
+  delay_s: 0.010
+  rate_limit_nmps: 5000
+control:
+  kind: slip_pid
+  params:
+    setpoint: 0.17          # slip set-point (see README: why not the chapter's 0.09)
+    pid: seed_3_17          # R(s) = 12000 (1 + s/20)^2 / (s (1 + s/500)), eq. (3.17)
+sim: {duration_s: 30}
