@@ -18,10 +18,12 @@ Per sample ``k`` the controller
    activation sample the PID is re-initialised so that ``T_bContr`` equals the previous
    output (bumpless transfer; the step is then only the driver's own change);
 4. advances the PID with the torque applied: the output in the automatic states, the
-   driver torque in the manual ones (tracking), or the EMB's measured torque when
-   ``PidParams.track_measured_torque`` is set;
+   EMB's measured torque in the manual ones (tracking, so that T_bContr is what the
+   regulator would apply from where the brake really is), or the EMB's measured torque
+   always when ``PidParams.track_measured_torque`` is set;
 5. on a de-activation, resets the PID to the state of a controller that has tracked the
-   driver with zero error (``x_i = T_bDr``, ``x_f = 0``) so the next stop starts clean.
+   applied torque with zero error (``x_i = T_applied``, ``x_f = 0``) so the next stop starts
+   clean.
 """
 
 from __future__ import annotations
@@ -87,8 +89,8 @@ class FeedbackController:
         pid = self.pid
         if self._fresh:
             # First sample after reset: start as if the driver had been tracked forever.
-            pid.reset(t_dr)
-            self._out_nm = t_dr
+            pid.reset(m.applied_torque_nm)
+            self._out_nm = m.applied_torque_nm
             self._fresh = False
         u_c = pid.output(sp - y)
         fsm = self.fsm
@@ -124,9 +126,12 @@ class FeedbackController:
             # EMB really applies (rate limit, delay, lag), so that an activation continues
             # from it without a step
             u = t_dr
-            applied = m.applied_torque_nm if m.applied_torque_nm < t_dr else t_dr
+            applied = m.applied_torque_nm
         if fsm.deactivated:
-            pid.reset(t_dr)
+            # start the next stop clean: a regulator that has tracked the applied torque
+            # with zero error (right after a release the EMB still applies more than the
+            # driver asks, so T_bContr > T_bDr and (3.19) cannot re-activate at once)
+            pid.reset(m.applied_torque_nm)
         else:
             pid.advance(m.applied_torque_nm if self._track_measured else applied)
         fsm.observe(u, t_dr)

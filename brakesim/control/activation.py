@@ -22,8 +22,9 @@ Transitions, evaluated once per sample in this order:
 - ``off -> off_low_speed`` when ``v <= v_on``;
 - ``off -> active`` when (3.19) holds:
   ``lambda > lambda1_th - (lambda1_th - lambda2_th) Tdot_b / Tdot_bMax``
-  AND ``T_bDr > rho_on T_bContr`` AND ``v > v_on``. ``Tdot_b`` is the rate of the
-  *driver's* torque demand (the braking intensity), a backward difference low-pass
+  AND ``T_bDr > rho_on T_bContr`` AND ``v > v_on``, and the FSM is *armed* (below).
+  ``Tdot_b`` is the rate of the brake torque the EMB applies (the braking intensity; the
+  driver's torque when no applied torque is given), a backward difference low-pass
   filtered with ``tb_rate_filter_s`` and clipped to ``[0, Tdot_bMax]`` so the slip
   threshold stays between ``lambda2_th`` and ``lambda1_th``;
 - ``off_low_speed -> off`` when ``v > v_on + h_v``;
@@ -40,6 +41,12 @@ next stop starts clean.
 The ``T_bDr <= 0`` clause is an addition to the seed's rules: with the pedal fully released
 and a controller torque of zero, ``T_bDr < rho_off T_bContr`` reads ``0 < 0`` and would
 never fire.
+
+Re-arming is the other addition: after a de-activation the FSM is disarmed until the slip
+has fallen below ``lambda2_th`` (the wheel has recovered). Right after a release the slip
+is still high while the EMB ramps the torque down, the freshly reset regulator asks for
+less than the driver's falling demand, and (3.19) would otherwise re-activate at once and
+chatter against the release rule.
 """
 
 from __future__ import annotations
@@ -134,6 +141,7 @@ class ActivationFsm:
         "_alpha_lpf",
         "_t_dr_prev",
         "_fresh",
+        "armed",
     )
 
     def __init__(self, params: ActivationParams, sample_time_s: float) -> None:
@@ -155,6 +163,7 @@ class ActivationFsm:
         self.slip_threshold = self.params.lambda1_th  # current threshold of (3.19)
         self._t_dr_prev = 0.0
         self._fresh = True
+        self.armed = True  # activation allowed (re-armed once the slip recovers)
 
     def step(
         self,
@@ -184,6 +193,8 @@ class ActivationFsm:
         self.deactivated = False
         self.activated = False
         state = self.state
+        if not self.armed and slip < p.lambda2_th:
+            self.armed = True
         if state == OFF:
             if v_mps <= p.v_on_mps:
                 state = OFF_LOW_SPEED
@@ -192,13 +203,14 @@ class ActivationFsm:
                 r = 0.0 if r < 0.0 else (1.0 if r > 1.0 else r)
                 thr = p.lambda1_th - (p.lambda1_th - p.lambda2_th) * r
                 self.slip_threshold = thr
-                if slip > thr and driver_nm > p.rho_on * controller_nm:
+                if self.armed and slip > thr and driver_nm > p.rho_on * controller_nm:
                     state = ACTIVE
                     self.activated = True
         elif state == ACTIVE:
             if driver_nm <= 0.0 or driver_nm < p.rho_off * controller_nm:
                 state = OFF if v_mps > p.v_on_mps else OFF_LOW_SPEED
                 self.deactivated = True
+                self.armed = False
             elif v_mps <= p.v_on_mps:
                 state = LOW_SPEED_HOLD
                 self.hold_torque_nm = p.rho * self.torque_lpf_nm
@@ -213,6 +225,7 @@ class ActivationFsm:
             ):
                 state = OFF_LOW_SPEED
                 self.deactivated = True
+                self.armed = False
         self.state = state
         return state
 
