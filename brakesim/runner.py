@@ -23,7 +23,7 @@ from brakesim.result import Result
 from brakesim.road import Patch, Road
 from brakesim.scenario import Scenario, ScenarioError, resolve_tir
 from brakesim.sensors import SensorParams, Sensors
-from brakesim.sim import simulate
+from brakesim.sim import YawHoldDriver, simulate
 from brakesim.tyre import Burckhardt, MagicFormula
 from brakesim.vehicle import Vehicle, VehicleOverrides
 
@@ -61,9 +61,12 @@ def pedal_profile(p) -> Callable[[float], float]:
     return pulses
 
 
-def steer_profile(p) -> Callable[[float], float]:
+def steer_profile(p) -> Callable[..., float]:
     """Road-wheel angle [rad] over time for a :class:`~brakesim.scenario.SteerProfile`."""
     a = math.radians(p.angle_deg)
+    if p.profile == "yaw_hold":
+        return YawHoldDriver(lambda t: a, k_yaw=p.yaw_gain, k_rate=p.yaw_rate_gain_s,
+                             max_angle_rad=math.radians(p.max_angle_deg))
     if p.profile == "constant":
         return lambda t: a
     if p.profile == "ramp":
@@ -184,6 +187,8 @@ def prepare(s: Scenario) -> dict[str, Any]:
         "settle_s": s.sim.settle_s,
         "stop_speed_mps": s.sim.stop_speed_mps,
         "stop_hold_s": s.sim.stop_hold_s,
+        "select_low": [tuple(w.name for w in vehicle.wheels if not w.is_front)]
+        if s.control.select_low_rear and sum(not w.is_front for w in vehicle.wheels) > 1 else [],
     }
 
 

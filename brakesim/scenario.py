@@ -95,10 +95,17 @@ class BrakeProfile:
 
 @dataclass(frozen=True)
 class SteerProfile:
-    """Road-wheel steering angle over time (positive left)."""
+    """Road-wheel steering angle over time (positive left).
 
-    profile: Literal["constant", "ramp", "sine"] = "constant"
+    ``yaw_hold`` is a driver who counter-steers to keep the initial heading
+    (``brakesim.sim.YawHoldDriver``), as on a split-mu road.
+    """
+
+    profile: Literal["constant", "ramp", "sine", "yaw_hold"] = "constant"
     angle_deg: float = 0.0  # constant / final ramp angle, or sine amplitude [deg]
+    yaw_gain: float = 2.0  # yaw_hold: road-wheel angle per heading error [rad/rad]
+    yaw_rate_gain_s: float = 0.3  # yaw_hold: road-wheel angle per yaw rate [rad/(rad/s)]
+    max_angle_deg: float = 17.0  # yaw_hold: steering limit [deg]
     start_s: float = 0.0  # ramp / sine start [s]
     ramp_s: float = 1.0  # ramp duration [s]
     frequency_hz: float = 0.5  # sine frequency [Hz]
@@ -142,6 +149,7 @@ class ControlSection:
     sample_time_s: float = 0.001  # controller period [s], a whole number of timesteps
     per_wheel: Mapping[str, ControllerSpec] = field(default_factory=dict)  # wheel -> spec
     rear: ControllerSpec | None = None  # controller of the rear wheels (overrides kind)
+    select_low_rear: bool = False  # both rear wheels get the lower of their two demands
 
 
 @dataclass(frozen=True)

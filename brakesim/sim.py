@@ -94,6 +94,7 @@ def simulate(
     stop_speed_mps: float = 0.01,
     stop_hold_s: float = 0.5,
     log_every: int = 1,
+    select_low: Sequence[Sequence[str]] = (),
     on_chunk: Callable[[Result], None] | None = None,
     chunk_steps: int = 2000,
 ) -> Result:
@@ -107,10 +108,16 @@ def simulate(
         v0_mps: initial forward speed.
         duration_s: simulated time after settling [s].
         brake: driver brake torque per wheel as a function of time (default none).
-        steer: road-wheel steering angle as a function of time (default straight).
+        steer: road-wheel steering angle as a function of time (default straight). A steer
+            object with ``feedback = True`` is called as ``steer(t, yaw_rad, yaw_rate_radps)``
+            (a driver who corrects the heading, see :class:`YawHoldDriver`).
         controllers: wheel name -> controller (``brakesim.control``); wheels not named pass
             the driver torque through.
         sensors: a ``brakesim.sensors.Sensors`` (default ideal) used when controllers run.
+        select_low: groups of wheels (e.g. ``[("RL", "RR")]``) whose brake demands are
+            replaced by the lowest in the group each sample ("select-low", the usual rear-axle
+            rule of production ABS on split-mu roads: the axle brakes as hard as its
+            low-grip wheel allows and keeps its lateral grip).
         actuators: EMB parameters, one for all wheels or per wheel (used when ``vehicle``
             is a model name).
         contact: transient-slip parameters.
@@ -135,6 +142,15 @@ def simulate(
     if log_every < 1:
         raise ValueError(f"log_every must be >= 1, got {log_every!r}")
     loop = _Loop(vehicle, tyre, road, contact, controllers, sensors)
+    names = vehicle.wheel_names
+    groups = []
+    for g in select_low:
+        missing = [w for w in g if w not in names]
+        if missing:
+            raise ValueError(f"select_low names unknown wheels {missing}; wheels are "
+                             f"{', '.join(names)}")
+        groups.append(tuple(names.index(w) for w in g))
+    loop.select_low = tuple(groups)
     return loop.run(
         v0_mps=float(v0_mps),
         duration_s=float(duration_s),
@@ -301,6 +317,9 @@ class _Loop:
         log_now = settled
         drv = [0.0] * nw
         steer_now = 0.0
+        steer_feedback = bool(getattr(steer, "feedback", False))
+        yaw_prev = None
+        select_low_groups = getattr(self, "select_low", ())
         wall0 = _time.perf_counter()
         try:
             while True:
@@ -319,7 +338,17 @@ class _Loop:
                 sd = d.sensordata.tolist()
                 if settled:
                     drv = list(brake(t_rel)) if brake is not None else [0.0] * nw
-                    steer_now = steer(t_rel)
+                    if steer_feedback:
+                        qw_, qx_, qy_, qz_ = (sd[cquat], sd[cquat + 1], sd[cquat + 2],
+                                              sd[cquat + 3])
+                        yaw = math.atan2(2 * (qw_ * qz_ + qx_ * qy_),
+                                         1 - 2 * (qy_ * qy_ + qz_ * qz_))
+                        yaw_rate = 0.0 if yaw_prev is None else (
+                            (yaw - yaw_prev + math.pi) % (2 * math.pi) - math.pi) / dt
+                        yaw_prev = yaw
+                        steer_now = steer(t_rel, yaw, yaw_rate)
+                    else:
+                        steer_now = steer(t_rel)
                 # 3. tyre forces at the contact patches
                 wrow = []
                 for i in range(nw):
@@ -431,6 +460,11 @@ class _Loop:
                         demand = [drv[i] if ctrls[i] is None else demand[i] for i in range(nw)]
                 else:
                     demand = drv
+                for g in select_low_groups:
+                    low = min(demand[i] for i in g)
+                    demand = list(demand)
+                    for i in g:
+                        demand[i] = low
                 # 5. EMB input: saturation and rate limit (MuJoCo adds delay and lag)
                 for i in range(nw):
                     u = demand[i]
@@ -595,6 +629,32 @@ class _Loop:
                 controller_torque_nm=np.array([c[5] for c in col], dtype=float),
             )
         return out
+
+
+class YawHoldDriver:
+    """A driver who steers to hold the initial heading (split-mu braking).
+
+    ``delta = delta_0(t) - k_yaw (yaw - yaw_ref) - k_rate yaw_rate``, clipped to
+    ``+-max_angle_rad`` (road-wheel angle, positive left). ``yaw_ref`` is the heading at
+    the first call. A proportional-derivative heading controller is the simplest of the
+    classic driver models (cf. the compensatory steering of McRuer's crossover model).
+    """
+
+    feedback = True
+
+    def __init__(self, base: SteerProfile | None = None, *, k_yaw: float = 2.0,
+                 k_rate: float = 0.3, max_angle_rad: float = 0.3) -> None:
+        self.base = base or _constant_zero
+        self.k_yaw, self.k_rate, self.max_angle_rad = k_yaw, k_rate, max_angle_rad
+        self._ref: float | None = None
+
+    def __call__(self, t: float, yaw_rad: float, yaw_rate_radps: float) -> float:
+        if self._ref is None:
+            self._ref = yaw_rad
+        err = (yaw_rad - self._ref + math.pi) % (2 * math.pi) - math.pi
+        d = self.base(t) - self.k_yaw * err - self.k_rate * yaw_rate_radps
+        m = self.max_angle_rad
+        return m if d > m else (-m if d < -m else d)
 
 
 def _peak_mu(surface: str) -> float:

@@ -5,7 +5,7 @@ description: 6 short full-car stops from 40 km/h (none / slip_pid x dry, wet, sn
 base: ../dry_100kmh_no_abs.yaml
 set:
   v0_kmh: 40
-  sim.duration_s: 6
+  sim.duration_s: 12
 grid:
   control.kind: [none, slip_pid]
   road.surface: [dry_asphalt, wet_asphalt, snow]

@@ -1,0 +1,239 @@
+"""``brakesim compare``: one manoeuvre, several controllers, one table and one figure.
+
+For each scenario file and each controller kind, the scenario is loaded with the user's
+``--set`` overrides plus the ones that select the controller, simulated without recording
+(:func:`brakesim.runner.prepare`, :func:`brakesim.sim.simulate`,
+:func:`brakesim.metrics.summarize`) and summarised in one row:
+
+- any kind but ``relative_slip``: ``control.kind=<kind>`` on every wheel, with
+  ``control.rear`` and ``control.per_wheel`` cleared so that every wheel runs that kind;
+- ``relative_slip`` (a rear-wheel controller): ``control.rear.kind=relative_slip``; the
+  front wheels keep the file's ``control.kind`` and ``control.params``, ``control.per_wheel``
+  is cleared. A model without rear wheels (``quarter_car``) gives a row marked ``n/a``.
+
+Controller parameters (``control.params``, ``control.rear.params``, including ``--set``
+overrides of them) belong to the kind they were written for: a kind that differs from the
+file's runs with its own defaults (see ``brakesim list`` and :mod:`brakesim.control`).
+
+Per-wheel KPIs are reported for the worst wheel: the largest ``max_slip``,
+``slip_rms_error`` and ``locked_time_s`` over the wheels (each maximum on its own).
+
+Outputs in ``out_dir`` (default ``runs/compare_<first scenario name>/``):
+``compare.json`` (every row with its per-wheel KPIs and the overrides used) and
+``compare.png`` (per scenario: speed vs time and the slip of the front-left wheel, or of
+the first wheel of models without one, per controller; a bar chart of stopping distance).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from brakesim.control import KINDS
+from brakesim.metrics import summarize
+from brakesim.runner import prepare
+from brakesim.scenario import Scenario, load_scenario
+from brakesim.sim import simulate
+
+__all__ = ["compare", "controller_overrides", "format_table"]
+
+# (JSON key, column title, format) of the table, in order
+_COLUMNS: tuple[tuple[str, str, str], ...] = (
+    ("stopping_distance_m", "stop dist [m]", ".2f"),
+    ("mfdd_mps2", "MFDD [m/s2]", ".2f"),
+    ("adhesion_utilisation", "adhesion util", ".3f"),
+    ("max_slip", "max slip", ".3f"),
+    ("slip_rms_error", "slip RMS err", ".4f"),
+    ("locked_time_s", "locked [s]", ".3f"),
+)
+
+
+def controller_overrides(base: Scenario, kind: str) -> list[str]:
+    """The ``--set`` overrides that make ``base`` (already loaded) run controller ``kind``.
+
+    Parameters are kept only where ``kind`` is the kind they were written for.
+    """
+    if kind not in KINDS:
+        raise ValueError(f"unknown controller kind {kind!r}; allowed: {', '.join(KINDS)}")
+    if kind == "relative_slip":
+        out = ["control.rear.kind=relative_slip", "control.per_wheel={}"]
+        if base.control.rear is None or base.control.rear.kind != "relative_slip":
+            out.append("control.rear.params={}")
+        return out
+    out = [f"control.kind={kind}", "control.rear=null", "control.per_wheel={}"]
+    if base.control.kind != kind:
+        out.append("control.params={}")
+    return out
+
+
+def _worst(wheels: dict[str, dict], key: str) -> tuple[float | None, str | None]:
+    """The largest per-wheel value of ``key`` (ignoring ``None``) and its wheel."""
+    best: tuple[float | None, str | None] = (None, None)
+    for name, w in wheels.items():
+        v = w.get(key)
+        if v is not None and (best[0] is None or v > best[0]):
+            best = (float(v), name)
+    return best
+
+
+def _run_one(path: Path, kind: str, overrides: Sequence[str]) -> tuple[dict, Any]:
+    base = load_scenario(path, overrides)
+    extra = controller_overrides(base, kind)
+    s = load_scenario(path, [*overrides, *extra])
+    kwargs = prepare(s)
+    row: dict[str, Any] = {
+        "scenario": s.name,
+        "scenario_file": str(path),
+        "controller": kind,
+        "overrides": [*overrides, *extra],
+    }
+    kinds_used = {c.kind for c in kwargs["controllers"].values()}
+    if kind == "relative_slip" and "relative_slip" not in kinds_used:
+        row.update(status="n/a", message=f"model {s.model} has no rear wheel")
+        return row, None
+    result = simulate(**kwargs)
+    summary = summarize(result)
+    row.update(
+        status=summary["status"],
+        message=summary["message"],
+        model=summary["model"],
+        v0_mps=summary["v0_mps"],
+        stopping_distance_m=summary["stopping_distance_m"],
+        stopping_time_s=summary["stopping_time_s"],
+        mfdd_mps2=summary["mfdd_mps2"],
+        peak_mu=summary["peak_mu"],
+        adhesion_utilisation=summary["adhesion_utilisation"],
+        sim_time_s=summary["sim_time_s"],
+        wall_time_s=summary["wall_time_s"],
+    )
+    for key in ("max_slip", "slip_rms_error", "locked_time_s"):
+        value, wheel = _worst(summary["wheels"], key)
+        row[key] = value
+        row[f"{key}_wheel"] = wheel
+    row["controllers"] = {w: c.kind for w, c in kwargs["controllers"].items()}
+    row["wheels"] = summary["wheels"]
+    return row, result
+
+
+def format_table(rows: Sequence[dict]) -> str:
+    """The comparison as a fixed-width text table (``-`` where a KPI is undefined)."""
+
+    def cell(x: Any, spec: str) -> str:
+        if x is None or (isinstance(x, float) and not math.isfinite(x)):
+            return "-"
+        return format(x, spec)
+
+    name_w = max([len("scenario")] + [len(r["scenario"]) for r in rows])
+    kind_w = max([len("controller")] + [len(r["controller"]) for r in rows])
+    head = f"{'scenario':<{name_w}}  {'controller':<{kind_w}}  {'status':<9}"
+    head += "".join(f"  {title:>13}" for _, title, _ in _COLUMNS)
+    lines = [head, "-" * len(head)]
+    for r in rows:
+        line = f"{r['scenario']:<{name_w}}  {r['controller']:<{kind_w}}  {r['status']:<9}"
+        line += "".join(f"  {cell(r.get(key), spec):>13}" for key, _, spec in _COLUMNS)
+        lines.append(line)
+    lines.append("per-wheel columns: worst wheel (largest value over the wheels)")
+    for r in rows:
+        if r.get("message"):
+            lines.append(f"  {r['scenario']} / {r['controller']}: {r['message']}")
+    return "\n".join(lines)
+
+
+def _plot(path: Path, groups: Sequence[Sequence[tuple[dict, Any]]]) -> None:
+    """``groups``: per scenario, its (row, Result or None) pairs."""
+    import numpy as np
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    n = len(groups)
+    fig = Figure(figsize=(16, 3.8 * n + 0.6), dpi=100)
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(n, 3, squeeze=False)
+    for i, group in enumerate(groups):
+        ax_v, ax_s, ax_b = axes[i]
+        name = group[0][0]["scenario"]
+        labels, dists = [], []
+        for k, (r, res) in enumerate(group):
+            colour = f"C{k % 10}"
+            labels.append(r["controller"])
+            d = r.get("stopping_distance_m")
+            dists.append(np.nan if d is None else d)
+            if res is None or not len(res.time_s):
+                continue
+            ax_v.plot(res.time_s, res.speed(), color=colour, label=r["controller"])
+            wheel = "FL" if "FL" in res.wheels else next(iter(res.wheels))
+            ax_s.plot(res.time_s, res.wheels[wheel].slip, color=colour, lw=0.9,
+                      label=r["controller"])
+            ax_s.set_title(f"{name}: slip of wheel {wheel}")
+        ax_v.set_title(f"{name}: vehicle speed")
+        ax_v.set_xlabel("t [s]")
+        ax_v.set_ylabel("v [m/s]")
+        ax_v.grid(True, alpha=0.3)
+        ax_v.legend(fontsize=8)
+        ax_s.set_xlabel("t [s]")
+        ax_s.set_ylabel("slip [-]")
+        ax_s.set_ylim(-0.05, 1.05)
+        ax_s.grid(True, alpha=0.3)
+        ax_s.legend(fontsize=8)
+        x = np.arange(len(labels))
+        bars = ax_b.bar(x, dists, color=[f"C{k % 10}" for k in range(len(labels))])
+        for b, d in zip(bars, dists, strict=True):
+            if np.isfinite(d):
+                ax_b.annotate(f"{d:.1f}", (b.get_x() + b.get_width() / 2, d), ha="center",
+                              va="bottom", fontsize=8)
+        ax_b.set_xticks(x, labels, rotation=20, fontsize=8)
+        ax_b.set_title(f"{name}: stopping distance")
+        ax_b.set_ylabel("distance [m]")
+        ax_b.grid(True, axis="y", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path)
+
+
+def compare(
+    scenario_paths: Sequence[str | Path],
+    kinds: Sequence[str],
+    *,
+    out_dir: str | Path | None = None,
+    overrides: Sequence[str] = (),
+) -> str:
+    """Run every scenario with every controller kind; write the outputs; return the table.
+
+    ``kinds`` are names of :data:`brakesim.control.KINDS`; ``overrides`` are ``--set``
+    ``key.path=value`` strings applied to every scenario before the controller is chosen.
+    Raises :class:`~brakesim.scenario.ScenarioError` for a bad scenario or override and
+    ``ValueError`` for an unknown controller kind, before anything runs.
+    """
+    if not scenario_paths:
+        raise ValueError("compare: give at least one scenario")
+    if not kinds:
+        raise ValueError(f"compare: give at least one controller kind; allowed: "
+                         f"{', '.join(KINDS)}")
+    unknown = [k for k in kinds if k not in KINDS]
+    if unknown:
+        raise ValueError(f"compare: unknown controller kind {unknown[0]!r}; allowed: "
+                         f"{', '.join(KINDS)}")
+    paths = [Path(p) for p in scenario_paths]
+    # load (and check) everything before the first run
+    bases = [load_scenario(p, overrides) for p in paths]
+    for p, b in zip(paths, bases, strict=True):
+        for kind in kinds:
+            load_scenario(p, [*overrides, *controller_overrides(b, kind)])
+    out = Path(out_dir) if out_dir is not None else Path("runs") / f"compare_{bases[0].name}"
+    groups = [[_run_one(p, kind, overrides) for kind in kinds] for p in paths]
+    rows = [row for group in groups for row, _ in group]
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "compare.json").write_text(json.dumps(
+        {"scenarios": [str(p) for p in paths], "controllers": list(kinds),
+         "overrides": list(overrides), "rows": rows},
+        indent=2, default=_json))
+    _plot(out / "compare.png", groups)
+    return format_table(rows) + f"\ncompare.json and compare.png in {out}/"
+
+
+def _json(x: Any) -> Any:
+    if hasattr(x, "item"):
+        return x.item()
+    raise TypeError(f"not JSON serialisable: {type(x).__name__}")
