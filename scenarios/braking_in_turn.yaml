@@ -7,12 +7,12 @@ road: {surface: dry_asphalt}
 v0_kmh: 80
 driver:
   brake: {profile: step, level: 1.0, start_s: 1.0, ramp_s: 0.05, front_torque_nm: 2500, rear_torque_nm: 1200}
-  steer: {profile: ramp, angle_deg: 3.0, start_s: 0.0, ramp_s: 0.8}
+  steer: {profile: ramp, angle_deg: 1.5, start_s: 0.0, ramp_s: 0.8}   # ~0.5 g lateral at 80 km/h
 control:
   kind: slip_pid
   params:
     setpoint: 0.17
     pid: seed_3_17
-    curve_gain_per_rad: 6.0   # set-point x max(floor, 1 - 6 |delta|): 0.69 at 3 deg
+    curve_gain_per_rad: 6.0   # set-point x max(floor, 1 - 6 |delta|): 0.84 at 1.5 deg
     curve_floor: 0.5
 sim: {duration_s: 12}

@@ -1,6 +1,7 @@
 # Double corner with two-wheeler proportions (large load transfer), the rear wheel on
 # relative-slip control (omega_f - omega_r -> 0, section 3.8.2) and the front wheel either
-# driver-controlled (this file) or slip-controlled (--set control.kind=slip_pid).
+# driver-controlled (this file; figure 3.15) or slip-controlled
+# (rear_relative_slip_front_pid.yaml; figure 3.16).
 name: rear_relative_slip
 description: Two-wheeler double corner, 100 km/h on dry asphalt, rear on relative-slip control
 model: double_corner_two_wheeler
