@@ -51,8 +51,6 @@ class VectorSlipPid:
         self.h = param(lambda c: c.fsm.sample_time_s, 1.0)
         self.alpha_rate = param(lambda c: c.fsm._alpha_rate)
         self.alpha_lpf = param(lambda c: c.fsm._alpha_lpf)
-        ap = [lambda c, k=k: getattr(c.fsm.params, k) for k in ()]
-        del ap
         p = {k: param(lambda c, k=k: getattr(c.fsm.params, k), 1.0) for k in (
             "rho_off", "rho_on", "rho", "lambda1_th", "lambda2_th", "tb_rate_max", "v_on_mps",
             "v_stop_mps", "h_v_mps")}
@@ -80,7 +78,7 @@ class VectorSlipPid:
         t_dr = np.where(t_dr_in < 0.0, 0.0, t_dr_in)
         sp = self.sp[rows]
         y = slip
-        xi, xf, u_prev = self.xi[rows], self.xf[rows], self.u[rows]
+        xi, xf = self.xi[rows], self.xf[rows]
         out = self.out[rows]
         fresh = self.fresh[rows]
         # first sample after reset: pid.reset(applied), out = applied

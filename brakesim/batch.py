@@ -118,13 +118,14 @@ def _group_key(c: _Copy) -> tuple:
     return (str(v.path), v.dt_s, nsample, c.settle_s, tuple(sorted(ctrl_period)))
 
 
-def run_batch(scenarios: Sequence, *, nthread: int = 2, exact: bool = False,
+def run_batch(scenarios: Sequence, *, nthread: int = 1, exact: bool = False,
               max_copies: int = 128) -> list[Result]:
     """Run the stops of ``scenarios`` (``brakesim.scenario.Scenario``) batched; one Result each.
 
     Args:
         scenarios: the scenarios; see the module docstring for what the batched path covers.
-        nthread: MuJoCo batch threads (the machine's cores).
+        nthread: MuJoCo batch threads. On a 2-core machine one thread per process is
+            faster (the Python side keeps a core busy): use :func:`run_batch_parallel`.
         exact: bit-for-bit ``sim.simulate`` (``math`` functions) rather than numpy's.
         max_copies: most copies stepped in one batch (memory of the logged series).
     """
@@ -402,8 +403,9 @@ def _run_group(copies: list[_Copy], nthread: int, xp: SimpleNamespace) -> list[R
                 ids = ids[keep]
                 if not len(ids):
                     break
-                (fx, fy, fz, hx, hy, v_long, vsx, av, om, drv_i, sd, li) = (
-                    x[keep] for x in (fx, fy, fz, hx, hy, v_long, vsx, av, om, drv_i, sd, li))
+                (fx, fy, fz, hx, hy, v_long, vsx, av, om, drv_i, sd, alpha) = (
+                    x[keep] for x in (fx, fy, fz, hx, hy, v_long, vsx, av, om, drv_i, sd,
+                                      alpha))
             fwx = fx * hx - fy * hy
             fwy = fx * hy + fy * hx
             ii = ids[:, None]
@@ -443,27 +445,24 @@ def _run_group(copies: list[_Copy], nthread: int, xp: SimpleNamespace) -> list[R
                 ctrl[ids, sid] = 0.0
             if settled:
                 slipv = vsx / np.where(av > v_floor, av, v_floor)
-                vals = [np.full(len(ids), t_rel), sd[:, cpos], sd[:, cpos + 1], sd[:, cpos + 2],
-                        sd[:, cquat], sd[:, cquat + 1], sd[:, cquat + 2], sd[:, cquat + 3],
-                        sd[:, cvel], sd[:, cvel + 1], drv_i.max(axis=1)]
-                block = [om, v_long, slipv, fx, fy, fz, prev * 0 + cmd[ids] * 0 + prev, uu,
+                chassis = [np.full(len(ids), t_rel), sd[:, cpos], sd[:, cpos + 1],
+                           sd[:, cpos + 2], sd[:, cquat], sd[:, cquat + 1], sd[:, cquat + 2],
+                           sd[:, cquat + 3], sd[:, cvel], sd[:, cvel + 1], drv_i.max(axis=1)]
+                # per wheel: omega, v, slip, alpha, fx, fy, fz, cmd, applied, driver
+                parts = [np.stack(chassis, axis=1), om, v_long, slipv, alpha, fx, fy, fz, prev,
                          applied_now, drv_i]
-                del block
-                wheel_vals = [om, v_long, slipv, alpha_of(li, ti, xp) if False else
-                              np.zeros_like(om), fx, fy, fz, prev, applied_now, drv_i]
-                row = np.concatenate([np.stack(vals, axis=1)]
-                                     + [x for x in wheel_vals], axis=1)
                 if vec is not None:
-                    st = vec.state[ids].astype(float)
-                    row = np.concatenate([row, st, vec.setpoint[ids], vec.measured[ids],
-                                          vec.driver[ids], vec.controller[ids]], axis=1)
-                logs.append((ids.copy(), row))
+                    parts += [vec.state[ids].astype(float), vec.setpoint[ids],
+                              vec.measured[ids], vec.driver[ids], vec.controller[ids]]
+                row = np.concatenate(parts, axis=1)
+                if not logs or len(logs[-1][0]) != len(ids):  # the alive set only shrinks
+                    logs.append((ids.copy(), []))
+                logs[-1][1].append(row)
             # 6. dynamics
             b.step(ids)
             if settled:
                 steps[ids] += 1
                 step_k += 1
-                sd2 = sensordata  # noqa: F841  (the step's outputs describe the start)
                 spd = xp.hypot(sd[:, cvel], sd[:, cvel + 1])
                 over = ~(spd < v_limit[ids])
                 for k in np.flatnonzero(over):
@@ -484,20 +483,20 @@ def _run_group(copies: list[_Copy], nthread: int, xp: SimpleNamespace) -> list[R
     finally:
         np.seterr(**errs)
     wall = _time.perf_counter() - wall0
+    logs = [(ids, np.stack(rows, axis=1)) for ids, rows in logs]  # (copies, steps, width)
     return [_result(copies[c], c, logs, nw, vec is not None, status[c], message[c],
                     int(steps[c]), wall / n) for c in range(n)]
 
 
-def alpha_of(li, ti, xp):  # pragma: no cover - placeholder kept out of the loop
-    return xp.atan(ti)
-
-
 def _result(copy: _Copy, c: int, logs, nw: int, has_ctrl: bool, status: str, message: str,
             steps: int, wall: float) -> Result:
-    rows = [vals[np.searchsorted(ids, c)] for ids, vals in logs
-            if len(ids) and ids[min(np.searchsorted(ids, c), len(ids) - 1)] == c]
     width = 11 + 10 * nw + (5 * nw if has_ctrl else 0)
-    arr = np.asarray(rows, dtype=float).reshape(-1, width)
+    parts = []
+    for ids, vals in logs:
+        k = int(np.searchsorted(ids, c))
+        if k < len(ids) and ids[k] == c:
+            parts.append(vals[k])
+    arr = np.concatenate(parts, axis=0) if parts else np.zeros((0, width))
     veh = copy.vehicle
     t = arr[:, 0]
     quat = arr[:, 4:8]
@@ -539,3 +538,29 @@ def _result(copy: _Copy, c: int, logs, nw: int, has_ctrl: bool, status: str, mes
         quat_wxyz=quat, wheels=wheels, control=control, driver_brake=arr[:, 10],
         driver_steer_rad=np.zeros(len(t)), surfaces=(copy.surface,), geometry=veh.geometry(),
         status=status, message=message, steps=steps, wall_time_s=wall, energy={})
+
+
+def _run_chunk(args: tuple) -> list[Result]:
+    scenarios, exact, max_copies = args
+    return run_batch(scenarios, nthread=1, exact=exact, max_copies=max_copies)
+
+
+def run_batch_parallel(scenarios: Sequence, *, workers: int | None = None, exact: bool = False,
+                       max_copies: int = 128) -> list[Result]:
+    """:func:`run_batch` split over ``workers`` processes (default: the CPU count), one
+    single-threaded batch each; results in the order of ``scenarios``."""
+    import multiprocessing as mp
+    import os
+    from concurrent.futures import ProcessPoolExecutor
+
+    workers = max(1, min(workers or os.cpu_count() or 1, len(scenarios)))
+    if workers == 1:
+        return run_batch(scenarios, exact=exact, max_copies=max_copies)
+    chunks = [list(scenarios[i::workers]) for i in range(workers)]
+    with ProcessPoolExecutor(workers, mp_context=mp.get_context("forkserver")) as pool:
+        parts = list(pool.map(_run_chunk, [(c, exact, max_copies) for c in chunks]))
+    out: list[Result | None] = [None] * len(scenarios)
+    for i, part in enumerate(parts):
+        for k, r in enumerate(part):
+            out[i + k * workers] = r
+    return out  # type: ignore[return-value]

@@ -42,7 +42,6 @@ import csv
 import hashlib
 import itertools
 import json
-import math
 import os
 import random
 import sys

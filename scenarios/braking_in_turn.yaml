@@ -12,7 +12,7 @@ control:
   kind: slip_pid
   params:
     setpoint: 0.17
-    pid: seed_3_17
+    pid: car_24k
     curve_gain_per_rad: 6.0   # set-point x max(floor, 1 - 6 |delta|): 0.84 at 1.5 deg
     curve_floor: 0.5
 sim: {duration_s: 12}

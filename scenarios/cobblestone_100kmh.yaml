@@ -21,5 +21,5 @@ control:
   kind: slip_pid
   params:
     setpoint: 0.17          # slip set-point (see README: why not the chapter's 0.09)
-    pid: seed_3_17          # R(s) = 12000 (1 + s/20)^2 / (s (1 + s/500)), eq. (3.17)
+    pid: car_24k            # R(s) = 24000 (1 + s/20)^2 / (s (1 + s/500)): (3.17), gain x2
 sim: {duration_s: 15}

@@ -19,5 +19,5 @@ driver:
     rear_torque_nm: 1200
 control:
   kind: slip_pid
-  params: {setpoint: 0.17, pid: seed_3_17}
+  params: {setpoint: 0.17, pid: car_24k}
 sim: {duration_s: 9.5, stop_speed_mps: 0.01}

@@ -12,6 +12,6 @@ driver:
   steer: {profile: yaw_hold, yaw_gain: 2.0, yaw_rate_gain_s: 0.3}
 control:
   kind: slip_pid
-  params: {setpoint: 0.17, pid: seed_3_17}
+  params: {setpoint: 0.17, pid: car_24k}
   select_low_rear: true
 sim: {duration_s: 15}

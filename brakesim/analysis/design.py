@@ -1,7 +1,8 @@
 """Design files and the full design analysis: ``run_analysis(design, out_dir)``.
 
 A design file (YAML, optionally nested under a top-level ``design:`` key so that a scenario
-can embed one) describes the slip loop to analyse:
+can embed one; the design is then named after the scenario unless it has its own ``name``)
+describes the slip loop to analyse:
 
 ```yaml
 name: seed_example_3_17
@@ -60,6 +61,11 @@ from brakesim.analysis.plant import (
 )
 
 _TUNINGS = {"seed_3_17": seed_3_17}
+_DESIGN_KEYS = {"plant", "vehicle", "operating_point", "surfaces", "actuator", "controller",
+                "speeds_mps", "requirements", "nyquist_example", "bode", "double_corner"}
+# top-level keys of a scenario file (brakesim.scenario.Scenario) that a design never has
+_SCENARIO_KEYS = {"model", "tyre", "road", "v0_kmh", "v0_mps", "driver", "control", "sensors",
+                  "sim", "outputs"}
 _DEFAULTS: dict[str, Any] = {
     "nyquist_example": {
         "K": 1000.0, "v_mps": 10.0,
@@ -205,11 +211,18 @@ def load_design(path: str | Path) -> Design:
     except OSError as exc:
         raise ValueError(f"{path}: cannot read the design file: {exc}") from None
     data = rd.mapping(raw, "<top level>")
+    default_name = Path(path).stem
     if "design" in data:
+        if isinstance(data.get("name"), str):
+            default_name = data["name"]  # a scenario's name names its embedded design
         data = rd.mapping(data["design"], "design")
-    rd.unknown(data, {"name", "plant", "vehicle", "operating_point", "surfaces", "actuator",
-                      "controller", "speeds_mps", "requirements", "nyquist_example", "bode",
-                      "double_corner", "description"}, "")
+    elif _SCENARIO_KEYS & set(data):
+        raise ValueError(
+            f"{path}: this is a scenario file without a 'design:' mapping; add one (the keys "
+            "of a design file, e.g. plant, vehicle, actuator, controller, speeds_mps) to "
+            "analyse it"
+        )
+    rd.unknown(data, _DESIGN_KEYS | {"name", "description"}, "")
 
     vehicle = None
     if "vehicle" in data:
@@ -316,7 +329,7 @@ def load_design(path: str | Path) -> Design:
         }
 
     return Design(
-        name=str(data.get("name", Path(path).stem)), path=path, rho_v=rho_v, gamma_v=gamma_v,
+        name=str(data.get("name", default_name)), path=path, rho_v=rho_v, gamma_v=gamma_v,
         plant_source=source, vehicle=vehicle, surface=surface, slip=slip, surfaces=surfaces,
         actuator=actuator, controller=controller, controller_label=label, speeds_mps=speeds,
         bandwidth_hz=(float(bw[0]), float(bw[1])), v_on_mps=v_on,

@@ -156,6 +156,14 @@ PID_TUNINGS: dict[str, PidParams] = {
     "seed_3_17": PidParams(
         gain=12000.0, tau1_s=1.0 / 20.0, tau2_s=1.0 / 20.0, filter_s=1.0 / 500.0
     ),
+    # The zeros and pole of (3.17) with twice its gain: retuned on the full car, whose
+    # r / J = 0.344 / 1.7 = 0.2 m/(kg m^2) is two thirds of the chapter's 0.3 and whose rear
+    # axle loses load fast under pitch; on the shipped ABS scenarios it raises dry-asphalt
+    # adhesion utilisation from 0.965 to 0.993 and keeps the outer front wheel rolling when
+    # braking in a turn (compare with `brakesim compare ... --set control.params.pid=...`).
+    "car_24k": PidParams(
+        gain=24000.0, tau1_s=1.0 / 20.0, tau2_s=1.0 / 20.0, filter_s=1.0 / 500.0
+    ),
     # (3.17) rescaled for omega_f - omega_r by (3.28), r / v = 0.3 m / 25 m/s: a starting
     # point for relative slip control, N m/s per rad/s.
     "relative_slip_default": PidParams(
