@@ -199,6 +199,7 @@ class Scenario:
     sensors: SensorSection = field(default_factory=SensorSection)
     sim: SimSection = field(default_factory=SimSection)
     outputs: OutputSection = field(default_factory=OutputSection)
+    design: Mapping[str, Any] | None = None  # a `brakesim analyze` design (read by analyze)
     source: str = ""  # file the scenario was read from (set by the loader)
 
     @property

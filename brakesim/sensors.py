@@ -56,11 +56,15 @@ import random
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 
-@dataclass(frozen=True, slots=True)
-class WheelMeasurement:
-    """One wheel's measured signals at one controller sample."""
+class WheelMeasurement(NamedTuple):
+    """One wheel's measured signals at one controller sample (immutable).
+
+    A named tuple rather than a dataclass: four are built every millisecond, and a tuple
+    is built three times faster.
+    """
 
     t_s: float  # time of the sample, s
     omega_radps: float  # measured wheel spin rate (after quantisation/noise), rad/s

@@ -24,7 +24,11 @@ steady-state curve gives the carcass force, and obeys
 
 which in the linear range is the usual relaxation length ``C_kappa / C_x`` and shrinks when
 the tyre slides, so that the stored deflection ``sigma lambda' = F / C_x`` stays physical
-(mm, not tenths of a metre) at lock-up. ``C_x`` follows from the tyre's relaxation length
+(mm, not tenths of a metre) at lock-up. Differentiating ``u = F(lambda') / C_x`` exactly
+would give the tangent length ``F'(lambda') / C_x``; it vanishes at the friction peak and
+turns negative beyond it (an ill-posed lag), so the secant is a deliberate regularisation:
+below the peak it is longer than the tangent (1.5x at lambda = 0.03, 2x at 0.05 on dry
+asphalt), i.e. the transient lag is somewhat slower than a brush model's. ``C_x`` follows from the tyre's relaxation length
 at the static load: ``C_x = C_kappa(Fz0) / sigma(Fz0)``. The same holds laterally for
 ``tan(alpha')`` with the lateral velocity. Each step advances the states by the exact
 solution of the linear equation with ``sigma`` and the slip velocity held over the step.
@@ -299,12 +303,15 @@ class _Loop:
 
         veh.set_speed(d, v0_mps)
         mujoco.mj_forward(m, d)
+        for i in range(nw):
+            frictionloss[dofs[i]] = act[act_adr[i]]
         omegas = [0.0] * nw
         speeds = [0.0] * nw
         radii = [r] * nw
         applied = [0.0] * nw
         steer_w = [0.0] * nw
         rows: list[tuple] = []
+        wrows: list[list] = []
         chunk_start = 0
         t_start = d.time + settle_s
         settled = settle_s <= 0
@@ -330,9 +337,8 @@ class _Loop:
                 t_rel = d.time - t_start
                 if settled and t_rel >= duration_s - 0.5 * dt:
                     break
-                # 1. the brake as joint friction: the EMB's torque now (actuator state)
-                for i in range(nw):
-                    frictionloss[dofs[i]] = act[act_adr[i]]
+                # 1. the brake as joint friction holds the EMB's torque now (its actuator
+                #    state, written after every mj_step2 below)
                 # 2. positions and velocities, fresh sensors
                 mujoco.mj_step1(m, d)
                 sd = d.sensordata.tolist()
@@ -481,8 +487,9 @@ class _Loop:
                     rows.append((
                         t_rel, sd[cpos], sd[cpos + 1], sd[cpos + 2], sd[cquat],
                         sd[cquat + 1], sd[cquat + 2], sd[cquat + 3], cx, cy,
-                        max(drv) if drv else 0.0, steer_now, *wrow,
+                        max(drv) if drv else 0.0, steer_now,
                     ))
+                    wrows.append(wrow)
                     if has_ctrl:
                         ctrl_log.append(tuple(
                             (cc.state, cc.active, cc.setpoint, cc.measured, cc.driver_torque_nm,
@@ -490,13 +497,17 @@ class _Loop:
                             for cc in ctrls
                         ))
                     if on_chunk is not None and len(rows) - chunk_start >= chunk_steps:
-                        on_chunk(self._result(rows[chunk_start:], ctrl_log[chunk_start:],
-                                              status, message, steps, 0.0, {}))
+                        on_chunk(self._result(rows[chunk_start:], wrows[chunk_start:],
+                                              ctrl_log[chunk_start:], status, message, steps,
+                                              0.0, {}))
                         chunk_start = len(rows)
                 # 6. dynamics
                 mujoco.mj_step2(m, d)
-                for i in range(nw):  # brake work: the friction torque the joint transmits
-                    e_brake -= qfrc_c[dofs[i]] * qvel[dofs[i]] * dt
+                for i in range(nw):
+                    dof = dofs[i]
+                    # brake work: the friction torque the joint transmits
+                    e_brake -= qfrc_c[dof] * qvel[dof] * dt
+                    frictionloss[dof] = act[act_adr[i]]  # the brake for the next step
                 if settled:
                     steps += 1
                     log_now = steps % log_every == 0
@@ -521,17 +532,17 @@ class _Loop:
             message = f"interrupted at t = {d.time - t_start:.4f} s"
         wall = _time.perf_counter() - wall0
         energy = {"brake_J": e_brake, "tyre_J": e_tyre}
-        result = self._result(rows, ctrl_log, status, message, steps, wall, energy)
+        result = self._result(rows, wrows, ctrl_log, status, message, steps, wall, energy)
         if on_chunk is not None and len(rows) > chunk_start:
-            on_chunk(self._result(rows[chunk_start:], ctrl_log[chunk_start:], status, message,
-                                  steps, wall, energy))
+            on_chunk(self._result(rows[chunk_start:], wrows[chunk_start:],
+                                  ctrl_log[chunk_start:], status, message, steps, wall, energy))
         return result
 
-    def _result(self, rows, ctrl_log, status, message, steps, wall, energy) -> Result:
+    def _result(self, rows, wrows, ctrl_log, status, message, steps, wall, energy) -> Result:
         veh = self.vehicle
         nw = len(veh.wheels)
-        ncols = _NC + _NW * nw
-        arr = np.asarray(rows, dtype=float).reshape(-1, ncols)
+        arr = np.hstack([np.asarray(rows, dtype=float).reshape(-1, _NC),
+                         np.asarray(wrows, dtype=float).reshape(-1, _NW * nw)])
         col = {name: arr[:, i] for i, name in enumerate(_CHASSIS_COLS)}
         t = col["t"]
         quat = arr[:, 4:8]

@@ -179,7 +179,9 @@ class Vehicle:
         if o.wheel_inertia_kgm2 is not None:
             for w in self.wheel_names:
                 body = spec.body(f"wheel_{w}")
-                body.inertia[1] = o.wheel_inertia_kgm2
+                j = o.wheel_inertia_kgm2
+                # a wheel's diametral inertia is at least half its polar one (thin disc)
+                body.inertia = [max(body.inertia[0], j / 2), j, max(body.inertia[2], j / 2)]
         if o.mass_kg is None and o.cog_height_m is None:
             return
         probe = spec.compile()

@@ -61,16 +61,20 @@ rejected, see ``test_wrong_plants_are_rejected``; the same changes made inside
 from __future__ import annotations
 
 import functools
+import json
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from scipy import signal
 from scipy.optimize import curve_fit
 
 from brakesim.actuator import EmbParams
 from brakesim.analysis._friction import mu
 from brakesim.analysis.plant import Linearisation, slip_plant_from_vehicle
+from brakesim.cli import main
 from brakesim.sim import simulate
 from brakesim.tyre import Burckhardt
 from brakesim.vehicle import Vehicle, VehicleOverrides
@@ -234,3 +238,27 @@ def test_wrong_plants_are_rejected():
     assert response_error(ident, lin.rho, -lin.gamma) > RESPONSE_TOL
     no_mass_term = lin.mu1 * lin.fz_n / (M_KG * lin.v_mps) * (M_KG * R_M**2 / 1.0)
     assert not agrees(ident, lin.rho, no_mass_term)
+
+
+SHIPPED = Path(__file__).resolve().parent.parent / "scenarios"
+
+
+def test_analyze_accepts_a_scenario_with_an_embedded_design(tmp_path, capsys):
+    scenario = yaml.safe_load((SHIPPED / "quarter_car_dry_100kmh.yaml").read_text())
+    design = yaml.safe_load((SHIPPED / "designs" / "seed_example_3_17.yaml").read_text())
+    del design["name"]
+    scenario["design"] = design
+    path = tmp_path / "quarter_car_with_design.yaml"
+    path.write_text(yaml.safe_dump(scenario, sort_keys=False))
+    out = tmp_path / "out"
+    assert main(["analyze", str(path), "--out", str(out)]) == 0
+    result = json.loads((out / "analysis.json").read_text())
+    assert result["design"] == "quarter_car_dry_100kmh"
+    assert result["plant"]["rho_v"] == pytest.approx(0.3)
+    assert all(Path(f).is_file() and Path(f).stat().st_size > 0 for f in result["figures"])
+    assert "quarter_car_dry_100kmh" in capsys.readouterr().out
+
+
+def test_analyze_explains_a_scenario_without_a_design(capsys):
+    assert main(["analyze", str(SHIPPED / "quarter_car_dry_100kmh.yaml")]) == 2
+    assert "without a 'design:' mapping" in capsys.readouterr().err

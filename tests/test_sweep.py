@@ -1,0 +1,161 @@
+"""Sweeps: the smoke sweep locally and on a local Dask cluster, failures, resume, bad files."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from brakesim.scenario import ScenarioError
+from brakesim.sweep import JOURNAL, SweepPoint, load_sweep, main, run_sweep, sweep_from_dict
+from brakesim.tyre import SURFACES, peak_mu
+
+ROOT = Path(__file__).resolve().parent.parent
+SMOKE = ROOT / "scenarios" / "sweeps" / "smoke.yaml"
+G = 9.81
+KPIS = ("stopping_distance_m", "mfdd_mps2", "adhesion_utilisation", "wheels.FL.max_slip",
+        "wheels.RR.locked_time_s")
+
+
+def _smoke_with_failure():
+    spec = load_sweep(SMOKE)
+    bad = SweepPoint(run_id="r-missing-model", index=len(spec.points),
+                     overrides={"model": "no_such_model.xml"})
+    return dataclasses.replace(spec, points=spec.points + (bad,))
+
+
+@pytest.fixture(scope="module")
+def local(tmp_path_factory):
+    out = tmp_path_factory.mktemp("smoke_local")
+    spec = _smoke_with_failure()
+    return spec, out, run_sweep(spec, out, workers=2, progress=False)
+
+
+def test_rows_kpis_and_failure_row(local):
+    spec, out, table = local
+    assert len(table.rows) == len(spec.points) == 7
+    assert [r["run_id"] for r in table.rows] == [p.run_id for p in spec.points]
+    ok = [r for r in table.rows if r["status"] == "ok"]
+    assert len(ok) == 6
+    for r in ok:
+        for k in KPIS:
+            assert k in r and r[k] is not None, (r["run_id"], k)
+        assert r["control.kind"] in ("none", "slip_pid") and r["road.surface"] in SURFACES
+    failed = table.by_id()["r-missing-model"]
+    assert failed["status"] == "error" and "no_such_model.xml" in failed["message"]
+    for name in ("sweep.csv", "sweep.parquet", "sweep.png", JOURNAL):
+        assert (out / name).is_file(), name
+    lines = (out / JOURNAL).read_text().splitlines()
+    assert sorted(json.loads(x)["run_id"] for x in lines) == sorted(p.run_id for p in spec.points)
+
+
+def test_locked_dry_stop_between_ideal_and_locked_distance(local):
+    """No ABS on dry asphalt, 40 km/h: every wheel locks.
+
+    Reference: the ideal stop v0^2 / (2 mu_peak g) is a lower bound; the locked-wheel stop
+    v0^2 / (2 mu(1) g) plus the distance covered while the EMB builds up the lock torque
+    (delay 10 ms + lag 1/70 s + front 2500 N m at 5000 N m/s = 0.524 s at v0) is an upper
+    bound (decel >= 0 during the build-up, mu(1) g after it).
+    """
+    _, _, table = local
+    r = next(r for r in table.rows if r["control.kind"] == "none"
+             and r["road.surface"] == "dry_asphalt")
+    v0 = r["v_brake_mps"]
+    assert v0 == pytest.approx(40 / 3.6, rel=1e-3)
+    mu1 = SURFACES["dry_asphalt"].mu(1.0)
+    lower = v0**2 / (2 * peak_mu("dry_asphalt") * G)
+    upper = v0**2 / (2 * mu1 * G) + v0 * (0.010 + 1 / 70 + 2500 / 5000)
+    assert lower < r["stopping_distance_m"] < upper
+    assert r["locked_wheels"] == 4
+    # slip control stops shorter and keeps the wheels turning on dry and wet asphalt
+    for surface in ("dry_asphalt", "wet_asphalt"):
+        rows = {x["control.kind"]: x for x in table.rows if x.get("road.surface") == surface
+                and x["status"] == "ok"}
+        assert rows["slip_pid"]["stopping_distance_m"] < rows["none"]["stopping_distance_m"]
+        assert rows["slip_pid"]["locked_wheels"] == 0
+        assert rows["slip_pid"]["wheels.FL.max_slip"] < 0.3
+
+
+def test_resume_skips_finished_ids(local, tmp_path):
+    spec, out, table = local
+    again = run_sweep(spec, out, workers=2, progress=False, plots=False)
+    assert again.ran == 0
+    assert [r["run_id"] for r in again.rows] == [r["run_id"] for r in table.rows]
+    # a torn journal: drop the last two rows, the re-run does only those
+    journal = out / JOURNAL
+    lines = journal.read_text().splitlines()
+    journal.write_text("\n".join(lines[:-2]) + "\n" + lines[-2][: len(lines[-2]) // 2])
+    resumed = run_sweep(spec, out, workers=1, progress=False, plots=False)
+    assert resumed.ran == 2
+    assert len(resumed.rows) == len(spec.points)
+
+
+def test_dask_cluster_gives_the_same_table(local, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    spec, _, table = local
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        dask_table = run_sweep(spec, tmp_path / "dask", scheduler=client, progress=False,
+                               plots=False)
+    a, b = table.by_id(), dask_table.by_id()
+    assert sorted(a) == sorted(b)
+    for rid, ra in a.items():
+        rb = b[rid]
+        assert ra["status"] == rb["status"]
+        for k, va in ra.items():
+            if k in ("wall_time_s", "run_wall_time_s", "worker_pid") or k not in rb:
+                continue
+            vb = rb[k]
+            if isinstance(va, float) and isinstance(vb, float):
+                assert vb == pytest.approx(va, rel=1e-12, abs=1e-12), (rid, k)
+            else:
+                assert va == vb, (rid, k)
+
+
+def _write(tmp_path: Path, text: str) -> Path:
+    p = tmp_path / "bad.yaml"
+    p.write_text(text)
+    return p
+
+
+@pytest.mark.parametrize("body, key", [
+    ("grid:\n  road.surfce: [dry_asphalt]\n", "road.surfce"),
+    ("grid:\n  road.surface: [tarmac]\n", "road.surface"),
+    ("grid:\n  v0_kmh: 50\n", "grid.v0_kmh"),
+    ("random:\n  samples: 3\n  params:\n    v0_kmh: {lo: 1, high: 2}\n", "random.params.v0_kmh"),
+    ("random:\n  samples: 2\n  params:\n    actuator.delay_s: {low: 0.0101, high: 0.0101}\n",
+     "delay_s"),
+    ("grids:\n  v0_kmh: [50]\n", "grids"),
+])
+def test_bad_sweep_names_the_key(tmp_path, body, key):
+    base = ROOT / "scenarios" / "dry_100kmh_no_abs.yaml"
+    path = _write(tmp_path, f"base: {base}\n{body}")
+    with pytest.raises(ScenarioError) as err:
+        load_sweep(path)
+    assert key in str(err.value) and "bad.yaml" in str(err.value)
+
+
+def test_random_design_is_seeded_and_scaled():
+    data = {"base": str(ROOT / "scenarios" / "dry_100kmh_no_abs.yaml"),
+            "random": {"samples": 20, "seed": 7, "params": {
+                "vehicle.mass_kg": {"scale": {"low": 0.8, "high": 1.2}},
+                "actuator.delay_s": {"low": 0.005, "high": 0.05, "step": 0.001}}}}
+    a, b = sweep_from_dict(data), sweep_from_dict(data)
+    assert [p.run_id for p in a.points] == [p.run_id for p in b.points]
+    masses = [p.overrides["vehicle.mass_kg"] for p in a.points]
+    assert 0.8 * 1093.3 - 1 < min(masses) and max(masses) < 1.2 * 1093.3 + 1
+    for p in a.points:
+        n = p.overrides["actuator.delay_s"] / 0.001
+        assert math.isclose(n, round(n), abs_tol=1e-9)
+
+
+def test_cli_main_with_limit(tmp_path):
+    args = argparse.Namespace(sweep=str(SMOKE), out=str(tmp_path / "cli"), workers=1,
+                              scheduler=None, limit=1, quiet=True)
+    assert main(args) == 0
+    assert len((tmp_path / "cli" / JOURNAL).read_text().splitlines()) == 1
