@@ -60,5 +60,36 @@ def main() -> None:
         print("  sizes: " + ", ".join(f"{k} {v / 1e6:.2f} MB" for k, v in sizes.items()))
 
 
+
+
+def full_run(repeat: int = 3) -> None:
+    """A real run of the headline scenario: all outputs vs none, in one process."""
+    from brakesim.runner import run_scenario
+    from brakesim.scenario import load_scenario
+
+    path = Path(__file__).resolve().parents[1] / "scenarios" / "dry_100kmh.yaml"
+    cases = {
+        "no outputs": ["outputs.mcap=false", "outputs.rrd=false", "outputs.plots=false",
+                       "outputs.summary=false"],
+        "summary + mcap + rrd (200 Hz)": ["outputs.plots=false"],
+        "summary + mcap + rrd (every step)": ["outputs.plots=false", "outputs.rate_hz=null"],
+        "all outputs incl. plots (200 Hz)": [],
+    }
+    times: dict[str, list[float]] = {k: [] for k in cases}
+    with tempfile.TemporaryDirectory() as tmp:
+        for _ in range(repeat):
+            for name, sets in cases.items():
+                s = load_scenario(path, sets)
+                t0 = time.perf_counter()
+                run_scenario(s, Path(tmp) / name.replace(" ", "_"), progress=False)
+                times[name].append(time.perf_counter() - t0)
+    base = min(times["no outputs"])
+    print(f"\nfull run of {path.name} (best of {repeat}):")
+    for name, ts in times.items():
+        t = min(ts)
+        print(f"  {name:<36s} {t * 1e3:8.1f} ms   x{t / base:5.2f}")
+
+
 if __name__ == "__main__":
     main()
+    full_run()

@@ -250,3 +250,21 @@ def test_reactivation_after_reset_is_bumpless() -> None:
         prev = out
     assert c.state == "active"
     assert abs(out - prev) < 0.02 * t
+
+
+def test_no_reactivation_until_the_slip_recovers() -> None:
+    """After a release the FSM is disarmed until slip < lambda2_th: a pedal re-applied
+    while the wheel is still slipping (the EMB ramping down) does not re-activate at once,
+    and does once the wheel has recovered and slips again."""
+    c = slip_ctrl()
+    _activate(c)
+    c.update(meas(slip=0.25, t_dr=0.0, applied_torque_nm=1400.0))
+    assert c.state == "off"
+    # driver back on hard while the slip is still high: (3.19) holds, but disarmed
+    for _ in range(50):
+        c.update(meas(slip=0.25, t_dr=T_DR, applied_torque_nm=200.0))
+        assert c.state == "off"
+    ramp(c, 0.25, 0.05, 100, applied_torque_nm=200.0)  # the wheel recovers: re-armed
+    assert c.state == "off"
+    ramp(c, 0.05, 0.25, 100, applied_torque_nm=200.0)  # and slips again: activates
+    assert c.state == "active"
