@@ -107,7 +107,8 @@ def summarize(result: Result, *, stop_speed_mps: float = 0.05) -> dict:
         c = result.control.get(name)
         if c is not None:
             active = c.active.astype(bool)
-            entry["abs_activations"] = int(np.sum(active[1:] & ~active[:-1]) + int(active[:1].sum()))
+            starts = np.sum(active[1:] & ~active[:-1]) + int(active[:1].sum())
+            entry["abs_activations"] = int(starts)
             entry["active_time_s"] = float(np.sum(active) * _sample_dt(t))
             if "slip" in c.kind and "relative" not in c.kind and active.any():
                 err = c.measured[active] - c.setpoint[active]

@@ -259,7 +259,10 @@ def _to_python(node: yaml.Node, path: str, lines: _Lines) -> Any:
     if isinstance(node, yaml.MappingNode):
         out: dict[str, Any] = {}
         for k, v in node.value:
-            key = yaml.safe_load(yaml.serialize(k)) if not isinstance(k, yaml.ScalarNode) else k.value
+            if isinstance(k, yaml.ScalarNode):
+                key = k.value
+            else:
+                key = yaml.safe_load(yaml.serialize(k))
             if not isinstance(key, str):
                 raise ScenarioError(f"{lines.source}:{k.start_mark.line + 1}: keys must be text")
             sub = f"{path}.{key}" if path else key

@@ -28,8 +28,9 @@ the tyre slides, so that the stored deflection ``sigma lambda' = F / C_x`` stays
 would give the tangent length ``F'(lambda') / C_x``; it vanishes at the friction peak and
 turns negative beyond it (an ill-posed lag), so the secant is a deliberate regularisation:
 below the peak it is longer than the tangent (1.5x at lambda = 0.03, 2x at 0.05 on dry
-asphalt), i.e. the transient lag is somewhat slower than a brush model's. ``C_x`` follows from the tyre's relaxation length
-at the static load: ``C_x = C_kappa(Fz0) / sigma(Fz0)``. The same holds laterally for
+asphalt), i.e. the transient lag is somewhat slower than a brush model's. ``C_x`` follows
+from the tyre's relaxation length at the static load on dry asphalt (it belongs to the
+tyre, not to the road): ``C_x = C_kappa(Fz0) / sigma(Fz0)``. The same holds laterally for
 ``tan(alpha')`` with the lateral velocity. Each step advances the states by the exact
 solution of the linear equation with ``sigma`` and the slip velocity held over the step.
 
@@ -54,6 +55,7 @@ import mujoco
 import numpy as np
 
 from brakesim.actuator import EmbParams
+from brakesim.contact import N_OUT, ContactKernel, contact_python, numba_available
 from brakesim.result import ControlSeries, Result, WheelSeries
 from brakesim.road import Road
 from brakesim.vehicle import Vehicle, quat_to_euler_zyx
@@ -101,6 +103,7 @@ def simulate(
     select_low: Sequence[Sequence[str]] = (),
     on_chunk: Callable[[Result], None] | None = None,
     chunk_steps: int = 2000,
+    accelerate: bool | str = "auto",
 ) -> Result:
     """Simulate one stop and return its frozen :class:`Result`.
 
@@ -133,6 +136,9 @@ def simulate(
         on_chunk: called with each chunk of logged samples (a partial :class:`Result`) as the
             run goes, so a recorder can stream; the last chunk comes before return.
         chunk_steps: samples per chunk for ``on_chunk``.
+        accelerate: run the contact step compiled with numba (``brakesim.contact``):
+            ``"auto"`` when numba is installed and every tyre is Burckhardt, ``True`` to
+            require it, ``False`` for the plain-Python reference path.
     """
     if isinstance(vehicle, str):
         vehicle = Vehicle(vehicle, actuators=actuators)
@@ -146,6 +152,15 @@ def simulate(
     if log_every < 1:
         raise ValueError(f"log_every must be >= 1, got {log_every!r}")
     loop = _Loop(vehicle, tyre, road, contact, controllers, sensors)
+    from brakesim.tyre import Burckhardt
+
+    can = numba_available() and all(isinstance(t, Burckhardt) for t in loop.tyres)
+    if accelerate is True and not can:
+        raise ValueError("accelerate=True needs numba (pip install 'brakesim[fast]') and "
+                         "Burckhardt tyres")
+    if accelerate not in (True, False, "auto"):
+        raise ValueError(f"accelerate must be True, False or 'auto', got {accelerate!r}")
+    loop.accelerate = can if accelerate == "auto" else bool(accelerate)
     names = vehicle.wheel_names
     groups = []
     for g in select_low:
@@ -257,8 +272,8 @@ class _Loop:
         ]
         # Carcass stiffnesses from the tyre's slip stiffness and relaxation lengths at Fz0.
         cx_carc, cy_carc, sig_x, sig_y = [], [], [], []
+        t0 = self.tyre.on_surface("dry_asphalt")  # the carcass is the tyre's, not the road's
         for i in range(nw):
-            t0 = self.tyres[0]
             ck = -t0.forces(-1e-4, 0.0, fz0[i])[0] / 1e-4
             ca = t0.forces(0.0, 1e-4, fz0[i])[1] / 1e-4
             sx = t0.relaxation_length_x(fz0[i])
@@ -270,10 +285,20 @@ class _Loop:
         # peak friction per surface at the static load, bounding the anchored contact
         pmu = [t.peak_mu_x(sum(fz0) / nw) for t in self.tyres]
         self.peak_mu = pmu  # the tyre's own peak friction per surface (logged as mu)
-        ux = [0.0] * nw  # anchored carcass deflection, longitudinal [m]
-        uy = [0.0] * nw  # anchored carcass deflection, lateral [m]
-        lam = [0.0] * nw  # transient slip lambda' (positive braking)
-        tan_a = [0.0] * nw  # transient tan(alpha') (ISO-W)
+        # contact state per wheel: lambda', tan(alpha'), sigma_x, sigma_y, u_x, u_y
+        state = [[0.0, 0.0, sig_x[i], sig_y[i], 0.0, 0.0] for i in range(nw)]
+        out = [[0.0] * N_OUT for _ in range(nw)]
+        c_idx = [(pos_a[i], vel_a[i], axis_a[i], om_a[i], bodies6[i]) for i in range(nw)]
+        carcass = [(cx_carc[i], cy_carc[i]) for i in range(nw)]
+        consts = (r, r0, kz, cz_damp, dt, v_stick, v_slide, c_stick, sig_min, v_floor)
+        surface_of = (lambda x, y: 0) if single_surface else road_index
+        kern = None
+        if self.accelerate:
+            kern = ContactKernel(c_idx, carcass, consts, state, self.road, self.tyres, pmu)
+            kern_step = kern.step
+            kern_out = kern.out
+            sd_array = d.sensordata
+            xfrc_np = d.xfrc_applied.reshape(-1)
         cmd = [0.0] * nw  # rate-limited, saturated EMB input
         demand = [0.0] * nw  # torque demand reaching the EMB (driver or controller)
         ctrls = [self.controllers.get(w.name) for w in wheels]
@@ -355,100 +380,29 @@ class _Loop:
                         steer_now = steer(t_rel, yaw, yaw_rate)
                     else:
                         steer_now = steer(t_rel)
-                # 3. tyre forces at the contact patches
+                # 3. tyre forces at the contact patches (brakesim.contact)
+                if kern is not None:
+                    de, bad = kern_step(sd_array, xfrc_np)
+                    out = kern_out.tolist()
+                else:
+                    de, bad = contact_python(sd, c_idx, carcass, consts, state, surface_of,
+                                             forces, pmu, xfrc, out)
+                if bad >= 0:
+                    raise SimulationDiverged(
+                        f"non-finite tyre state at wheel {wheels[bad].name} "
+                        f"(omega = {sd[om_a[bad]]:.6g} rad/s)"
+                    )
+                e_tyre += de
                 wrow = []
                 for i in range(nw):
-                    pa, va, aa = pos_a[i], vel_a[i], axis_a[i]
-                    px, py, pz = sd[pa], sd[pa + 1], sd[pa + 2]
-                    vx, vy, vz = sd[va], sd[va + 1], sd[va + 2]
-                    ax_, ay_ = sd[aa], sd[aa + 1]
-                    om = sd[om_a[i]]
-                    hn = math.hypot(ax_, ay_)
-                    hx, hy = ay_ / hn, -ax_ / hn  # heading = spin axis x up
-                    v_long = vx * hx + vy * hy
-                    v_lat = vy * hx - vx * hy  # lateral axis = up x heading = (-hy, hx)
-                    defl = r0 - pz
-                    fz = kz * defl - cz_damp * vz if defl > 0.0 else 0.0
-                    if fz < 0.0:
-                        fz = 0.0
-                    vsx = v_long - om * r
-                    av = abs(v_long)
-                    # transient slip states, exact for sigma and slip velocity held
-                    sx = sig_x[i]
-                    a = av / sx
-                    if a * dt > 1e-9:
-                        g = -math.expm1(-a * dt)
-                        lam[i] = lam[i] * (1.0 - g) + vsx * g / av
-                    else:
-                        lam[i] += vsx * dt / sx
-                    sy = sig_y[i]
-                    a = av / sy
-                    if a * dt > 1e-9:
-                        g = -math.expm1(-a * dt)
-                        tan_a[i] = tan_a[i] * (1.0 - g) - v_lat * g / av
-                    else:
-                        tan_a[i] -= v_lat * dt / sy
-                    si = 0 if single_surface else road_index(px, py)
-                    li = lam[i]
-                    ti = tan_a[i]
-                    alpha = math.atan(ti)
-                    if fz > 0.0:
-                        fx, fy = forces[si](-li, alpha, fz)
-                        # secant relaxation lengths for the next step
-                        if li > 1e-7 or li < -1e-7:
-                            s_new = abs(fx / li) / cx_carc[i]
-                            sig_x[i] = s_new if s_new > sig_min else sig_min
-                        if ti > 1e-7 or ti < -1e-7:
-                            s_new = abs(fy / ti) / cy_carc[i]
-                            sig_y[i] = s_new if s_new > sig_min else sig_min
-                        # anchored carcass spring (elasto-plastic), always integrated
-                        f_max = pmu[si] * fz
-                        ckx, cky = cx_carc[i], cy_carc[i]
-                        u = ux[i] + vsx * dt
-                        lim = f_max / ckx
-                        ux[i] = u = lim if u > lim else (-lim if u < -lim else u)
-                        u2 = uy[i] + v_lat * dt
-                        lim = f_max / cky
-                        uy[i] = u2 = lim if u2 > lim else (-lim if u2 < -lim else u2)
-                        if av < v_slide:
-                            sxf = -(ckx * u + c_stick * vsx)
-                            syf = -(cky * u2 + c_stick * v_lat)
-                            n2 = math.hypot(sxf, syf)
-                            if n2 > f_max:
-                                sxf *= f_max / n2
-                                syf *= f_max / n2
-                            if av <= v_stick:
-                                fx, fy = sxf, syf
-                            else:
-                                w_s = 0.5 * (1.0 + math.cos(math.pi * (av - v_stick)
-                                                            / (v_slide - v_stick)))
-                                fx += w_s * (sxf - fx)
-                                fy += w_s * (syf - fy)
-                    else:
-                        fx = fy = 0.0
-                        ux[i] = uy[i] = 0.0
-                    if not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(v_long)):
-                        raise SimulationDiverged(
-                            f"non-finite tyre state at wheel {wheels[i].name}: "
-                            f"fx={fx}, fy={fy}, v={v_long}, omega={om}"
-                        )
-                    # world force at the patch (r below the centre), moment about the centre
-                    fwx = fx * hx - fy * hy
-                    fwy = fx * hy + fy * hx
-                    b = bodies6[i]
-                    xfrc[b] = fwx
-                    xfrc[b + 1] = fwy
-                    xfrc[b + 2] = fz
-                    xfrc[b + 3] = r * fwy
-                    xfrc[b + 4] = -r * fwx
-                    e_tyre -= (fx * vsx + fy * v_lat) * dt
-                    omegas[i] = om
-                    speeds[i] = v_long
+                    o = out[i]
+                    omegas[i] = o[0]
+                    speeds[i] = o[1]
                     if log_now:
                         wrow.extend((
-                            om, v_long, vsx / (av if av > v_floor else v_floor), alpha, fx, fy,
-                            fz, si, cmd[i], act[act_adr[i]], drv[i], px, py, pz,
-                            qpos[spin_q[i]], steer_now if steer_id[i] >= 0 else 0.0,
+                            o[0], o[1], o[2], o[3], o[4], o[5], o[6], o[7], cmd[i],
+                            act[act_adr[i]], drv[i], o[8], o[9], o[10], qpos[spin_q[i]],
+                            steer_now if steer_id[i] >= 0 else 0.0,
                         ))
                 # 4. brake demands: the driver's, or the controllers' at their period
                 if not settled:

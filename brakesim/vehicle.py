@@ -247,7 +247,8 @@ class Vehicle:
             body = named(mujoco.mjtObj.mjOBJ_BODY, f"wheel_{w}")
             jid = named(mujoco.mjtObj.mjOBJ_JOINT, f"spin_{w}")
             pos = data.xpos[body]
-            rel = data.xmat[self.chassis_body].reshape(3, 3).T @ (pos - data.xpos[self.chassis_body])
+            rot = data.xmat[self.chassis_body].reshape(3, 3)
+            rel = rot.T @ (pos - data.xpos[self.chassis_body])
             self.wheel_positions_m[w] = tuple(float(v) for v in rel)
             wheels.append(
                 WheelIndex(

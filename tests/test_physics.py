@@ -10,9 +10,16 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from brakesim import EmbParams, Road, Vehicle, VehicleOverrides, simulate
+import functools
+
+from brakesim import EmbParams, Road, Vehicle, VehicleOverrides
+from brakesim import simulate as _simulate
 from brakesim.tyre import Burckhardt, MagicFormula
 from brakesim.vehicle import models_dir
+
+# the plain-Python contact step is the reference; tests/test_contact.py checks that the
+# compiled one agrees with it
+simulate = functools.partial(_simulate, accelerate=False)
 
 G = 9.81
 C1, C2, C3 = 1.2801, 23.99, 0.52  # Burckhardt dry asphalt, from the published table

@@ -1,0 +1,311 @@
+"""The scenario runner: recordings read back, diverged and interrupted runs, the summary.
+
+References: message counts and log times follow from the Result's own time base and the
+recording rate (``outputs.rate_hz`` keeps the first sample of every ``1/rate`` period);
+the ``.rrd`` file is checked by Rerun's own ``rerun rrd verify``; KPIs of a synthetic
+constant-deceleration stop are the closed-form ``v0^2 / (2 a)`` and ``a``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from factories import make_result
+from mcap.reader import make_reader
+
+from brakesim import runner
+from brakesim.metrics import G, summarize
+from brakesim.runner import run_scenario
+from brakesim.scenario import load_scenario
+
+ROOT = Path(__file__).resolve().parent.parent
+NO_ABS = ROOT / "scenarios" / "dry_100kmh_no_abs.yaml"
+WHEELS = ("FL", "FR", "RL", "RR")
+# a short full-car stop from 30 km/h with slip control on every wheel (about 1.5 s)
+SHORT = ["v0_kmh=30", "sim.duration_s=2.5", "control.kind=slip_pid",
+         "control.params={setpoint: 0.12}"]
+
+SUMMARY_KEYS = {
+    "scenario", "model", "v0_mps", "stopping_distance_m", "stopping_time_s", "mfdd_mps2",
+    "mean_decel_mps2", "peak_mu", "adhesion_utilisation", "final_speed_mps", "sim_time_s",
+    "wall_time_s", "steps", "status",
+}
+WHEEL_KEYS = {"max_slip", "locked_time_s", "abs_activations", "slip_rms_error"}
+
+
+def read_mcap(path: Path) -> tuple[dict[str, list], dict[str, dict]]:
+    """topic -> [(log_time_ns, message dict, schema)], and the file metadata."""
+    topics: dict[str, list] = {}
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+        for schema, channel, message in reader.iter_messages(log_time_order=False):
+            topics.setdefault(channel.topic, []).append(
+                (message.log_time, json.loads(message.data), schema))
+    return topics, metadata
+
+
+def kept_indices(result, rate_hz: float) -> np.ndarray:
+    """Indices of the samples a recorder at ``rate_hz`` keeps: one every ``1/(rate dt)``
+    steps, counted from the first logged sample (the time base is ``k dt``)."""
+    per = 1.0 / (rate_hz * result.dt_s)
+    assert per == pytest.approx(round(per), abs=1e-9), "rate is not a whole number of steps"
+    return np.arange(0, len(result.time_s), int(round(per)))
+
+
+def check_recording(path: Path, result, rate_hz: float, control: tuple[str, ...]) -> dict:
+    """Topics, JSON schemas, message counts from the time base, monotone log times."""
+    topics, metadata = read_mcap(path)
+    expected = {"/vehicle", "/driver", "/tf", "/scene"} | {f"/wheel/{w}" for w in WHEELS}
+    expected |= {f"/control/{w}" for w in control}
+    assert set(topics) == expected
+    keep = kept_indices(result, rate_hz)
+    t_ns = np.round(result.time_s[keep] * 1e9)
+    for topic in ["/vehicle", "/driver", *(f"/wheel/{w}" for w in WHEELS),
+                  *(f"/control/{w}" for w in control)]:
+        msgs = topics[topic]
+        assert len(msgs) == len(keep), topic
+        log = np.array([m[0] for m in msgs], dtype=float)
+        assert np.all(np.diff(log) > 0), f"{topic}: log times not increasing"
+        np.testing.assert_allclose(log, t_ns, atol=1e3)  # 1 us
+        schema = msgs[0][2]
+        assert schema.encoding == "jsonschema"
+        spec = json.loads(schema.data)
+        assert spec["type"] == "object"
+        for _, msg, _ in msgs[:: max(len(msgs) // 10, 1)]:
+            assert set(spec["required"]) <= set(msg), topic
+    vehicle_t = np.array([m[1]["t"] for m in topics["/vehicle"]])
+    np.testing.assert_allclose(vehicle_t, result.time_s[keep], atol=1e-9)
+    vx = np.array([m[1]["vx"] for m in topics["/vehicle"]])
+    np.testing.assert_allclose(vx, result.vx_mps[keep], rtol=1e-9, atol=1e-9)
+    # /tf: one transform for the chassis and each wheel, at 50 Hz
+    tf_keep = kept_indices(result, 50.0)
+    assert len(topics["/tf"]) == (1 + len(WHEELS)) * len(tf_keep)
+    tf_log = np.array([m[0] for m in topics["/tf"]], dtype=float)
+    assert np.all(np.diff(tf_log) >= 0)
+    assert len(topics["/scene"]) == 1
+    return metadata
+
+
+# --------------------------------------------------------------------------- a normal run
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run")
+    s = load_scenario(NO_ABS, SHORT)
+    summary = run_scenario(s, out, progress=False)
+    return s, out, summary
+
+
+def test_run_writes_every_output(short_run):
+    _, out, summary = short_run
+    for name in ("summary.json", "run.mcap", "run.rrd", "plots.png", "forces.png"):
+        assert (out / name).stat().st_size > 0, name
+    assert summary["status"] == "ok", summary["message"]
+
+
+def test_mcap_reads_back_with_counts_from_the_time_base(short_run):
+    s, out, summary = short_run
+    result = summary["_result"]
+    assert s.outputs.rate_hz == 200.0
+    metadata = check_recording(out / "run.mcap", result, s.outputs.rate_hz, WHEELS)
+    assert metadata["brakesim"]["scenario_name"] == s.name
+    assert metadata["brakesim"]["status"] == "ok"
+
+
+def test_rrd_passes_rerun_verify(short_run):
+    _, out, _ = short_run
+    exe = shutil.which("rerun")
+    assert exe is not None, "the rerun CLI (installed with rerun-sdk) is missing"
+    proc = subprocess.run([exe, "rrd", "verify", str(out / "run.rrd")], capture_output=True,
+                          text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    # rerun exits 0 on a file it does not recognise at all, so check it counted ours
+    assert "1 file verified without error" in proc.stdout + proc.stderr
+
+
+def test_summary_json_has_every_key(short_run):
+    _, out, summary = short_run
+    data = json.loads((out / "summary.json").read_text())
+    assert SUMMARY_KEYS <= set(data)
+    assert set(data["wheels"]) == set(WHEELS)
+    for w in WHEELS:
+        assert WHEEL_KEYS <= set(data["wheels"][w])
+    result = summary["_result"]
+    assert data["status"] == "ok"
+    assert data["scenario"] == "dry_100kmh_no_abs" and data["model"] == "full_car"
+    assert data["steps"] == len(result.time_s)  # one logged sample per step
+    assert data["sim_time_s"] == pytest.approx(result.time_s[-1], abs=1e-12)
+    assert data["v0_mps"] == pytest.approx(30 / 3.6, rel=1e-3)
+    assert data["stopping_distance_m"] > 0 and data["final_speed_mps"] < 0.05
+    assert data["controllers"] == dict.fromkeys(WHEELS, "slip_pid")
+    for key in SUMMARY_KEYS - {"wall_time_s"}:
+        assert data[key] == summary[key], key
+
+
+def test_no_controller_means_no_control_topics(tmp_path):
+    s = load_scenario(NO_ABS, ["v0_kmh=20", "sim.duration_s=0.3", "outputs.rrd=false",
+                               "outputs.plots=false", "outputs.rate_hz=100"])
+    summary = run_scenario(s, tmp_path, progress=False)
+    check_recording(tmp_path / "run.mcap", summary["_result"], 100.0, ())
+    assert not (tmp_path / "run.rrd").exists() and not (tmp_path / "plots.png").exists()
+
+
+def test_outputs_false_writes_nothing(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    s = load_scenario(NO_ABS, ["v0_kmh=20", "sim.duration_s=0.3"])
+    summary = run_scenario(s, tmp_path / "out", progress=False, outputs=False)
+    assert summary["status"] == "ok"
+    assert list(tmp_path.iterdir()) == []
+
+
+# --------------------------------------------------------------------------- failures
+class _NanAboveSlip:
+    """A tyre that returns NaN forces once the braking slip exceeds ``limit`` (a model
+    evaluated outside its range), delegating everything else to ``tyre``."""
+
+    def __init__(self, tyre, limit: float = 0.05) -> None:
+        self._tyre = tyre
+        self._limit = limit
+
+    def __getattr__(self, name):
+        return getattr(self._tyre, name)
+
+    def on_surface(self, surface):
+        return _NanAboveSlip(self._tyre.on_surface(surface), self._limit)
+
+    def forces(self, kappa, alpha, fz):
+        if -kappa > self._limit:
+            return math.nan, math.nan
+        return self._tyre.forces(kappa, alpha, fz)
+
+
+@pytest.fixture(scope="module")
+def diverged_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("diverged")
+    mp = pytest.MonkeyPatch()
+    tyre_of = runner._tyre
+    mp.setattr(runner, "_tyre", lambda s: _NanAboveSlip(tyre_of(s)))
+    try:
+        s = load_scenario(NO_ABS, ["v0_kmh=40", "sim.duration_s=2", "outputs.plots=false"])
+        summary = run_scenario(s, out, progress=False)
+    finally:
+        mp.undo()
+    return s, out, summary
+
+
+def test_diverged_run_stops_with_status_time_and_state(diverged_run):
+    s, out, summary = diverged_run
+    result = summary["_result"]
+    assert summary["status"] == "diverged"
+    match = re.match(r"t = (\d+\.\d+) s: non-finite tyre state at wheel (\w+): fx=nan, "
+                     r"fy=nan, v=[-\d.e]+, omega=[-\d.e]+", summary["message"])
+    assert match, summary["message"]
+    assert match.group(2) in WHEELS
+    # it stopped at once: the reported time is the last simulated step, well before the end
+    assert float(match.group(1)) == pytest.approx(result.time_s[-1], abs=2 * result.dt_s)
+    assert 0.2 < result.time_s[-1] < 1.0
+    data = json.loads((out / "summary.json").read_text())
+    assert data["status"] == "diverged" and data["message"] == summary["message"]
+    assert np.all(np.isfinite(result.vx_mps))  # the non-finite step was not logged
+    check_recording(out / "run.mcap", result, s.outputs.rate_hz, ())
+    assert (out / "run.rrd").stat().st_size > 0
+
+
+@pytest.fixture(scope="module")
+def interrupted_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("interrupted")
+    mp = pytest.MonkeyPatch()
+    profile_of = runner.pedal_profile
+
+    def interrupting(p):
+        pedal = profile_of(p)
+
+        def wrapped(t):
+            if t >= 0.5:
+                raise KeyboardInterrupt
+            return pedal(t)
+
+        return wrapped
+
+    mp.setattr(runner, "pedal_profile", interrupting)
+    try:
+        s = load_scenario(NO_ABS, ["sim.duration_s=3", "outputs.plots=false",
+                                   "control.kind=slip_pid"])
+        summary = run_scenario(s, out, progress=False)
+    finally:
+        mp.undo()
+    return s, out, summary
+
+
+def test_interrupted_run_leaves_a_finished_recording(interrupted_run):
+    s, out, summary = interrupted_run
+    result = summary["_result"]
+    assert summary["status"] == "interrupted"
+    assert summary["message"] == "interrupted at t = 0.5000 s"
+    # every step before t = 0.5 s was simulated and logged, none after
+    assert result.time_s[-1] == pytest.approx(0.5 - result.dt_s, abs=1e-9)
+    assert len(result.time_s) == round(0.5 / result.dt_s)
+    check_recording(out / "run.mcap", result, s.outputs.rate_hz, WHEELS)
+    topics, _ = read_mcap(out / "run.mcap")
+    assert topics["/vehicle"][-1][0] == round(0.495e9)  # the last 200 Hz sample before 0.5 s
+    data = json.loads((out / "summary.json").read_text())
+    assert data["status"] == "interrupted"
+
+
+@pytest.mark.xfail(strict=True, reason="runner.run_scenario closes the MCAP stream without "
+                   "the run status, so the file metadata says 'ok'")
+@pytest.mark.parametrize("which", ["diverged_run", "interrupted_run"])
+def test_mcap_metadata_records_the_run_status(which, request):
+    _, out, summary = request.getfixturevalue(which)
+    _, metadata = read_mcap(out / "run.mcap")
+    assert metadata["brakesim"]["status"] == summary["status"]
+
+
+# --------------------------------------------------------------------------- metrics
+def constant_decel(v0: float, a: float, t_brake: float, n: int, dt: float = 0.001):
+    """A synthetic stop: speed v0 until t_brake, then falling at ``a`` to rest."""
+    base = make_result(n, WHEELS, with_control=False, dt_s=dt, v0_mps=v0)
+    t = base.time_s
+    v = np.where(t < t_brake, v0, np.maximum(v0 - a * (t - t_brake), 0.0))
+    brake = (t >= t_brake - 1e-12).astype(float)
+    return dataclasses.replace(base, vx_mps=v, vy_mps=np.zeros(n), driver_brake=brake)
+
+
+@pytest.mark.parametrize(("v0", "a", "t_brake"), [(25.0, 8.0, 0.0), (30.0, 6.5, 0.5),
+                                                  (12.0, 2.0, 0.25)])
+def test_kpis_of_a_constant_deceleration(v0, a, t_brake):
+    """Stopping distance v0^2/(2a), MFDD = mean decel = a, to 1e-3 relative (the stop is
+    taken at 0.05 m/s, which changes the distance by (0.05/v0)^2 < 2e-5); stopping time
+    (v0 - 0.05)/a to 1e-6."""
+    n = int((t_brake + v0 / a + 0.3) / 0.001)
+    res = constant_decel(v0, a, t_brake, n)
+    k = summarize(res)
+    assert k["v_brake_mps"] == pytest.approx(v0, rel=1e-12)
+    assert k["stopping_distance_m"] == pytest.approx(v0**2 / (2 * a), rel=1e-3)
+    assert k["stopping_time_s"] == pytest.approx((v0 - 0.05) / a, rel=1e-6)
+    assert k["mfdd_mps2"] == pytest.approx(a, rel=1e-3)
+    assert k["mean_decel_mps2"] == pytest.approx(a, rel=1e-3)
+    # the factory's road is dry (peak mu 1.17) under every wheel when braking starts
+    assert k["peak_mu"] == pytest.approx(1.17, rel=1e-9)
+    assert k["adhesion_utilisation"] == pytest.approx(a / (1.17 * G), rel=1e-3)
+
+
+def test_locked_time_counts_samples_above_lock_slip_at_speed():
+    """A wheel held at slip 1 for 0.8 s while v > 2.5 m/s is locked for 0.8 s (one sample)."""
+    res = constant_decel(20.0, 5.0, 0.0, 4200)
+    t = res.time_s
+    slip = np.where((t >= 1.0) & (t < 1.8), 1.0, 0.05)
+    wheels = dict(res.wheels)
+    wheels["FL"] = dataclasses.replace(wheels["FL"], slip=slip)
+    k = summarize(dataclasses.replace(res, wheels=wheels))
+    assert k["wheels"]["FL"]["locked_time_s"] == pytest.approx(0.8, abs=1.5e-3)
+    assert k["wheels"]["FL"]["max_slip"] == 1.0
+    assert k["wheels"]["FR"]["locked_time_s"] == 0.0
