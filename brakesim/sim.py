@@ -55,7 +55,7 @@ import mujoco
 import numpy as np
 
 from brakesim.actuator import EmbParams
-from brakesim.contact import N_OUT, ContactKernel, contact_python, numba_available
+from brakesim.contact import N_OUT, OUT_COLS, ContactKernel, contact_python, numba_available
 from brakesim.result import ControlSeries, Result, WheelSeries
 from brakesim.road import Road
 from brakesim.vehicle import Vehicle, quat_to_euler_zyx
@@ -184,14 +184,9 @@ def simulate(
     )
 
 
-# Column layout of one logged row (per wheel block after the chassis block).
+# Column layout of one logged chassis row; wheels are logged as brakesim.contact rows.
 _CHASSIS_COLS = ("t", "x", "y", "z", "qw", "qx", "qy", "qz", "vwx", "vwy", "drv_brake", "steer")
-_WHEEL_COLS = (
-    "omega", "v_long", "slip", "alpha", "fx", "fy", "fz", "surface", "cmd", "applied",
-    "driver", "cx", "cy", "cz", "spin", "steer",
-)
 _NC = len(_CHASSIS_COLS)
-_NW = len(_WHEEL_COLS)
 
 
 class _Loop:
@@ -242,7 +237,6 @@ class _Loop:
         steer_id = [w.steer_actuator for w in wheels]
         steer_ids = sorted({s for s in steer_id if s >= 0})
         dofs = [w.spin_dof for w in wheels]
-        spin_q = [w.spin_qpos for w in wheels]
         bodies6 = [6 * w.body for w in wheels]
         pos_a = [w.pos_adr for w in wheels]
         vel_a = [w.vel_adr for w in wheels]
@@ -257,7 +251,8 @@ class _Loop:
         act = memoryview(d.act) if m.na else [0.0]
         xfrc = memoryview(d.xfrc_applied).cast("B").cast("d")
         single_surface = len(self.road.surfaces) == 1
-        qpos = d.qpos
+        qpos_tolist = d.qpos.tolist
+        act_tolist = d.act.tolist if m.na else (lambda: [0.0])
         qvel = d.qvel
         qfrc_c = d.qfrc_constraint
 
@@ -393,17 +388,6 @@ class _Loop:
                         f"(omega = {sd[om_a[bad]]:.6g} rad/s)"
                     )
                 e_tyre += de
-                wrow = []
-                for i in range(nw):
-                    o = out[i]
-                    omegas[i] = o[0]
-                    speeds[i] = o[1]
-                    if log_now:
-                        wrow.extend((
-                            o[0], o[1], o[2], o[3], o[4], o[5], o[6], o[7], cmd[i],
-                            act[act_adr[i]], drv[i], o[8], o[9], o[10], qpos[spin_q[i]],
-                            steer_now if steer_id[i] >= 0 else 0.0,
-                        ))
                 # 4. brake demands: the driver's, or the controllers' at their period
                 if not settled:
                     demand = drv
@@ -412,6 +396,8 @@ class _Loop:
                         for i in range(nw):
                             applied[i] = act[act_adr[i]]
                             steer_w[i] = steer_now if steer_id[i] >= 0 else 0.0
+                            omegas[i] = out[i][0]
+                            speeds[i] = out[i][1]
                         meas = sensors.measure(d.time, omegas, radii, speeds, drv, applied,
                                                steer_w, None, front_of)
                         demand = [drv[i] if ctrls[i] is None else ctrls[i].update(meas[i])
@@ -437,13 +423,15 @@ class _Loop:
                 for sid in steer_ids:
                     ctrl[sid] = steer_now
                 if log_now:
-                    cx, cy = sd[cvel], sd[cvel + 1]
                     rows.append((
                         t_rel, sd[cpos], sd[cpos + 1], sd[cpos + 2], sd[cquat],
-                        sd[cquat + 1], sd[cquat + 2], sd[cquat + 3], cx, cy,
+                        sd[cquat + 1], sd[cquat + 2], sd[cquat + 3], sd[cvel], sd[cvel + 1],
                         max(drv) if drv else 0.0, steer_now,
                     ))
-                    wrows.append(wrow)
+                    # wheels: the contact rows, EMB command, actuator states, driver, qpos
+                    wrows.append((kern_out[:nw].copy() if kern is not None
+                                  else [o[:] for o in out], cmd[:], act_tolist(), drv,
+                                  qpos_tolist()))
                     if has_ctrl:
                         ctrl_log.append(tuple(
                             (cc.state, cc.active, cc.setpoint, cc.measured, cc.driver_torque_nm,
@@ -495,8 +483,16 @@ class _Loop:
     def _result(self, rows, wrows, ctrl_log, status, message, steps, wall, energy) -> Result:
         veh = self.vehicle
         nw = len(veh.wheels)
-        arr = np.hstack([np.asarray(rows, dtype=float).reshape(-1, _NC),
-                         np.asarray(wrows, dtype=float).reshape(-1, _NW * nw)])
+        m = veh.model
+        arr = np.asarray(rows, dtype=float).reshape(-1, _NC)
+        n = len(arr)
+        outs = np.asarray([w[0] for w in wrows], dtype=float).reshape(n, nw, N_OUT)
+        cmds = np.asarray([w[1] for w in wrows], dtype=float).reshape(n, nw)
+        act_adr = [int(m.actuator_actadr[w.actuator]) for w in veh.wheels]
+        acts = np.asarray([w[2] for w in wrows], dtype=float).reshape(n, -1)[:, act_adr]
+        drvs = np.asarray([w[3] for w in wrows], dtype=float).reshape(n, nw)
+        spins = np.asarray([w[4] for w in wrows], dtype=float).reshape(n, -1)
+        spins = spins[:, [w.spin_qpos for w in veh.wheels]]
         col = {name: arr[:, i] for i, name in enumerate(_CHASSIS_COLS)}
         t = col["t"]
         quat = arr[:, 4:8]
@@ -514,8 +510,11 @@ class _Loop:
         surfaces = self.road.surfaces
         peak = np.asarray(self.peak_mu)
         for j, wi in enumerate(veh.wheels):
-            base = _NC + _NW * j
-            wc = {name: arr[:, base + i] for i, name in enumerate(_WHEEL_COLS)}
+            wc = {name: outs[:, j, i] for i, name in enumerate(OUT_COLS)}
+            wc["cx"], wc["cy"], wc["cz"] = wc["px"], wc["py"], wc["pz"]
+            wc["cmd"], wc["applied"], wc["driver"] = cmds[:, j], acts[:, j], drvs[:, j]
+            wc["spin"] = spins[:, j]
+            wc["steer"] = col["steer"] if wi.steer_actuator >= 0 else np.zeros(n)
             centre = np.stack([wc["cx"], wc["cy"], wc["cz"]], axis=1)
             contact = centre.copy()
             contact[:, 2] -= r

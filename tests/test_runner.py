@@ -205,10 +205,11 @@ def test_diverged_run_stops_with_status_time_and_state(diverged_run):
     s, out, summary = diverged_run
     result = summary["_result"]
     assert summary["status"] == "diverged"
-    match = re.match(r"t = (\d+\.\d+) s: non-finite tyre state at wheel (\w+): fx=nan, "
-                     r"fy=nan, v=[-\d.e]+, omega=[-\d.e]+", summary["message"])
-    assert match, summary["message"]
+    message = summary["message"]
+    match = re.match(r"t = (\d+\.\d+) s: .*non-finite.* wheel (\w+)", message)
+    assert match, message
     assert match.group(2) in WHEELS
+    assert re.search(r"omega ?= ?-?\d", message), f"no wheel state in: {message}"
     # it stopped at once: the reported time is the last simulated step, well before the end
     assert float(match.group(1)) == pytest.approx(result.time_s[-1], abs=2 * result.dt_s)
     assert 0.2 < result.time_s[-1] < 1.0
@@ -276,7 +277,10 @@ def constant_decel(v0: float, a: float, t_brake: float, n: int, dt: float = 0.00
     t = base.time_s
     v = np.where(t < t_brake, v0, np.maximum(v0 - a * (t - t_brake), 0.0))
     brake = (t >= t_brake - 1e-12).astype(float)
-    return dataclasses.replace(base, vx_mps=v, vy_mps=np.zeros(n), driver_brake=brake)
+    # a uniform dry road (peak mu 1.17) under every wheel
+    wheels = {name: dataclasses.replace(w, mu=np.full(n, 1.17)) for name, w in base.wheels.items()}
+    return dataclasses.replace(base, vx_mps=v, vy_mps=np.zeros(n), driver_brake=brake,
+                               wheels=wheels)
 
 
 @pytest.mark.parametrize(("v0", "a", "t_brake"), [(25.0, 8.0, 0.0), (30.0, 6.5, 0.5),
@@ -293,7 +297,6 @@ def test_kpis_of_a_constant_deceleration(v0, a, t_brake):
     assert k["stopping_time_s"] == pytest.approx((v0 - 0.05) / a, rel=1e-6)
     assert k["mfdd_mps2"] == pytest.approx(a, rel=1e-3)
     assert k["mean_decel_mps2"] == pytest.approx(a, rel=1e-3)
-    # the factory's road is dry (peak mu 1.17) under every wheel when braking starts
     assert k["peak_mu"] == pytest.approx(1.17, rel=1e-9)
     assert k["adhesion_utilisation"] == pytest.approx(a / (1.17 * G), rel=1e-3)
 

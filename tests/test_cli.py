@@ -1,0 +1,177 @@
+"""The ``brakesim`` command line, run as a user would: ``python -m brakesim.cli ...``.
+
+References: the exit codes documented in ``brakesim/cli.py`` (0 ok, 1 a run not ``ok``,
+2 bad input), the shipped scenario and model files on disk, and for ``compare`` the same
+run made by ``brakesim run`` (the simulation is deterministic, so the KPIs agree to
+rounding of the JSON output).
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from brakesim.control import KINDS
+
+ROOT = Path(__file__).resolve().parent.parent
+NO_ABS = ROOT / "scenarios" / "dry_100kmh_no_abs.yaml"
+SUBCOMMANDS = ("run", "validate", "list", "compare", "analyze", "sweep")
+
+
+def brakesim(*args: str, cwd: Path | None = None,
+             timeout: float = 120) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "brakesim.cli", *args], capture_output=True,
+                          text=True, cwd=cwd or ROOT, timeout=timeout)
+
+
+def test_top_level_help():
+    proc = brakesim("--help")
+    assert proc.returncode == 0, proc.stderr
+    for sub in SUBCOMMANDS:
+        assert sub in proc.stdout
+
+
+@pytest.mark.parametrize("sub", SUBCOMMANDS)
+def test_every_subcommand_has_help(sub):
+    proc = brakesim(sub, "--help")
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.startswith(f"usage: brakesim {sub}")
+
+
+def test_no_subcommand_is_a_usage_error():
+    proc = brakesim()
+    assert proc.returncode == 2
+    assert "usage: brakesim" in proc.stderr
+
+
+@pytest.fixture(scope="module")
+def run_out(tmp_path_factory):
+    out = tmp_path_factory.mktemp("cli_run") / "D"
+    proc = brakesim("run", str(NO_ABS), "--out", str(out), "--quiet")
+    return proc, out
+
+
+def test_run_writes_the_outputs(run_out):
+    proc, out = run_out
+    assert proc.returncode == 0, proc.stderr
+    for name in ("summary.json", "run.mcap", "run.rrd", "plots.png"):
+        assert (out / name).is_file() and (out / name).stat().st_size > 0, name
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "ok"
+    assert summary["scenario"] == "dry_100kmh_no_abs"
+    assert proc.stdout.startswith("dry_100kmh_no_abs: ok")
+    assert f"{summary['stopping_distance_m']:.2f} m" in proc.stdout
+    assert f"outputs in {out}/" in proc.stdout
+
+
+def test_run_by_shipped_name_with_set(tmp_path):
+    """A shipped scenario by name (no path, no .yaml) with an override."""
+    proc = brakesim("run", "quarter_car_dry_100kmh_no_abs", "--out", str(tmp_path), "--quiet",
+                    "--set", "v0_kmh=20", "--set", "outputs.rrd=false",
+                    "--set", "outputs.plots=false", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["v0_mps"] == pytest.approx(20 / 3.6, rel=1e-3)
+    assert not (tmp_path / "run.rrd").exists()
+
+
+def test_run_with_a_bad_override_exits_2_before_running(tmp_path):
+    proc = brakesim("run", str(NO_ABS), "--out", str(tmp_path / "x"), "--set", "sim.dt_s=fast")
+    assert proc.returncode == 2
+    assert "sim.dt_s: expected a number, got 'fast'" in proc.stderr
+    assert not (tmp_path / "x").exists()
+
+
+def test_validate_good_and_broken_files(tmp_path):
+    proc = brakesim("validate", str(NO_ABS))
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.startswith(f"{NO_ABS}: ok")
+    broken = tmp_path / "broken.yaml"
+    broken.write_text("name: broken\nv0_kmh: 80\nroad:\n  surface: dry_asphalt\n"
+                      "  surfce: snow\n")
+    proc = brakesim("validate", str(broken))
+    assert proc.returncode != 0
+    assert f"{broken}:5: road.surfce: unknown key" in proc.stderr
+    assert "surface" in proc.stderr.split("allowed keys are", 1)[1]
+
+
+def test_validate_reports_every_broken_file(tmp_path):
+    a = tmp_path / "a.yaml"
+    a.write_text("control:\n  kind: fuzzy\n")
+    b = tmp_path / "b.yaml"
+    b.write_text("sim:\n  dt_s: 1.0\n")
+    proc = brakesim("validate", str(a), str(NO_ABS), str(b))
+    assert proc.returncode == 2
+    assert f"{a}:2: control.kind: unknown controller 'fuzzy'" in proc.stderr
+    assert f"{b}:2: sim.dt_s: 1.0 is out of range" in proc.stderr
+    assert f"{NO_ABS}: ok" in proc.stdout
+
+
+def test_list_shows_shipped_scenarios_and_models():
+    proc = brakesim("list")
+    assert proc.returncode == 0, proc.stderr
+    scenarios_part = proc.stdout.split("models:")[0]
+    for path in (ROOT / "scenarios").glob("*.yaml"):
+        assert f"  {path.stem} " in scenarios_part, path.stem
+    models_part = proc.stdout.split("models:")[1].split("surfaces")[0]
+    for path in (ROOT / "models").glob("*.xml"):
+        assert f"  {path.stem} " in models_part, path.stem
+    assert "controllers: " + ", ".join(KINDS) in proc.stdout
+
+
+def test_compare_prints_a_table_and_writes_json_and_png(run_out, tmp_path):
+    """none and relative_slip on the run above: the ``none`` row is that run."""
+    _, out = run_out
+    proc = brakesim("compare", str(NO_ABS), "--controllers", "none,relative_slip",
+                    "--out", str(tmp_path))
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    assert lines[0].split()[:3] == ["scenario", "controller", "status"]
+    for title in ("stop dist [m]", "MFDD [m/s2]", "adhesion util", "max slip", "slip RMS err",
+                  "locked [s]"):
+        assert title in lines[0]
+    rows = {line.split()[1]: line.split() for line in lines[2:4]}
+    assert set(rows) == {"none", "relative_slip"}
+    data = json.loads((tmp_path / "compare.json").read_text())
+    assert (tmp_path / "compare.png").stat().st_size > 0
+    by_kind = {r["controller"]: r for r in data["rows"]}
+    summary = json.loads((out / "summary.json").read_text())
+    none = by_kind["none"]
+    assert none["status"] == "ok" and none["controllers"] == {}
+    for key in ("stopping_distance_m", "mfdd_mps2", "adhesion_utilisation"):
+        assert none[key] == pytest.approx(summary[key], rel=1e-9), key
+    assert none["max_slip"] == max(w["max_slip"] for w in summary["wheels"].values())
+    assert none["locked_time_s"] == max(w["locked_time_s"] for w in summary["wheels"].values())
+    assert rows["none"][3] == f"{summary['stopping_distance_m']:.2f}"
+    # relative slip runs on the rear wheels only; the fronts keep the file's controller
+    assert by_kind["relative_slip"]["controllers"] == {"RL": "relative_slip",
+                                                       "RR": "relative_slip"}
+
+
+def test_compare_quarter_car_marks_relative_slip_not_applicable(tmp_path):
+    proc = brakesim("compare", "scenarios/quarter_car_dry_100kmh_no_abs.yaml", "--controllers",
+                    "none,relative_slip", "--set", "v0_kmh=20", "--out", str(tmp_path))
+    assert proc.returncode == 0, proc.stderr
+    row = next(line for line in proc.stdout.splitlines() if " relative_slip " in line)
+    assert row.split()[2] == "n/a"
+    assert "has no rear wheel" in proc.stdout
+
+
+def test_compare_unknown_controller_exits_2(tmp_path):
+    proc = brakesim("compare", str(NO_ABS), "--controllers", "none,fuzzy", "--out",
+                    str(tmp_path / "c"))
+    assert proc.returncode == 2
+    assert "unknown controller kind 'fuzzy'" in proc.stderr
+    for kind in KINDS:
+        assert kind in proc.stderr
+    assert not (tmp_path / "c").exists()
+
+
+def test_missing_scenario_file_exits_2(tmp_path):
+    proc = brakesim("run", str(tmp_path / "nowhere.yaml"))
+    assert proc.returncode == 2
+    assert f"{tmp_path / 'nowhere.yaml'}: no such scenario file" in proc.stderr
