@@ -204,7 +204,8 @@ def _run_group(copies: list[_Copy], nthread: int, xp: SimpleNamespace) -> list[R
         n_front = sum(1 for w in wheels if w.is_front)
         fz0 = [weight * (front_share / n_front if w.is_front else
                          (1 - front_share) / (nw - n_front)) for w in wheels]
-        t0 = c.tyre.on_surface(c.surface)
+        t0 = c.tyre.on_surface("dry_asphalt")  # the carcass is the tyre's (as in sim.py)
+        ts = c.tyre.on_surface(c.surface)
         row = [[], [], [], []]
         for i in range(nw):
             ck = -t0.forces(-1e-4, 0.0, fz0[i])[0] / 1e-4
@@ -219,8 +220,8 @@ def _run_group(copies: list[_Copy], nthread: int, xp: SimpleNamespace) -> list[R
         cy_carc.append(row[1])
         sig_x.append(row[2])
         sig_y.append(row[3])
-        pmu.append(t0.peak_mu_x(sum(fz0) / nw))
-        coef.append(t0._c)
+        pmu.append(ts.peak_mu_x(sum(fz0) / nw))
+        coef.append(ts._c)
     cx_carc, cy_carc = np.array(cx_carc), np.array(cy_carc)
     sig_x, sig_y = np.array(sig_x), np.array(sig_y)
     pmu = np.array(pmu)[:, None]

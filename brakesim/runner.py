@@ -245,11 +245,15 @@ def run_scenario(s: Scenario, out_dir: str | Path | None = None, *, progress: bo
         bar.update(chunk)
 
     t0 = time.perf_counter()
+    result = None
     try:
         result = simulate(**kwargs, on_chunk=on_chunk, chunk_steps=1000)
     finally:
-        if stream is not None:
-            stream.close()
+        if stream is not None:  # the file is finished whatever happened, with the status
+            status = result.status if result is not None else "error"
+            if result is not None and result.message:
+                status = f"{status}: {result.message}"
+            stream.close(status)
         bar.done()
     summary = summarize(result)
     summary = {"scenario": s.name, "scenario_file": s.source, "model": s.model, **summary}
