@@ -242,7 +242,7 @@ class Sensors:
         else:
             accels = [(omegas[i] - prev[i]) * radii_m[i] / dt for i in range(n)]
         self._accel = accels
-        self._omega_prev = omegas
+        self._omega_prev = list(omegas)  # a copy: the caller may reuse its list
         # vehicle speed
         if self._estimated:
             top = max(speeds)

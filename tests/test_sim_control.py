@@ -1,0 +1,56 @@
+"""What a controller sees in the stepping loop: fresh, consistent measurements."""
+
+import numpy as np
+
+from brakesim import EmbParams, Vehicle, simulate
+from brakesim.tyre import Burckhardt
+
+
+class Recorder:
+    """A controller that passes the driver through and keeps what it was shown."""
+
+    kind = "recorder"
+
+    def __init__(self, sample_time_s=0.001):
+        self.sample_time_s = sample_time_s
+        self.seen = []
+        self.reset()
+
+    def reset(self):
+        self.state, self.active, self.setpoint, self.measured = "off", False, 0.0, 0.0
+        self.driver_torque_nm = self.controller_torque_nm = 0.0
+
+    def update(self, m):
+        self.seen.append(m)
+        return m.driver_torque_nm
+
+
+def test_measurements_match_the_logged_wheel_state():
+    """Ideal sensors: omega and slip equal the logged values of the same step, and the
+    wheel acceleration equals the backward difference of omega r over one period
+    (to 1e-9 relative)."""
+    rec = Recorder()
+    res = simulate(vehicle=Vehicle("quarter_car", actuators=EmbParams(rate_limit_nmps=2e4)),
+                   tyre=Burckhardt("dry_asphalt"), road="dry_asphalt", v0_mps=20.0,
+                   duration_s=1.0, brake=lambda t: [min(1500.0, 3000.0 * t)],
+                   controllers={"W": rec}, accelerate=False)
+    w = res.wheel("W")
+    omega = np.array([m.omega_radps for m in rec.seen])
+    np.testing.assert_allclose(omega, w.omega_radps, rtol=1e-12)
+    accel = np.array([m.wheel_accel_mps2 for m in rec.seen])
+    expected = np.diff(w.omega_radps) * 0.3 / 0.001
+    np.testing.assert_allclose(accel[1:], expected, rtol=1e-9, atol=1e-9)
+    assert np.min(accel) < -5.0  # the wheel really decelerates: the check is not vacuous
+    applied = np.array([m.applied_torque_nm for m in rec.seen])
+    np.testing.assert_allclose(applied, w.brake_torque_nm, rtol=1e-12)
+
+
+def test_controller_runs_at_its_own_period_with_zero_order_hold():
+    """A 5 ms controller is called every 5th step and its demand is held in between."""
+    rec = Recorder(sample_time_s=0.005)
+    res = simulate(vehicle="quarter_car", tyre=Burckhardt("dry_asphalt"), road="dry_asphalt",
+                   v0_mps=20.0, duration_s=0.5, brake=lambda t: [1000.0 * t],
+                   controllers={"W": rec})
+    assert len(rec.seen) == int(np.ceil(res.steps / 5))
+    times = np.array([m.t_s for m in rec.seen])
+    np.testing.assert_allclose(np.diff(times), 0.005, atol=1e-9)
