@@ -109,6 +109,9 @@ def _run_one(path: Path, kind: str, overrides: Sequence[str]) -> tuple[dict, Any
         sim_time_s=summary["sim_time_s"],
         wall_time_s=summary["wall_time_s"],
     )
+    if row["status"] == "ok" and row["stopping_distance_m"] is None:
+        row["message"] = (f"did not stop within sim.duration_s = {s.sim.duration_s:g} s "
+                          f"(final speed {summary['final_speed_mps']:.2f} m/s)")
     for key in ("max_slip", "slip_rms_error", "locked_time_s"):
         value, wheel = _worst(summary["wheels"], key)
         row[key] = value

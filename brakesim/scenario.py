@@ -426,7 +426,7 @@ def load_scenario(path: str | Path, overrides: Sequence[str] = ()) -> Scenario:
     try:
         node = yaml.compose(text, Loader=yaml.SafeLoader)
     except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
+        mark = getattr(exc, "context_mark", None) or getattr(exc, "problem_mark", None)
         at = f"{path}:{mark.line + 1}" if mark is not None else str(path)
         raise ScenarioError(f"{at}: not valid YAML: {getattr(exc, 'problem', exc)}") from None
     data = _to_python(node, "", lines) if node is not None else {}

@@ -344,6 +344,8 @@ class _Loop:
         log_now = settled
         drv = [0.0] * nw
         steer_now = 0.0
+        warning = d.warning
+        badqacc = int(mujoco.mjtWarning.mjWARN_BADQACC)
         steer_feedback = bool(getattr(steer, "feedback", False))
         yaw_prev = None
         select_low_groups = getattr(self, "select_low", ())
@@ -453,6 +455,11 @@ class _Loop:
                 if settled:
                     steps += 1
                     log_now = steps % log_every == 0
+                    if steps & 255 == 0 and warning[badqacc].number:
+                        raise SimulationDiverged(
+                            "MuJoCo reports a bad acceleration (mjWARN_BADQACC): the "
+                            "state is unstable at this timestep"
+                        )
                     speed = math.hypot(sd[cvel], sd[cvel + 1])
                     if not speed < v_limit:
                         raise SimulationDiverged(
@@ -468,7 +475,8 @@ class _Loop:
                         still_since = None
         except SimulationDiverged as exc:
             status = "diverged"
-            message = f"t = {d.time - t_start:.4f} s: {exc}"
+            when = "while settling on the springs, " if not settled else ""
+            message = f"{when}t = {d.time - t_start:.4f} s: {exc}"
         except KeyboardInterrupt:
             status = "interrupted"
             message = f"interrupted at t = {d.time - t_start:.4f} s"
@@ -489,9 +497,10 @@ class _Loop:
         outs = np.asarray([w[0] for w in wrows], dtype=float).reshape(n, nw, N_OUT)
         cmds = np.asarray([w[1] for w in wrows], dtype=float).reshape(n, nw)
         act_adr = [int(m.actuator_actadr[w.actuator]) for w in veh.wheels]
-        acts = np.asarray([w[2] for w in wrows], dtype=float).reshape(n, -1)[:, act_adr]
+        acts = np.asarray([w[2] for w in wrows], dtype=float).reshape(n, max(m.na, 1))
+        acts = acts[:, act_adr]
         drvs = np.asarray([w[3] for w in wrows], dtype=float).reshape(n, nw)
-        spins = np.asarray([w[4] for w in wrows], dtype=float).reshape(n, -1)
+        spins = np.asarray([w[4] for w in wrows], dtype=float).reshape(n, m.nq)
         spins = spins[:, [w.spin_qpos for w in veh.wheels]]
         col = {name: arr[:, i] for i, name in enumerate(_CHASSIS_COLS)}
         t = col["t"]

@@ -147,6 +147,8 @@ class Vehicle:
             self.model = spec.compile()
         except Exception as exc:
             raise ValueError(f"{self.path}: cannot compile model: {exc}") from None
+        # a diverging state must stop the run with a message, not be reset silently
+        self.model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
         self.actuator_params = self._actuator_params
         self._index()
 

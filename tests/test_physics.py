@@ -4,13 +4,12 @@ Every test names its reference and its tolerance. The references are closed-form
 of rigid-body mechanics and the Burckhardt formula evaluated here, not brakesim's output.
 """
 
+import functools
 import math
 
 import numpy as np
 import pytest
 from scipy.optimize import brentq
-
-import functools
 
 from brakesim import EmbParams, Road, Vehicle, VehicleOverrides
 from brakesim import simulate as _simulate
@@ -258,3 +257,20 @@ def test_overrides_change_mass_and_cog_height():
     mujoco.mj_forward(heavy.model, d)
     assert heavy.com(d)[2] == pytest.approx(0.7, abs=1e-9)
     assert base.mass_kg == pytest.approx(1093.31, abs=0.01)
+
+
+def test_a_model_that_blows_up_stops_with_a_message(tmp_path):
+    """An unstable model (Euler, a 1e9 N/m joint spring) ends as 'diverged', saying when
+    and what, instead of being reset by MuJoCo and running on."""
+    text = (models_dir() / "quarter_car.xml").read_text()
+    text = text.replace('integrator="implicitfast"', 'integrator="Euler"').replace(
+        '<joint name="z" type="slide" axis="0 0 1"/>',
+        '<joint name="z" type="slide" axis="0 0 1" stiffness="1e9"/>')
+    path = tmp_path / "unstable.xml"
+    path.write_text(text)
+    res = simulate(vehicle=Vehicle(path), tyre=Burckhardt(), v0_mps=10.0, duration_s=2.0,
+                   settle_s=0.0)
+    assert res.status == "diverged"
+    assert res.message.startswith("t = ") and ("energy" in res.message or "non-finite"
+                                                in res.message)
+    assert res.time_s[-1] < 0.5

@@ -261,13 +261,12 @@ def test_interrupted_run_leaves_a_finished_recording(interrupted_run):
     assert data["status"] == "interrupted"
 
 
-@pytest.mark.xfail(strict=True, reason="runner.run_scenario closes the MCAP stream without "
-                   "the run status, so the file metadata says 'ok'")
 @pytest.mark.parametrize("which", ["diverged_run", "interrupted_run"])
 def test_mcap_metadata_records_the_run_status(which, request):
+    """The recording says how the run ended: ``"<status>: <message>"``."""
     _, out, summary = request.getfixturevalue(which)
     _, metadata = read_mcap(out / "run.mcap")
-    assert metadata["brakesim"]["status"] == summary["status"]
+    assert metadata["brakesim"]["status"] == f"{summary['status']}: {summary['message']}"
 
 
 # --------------------------------------------------------------------------- metrics
