@@ -261,24 +261,12 @@ class Sensors:
             vs = vehicle_speeds_mps
         vmin = p.slip_speed_min_mps
         slips = [(v - w) / (v if v > vmin else vmin) for v, w in zip(vs, speeds, strict=True)]
-        fi = self.front_index
         wm = WheelMeasurement
-        return tuple(
-            wm(
-                t_s,
-                omegas[i],
-                speeds[i],
-                vs[i],
-                slips[i],
-                accels[i],
-                driver_torques_nm[i],
-                applied_torques_nm[i],
-                steering_rad[i],
-                omegas[f],
-                slips[f],
-            )
-            for i, f in enumerate(fi)
-        )
+        return tuple([
+            wm(t_s, omegas[i], speeds[i], vs[i], slips[i], accels[i], driver_torques_nm[i],
+               applied_torques_nm[i], steering_rad[i], omegas[f], slips[f])
+            for i, f in enumerate(self.front_index)
+        ])
 
     def _measured_omegas(
         self,

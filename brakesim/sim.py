@@ -47,6 +47,7 @@ rest without chatter at ``dt = 1 ms``. The damper ``c`` must keep ``c r^2 dt / J
 from __future__ import annotations
 
 import math
+import operator
 import time as _time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -319,6 +320,10 @@ class _Loop:
 
             sensors = Sensors(sample_time_s=n_ctrl * dt)
         front_of = [veh.wheel_names.index(veh.front_of[w.name]) for w in wheels]
+        # the controllers' telemetry, read in C: (state, active, set-point, measured, ...)
+        telemetry = operator.attrgetter("state", "active", "setpoint", "measured",
+                                        "driver_torque_nm", "controller_torque_nm")
+        ctrl_objs = [cc for cc in ctrls if cc is not None]
         ctrl_log: list[tuple] = []
 
         veh.set_speed(d, v0_mps)
@@ -435,11 +440,7 @@ class _Loop:
                                   else [o[:] for o in out], cmd[:], act_tolist(), drv,
                                   qpos_tolist()))
                     if has_ctrl:
-                        ctrl_log.append(tuple(
-                            (cc.state, cc.active, cc.setpoint, cc.measured, cc.driver_torque_nm,
-                             cc.controller_torque_nm) if cc is not None else None
-                            for cc in ctrls
-                        ))
+                        ctrl_log.append([telemetry(cc) for cc in ctrl_objs])
                     if on_chunk is not None and len(rows) - chunk_start >= chunk_steps:
                         on_chunk(self._result(rows[chunk_start:], wrows[chunk_start:],
                                               ctrl_log[chunk_start:], status, message, steps,
@@ -586,10 +587,12 @@ class _Loop:
         out: dict[str, ControlSeries] = {}
         if not ctrl_log:
             return out
-        for j, wi in enumerate(self.vehicle.wheels):
+        j = -1
+        for wi in self.vehicle.wheels:
             cc = self.controllers.get(wi.name)
             if cc is None:
                 continue
+            j += 1  # ctrl_log rows hold the wheels that have a controller, in wheel order
             col = [row[j] for row in ctrl_log]
             out[wi.name] = ControlSeries(
                 name=wi.name,
