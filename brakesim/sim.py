@@ -59,7 +59,7 @@ from brakesim.actuator import EmbParams
 from brakesim.contact import N_OUT, OUT_COLS, ContactKernel, contact_python, numba_available
 from brakesim.result import ControlSeries, Result, WheelSeries
 from brakesim.road import Road
-from brakesim.vehicle import Vehicle, quat_to_euler_zyx
+from brakesim.vehicle import Vehicle, euler_zyx, heading_velocity
 
 BrakeProfile = Callable[[float], Sequence[float]]  # t [s] -> driver torque per wheel [N m]
 SteerProfile = Callable[[float], float]  # t [s] -> road-wheel angle [rad], positive left
@@ -506,14 +506,8 @@ class _Loop:
         col = {name: arr[:, i] for i, name in enumerate(_CHASSIS_COLS)}
         t = col["t"]
         quat = arr[:, 4:8]
-        yaw = np.empty(len(t))
-        pitch = np.empty(len(t))
-        roll = np.empty(len(t))
-        for k, q in enumerate(quat.tolist()):
-            yaw[k], pitch[k], roll[k] = quat_to_euler_zyx(*q)
-        cyaw, syaw = np.cos(yaw), np.sin(yaw)
-        vx = col["vwx"] * cyaw + col["vwy"] * syaw
-        vy = -col["vwx"] * syaw + col["vwy"] * cyaw
+        yaw, pitch, roll = euler_zyx(quat)
+        vx, vy = heading_velocity(yaw, col["vwx"], col["vwy"])
         ax = np.gradient(vx, t) if len(t) > 1 else np.zeros_like(t)
         wheels = {}
         r = veh.rolling_radius_m

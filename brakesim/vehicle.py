@@ -326,6 +326,23 @@ class Vehicle:
         }
 
 
+def euler_zyx(quat_wxyz: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(yaw, pitch, roll) [rad] of an (n, 4) array of unit quaternions (w, x, y, z)."""
+    w, x, y, z = np.asarray(quat_wxyz, dtype=float).reshape(-1, 4).T
+    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
+    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    return yaw, pitch, roll
+
+
+def heading_velocity(
+    yaw_rad: np.ndarray, vwx_mps: np.ndarray, vwy_mps: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """World-frame velocity (vwx, vwy) in the heading frame: (forward, leftward) [m/s]."""
+    c, s = np.cos(yaw_rad), np.sin(yaw_rad)
+    return vwx_mps * c + vwy_mps * s, -vwx_mps * s + vwy_mps * c
+
+
 def quat_to_euler_zyx(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
     """(yaw, pitch, roll) [rad] of a unit quaternion, z-y-x (aerospace) order."""
     yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))

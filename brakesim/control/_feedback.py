@@ -80,6 +80,17 @@ class FeedbackController:
         """``(set-point, measured value)`` of the regulated variable."""
         raise NotImplementedError
 
+    def _limited(self, u: float, prev: float, t_dr: float) -> float:
+        """``u`` moved from ``prev`` by at most the rate step, within ``[0, T_bDr]``."""
+        du = self._rate_step_nm
+        if u > prev + du:
+            u = prev + du
+        elif u < prev - du:
+            u = prev - du
+        if u > t_dr:
+            u = t_dr
+        return u if u > 0.0 else 0.0
+
     def update(self, m: WheelMeasurement) -> float:
         """Brake torque demand for this sample, N m (>= 0, <= the driver's demand)."""
         t_dr = m.driver_torque_nm
@@ -100,26 +111,10 @@ class FeedbackController:
             if fsm.activated:
                 pid.set_output(prev)
                 u_c = prev
-            u = u_c if u_c > 0.0 else 0.0
-            du = self._rate_step_nm
-            if u > prev + du:
-                u = prev + du
-            elif u < prev - du:
-                u = prev - du
-            if u > t_dr:
-                u = t_dr
-            if u < 0.0:
-                u = 0.0
+            u = self._limited(u_c if u_c > 0.0 else 0.0, prev, t_dr)
             applied = u
         elif state == LOW_SPEED_HOLD:
-            u = fsm.hold_torque_nm
-            du = self._rate_step_nm
-            if u > prev + du:
-                u = prev + du
-            elif u < prev - du:
-                u = prev - du
-            if u > t_dr:
-                u = t_dr
+            u = self._limited(fsm.hold_torque_nm, prev, t_dr)
             applied = u
         else:
             # manual: the driver's torque goes to the EMB; the regulator tracks the torque the
