@@ -157,8 +157,8 @@ def simulate(
 
     can = numba_available() and all(isinstance(t, Burckhardt) for t in loop.tyres)
     if accelerate is True and not can:
-        raise ValueError("accelerate=True needs numba (pip install 'brakesim[fast]') and "
-                         "Burckhardt tyres")
+        raise ValueError("accelerate=True needs numba (a brakesim dependency) and "
+                         "Burckhardt tyres on every surface")
     if accelerate not in (True, False, "auto"):
         raise ValueError(f"accelerate must be True, False or 'auto', got {accelerate!r}")
     loop.accelerate = can if accelerate == "auto" else bool(accelerate)
@@ -319,6 +319,8 @@ class _Loop:
             from brakesim.sensors import Sensors
 
             sensors = Sensors(sample_time_s=n_ctrl * dt)
+        elif sensors is not None:
+            sensors.reset()  # a run starts with no sensor history, like its controllers
         front_of = [veh.wheel_names.index(veh.front_of[w.name]) for w in wheels]
         # the controllers' telemetry, read in C: (state, active, set-point, measured, ...)
         telemetry = operator.attrgetter("state", "active", "setpoint", "measured",

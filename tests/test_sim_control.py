@@ -54,3 +54,26 @@ def test_controller_runs_at_its_own_period_with_zero_order_hold():
     assert len(rec.seen) == int(np.ceil(res.steps / 5))
     times = np.array([m.t_s for m in rec.seen])
     np.testing.assert_allclose(np.diff(times), 0.005, atol=1e-9)
+
+
+def test_reusing_controllers_and_sensors_gives_the_same_run():
+    """simulate() resets controllers and sensors: two runs with the same objects (noisy,
+    seeded sensors) are bit-identical."""
+    from brakesim.control import make_controller
+    from brakesim.sensors import SensorParams, Sensors
+
+    car = Vehicle("full_car")
+    ctrl = {w.name: make_controller("slip_pid", {}, wheel=w.name, is_front=w.is_front)
+            for w in car.wheels}
+    sensors = Sensors(SensorParams(omega_noise_std_radps=0.2, seed=3))
+
+    def run():
+        return simulate(vehicle=car, tyre=Burckhardt("dry_asphalt"), road="dry_asphalt",
+                        v0_mps=25.0, duration_s=1.0, brake=lambda t: [2500, 2500, 1200, 1200],
+                        controllers=ctrl, sensors=sensors)
+
+    a, b = run(), run()
+    for name in a.wheels:
+        np.testing.assert_array_equal(a.wheels[name].brake_torque_cmd_nm,
+                                      b.wheels[name].brake_torque_cmd_nm)
+        assert a.control[name].active.any()
