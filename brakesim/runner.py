@@ -170,7 +170,8 @@ def prepare(s: Scenario) -> dict[str, Any]:
         sp = s.sensors
         sensors = Sensors(
             SensorParams(omega_noise_std_radps=sp.omega_noise_radps,
-                         encoder_teeth=sp.encoder_teeth, speed_source=sp.speed_source,
+                         encoder_teeth=sp.encoder_teeth, encoder_window_s=sp.encoder_window_s,
+                         speed_source=sp.speed_source,
                          seed=sp.seed),
             sample_time_s=s.control.sample_time_s,
         )

@@ -158,6 +158,7 @@ class SensorSection:
 
     omega_noise_radps: float = 0.0  # white noise std on wheel speed [rad/s]
     encoder_teeth: int = 0  # wheel-encoder teeth for quantisation (0 = ideal)
+    encoder_window_s: float = 0.0  # edge-counting window [s] (0 = one controller period)
     speed_source: Literal["true", "estimated"] = "true"  # vehicle speed seen by controllers
     seed: int = 0  # noise seed
 
