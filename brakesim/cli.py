@@ -27,9 +27,10 @@ def _find(name: str) -> Path:
     if p.exists():
         return p
     for d in _scenario_dirs():
-        for candidate in (d / name, d / f"{name}.yaml"):
-            if candidate.is_file():
-                return candidate
+        for folder in (d, d / "designs", d / "sweeps"):
+            for candidate in (folder / name, folder / f"{name}.yaml"):
+                if candidate.is_file():
+                    return candidate
     return p
 
 
