@@ -1,17 +1,23 @@
-"""Simulated steps per wall second over a 1,000-stop sweep: local processes and batched.
+"""Simulated steps per wall second over a 1,000-stop sweep: per-point and batched.
 
 The sweep: 1,000 full-car stops on dry asphalt from 40-60 km/h (seeded uniform speeds), no
-ABS (pedal step at 0.2 s, 2500 / 1200 N m), 0.5 s settling, ending 0.5 s after standstill.
-Three figures measured in this run, one after the other:
+ABS (pedal step at 0.2 s, 2500 / 1200 N m), 0.5 s settling, ending 0.5 s after standstill;
+``--control slip_pid`` runs the same stops with slip control on every wheel. Measured in this
+run, one after the other:
 
 - bare ``mj_step`` on one core, the same model with the brakes applied (the reference rate);
-- ``brakesim.sweep`` locally: one process per core, ``sim.simulate`` per stop;
-- ``brakesim.batch.run_batch_parallel``: one process per core, each stepping its stops in a
-  ``mujoco.batch`` with numpy tyres.
+- ``brakesim.sweep.run_sweep(batch=False)``: one process per core, ``sim.simulate`` per stop;
+- ``brakesim.sweep.run_sweep(batch=True)``: one process per core, each stepping its stops
+  in single-threaded ``mujoco.batch`` batches of ``--copies`` stops (the default of
+  ``run_sweep``);
+- ``brakesim.batch.run_batch`` in this process with ``nthread`` = the core count (one
+  batch stepped on all cores), for comparison.
 
-Steps count settling steps too. ``--stops N`` runs a smaller sweep.
+Wall times include starting the worker processes and building the stops; steps count the
+settling steps too. ``--stops N`` runs a smaller sweep (the 1,000-stop time is then
+extrapolated and marked so).
 
-    python benchmarks/sweep_throughput.py [--stops 1000] [--skip-local]
+    python benchmarks/sweep_throughput.py [--stops 1000] [--skip-local] [--control none]
 """
 
 from __future__ import annotations
@@ -25,7 +31,7 @@ from pathlib import Path
 
 import mujoco
 
-from brakesim.batch import run_batch_parallel
+from brakesim.batch import run_batch
 from brakesim.runner import prepare
 from brakesim.scenario import load_scenario
 from brakesim.sweep import run_sweep, sweep_from_dict
@@ -43,39 +49,62 @@ def bare_rate(n: int = 20000) -> float:
     veh.set_speed(d, 50 / 3.6)
     for w in veh.wheels:
         m.dof_frictionloss[w.spin_dof] = 800.0
-    t = time.perf_counter()
-    for _ in range(n):
-        mujoco.mj_step(m, d)
-    return n / (time.perf_counter() - t)
+    best = 0.0
+    for _ in range(3):  # best of three: the reference is the machine's rate, not its noise
+        mujoco.mj_resetData(m, d)
+        veh.set_speed(d, 50 / 3.6)
+        t = time.perf_counter()
+        for _ in range(n):
+            mujoco.mj_step(m, d)
+        best = max(best, n / (time.perf_counter() - t))
+    return best
+
+
+def _report(label: str, stops: int, steps: int, wall: float, bare: float) -> None:
+    rate = steps / wall
+    per_1000 = wall * 1000 / stops
+    mark = "" if stops == 1000 else " (extrapolated)"
+    print(f"{label}: {stops} stops, {steps:,} steps in {wall:.1f} s: {rate:,.0f} steps/s = "
+          f"{rate / bare:.2f} x bare; 1,000 stops in {per_1000:.1f} s{mark}")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--stops", type=int, default=1000)
-    ap.add_argument("--skip-local", action="store_true")
+    ap.add_argument("--copies", type=int, default=64, help="stops per batch")
+    ap.add_argument("--control", default="none", choices=("none", "slip_pid"))
+    ap.add_argument("--skip-local", action="store_true", help="skip the per-point sweep")
+    ap.add_argument("--skip-threads", action="store_true", help="skip the one-process batch")
     args = ap.parse_args()
     rng = random.Random(1)
     speeds = [round(rng.uniform(40, 60), 3) for _ in range(args.stops)]
     cores = os.cpu_count() or 1
     bare = bare_rate()
-    print(f"bare mj_step, 1 core: {bare:,.0f} steps/s")
+    print(f"bare mj_step, 1 core: {bare:,.0f} steps/s; {cores} cores; control {args.control}")
+    spec = sweep_from_dict({"base": str(BASE), "set": {"control.kind": args.control},
+                            "grid": {"v0_kmh": speeds}})
     settle = 500
-    if not args.skip_local:
-        spec = sweep_from_dict({"base": str(BASE), "grid": {"v0_kmh": speeds}})
+    runs = [("batched sweep", True)] + ([] if args.skip_local else [("per-point sweep", False)])
+    for label, batch in runs:
         with tempfile.TemporaryDirectory() as tmp:
             t = time.perf_counter()
-            table = run_sweep(spec, tmp, workers=cores, progress=False, plots=False)
+            table = run_sweep(spec, tmp, workers=cores, progress=False, plots=False,
+                              batch=batch, max_copies=args.copies)
             wall = time.perf_counter() - t
-        steps = sum(r["steps"] + settle for r in table.rows if r["status"] == "ok")
-        print(f"local sweep ({cores} processes): {len(table.rows)} stops in {wall:.1f} s, "
-              f"{steps / wall:,.0f} steps/s = {steps / wall / bare:.2f} x bare")
-    scenarios = [load_scenario(BASE, [f"v0_kmh={v}"]) for v in speeds]
-    t = time.perf_counter()
-    results = run_batch_parallel(scenarios, workers=cores)
-    wall = time.perf_counter() - t
-    steps = sum(r.steps + settle for r in results)
-    print(f"batched ({cores} processes): {len(results)} stops in {wall:.1f} s, "
-          f"{steps / wall:,.0f} steps/s = {steps / wall / bare:.2f} x bare")
+        bad = [r for r in table.rows if r["status"] != "ok"]
+        if bad:
+            raise SystemExit(f"{label}: {len(bad)} runs not ok: {bad[0].get('message')}")
+        steps = sum(r["steps"] + settle for r in table.rows)
+        _report(f"{label} ({cores} processes)", len(table.rows), steps, wall, bare)
+    if not args.skip_threads:
+        n = min(args.stops, 4 * args.copies)
+        scenarios = [load_scenario(BASE, [f"v0_kmh={v}", f"control.kind={args.control}"])
+                     for v in speeds[:n]]
+        t = time.perf_counter()
+        results = run_batch(scenarios, nthread=cores, max_copies=args.copies)
+        wall = time.perf_counter() - t
+        steps = sum(r.steps + settle for r in results)
+        _report(f"one process, batch nthread={cores}", n, steps, wall, bare)
 
 
 if __name__ == "__main__":

@@ -105,7 +105,7 @@ def kernel(sd, idx, carcass, consts, state, road_f, road_i, patches, coef, pmu, 
             state[i, 4] = 0.0
             state[i, 5] = 0.0
         if not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(v_long)):
-            out[0, 0] = e_tyre
+            out[idx.shape[0], 0] = e_tyre
             return i
         fwx = fx * hx - fy * hy
         fwy = fx * hy + fy * hx

@@ -141,12 +141,22 @@ def controller_specs(s: Scenario, vehicle: Vehicle) -> dict[str, tuple[str, dict
     return out
 
 
-def prepare(s: Scenario) -> dict[str, Any]:
-    """Keyword arguments of :func:`brakesim.sim.simulate` for a scenario."""
+def build_vehicle(s: Scenario) -> Vehicle:
+    """The compiled vehicle of a scenario (model, timestep, overrides, actuators)."""
     overrides = VehicleOverrides(**dataclasses.asdict(s.vehicle))
     probe = Vehicle(_model_path(s), dt_s=s.sim.dt_s, overrides=overrides)
-    vehicle = Vehicle(_model_path(s), dt_s=s.sim.dt_s, overrides=overrides,
-                      actuators=_actuators(s, probe.wheel_names))
+    return Vehicle(_model_path(s), dt_s=s.sim.dt_s, overrides=overrides,
+                   actuators=_actuators(s, probe.wheel_names))
+
+
+def prepare(s: Scenario, *, vehicle: Vehicle | None = None) -> dict[str, Any]:
+    """Keyword arguments of :func:`brakesim.sim.simulate` for a scenario.
+
+    ``vehicle`` reuses a vehicle built by :func:`build_vehicle` for a scenario with the
+    same model, timestep, overrides and actuators (sweeps compile each model once).
+    """
+    if vehicle is None:
+        vehicle = build_vehicle(s)
     pedal = pedal_profile(s.driver.brake)
     full = [s.driver.brake.front_torque_nm if w.is_front else s.driver.brake.rear_torque_nm
             for w in vehicle.wheels]

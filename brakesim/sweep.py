@@ -49,6 +49,7 @@ import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -378,6 +379,137 @@ def run_task(task: Mapping[str, Any]) -> dict[str, Any]:
     return row
 
 
+#: overrides that change a stop's model structure, timestep, settling or controller period:
+#: points are ordered by them before they are split into batches, so that a batch holds few
+#: structural groups (``brakesim.batch`` steps one group at a time)
+_STRUCTURE_KEYS = ("model", "sim.dt_s", "sim.settle_s", "actuator.delay_s",
+                   "actuator.per_wheel", "control.sample_time_s")
+
+
+def _lists(x: Any) -> Any:
+    """Plain data as YAML gives it: tuples become lists."""
+    if isinstance(x, Mapping):
+        return {k: _lists(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_lists(v) for v in x]
+    return x
+
+
+class _Loader:
+    """``load_scenario(base, overrides)`` with the base file read once: the overrides are
+    applied to the base scenario's data and checked by ``scenario_from_dict``. The first
+    point of each base is also loaded from the file and the fast path is used only if both
+    scenarios are equal."""
+
+    def __init__(self) -> None:
+        self._data: dict[str, dict | None] = {}
+
+    def load(self, base: str, over: Mapping[str, Any]):
+        texts = [_override_text(k, v) for k, v in over.items()]
+        if base not in self._data:
+            s = load_scenario(base, texts)
+            data = _lists(scenario_to_dict(load_scenario(base)))
+            data.pop("source", None)
+            try:
+                same = self._apply(base, data, texts) == s
+            except ScenarioError:
+                same = False
+            self._data[base] = data if same else None
+            return s
+        data = self._data[base]
+        if data is None:
+            return load_scenario(base, texts)
+        return self._apply(base, data, texts)
+
+    @staticmethod
+    def _apply(base: str, data: dict, texts: Sequence[str]):
+        import copy
+
+        from brakesim.scenario import parse_override, scenario_from_dict
+
+        d = copy.deepcopy(data)
+        for text in texts:
+            key, value = parse_override(text)
+            node = d
+            *head, last = key.split(".")
+            for part in head:
+                node = node.setdefault(part, {})
+                if not isinstance(node, dict):
+                    raise ScenarioError(f"{key}: not a mapping")
+            node[last] = value
+        return scenario_from_dict(d, source=str(base))
+
+
+def run_tasks_batched(tasks: Sequence[Mapping[str, Any]], *, max_copies: int = 64
+                      ) -> list[dict[str, Any]]:
+    """The rows of :func:`run_task` for ``tasks``, those the batched path supports
+    (:func:`brakesim.batch.unsupported`) run together in ``mujoco.batch`` batches.
+
+    The rows are those of :func:`run_task` (the batched path reproduces ``sim.simulate``);
+    the other points, and any point of a batch that failed as a whole, run with
+    :func:`run_task`. ``run_wall_time_s`` of a batched row is its share of the batch's wall
+    time. Never raises for one point's sake; rows come in the order of ``tasks``.
+    """
+    from brakesim.batch import VehicleCache, _run_copies
+
+    cache = VehicleCache()
+    loader = _Loader()
+    rows: list[dict[str, Any] | None] = [None] * len(tasks)
+    copies, owners = [], []
+    for k, task in enumerate(tasks):
+        over = {**task["fixed"], **task["overrides"]}
+        try:
+            s = loader.load(task["base"], over)
+            copies.append(cache.copy_of(s))
+            owners.append(k)
+        except KeyboardInterrupt:
+            raise
+        except Exception:  # outside the batched scope, or an error row: run_task decides
+            rows[k] = run_task(task)
+    t0 = time.perf_counter()
+    batched: dict[int, dict[str, Any]] = {}
+
+    def on_result(i: int, result) -> None:
+        task = tasks[owners[i]]
+        try:
+            batched[i] = row_from_result(task, result)
+        except Exception as exc:
+            batched[i] = {"run_id": task["run_id"], "index": task["index"],
+                          **task["overrides"], "status": "error",
+                          "message": f"{type(exc).__name__}: {exc}"}
+
+    if copies:
+        try:
+            _run_copies(copies, cache, nthread=1, max_copies=max_copies, on_result=on_result)
+        except KeyboardInterrupt:
+            raise
+        except Exception:  # the batch failed as a whole: the unfinished points run alone
+            pass
+        share = (time.perf_counter() - t0) / len(copies)
+        for i, k in enumerate(owners):
+            if i in batched:
+                row = batched[i]
+                row["run_wall_time_s"] = share
+                row["worker_pid"] = os.getpid()
+                rows[k] = row
+            else:
+                rows[k] = run_task(tasks[k])
+    return rows  # type: ignore[return-value]
+
+
+def _batches(tasks: list[dict], workers: int, max_copies: int) -> list[list[dict]]:
+    """Tasks in batches of at most ``max_copies``, at least one per worker, ordered by the
+    overrides that change a stop's structure."""
+    def key(t: Mapping[str, Any]) -> tuple:
+        over = {**t["fixed"], **t["overrides"]}
+        return tuple(json.dumps(over.get(k), sort_keys=True, default=str)
+                     for k in _STRUCTURE_KEYS)
+
+    ordered = sorted(tasks, key=key)
+    size = max(1, min(max_copies, -(-len(ordered) // max(workers, 1))))
+    return [ordered[i:i + size] for i in range(0, len(ordered), size)]
+
+
 def tasks_of(spec: SweepSpec, points: Iterable[SweepPoint] | None = None) -> list[dict]:
     """Picklable task dicts of :func:`run_task` for the points of a sweep."""
     return [{"run_id": p.run_id, "index": p.index, "base": str(spec.base),
@@ -554,33 +686,42 @@ class _Bar:
             sys.stderr.write("\n")
 
 
-def _run_local(tasks: list[dict], workers: int, on_row: Callable[[dict], None]) -> None:
+def _run_local(tasks: list[dict], workers: int, on_row: Callable[[dict], None], *,
+               batch: bool = True, max_copies: int = 64) -> None:
+    jobs = _batches(tasks, workers, max_copies) if batch else [[t] for t in tasks]
+    run = partial(run_tasks_batched, max_copies=max_copies) if batch else _run_one
     if workers <= 1:
-        for t in tasks:
-            on_row(run_task(t))
+        for job in jobs:
+            for row in run(job):
+                on_row(row)
         return
     import multiprocessing as mp
 
     ctx = mp.get_context("spawn" if sys.platform == "darwin" else "forkserver")
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-        pending = {pool.submit(run_task, t): t for t in tasks}
+        pending = {pool.submit(run, job): job for job in jobs}
         try:
             while pending:
                 done, _ = wait(pending, return_when=FIRST_COMPLETED)
                 for fut in done:
-                    task = pending.pop(fut)
+                    job = pending.pop(fut)
                     try:
-                        row = fut.result()
+                        rows = fut.result()
                     except Exception as exc:  # the worker process died
-                        row = {"run_id": task["run_id"], "index": task["index"],
-                               **task["overrides"], "status": "worker_failed",
-                               "message": f"{type(exc).__name__}: {exc}"}
-                    on_row(row)
+                        rows = [{"run_id": task["run_id"], "index": task["index"],
+                                 **task["overrides"], "status": "worker_failed",
+                                 "message": f"{type(exc).__name__}: {exc}"} for task in job]
+                    for row in rows:
+                        on_row(row)
         except KeyboardInterrupt:
             for fut in pending:
                 fut.cancel()
             pool.shutdown(wait=False, cancel_futures=True)
             raise
+
+
+def _run_one(job: list[dict]) -> list[dict]:
+    return [run_task(t) for t in job]
 
 
 def _run_dask(tasks: list[dict], scheduler: Any, on_row: Callable[[dict], None]) -> None:
@@ -613,6 +754,8 @@ def run_sweep(
     limit: int | None = None,
     progress: bool = True,
     plots: bool = True,
+    batch: bool = True,
+    max_copies: int = 64,
 ) -> SweepTable:
     """Run a sweep (skipping the runs already in ``out_dir``'s journal) and return its table.
 
@@ -625,6 +768,11 @@ def run_sweep(
         limit: run at most this many of the points (in order).
         progress: a progress bar on stderr when it is a terminal.
         plots: write ``sweep.png``.
+        batch: run locally the points the batched path supports (uniform road, Burckhardt
+            tyre, ideal sensor, straight stop, ``none`` / ``slip_pid``) in ``mujoco.batch``
+            batches of up to ``max_copies`` stops per process (:func:`run_tasks_batched`;
+            the rows are those of per-point runs); the other points, and every point sent
+            to a Dask cluster, run one ``sim.simulate`` each.
     """
     if not isinstance(spec, SweepSpec):
         spec = load_sweep(spec)
@@ -654,7 +802,8 @@ def run_sweep(
         elif scheduler is not None:
             _run_dask(tasks, scheduler, on_row)
         else:
-            _run_local(tasks, workers or os.cpu_count() or 1, on_row)
+            _run_local(tasks, workers or os.cpu_count() or 1, on_row, batch=batch,
+                       max_copies=max_copies)
     finally:
         journal.close()
         bar.close()

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from brakesim import sweep
 from brakesim.scenario import ScenarioError
 from brakesim.sweep import JOURNAL, SweepPoint, load_sweep, main, run_sweep, sweep_from_dict
 from brakesim.tyre import SURFACES, peak_mu
@@ -115,6 +116,32 @@ def test_dask_cluster_gives_the_same_table(local, tmp_path):
                 assert vb == pytest.approx(va, rel=1e-12, abs=1e-12), (rid, k)
             else:
                 assert va == vb, (rid, k)
+
+
+_WALL = ("wall_time_s", "run_wall_time_s", "worker_pid")
+
+
+def test_batched_rows_equal_per_point_rows(local, tmp_path, monkeypatch):
+    """The sweep's batched rows (two processes) are those of one sim.simulate per point, bit
+    for bit; only the point outside the batched scope runs on its own."""
+    spec, _, table = local
+    calls = []
+    real = sweep.run_task
+    monkeypatch.setattr(sweep, "run_task", lambda t: calls.append(t["run_id"]) or real(t))
+    in_process = sweep.run_tasks_batched(sweep.tasks_of(spec))
+    assert calls == ["r-missing-model"]
+    monkeypatch.setattr(sweep, "run_task", real)
+    per_point = run_sweep(spec, tmp_path / "per_point", workers=1, progress=False, plots=False,
+                          batch=False)
+    expected = per_point.by_id()
+    for rows in (table.rows, in_process):
+        assert sorted(r["run_id"] for r in rows) == sorted(expected)
+        for r in rows:
+            e = expected[r["run_id"]]
+            assert {k for k in r if k not in _WALL} == {k for k in e if k not in _WALL}
+            for k, v in e.items():
+                if k not in _WALL:
+                    assert r[k] == v, (r["run_id"], k)
 
 
 def _write(tmp_path: Path, text: str) -> Path:

@@ -1,0 +1,295 @@
+"""Compiled steps of the batched path (numba); see :mod:`brakesim.batch` for the loop.
+
+At module level with ``cache=True`` so that numba's on-disk cache finds the compiled code
+again in the next process. Per copy the contact step is :func:`brakesim._contact_numba.kernel`
+itself (the code ``sim.simulate`` runs), the controller is :func:`slip_pid_update` (the
+arithmetic of :class:`brakesim.control.slip.SlipPidController`, column layout in
+:mod:`brakesim._batch_control`), and the driver, EMB input, logging and stop logic are those
+of :mod:`brakesim.sim` written out on arrays indexed ``[copy, wheel]``.
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+from brakesim._contact_numba import kernel
+
+# cpar columns (brakesim._batch_control.PARAMS)
+HAS, SP, K, FLOOR, D, B, KI_H, A, BETA, TRACK, DU, H = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11
+ALPHA_RATE, ALPHA_LPF, RHO_OFF, RHO_ON, RHO, L1, L2, TB_MAX = 12, 13, 14, 15, 16, 17, 18, 19
+V_ON, V_STOP, H_V, V_MIN = 20, 21, 22, 23
+# cst columns (brakesim._batch_control.STATE)
+XI, XF, E, U, FSM, DEACT, ACT, LPF, HOLD, DRATE, TPREV = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10
+FFRESH, THR, ARMED, FRESH, OUT, SETPOINT, MEASURED, DRIVER, CONTR = (11, 12, 13, 14, 15, 16,
+                                                                    17, 18, 19)
+OFF, OFF_LOW_SPEED, ACTIVE, LOW_SPEED_HOLD = 0, 1, 2, 3
+# logged row: chassis columns, then per quantity one column per wheel
+N_CHASSIS = 12
+N_WHEEL_Q = 17  # the 13 contact columns, cmd, applied, driver, spin angle
+N_CTRL_Q = 5  # state, setpoint, measured, driver, controller torque
+# end codes (fail[c, 0])
+DONE, TYRE, BADQACC, SPEED = -1, 1, 2, 3
+
+
+@njit(cache=True, nogil=True)
+def _limited(u, prev, du, t_dr):
+    """``FeedbackController._limited``: rate step from ``prev``, within ``[0, t_dr]``."""
+    if u > prev + du:
+        u = prev + du
+    elif u < prev - du:
+        u = prev - du
+    if u > t_dr:
+        u = t_dr
+    return u if u > 0.0 else 0.0
+
+
+@njit(cache=True, nogil=True)
+def slip_pid_update(cp, cs, slip, v, drv, applied, steer):
+    """``SlipPidController.update`` for one wheel; returns the torque demand."""
+    t_dr = drv
+    if t_dr < 0.0:
+        t_dr = 0.0
+    k = cp[K]
+    if k == 0.0:
+        sp = cp[SP]
+    else:
+        f = 1.0 - k * abs(steer)
+        sp = cp[SP] * (f if f > cp[FLOOR] else cp[FLOOR])
+    y = slip
+    if cs[FRESH] != 0.0:
+        cs[XI] = applied
+        cs[XF] = 0.0
+        cs[E] = 0.0
+        cs[U] = applied
+        cs[OUT] = applied
+        cs[FRESH] = 0.0
+    # pid.output
+    e = sp - y
+    cs[E] = e
+    u_c = cp[D] * e + cs[XI] + cp[B] * cs[XF]
+    cs[U] = u_c
+    # fsm.step(slip, v, t_dr, u_c, applied)
+    tb = applied
+    if cs[FFRESH] != 0.0:
+        cs[TPREV] = tb
+        cs[LPF] = t_dr
+        cs[FFRESH] = 0.0
+    rate = (tb - cs[TPREV]) / cp[H]
+    cs[TPREV] = tb
+    cs[DRATE] += cp[ALPHA_RATE] * (rate - cs[DRATE])
+    deact = False
+    activated = False
+    state = int(cs[FSM])
+    if cs[ARMED] == 0.0 and slip < cp[L2]:
+        cs[ARMED] = 1.0
+    v_on = cp[V_ON]
+    if state == OFF:
+        if v <= v_on:
+            state = OFF_LOW_SPEED
+        else:
+            r = cs[DRATE] / cp[TB_MAX]
+            r = 0.0 if r < 0.0 else (1.0 if r > 1.0 else r)
+            thr = cp[L1] - (cp[L1] - cp[L2]) * r
+            cs[THR] = thr
+            if cs[ARMED] != 0.0 and slip > thr and t_dr > cp[RHO_ON] * u_c:
+                state = ACTIVE
+                activated = True
+    elif state == ACTIVE:
+        if t_dr <= 0.0 or t_dr < cp[RHO_OFF] * u_c:
+            state = OFF if v > v_on else OFF_LOW_SPEED
+            deact = True
+            cs[ARMED] = 0.0
+        elif v <= v_on:
+            state = LOW_SPEED_HOLD
+            cs[HOLD] = cp[RHO] * cs[LPF]
+    elif state == OFF_LOW_SPEED:
+        if v > v_on + cp[H_V]:
+            state = OFF
+    elif state == LOW_SPEED_HOLD:
+        if v < cp[V_STOP] or t_dr <= 0.0 or t_dr < cp[RHO_OFF] * cs[LPF]:
+            state = OFF_LOW_SPEED
+            deact = True
+            cs[ARMED] = 0.0
+    cs[FSM] = state
+    cs[DEACT] = 1.0 if deact else 0.0
+    cs[ACT] = 1.0 if activated else 0.0
+    # output rule
+    prev = cs[OUT]
+    du = cp[DU]
+    if state == ACTIVE:
+        if activated:  # pid.set_output(prev)
+            ee = cs[E]
+            cs[XF] = ee
+            cs[XI] = prev - (cp[D] + cp[B]) * ee
+            cs[U] = prev
+            u_c = prev
+        u = u_c if u_c > 0.0 else 0.0
+        u = _limited(u, prev, du, t_dr)
+        appl = u
+    elif state == LOW_SPEED_HOLD:
+        u = _limited(cs[HOLD], prev, du, t_dr)
+        appl = u
+    else:
+        u = t_dr
+        appl = applied
+    if deact:  # pid.reset(applied)
+        cs[XI] = applied
+        cs[XF] = 0.0
+        cs[E] = 0.0
+        cs[U] = applied
+    else:  # pid.advance
+        adv = applied if cp[TRACK] != 0.0 else appl
+        ee = cs[E]
+        cs[XI] += cp[KI_H] * ee + cp[BETA] * (adv - cs[U])
+        cs[XF] = cp[A] * cs[XF] + (1.0 - cp[A]) * ee
+    # fsm.observe(u, t_dr)
+    if state == ACTIVE:
+        cs[LPF] += cp[ALPHA_LPF] * (u - cs[LPF])
+    elif state != LOW_SPEED_HOLD:
+        cs[LPF] = t_dr
+    cs[OUT] = u if (state == ACTIVE or state == LOW_SPEED_HOLD) else appl
+    cs[SETPOINT] = sp
+    cs[MEASURED] = y
+    cs[DRIVER] = t_dr
+    cs[CONTR] = u_c
+    return u
+
+
+@njit(cache=True, nogil=True)
+def contact_control(ids, settled, t_rel, sample, sd, idx, consts, road_f, road_i, patches,
+                    carcass, tstate, coef, pmu, kout, xfrc, act, act_adr, act_id, steer_ids,
+                    ctrl, qpos, spin_qpos, chassis_adr, pv, prof_of, wpar, flags, rear, cpar,
+                    cst, demand, cmd, buf, nlog, speed, fail):
+    """Steps 3-5 of ``sim.simulate`` for the copies ``ids`` after ``mj_step1``.
+
+    Tyre forces into ``xfrc``, the driver's and the controllers' demands, select-low, the EMB
+    input (saturation, rate limit) into ``ctrl``, and, once settled, one logged row per copy
+    into ``buf[c, nlog[c]]``. A copy whose tyre state became non-finite gets
+    ``fail[c] = (TYRE, wheel, omega)`` and nothing else is written for it. Returns the number
+    of such copies.
+    """
+    nw = idx.shape[0]
+    r = consts[0]
+    cpos, cquat, cvel = chassis_adr[0], chassis_adr[1], chassis_adr[2]
+    drv = np.zeros(nw)
+    nfail = 0
+    for j in range(ids.shape[0]):
+        c = ids[j]
+        sdc = sd[c]
+        bad = kernel(sdc, idx, carcass[c], consts, tstate[c], road_f, road_i, patches, coef[c],
+                     pmu[c], xfrc[c], kout[c])
+        if bad >= 0:
+            fail[c, 0] = TYRE
+            fail[c, 1] = bad
+            fail[c, 2] = sdc[idx[bad, 3]]
+            nfail += 1
+            continue
+        out = kout[c]
+        p = prof_of[c]
+        for i in range(nw):
+            drv[i] = pv[p, i] if settled else 0.0
+        # 4. demands: the driver's, or the controllers' at their period (zero-order hold)
+        if settled and flags[c, 0] != 0:
+            for i in range(nw):
+                if cpar[c, i, HAS] == 0.0:
+                    demand[c, i] = drv[i]
+                elif sample:
+                    om = out[i, 0]
+                    vl = out[i, 1]
+                    w = om * r
+                    vmin = cpar[c, i, V_MIN]
+                    slip = (vl - w) / (vl if vl > vmin else vmin)
+                    demand[c, i] = slip_pid_update(cpar[c, i], cst[c, i], slip, vl, drv[i],
+                                                   act[c, act_adr[i]], 0.0)
+        else:
+            for i in range(nw):
+                demand[c, i] = drv[i]
+        if flags[c, 1] != 0:  # select-low on the rear axle
+            low = demand[c, rear[0]]
+            for q in range(1, rear.shape[0]):
+                if demand[c, rear[q]] < low:
+                    low = demand[c, rear[q]]
+            for q in range(rear.shape[0]):
+                demand[c, rear[q]] = low
+        # 5. EMB input: saturation and rate limit
+        for i in range(nw):
+            u = demand[c, i]
+            t_max = wpar[c, i, 1]
+            u = 0.0 if u < 0.0 else (t_max if u > t_max else u)
+            prev = cmd[c, i]
+            s_ = wpar[c, i, 2]
+            u = prev + s_ if u > prev + s_ else (prev - s_ if u < prev - s_ else u)
+            cmd[c, i] = u
+            ctrl[c, act_id[i]] = u
+        for q in range(steer_ids.shape[0]):
+            ctrl[c, steer_ids[q]] = 0.0
+        speed[c] = math.hypot(sdc[cvel], sdc[cvel + 1])
+        if settled:
+            row = buf[c, nlog[c]]
+            nlog[c] += 1
+            row[0] = t_rel
+            row[1] = sdc[cpos]
+            row[2] = sdc[cpos + 1]
+            row[3] = sdc[cpos + 2]
+            for q in range(4):
+                row[4 + q] = sdc[cquat + q]
+            row[8] = sdc[cvel]
+            row[9] = sdc[cvel + 1]
+            top = drv[0]
+            for i in range(1, nw):
+                if drv[i] > top:
+                    top = drv[i]
+            row[10] = top
+            row[11] = 0.0
+            for i in range(nw):
+                for q in range(13):
+                    row[N_CHASSIS + q * nw + i] = out[i, q]
+                row[N_CHASSIS + 13 * nw + i] = cmd[c, i]
+                row[N_CHASSIS + 14 * nw + i] = act[c, act_adr[i]]
+                row[N_CHASSIS + 15 * nw + i] = drv[i]
+                row[N_CHASSIS + 16 * nw + i] = qpos[c, spin_qpos[i]]
+            if flags[c, 0] != 0:
+                base = N_CHASSIS + N_WHEEL_Q * nw
+                for i in range(nw):
+                    cs = cst[c, i]
+                    row[base + i] = cs[FSM]
+                    row[base + nw + i] = cs[SETPOINT]
+                    row[base + 2 * nw + i] = cs[MEASURED]
+                    row[base + 3 * nw + i] = cs[DRIVER]
+                    row[base + 4 * nw + i] = cs[CONTR]
+    return nfail
+
+
+@njit(cache=True, nogil=True)
+def after_step(ids, settled, act, act_adr, dofs, frictionloss, steps, tm, speed, v_limit,
+               stop_speed, stop_hold, still, warn, badqacc, fail):
+    """Step 6 of ``sim.simulate`` after ``mj_step2``: the brake for the next step, the step
+    count and the end tests. Sets ``fail[c, 0]`` to ``DONE`` (stopped), ``BADQACC`` or
+    ``SPEED``; returns the number of copies that ended."""
+    nw = dofs.shape[0]
+    ended = 0
+    for j in range(ids.shape[0]):
+        c = ids[j]
+        for i in range(nw):
+            frictionloss[c, dofs[i]] = act[c, act_adr[i]]
+        if not settled:
+            continue
+        steps[c] += 1
+        if steps[c] & 255 == 0 and warn[c, badqacc, 1] != 0:
+            fail[c, 0] = BADQACC
+            ended += 1
+            continue
+        if not speed[c] < v_limit[c]:
+            fail[c, 0] = SPEED
+            ended += 1
+            continue
+        if speed[c] < stop_speed[c]:
+            if math.isnan(still[c]):
+                still[c] = tm[c]
+            elif tm[c] - still[c] >= stop_hold[c]:
+                fail[c, 0] = DONE
+                ended += 1
+        else:
+            still[c] = np.nan
+    return ended
