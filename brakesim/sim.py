@@ -248,14 +248,15 @@ class _Loop:
         cvel = veh.chassis_vel_adr
         # memoryviews: element access is ~3x cheaper than numpy scalar indexing
         frictionloss = memoryview(m.dof_frictionloss)
+        frictionloss_model = m.dof_frictionloss.copy()  # restored when the run ends
         ctrl = memoryview(d.ctrl)
         act = memoryview(d.act) if m.na else [0.0]
         xfrc = memoryview(d.xfrc_applied).cast("B").cast("d")
         single_surface = len(self.road.surfaces) == 1
         qpos_tolist = d.qpos.tolist
         act_tolist = d.act.tolist if m.na else (lambda: [0.0])
-        qvel = d.qvel
-        qfrc_c = d.qfrc_constraint
+        qvel = memoryview(d.qvel)
+        qfrc_c = memoryview(d.qfrc_constraint)
 
         # Static load per wheel for the carcass stiffness (the chassis CoG splits the weight).
         mujoco.mj_forward(m, d)
@@ -387,7 +388,8 @@ class _Loop:
                 # 3. tyre forces at the contact patches (brakesim.contact)
                 if kern is not None:
                     de, bad = kern_step(sd_array, xfrc_np)
-                    out = kern_out.tolist()
+                    if has_ctrl:  # the controllers read omega and speed from the rows
+                        out = kern_out.tolist()
                 else:
                     de, bad = contact_python(sd, c_idx, carcass, consts, state, surface_of,
                                              forces, pmu, xfrc, out)
@@ -483,6 +485,8 @@ class _Loop:
         except KeyboardInterrupt:
             status = "interrupted"
             message = f"interrupted at t = {d.time - t_start:.4f} s"
+        finally:
+            m.dof_frictionloss[:] = frictionloss_model  # the model is left as it was given
         wall = _time.perf_counter() - wall0
         energy = {"brake_J": e_brake, "tyre_J": e_tyre}
         result = self._result(rows, wrows, ctrl_log, status, message, steps, wall, energy)
