@@ -126,6 +126,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 def cmd_sweep(args: argparse.Namespace) -> int:
     from brakesim.sweep import main as sweep_main
 
+    args.sweep = str(_find(args.sweep))
     return sweep_main(args)
 
 
