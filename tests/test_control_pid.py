@@ -2,7 +2,7 @@
 
 References: continuous step responses from ``control.step_response`` of ``control.tf``
 built from the textbook coefficients (not from brakesim's parallel form); the
-anti-windup loop is a plain Euler integration of the seed's stable slip model
+anti-windup loop is a plain Euler integration of the design chapter's stable slip model
 ``G_lambda^st(s) = (0.3 / v) / (s + 60 / v)`` at v = 20 m/s.
 """
 
@@ -97,7 +97,7 @@ def test_tustin_would_differ_so_the_step_test_can_fail() -> None:
 def _windup_run(tracking_s: float, cap_until_s: float) -> tuple[np.ndarray, np.ndarray]:
     """Slip loop: d lambda/dt = -gamma lambda + rho (T - T0), lambda in [0, 1].
 
-    gamma = 60/v, rho = 0.3/v at v = 20 m/s (seed's G_lambda^st); T0 = 1000 N m is the
+    gamma = 60/v, rho = 0.3/v at v = 20 m/s (the design chapter's G_lambda^st); T0 = 1000 N m is the
     torque that balances the road at zero slip. Until ``cap_until_s`` the applied torque
     is capped at 900 N m (e.g. a light driver), so the set-point 0.1 is unreachable and a
     plain integrator winds up.

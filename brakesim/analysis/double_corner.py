@@ -155,7 +155,7 @@ def relative_slip_gains(
     """Static and high-frequency gains of G_rel and G_rr against speed, (3.29)-(3.31).
 
     Static gain computed (python-control dcgain) and by the closed forms
-    ``G_rel(0) = v/(r Psi_rr)`` (rad/s per N m) and the seed's printed (3.30)
+    ``G_rel(0) = v/(r Psi_rr)`` (rad/s per N m) and the design chapter's printed (3.30)
     ``v J/(r Psi_rr)``; high-frequency gain ``lim s G`` = C B, compared with 1/J (3.31).
     """
     out = []

@@ -14,7 +14,7 @@ steering angle ``delta`` to leave lateral force for the curve::
     lambda_set(delta) = setpoint * max(curve_floor, 1 - curve_gain_per_rad * |delta|)
 
 ``curve_gain_per_rad = 0`` (the default) disables the adaptation. This linear law is
-brakesim's choice (the seed only says the set-point should be a function of the steering
+brakesim's choice (the design chapter only says the set-point should be a function of the steering
 angle); with e.g. ``curve_gain_per_rad = 5`` and ``curve_floor = 0.5`` the set-point halves
 at about 5.7 degrees of road-wheel steering.
 """

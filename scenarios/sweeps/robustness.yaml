@@ -3,10 +3,9 @@
 # 7 surfaces x 40 seeded random samples = 280 stops.
 name: robustness
 description: slip_pid on every surface, 40-160 km/h, delay 5-50 ms, 10-100 rad/s, mass +-20 %
-base: ../dry_100kmh_no_abs.yaml
+base: ../dry_100kmh.yaml       # the headline ABS stop: slip_pid, set-point 0.17, car_24k
 set:
-  control.kind: slip_pid
-  sim.duration_s: 30          # long enough for a 160 km/h stop on ice
+  sim.duration_s: 100         # long enough for a 160 km/h stop on ice (~90 s)
 grid:
   road.surface: [dry_asphalt, dry_concrete, cobblestone, wet_asphalt, wet_cobblestone, snow, ice]
 random:
