@@ -38,8 +38,8 @@ Every transition out of ``active`` or ``low_speed_hold`` into a manual state is 
 *de-activation*; the controller that owns this FSM resets its regulator there, so that the
 next stop starts clean.
 
-The ``T_bDr <= 0`` clause is an addition to the design chapter's rules: with the pedal fully released
-and a controller torque of zero, ``T_bDr < rho_off T_bContr`` reads ``0 < 0`` and would
+The ``T_bDr <= 0`` clause is an addition to the design chapter's rules: with the pedal fully
+released and a controller torque of zero, ``T_bDr < rho_off T_bContr`` reads ``0 < 0`` and would
 never fire.
 
 Re-arming is the other addition: after a de-activation the FSM is disarmed until the slip
