@@ -725,7 +725,10 @@ def _run_one(job: list[dict]) -> list[dict]:
 
 
 def _run_dask(tasks: list[dict], scheduler: Any, on_row: Callable[[dict], None]) -> None:
-    from distributed import Client, as_completed
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise ValueError("--scheduler needs Dask: pip install 'brakesim[cluster]'") from None
 
     client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
     try:
