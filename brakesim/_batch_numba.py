@@ -194,7 +194,10 @@ def contact_control(ids, settled, t_rel, sample, sd, idx, consts, road_f, road_i
             for i in range(nw):
                 if cpar[c, i, HAS] == 0.0:
                     demand[c, i] = drv[i]
-                elif sample:
+                elif not sample:  # zero-order hold, never above the driver's torque
+                    if drv[i] < demand[c, i]:
+                        demand[c, i] = drv[i]
+                else:
                     om = out[i, 0]
                     vl = out[i, 1]
                     w = om * r

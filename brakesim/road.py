@@ -38,8 +38,8 @@ class Region:
 class Patch:
     """A stretch of road ``x_start_m <= x < x_end_m`` with another surface.
 
-    ``side`` limits the patch to the left (y > 0) or right (y < 0) half of the road, or
-    covers the whole width (``"both"``).
+    ``side`` limits the patch to the left (``y >= split_y_m``) or right (``y < split_y_m``)
+    half of the road, or covers the whole width (``"both"``).
     """
 
     x_start_m: float

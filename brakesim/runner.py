@@ -170,6 +170,11 @@ def prepare(s: Scenario, *, vehicle: Vehicle | None = None) -> dict[str, Any]:
         if kind == "none":
             continue
         is_front = next(w.is_front for w in vehicle.wheels if w.name == wheel)
+        if kind != "rule_based" and kind != "none":
+            # the FSM's Tdot_bMax is the EMB's rate limit unless the file sets it
+            act = dict(params.get("activation") or {})
+            act.setdefault("tb_rate_max", vehicle.actuator_params[wheel].rate_limit_nmps)
+            params = {**params, "activation": act}
         try:
             controllers[wheel] = make_controller(kind, params, wheel=wheel, is_front=is_front,
                                                  sample_time_s=s.control.sample_time_s)
@@ -245,9 +250,13 @@ def run_scenario(s: Scenario, out_dir: str | Path | None = None, *, progress: bo
 
         out.mkdir(parents=True, exist_ok=True)
         stream = McapStream(rate_hz=o.rate_hz)
-        stream.open(out / "run.mcap", kwargs["vehicle"].wheel_names,
-                    has_control=list(kwargs["controllers"]), scenario_name=s.name,
-                    metadata={"scenario_file": s.source, "model": s.model})
+        try:
+            stream.open(out / "run.mcap", kwargs["vehicle"].wheel_names,
+                        has_control=list(kwargs["controllers"]), scenario_name=s.name,
+                        metadata={"scenario_file": s.source, "model": s.model})
+        except BaseException:
+            stream.close("error: could not open the recording")
+            raise
         written["mcap"] = str(out / "run.mcap")
 
     def on_chunk(chunk: Result) -> None:

@@ -467,8 +467,41 @@ def _check(s: Scenario, lines: _Lines) -> None:
         if resolve_tir(s.tyre.tir, s.base_dir) is None:
             raise fail("tyre.tir", f"no such .tir file {s.tyre.tir!r} (looked next to the "
                        "scenario and in the shipped tyres)")
-    if s.driver.brake.count < 0:
+    b = s.driver.brake
+    if b.count < 0:
         raise fail("driver.brake.count", "must be >= 0")
+    if b.profile == "pulses":
+        if not b.period_s > 0:
+            raise fail("driver.brake.period_s", f"must be > 0 for pulses, got {b.period_s}")
+        if not 0 <= b.on_s <= b.period_s:
+            raise fail("driver.brake.on_s", f"must be between 0 and period_s = {b.period_s}, "
+                       f"got {b.on_s}")
+    for path, value in (("sim.stop_speed_mps", s.sim.stop_speed_mps),
+                        ("sim.stop_hold_s", s.sim.stop_hold_s),
+                        ("driver.brake.front_torque_nm", b.front_torque_nm),
+                        ("driver.brake.rear_torque_nm", b.rear_torque_nm),
+                        ("sensors.omega_noise_radps", s.sensors.omega_noise_radps),
+                        ("sensors.encoder_window_s", s.sensors.encoder_window_s)):
+        if not value >= 0:
+            raise fail(path, f"must be >= 0, got {value}")
+    if s.sensors.encoder_teeth < 0:
+        raise fail("sensors.encoder_teeth", "must be >= 0 (0 = ideal)")
+    dt = s.sim.dt_s
+
+    def whole_steps(path: str, value: float, what: str) -> None:
+        n = value / dt
+        if abs(n - round(n)) > 1e-6:
+            raise fail(path, f"{what} {value} s is not a whole number of timesteps "
+                       f"sim.dt_s = {dt} s")
+
+    whole_steps("control.sample_time_s", s.control.sample_time_s, "the controller period")
+    if round(s.control.sample_time_s / dt) < 1:
+        raise fail("control.sample_time_s", f"must be at least one timestep ({dt} s)")
+    whole_steps("actuator.delay_s", s.actuator.delay_s, "the EMB delay")
+    for w, changes in s.actuator.per_wheel.items():
+        if "delay_s" in changes:
+            whole_steps(f"actuator.per_wheel.{w}.delay_s", float(changes["delay_s"]),
+                        "the EMB delay")
     from brakesim.control import KINDS  # the controller kinds brakesim knows
 
     specs = [("control.kind", s.control.kind)]

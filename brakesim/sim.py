@@ -2,18 +2,21 @@
 
 Each physics step of ``dt`` does, in this order:
 
-1. driver demand ``T_dr(t)`` per wheel; at the control period, the sensors measure and each
-   wheel's controller returns its demand (zero-order hold in between);
-2. the EMB input: saturation and rate limit on the demand, written to the actuator's
-   ``ctrl`` (MuJoCo adds the delay and the first-order lag); the EMB's applied torque
-   (the actuator state) is written to the wheel joint's ``frictionloss``, so the brake acts
-   as dry friction: a locked wheel stays locked and never spins backwards;
-3. ``mj_step1`` (positions and velocities, fresh sensors);
-4. tyre forces at each contact patch from the fresh state: the vertical load from the
-   tyre's radial deflection (``Fz >= 0``; a lifted wheel has no force), the transient slip
-   states, the tyre model on the surface under the wheel, applied through ``xfrc_applied``
-   at the patch (force plus the moment about the wheel centre);
-5. ``mj_step2`` (actuation, acceleration, integration).
+1. ``mj_step1`` (positions and velocities, fresh sensors); the brake acts as dry friction:
+   the wheel joint's ``frictionloss`` holds the EMB's applied torque (its actuator state,
+   written after the previous ``mj_step2``), so a locked wheel stays locked and never spins
+   backwards;
+2. tyre forces at each contact patch from the fresh state (:mod:`brakesim.contact`): the
+   vertical load from the tyre's radial deflection (``Fz >= 0``; a lifted wheel has no
+   force), the transient slip states, the tyre model on the surface under the wheel,
+   applied through ``xfrc_applied`` at the patch (force plus the moment about the centre);
+3. driver demand ``T_dr(t)`` per wheel; at the control period the sensors measure this
+   fresh state and each wheel's controller returns its demand (zero-order hold in between,
+   never above the driver's torque);
+4. the EMB input: saturation and rate limit on the demand, written to the actuator's
+   ``ctrl`` (MuJoCo adds the delay and the first-order lag);
+5. ``mj_step2`` (actuation, acceleration, integration), then the new EMB state into the
+   wheel joint's ``frictionloss``.
 
 Transient slip (relaxation). The tread is joined to the rim by a carcass spring of
 stiffness ``C_x`` [N/m]; the transient slip ``lambda'`` is the slip at which the
@@ -143,6 +146,9 @@ def simulate(
     """
     if isinstance(vehicle, str):
         vehicle = Vehicle(vehicle, actuators=actuators)
+    elif actuators is not None:
+        raise ValueError("actuators= applies when vehicle is a model name; a Vehicle "
+                         "carries its own (Vehicle(model, actuators=...))")
     if isinstance(road, str):
         road = Road(road)
     contact = contact or TyreContactParams()
@@ -355,6 +361,12 @@ class _Loop:
         warning = d.warning
         badqacc = int(mujoco.mjtWarning.mjWARN_BADQACC)
         steer_feedback = bool(getattr(steer, "feedback", False))
+        if hasattr(steer, "reset"):
+            steer.reset()
+        # the encoder model counts edges of the true wheel angle
+        spin_q = [w.spin_qpos for w in wheels]
+        qpos_mv = memoryview(d.qpos)
+        need_angles = bool(sensors is not None and getattr(sensors.params, "encoder_teeth", 0))
         yaw_prev = None
         select_low_groups = getattr(self, "select_low", ())
         wall0 = _time.perf_counter()
@@ -409,12 +421,14 @@ class _Loop:
                             steer_w[i] = steer_now if steer_id[i] >= 0 else 0.0
                             omegas[i] = out[i][0]
                             speeds[i] = out[i][1]
+                        angles = [qpos_mv[q] for q in spin_q] if need_angles else None
                         meas = sensors.measure(d.time, omegas, radii, speeds, drv, applied,
-                                               steer_w, None, front_of)
+                                               steer_w, angles, front_of)
                         demand = [drv[i] if ctrls[i] is None else ctrls[i].update(meas[i])
                                   for i in range(nw)]
-                    else:  # zero-order hold of the controllers, the driver's torque live
-                        demand = [drv[i] if ctrls[i] is None else demand[i] for i in range(nw)]
+                    else:  # zero-order hold of the controllers, never above the driver's
+                        demand = [drv[i] if ctrls[i] is None or drv[i] < demand[i]
+                                  else demand[i] for i in range(nw)]
                 else:
                     demand = drv
                 for g in select_low_groups:
@@ -468,8 +482,8 @@ class _Loop:
                     speed = math.hypot(sd[cvel], sd[cvel + 1])
                     if not speed < v_limit:
                         raise SimulationDiverged(
-                            f"speed {speed:.3g} m/s exceeds twice the initial speed: energy "
-                            "is being created"
+                            f"speed {speed:.3g} m/s exceeds 2 v0 + 10 m/s: energy is being "
+                            "created"
                         )
                     if speed < stop_speed_mps:
                         if still_since is None:
@@ -623,6 +637,10 @@ class YawHoldDriver:
         self.base = base or _constant_zero
         self.k_yaw, self.k_rate, self.max_angle_rad = k_yaw, k_rate, max_angle_rad
         self._ref: float | None = None
+
+    def reset(self) -> None:
+        """Forget the reference heading (``simulate`` calls this at the start of a run)."""
+        self._ref = None
 
     def __call__(self, t: float, yaw_rad: float, yaw_rate_radps: float) -> float:
         if self._ref is None:

@@ -244,3 +244,24 @@ def test_non_finite_number_is_rejected(tmp_path):
     path = write(tmp_path, "sim:\n  duration_s: .inf\n")
     msg = error_of(path)
     assert msg.startswith(f"{path}:2: sim.duration_s: expected a finite number")
+
+
+def test_timing_errors_are_caught_before_running(tmp_path):
+    """Values that only fail deep in a run are rejected by the loader, with file:line."""
+    from brakesim.scenario import ScenarioError, load_scenario
+
+    path = tmp_path / "timing.yaml"
+    path.write_text("name: timing\nmodel: quarter_car\ncontrol:\n  kind: slip_pid\n"
+                    "  sample_time_s: 0.0015\n")
+    with pytest.raises(ScenarioError, match=r"timing.yaml:5: control.sample_time_s: .*whole"):
+        load_scenario(path)
+    path.write_text("name: timing\nactuator:\n  delay_s: 0.0105\n")
+    with pytest.raises(ScenarioError, match=r"timing.yaml:3: actuator.delay_s: .*whole"):
+        load_scenario(path)
+    path.write_text("name: timing\ndriver:\n  brake:\n    profile: pulses\n    period_s: 0\n")
+    with pytest.raises(ScenarioError, match=r"timing.yaml:5: driver.brake.period_s: must be > 0"):
+        load_scenario(path)
+    path.write_text("name: timing\ndriver:\n  brake:\n    profile: pulses\n    on_s: 3\n"
+                    "    period_s: 2\n")
+    with pytest.raises(ScenarioError, match=r"timing.yaml:5: driver.brake.on_s: must be"):
+        load_scenario(path)

@@ -77,3 +77,27 @@ def test_reusing_controllers_and_sensors_gives_the_same_run():
         np.testing.assert_array_equal(a.wheels[name].brake_torque_cmd_nm,
                                       b.wheels[name].brake_torque_cmd_nm)
         assert a.control[name].active.any()
+
+
+class Constant(Recorder):
+    """Asks for 300 N m, or less when the driver asks for less (an ABS never adds)."""
+
+    def update(self, m):
+        self.seen.append(m)
+        return min(300.0, m.driver_torque_nm)
+
+
+def test_held_demand_never_exceeds_the_driver():
+    """A 5 ms controller holds its demand between samples, but when the driver releases
+    the EMB input follows the driver at once, not at the next sample."""
+    ctrl = Constant(sample_time_s=0.005)
+    release = 0.1015
+    res = simulate(vehicle=Vehicle("quarter_car", actuators=EmbParams(rate_limit_nmps=1e9)),
+                   tyre=Burckhardt("dry_asphalt"), road="dry_asphalt", v0_mps=20.0,
+                   duration_s=0.2, brake=lambda t: [500.0 if t < release else 0.0],
+                   controllers={"W": ctrl}, accelerate=False)
+    w = res.wheel("W")
+    before = (res.time_s > 0.05) & (res.time_s < release)
+    np.testing.assert_allclose(w.brake_torque_cmd_nm[before], 300.0)  # held between samples
+    after = res.time_s >= release
+    assert np.all(w.brake_torque_cmd_nm[after] == 0.0)

@@ -79,7 +79,7 @@ class ActivationParams:
     v_stop_mps: float = 0.05  # speed below which the vehicle is considered still, m/s
     h_v_mps: float = 0.5  # hysteresis on v_on between the two manual states, m/s
     torque_lpf_s: float = 0.1  # time constant of the low-pass filter giving T_bLPF, s
-    tb_rate_filter_s: float = 0.01  # time constant of the filter on the driver torque rate, s
+    tb_rate_filter_s: float = 0.01  # time constant of the filter on the brake torque rate, s
 
     def __post_init__(self) -> None:
         require(0.0 < self.rho_off < 1.0, "rho_off", "a number in (0, 1)", self.rho_off)

@@ -1,8 +1,9 @@
 """``relative_slip``: rear-wheel relative slip control (Section 3.8.2).
 
 Regulated variable: ``y = omega_f - omega_r`` in rad/s, the measured spin of the front
-wheel on the same side minus this (rear) wheel's own, with set-point 0. By (3.28)
-``omega_f - omega_r = (v / r)(lambda_f - lambda_r)``, so ``y = 0`` means equal slip on both
+wheel on the same side minus this (rear) wheel's own, with set-point 0. From
+``omega = v (1 - lambda) / r``, ``omega_f - omega_r = (v / r)(lambda_r - lambda_f)`` (the
+design chapter's (3.28) prints the opposite sign), so ``y = 0`` means equal slip on both
 axles, and the feedback needs wheel encoders only.
 
 Sign: more rear torque slows the rear wheel, so ``y`` grows with the rear torque (positive

@@ -614,6 +614,9 @@ class McapStream:
         """Finish the file (idempotent). ``status`` is stored in the file metadata."""
         w = self._writer
         if w is None:
+            if self._file is not None:  # opened, but the writer never started
+                self._file.close()
+                self._file = None
             return
         try:
             info = {

@@ -159,6 +159,9 @@ def write_plots(result: Any, out_dir: str | os.PathLike, *, scenario_name: str) 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = [out / "plots.png", out / "forces.png"]
-    _speed_and_control(result, scenario_name, paths[0])
-    _forces(result, scenario_name, paths[1])
+    try:
+        _speed_and_control(result, scenario_name, paths[0])
+        _forces(result, scenario_name, paths[1])
+    finally:
+        plt.close("all")  # no figure left open, even when saving fails
     return paths
