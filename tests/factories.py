@@ -9,11 +9,10 @@ physics exactly; use them for recorders, plots and metrics plumbing, not for phy
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from brakesim.result import ControlSeries, Result, WheelSeries
+from brakesim.road import Region
 
 WHEEL_SETS: dict[str, tuple[str, ...]] = {
     "full_car": ("FL", "FR", "RL", "RR"),
@@ -22,16 +21,7 @@ WHEEL_SETS: dict[str, tuple[str, ...]] = {
 }
 
 
-@dataclass(frozen=True)
-class RoadRegion:
-    """A rectangle of road with one surface (the fields recorders draw)."""
-
-    x_min_m: float
-    x_max_m: float
-    y_min_m: float
-    y_max_m: float
-    surface: str
-    peak_mu: float
+RoadRegion = Region  # the recorders draw brakesim.road.Region items
 
 
 def _model_for(wheels: tuple[str, ...]) -> str:
