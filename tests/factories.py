@@ -167,3 +167,27 @@ def make_result(
         ),
         steps=n,
     )
+
+
+def make_measurement(slip: float = 0.02, v: float = 20.0, t_dr: float = 1500.0, **kw):
+    """A consistent WheelMeasurement of a wheel at slip ``slip`` and speed ``v`` (r = 0.3 m);
+    keyword arguments replace any field."""
+    from brakesim.sensors import WheelMeasurement
+
+    r = 0.3
+    omega = v * (1.0 - slip) / r
+    fields = dict(
+        t_s=0.0,
+        omega_radps=omega,
+        wheel_speed_mps=omega * r,
+        vehicle_speed_mps=v,
+        slip=slip,
+        wheel_accel_mps2=-9.0,
+        driver_torque_nm=t_dr,
+        applied_torque_nm=t_dr,
+        steering_rad=0.0,
+        front_omega_radps=omega,
+        front_slip=slip,
+    )
+    fields.update(kw)
+    return WheelMeasurement(**fields)

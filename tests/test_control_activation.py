@@ -11,6 +11,7 @@ import math
 from itertools import pairwise
 
 import pytest
+from factories import make_measurement
 
 from brakesim.control import make_controller
 from brakesim.control.activation import ActivationParams
@@ -20,24 +21,8 @@ H = 0.001
 T_DR = 1500.0
 
 
-def meas(slip: float = 0.02, v: float = 20.0, t_dr: float = T_DR, **kw: float) -> WheelMeasurement:
-    r = 0.3
-    omega = v * (1.0 - slip) / r
-    fields = dict(
-        t_s=0.0,
-        omega_radps=omega,
-        wheel_speed_mps=omega * r,
-        vehicle_speed_mps=v,
-        slip=slip,
-        wheel_accel_mps2=-9.0,
-        driver_torque_nm=t_dr,
-        applied_torque_nm=t_dr,
-        steering_rad=0.0,
-        front_omega_radps=omega,
-        front_slip=slip,
-    )
-    fields.update(kw)
-    return WheelMeasurement(**fields)
+def meas(slip: float = 0.02, v: float = 20.0, t_dr: float = T_DR, **kw) -> WheelMeasurement:
+    return make_measurement(slip, v, t_dr, **kw)
 
 
 def slip_ctrl(**params):

@@ -11,6 +11,7 @@ import random
 from itertools import pairwise
 
 import pytest
+from factories import make_measurement
 
 from brakesim.control import (
     KINDS,
@@ -28,23 +29,7 @@ G = 9.80665
 
 
 def meas(slip: float = 0.02, v: float = 20.0, t_dr: float = 1500.0, **kw) -> WheelMeasurement:
-    r = 0.3
-    omega = v * (1.0 - slip) / r
-    fields = dict(
-        t_s=0.0,
-        omega_radps=omega,
-        wheel_speed_mps=omega * r,
-        vehicle_speed_mps=v,
-        slip=slip,
-        wheel_accel_mps2=-9.0,
-        driver_torque_nm=t_dr,
-        applied_torque_nm=t_dr,
-        steering_rad=0.0,
-        front_omega_radps=omega,
-        front_slip=slip,
-    )
-    fields.update(kw)
-    return WheelMeasurement(**fields)
+    return make_measurement(slip, v, t_dr, **kw)
 
 
 def make(kind: str, params=None, is_front: bool = False):
