@@ -75,7 +75,7 @@ def unsupported(scenario) -> str | None:
     """Why the batched path cannot run ``scenario`` (``None`` when it can)."""
     s = scenario
     if not numba_available():
-        return "the batched path needs numba (pip install 'brakesim[fast]')"
+        return "the batched path needs numba (a brakesim dependency; reinstall brakesim)"
     if s.tyre.model != "burckhardt":
         return "the batched path runs the Burckhardt tyre only"
     if s.road.right is not None or s.road.patches:

@@ -2,7 +2,7 @@
 
 ``contact_python`` is the reference: plain Python floats, any tyre model of
 :mod:`brakesim.tyre`. ``ContactKernel`` is the same arithmetic, line for line, compiled
-with numba for Burckhardt tyres (the optional ``fast`` extra); ``simulate(accelerate=...)``
+with numba for Burckhardt tyres (numba is a dependency); ``simulate(accelerate=...)``
 picks it. The equations (radial load, transient slip with a secant relaxation length, the
 anchored carcass spring at standstill, the force at the patch) are documented in
 :mod:`brakesim.sim`.
