@@ -21,7 +21,7 @@ STATE_NAMES = ("off", "off_low_speed", "active", "low_speed_hold")
 #: the driver's torque through
 PARAMS = ("has", "sp", "k", "floor", "d", "b", "ki_h", "a", "beta", "track", "du", "h",
           "alpha_rate", "alpha_lpf", "rho_off", "rho_on", "rho", "l1", "l2", "tb_rate_max",
-          "v_on", "v_stop", "h_v", "v_min")
+          "v_on", "v_stop", "h_v", "v_min", "du_down")
 #: state of one wheel's controller (``cst`` row): PID, FSM, output and telemetry
 STATE = ("xi", "xf", "e", "u", "fsm", "deact", "act", "lpf", "hold", "drate", "tprev",
          "ffresh", "thr", "armed", "fresh", "out", "setpoint", "measured", "driver", "contr")
@@ -49,7 +49,7 @@ def pack(c: SlipPidController | None, slip_speed_min_mps: float = 0.1) -> list[f
         "alpha_lpf": c.fsm._alpha_lpf, "rho_off": p.rho_off, "rho_on": p.rho_on, "rho": p.rho,
         "l1": p.lambda1_th, "l2": p.lambda2_th, "tb_rate_max": p.tb_rate_max,
         "v_on": p.v_on_mps, "v_stop": p.v_stop_mps, "h_v": p.h_v_mps,
-        "v_min": slip_speed_min_mps,
+        "v_min": slip_speed_min_mps, "du_down": c._release_step_nm,
     }
     return [float(row[k]) for k in PARAMS]
 

@@ -18,7 +18,7 @@ from brakesim._contact_numba import kernel
 # cpar columns (brakesim._batch_control.PARAMS)
 HAS, SP, K, FLOOR, D, B, KI_H, A, BETA, TRACK, DU, H = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11
 ALPHA_RATE, ALPHA_LPF, RHO_OFF, RHO_ON, RHO, L1, L2, TB_MAX = 12, 13, 14, 15, 16, 17, 18, 19
-V_ON, V_STOP, H_V, V_MIN = 20, 21, 22, 23
+V_ON, V_STOP, H_V, V_MIN, DU_DOWN = 20, 21, 22, 23, 24
 # cst columns (brakesim._batch_control.STATE)
 XI, XF, E, U, FSM, DEACT, ACT, LPF, HOLD, DRATE, TPREV = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10
 FFRESH, THR, ARMED, FRESH, OUT, SETPOINT, MEASURED, DRIVER, CONTR = (11, 12, 13, 14, 15, 16,
@@ -33,12 +33,12 @@ DONE, TYRE, BADQACC, SPEED = -1, 1, 2, 3
 
 
 @njit(cache=True, nogil=True)
-def _limited(u, prev, du, t_dr):
-    """``FeedbackController._limited``: rate step from ``prev``, within ``[0, t_dr]``."""
+def _limited(u, prev, du, dd, t_dr):
+    """``FeedbackController._limited``: rate steps from ``prev``, within ``[0, t_dr]``."""
     if u > prev + du:
         u = prev + du
-    elif u < prev - du:
-        u = prev - du
+    elif u < prev - dd:
+        u = prev - dd
     if u > t_dr:
         u = t_dr
     return u if u > 0.0 else 0.0
@@ -117,6 +117,7 @@ def slip_pid_update(cp, cs, slip, v, drv, applied, steer):
     # output rule
     prev = cs[OUT]
     du = cp[DU]
+    dd = cp[DU_DOWN]
     if state == ACTIVE:
         if activated:  # pid.set_output(prev)
             ee = cs[E]
@@ -125,10 +126,10 @@ def slip_pid_update(cp, cs, slip, v, drv, applied, steer):
             cs[U] = prev
             u_c = prev
         u = u_c if u_c > 0.0 else 0.0
-        u = _limited(u, prev, du, t_dr)
+        u = _limited(u, prev, du, dd, t_dr)
         appl = u
     elif state == LOW_SPEED_HOLD:
-        u = _limited(cs[HOLD], prev, du, t_dr)
+        u = _limited(cs[HOLD], prev, du, dd, t_dr)
         appl = u
     else:
         u = t_dr
@@ -222,7 +223,8 @@ def contact_control(ids, settled, t_rel, sample, sd, idx, consts, road_f, road_i
             u = 0.0 if u < 0.0 else (t_max if u > t_max else u)
             prev = cmd[c, i]
             s_ = wpar[c, i, 2]
-            u = prev + s_ if u > prev + s_ else (prev - s_ if u < prev - s_ else u)
+            s_d = wpar[c, i, 0]
+            u = prev + s_ if u > prev + s_ else (prev - s_d if u < prev - s_d else u)
             cmd[c, i] = u
             ctrl[c, act_id[i]] = u
         for q in range(steer_ids.shape[0]):

@@ -4,11 +4,13 @@ The servo-controlled EMB of braking-control design is a first-order lag with a p
 
     G_caliper(s) = omega_act / (s + omega_act) * exp(-s tau),
 
-defaults omega_act = 70 rad/s and tau = 10 ms, with a torque rate limit (default 5 kN m/s)
-and saturation ``[0, max_torque_nm]``. brakesim composes the applied torque as
+defaults omega_act = 70 rad/s and tau = 10 ms, with a torque rate limit (default 5 kN m/s;
+a separate release rate ``R_down`` may be set, e.g. for an actuator that sheds torque
+faster than it builds it) and saturation ``[0, max_torque_nm]``. brakesim composes the
+applied torque as
 
     u_k     = clip(T_dem,k, 0, T_max)                               (saturation)
-    c_k     = c_{k-1} + clip(u_k - c_{k-1}, -R dt, +R dt)           (rate limit, R in N m/s)
+    c_k     = c_{k-1} + clip(u_k - c_{k-1}, -R_down dt, +R dt)      (rate limits, N m/s)
     T_app   = lag(delay(c))                                          (MuJoCo actuator)
 
 where the delay and the lag are MuJoCo's own actuator dynamics: ``delay = tau`` with a ring
@@ -38,6 +40,7 @@ class EmbParams:
     delay_s: float = 0.010  # pure transport delay tau [s] (0 = none)
     rate_limit_nmps: float = 5000.0  # |dT/dt| limit [N m/s] (inf = none)
     max_torque_nm: float = 5000.0  # saturation [N m]
+    release_rate_limit_nmps: float | None = None  # falling-torque limit [N m/s] (None: as rising)
 
     def __post_init__(self) -> None:
         if not self.bandwidth_radps > 0:
@@ -48,6 +51,16 @@ class EmbParams:
             raise ValueError(f"rate_limit_nmps must be > 0, got {self.rate_limit_nmps!r}")
         if not self.max_torque_nm > 0:
             raise ValueError(f"max_torque_nm must be > 0, got {self.max_torque_nm!r}")
+        if self.release_rate_limit_nmps is not None and not self.release_rate_limit_nmps > 0:
+            raise ValueError(
+                f"release_rate_limit_nmps must be > 0, got {self.release_rate_limit_nmps!r}"
+            )
+
+    @property
+    def release_rate_nmps(self) -> float:
+        """The falling-torque rate limit [N m/s] (the rising one unless set)."""
+        r = self.release_rate_limit_nmps
+        return self.rate_limit_nmps if r is None else r
 
     def delay_samples(self, dt_s: float) -> int:
         """Ring-buffer length for the delay at timestep ``dt_s``."""
@@ -59,13 +72,15 @@ class EmbParams:
         return n
 
 
-def rate_limit(previous: float, target: float, max_step: float) -> float:
-    """Move from ``previous`` toward ``target`` by at most ``max_step``."""
-    step = target - previous
-    if step > max_step:
+def rate_limit(previous: float, target: float, max_step: float,
+               max_step_down: float | None = None) -> float:
+    """Move from ``previous`` toward ``target`` by at most ``max_step`` up and
+    ``max_step_down`` (default ``max_step``) down."""
+    down = max_step if max_step_down is None else max_step_down
+    if target > previous + max_step:
         return previous + max_step
-    if step < -max_step:
-        return previous - max_step
+    if target < previous - down:
+        return previous - down
     return target
 
 
@@ -81,6 +96,7 @@ class EmbLaw:
         self.dt_s = dt_s
         self._alpha = -math.expm1(-params.bandwidth_radps * dt_s)
         self._max_step = params.rate_limit_nmps * dt_s
+        self._max_step_down = params.release_rate_nmps * dt_s
         self._buffer: deque[float] = deque([0.0] * params.delay_samples(dt_s))
         self.command_nm = 0.0  # rate-limited, saturated command entering the delay
         self.torque_nm = 0.0  # applied torque (lag state)
@@ -88,7 +104,7 @@ class EmbLaw:
     def step(self, demand_nm: float) -> float:
         p = self.params
         u = min(max(demand_nm, 0.0), p.max_torque_nm)
-        self.command_nm = rate_limit(self.command_nm, u, self._max_step)
+        self.command_nm = rate_limit(self.command_nm, u, self._max_step, self._max_step_down)
         self._buffer.append(self.command_nm)
         delayed = self._buffer.popleft()
         self.torque_nm += (delayed - self.torque_nm) * self._alpha

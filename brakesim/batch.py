@@ -268,7 +268,7 @@ def _run_group(copies: list[_Copy], cache: VehicleCache, nthread: int,
     # per-copy constants, computed exactly as sim.simulate does
     carcass = np.zeros((n, nw, 2))
     tstate = np.zeros((n, nw, 6))
-    wpar = np.zeros((n, nw, 3))  # (unused, max torque, rate step)
+    wpar = np.zeros((n, nw, 3))  # (release rate step, max torque, rate step)
     coef = np.zeros((n, 1, 3))
     pmu = np.zeros((n, 1))
     flags = np.zeros((n, 2), dtype=np.int64)  # (has controllers, select-low)
@@ -279,6 +279,7 @@ def _run_group(copies: list[_Copy], cache: VehicleCache, nthread: int,
         veh = c.vehicle
         for i, w in enumerate(wheels):
             ap = veh.actuator_params[w.name]
+            wpar[k, i, 0] = ap.release_rate_nmps * dt
             wpar[k, i, 1] = ap.max_torque_nm
             wpar[k, i, 2] = ap.rate_limit_nmps * dt
         fz0 = cache.static_loads(veh)

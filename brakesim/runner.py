@@ -173,7 +173,10 @@ def prepare(s: Scenario, *, vehicle: Vehicle | None = None) -> dict[str, Any]:
         if kind != "rule_based" and kind != "none":
             # the FSM's Tdot_bMax is the EMB's rate limit unless the file sets it
             act = dict(params.get("activation") or {})
-            act.setdefault("tb_rate_max", vehicle.actuator_params[wheel].rate_limit_nmps)
+            emb = vehicle.actuator_params[wheel]
+            act.setdefault("tb_rate_max", emb.rate_limit_nmps)
+            if emb.release_rate_limit_nmps is not None:
+                act.setdefault("tb_release_rate_max", emb.release_rate_limit_nmps)
             params = {**params, "activation": act}
         try:
             controllers[wheel] = make_controller(kind, params, wheel=wheel, is_front=is_front,

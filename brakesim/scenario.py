@@ -125,6 +125,7 @@ class ActuatorParams:
     delay_s: float = 0.010  # pure delay [s], a whole number of timesteps
     rate_limit_nmps: float = 5000.0  # torque rate limit [N m/s]
     max_torque_nm: float = 5000.0  # saturation [N m]
+    release_rate_limit_nmps: float | None = None  # falling-torque limit [N m/s] (null: as rising)
 
 
 @dataclass(frozen=True)

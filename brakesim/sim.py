@@ -238,6 +238,7 @@ class _Loop:
         road_index = self.road.surface_index
         forces = [t.forces for t in self.tyres]
         rate_step = [veh.actuator_params[w.name].rate_limit_nmps * dt for w in wheels]
+        rate_down = [veh.actuator_params[w.name].release_rate_nmps * dt for w in wheels]
         t_max = [veh.actuator_params[w.name].max_torque_nm for w in wheels]
         act_adr = [int(m.actuator_actadr[w.actuator]) for w in wheels]
         act_id = [w.actuator for w in wheels]
@@ -442,7 +443,8 @@ class _Loop:
                     u = 0.0 if u < 0.0 else (t_max[i] if u > t_max[i] else u)
                     prev = cmd[i]
                     s_ = rate_step[i]
-                    u = prev + s_ if u > prev + s_ else (prev - s_ if u < prev - s_ else u)
+                    s_d = rate_down[i]
+                    u = prev + s_ if u > prev + s_ else (prev - s_d if u < prev - s_d else u)
                     cmd[i] = u
                     ctrl[act_id[i]] = u
                 for sid in steer_ids:

@@ -32,6 +32,9 @@ OVERRIDES = [
      "sim.duration_s=4"],
     # a stop cut by its duration while still rolling
     ["v0_kmh=55", "sim.duration_s=0.8"],
+    # slip_pid with an EMB that releases faster than it applies
+    ["v0_kmh=50", "control.kind=slip_pid", "actuator.release_rate_limit_nmps=20000",
+     "sim.duration_s=3"],
 ]
 
 

@@ -274,3 +274,19 @@ def test_a_model_that_blows_up_stops_with_a_message(tmp_path):
     assert res.message.startswith("t = ") and ("energy" in res.message or "non-finite"
                                                 in res.message)
     assert res.time_s[-1] < 0.5
+
+
+def test_emb_release_rate_can_differ_from_the_apply_rate():
+    """Apply at <= 5 kN m/s, release at <= 20 kN m/s (+1e-6 relative), and the faster
+    release really is used (the torque falls at 20 kN m/s once the lag has caught up)."""
+    emb = EmbParams(rate_limit_nmps=5000.0, release_rate_limit_nmps=20000.0,
+                    bandwidth_radps=1e4, delay_s=0.0)
+    res = simulate(vehicle=Vehicle("quarter_car", actuators=emb), tyre=Burckhardt("dry_asphalt"),
+                   road="dry_asphalt", v0_mps=30.0, duration_s=1.2,
+                   brake=lambda t: [2000.0 if t < 0.7 else 0.0])
+    rate = np.diff(res.wheel("W").brake_torque_nm) / np.diff(res.time_s)
+    assert rate.max() <= 5000.0 * (1 + 1e-6)
+    assert rate.min() >= -20000.0 * (1 + 1e-6)
+    assert rate.min() < -19000.0
+    with pytest.raises(ValueError, match="release_rate_limit_nmps must be > 0"):
+        EmbParams(release_rate_limit_nmps=0.0)

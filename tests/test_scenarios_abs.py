@@ -175,3 +175,11 @@ def test_braking_in_turn_lowers_the_set_point_with_steering():
     np.testing.assert_allclose(c.setpoint, expected, rtol=1e-9)
     for wheel, w in k["wheels"].items():
         assert w["locked_time_s"] == 0.0, wheel
+
+
+def test_mu_jump_without_a_lock_when_the_emb_releases_fast_enough():
+    """With a 50 kN m/s release (the apply rate stays 5 kN m/s) the controller sheds the
+    dry lock torque in time: no wheel locks across the dry-to-snow jump."""
+    _, _, k = run("mu_jump_dry_to_snow", "actuator.release_rate_limit_nmps=50000")
+    for name, w in k["wheels"].items():
+        assert w["locked_time_s"] == 0.0, name

@@ -60,6 +60,7 @@ class FeedbackController:
         self.pid = Pid(pid, sample_time_s)
         self.fsm = ActivationFsm(activation, sample_time_s)
         self._rate_step_nm = activation.tb_rate_max * sample_time_s
+        self._release_step_nm = activation.tb_release_rate * sample_time_s
         self._track_measured = pid.track_measured_torque
         self.reset()
 
@@ -83,10 +84,11 @@ class FeedbackController:
     def _limited(self, u: float, prev: float, t_dr: float) -> float:
         """``u`` moved from ``prev`` by at most the rate step, within ``[0, T_bDr]``."""
         du = self._rate_step_nm
+        dd = self._release_step_nm
         if u > prev + du:
             u = prev + du
-        elif u < prev - du:
-            u = prev - du
+        elif u < prev - dd:
+            u = prev - dd
         if u > t_dr:
             u = t_dr
         return u if u > 0.0 else 0.0

@@ -22,6 +22,8 @@ _STR = "str"
 
 def _kind_of(annotation: Any) -> str:
     text = annotation if isinstance(annotation, str) else getattr(annotation, "__name__", "")
+    if text.endswith(" | None"):  # optional scalars: null or the scalar
+        return _kind_of(text[: -len(" | None")]) + "?"
     if text == "bool":
         return _BOOL
     if text == "int":
@@ -36,6 +38,8 @@ def _kind_of(annotation: Any) -> str:
 def coerce_field(where: str, name: str, kind: str, value: Any) -> Any:
     """Check one scalar value against the field's declared type; return it converted."""
     label = f"{where}.{name}" if where else name
+    if kind.endswith("?"):
+        return None if value is None else coerce_field(where, name, kind[:-1], value)
     if kind == _BOOL:
         if isinstance(value, bool):
             return value

@@ -75,14 +75,24 @@ class ActivationParams:
     lambda1_th: float = 0.2  # slip activation threshold at constant driver torque
     lambda2_th: float = 0.1  # slip activation threshold at Tdot_b = tb_rate_max (hard braking)
     tb_rate_max: float = 5000.0  # Tdot_bMax, N m/s: actuator rate limit (also limits output)
+    tb_release_rate_max: float | None = None  # falling-output limit, N m/s (None: tb_rate_max)
     v_on_mps: float = 2.5  # speed above which the controller may be active, m/s
     v_stop_mps: float = 0.05  # speed below which the vehicle is considered still, m/s
     h_v_mps: float = 0.5  # hysteresis on v_on between the two manual states, m/s
     torque_lpf_s: float = 0.1  # time constant of the low-pass filter giving T_bLPF, s
     tb_rate_filter_s: float = 0.01  # time constant of the filter on the brake torque rate, s
 
+    @property
+    def tb_release_rate(self) -> float:
+        """The output's falling-rate limit, N m/s (``tb_rate_max`` unless set)."""
+        r = self.tb_release_rate_max
+        return self.tb_rate_max if r is None else r
+
     def __post_init__(self) -> None:
         require(0.0 < self.rho_off < 1.0, "rho_off", "a number in (0, 1)", self.rho_off)
+        r = self.tb_release_rate_max
+        require(r is None or (r > 0.0 and math.isfinite(r)), "tb_release_rate_max",
+                "a finite number > 0 (N m/s) or null", r)
         require(
             self.rho_on > 1.0 and math.isfinite(self.rho_on),
             "rho_on",
