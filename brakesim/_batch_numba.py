@@ -157,6 +157,26 @@ def slip_pid_update(cp, cs, slip, v, drv, applied, steer):
     return u
 
 
+
+@njit(cache=True, nogil=True)
+def control_bank(out, cpar, cst, drv, act, act_adr, steer, r, demand):
+    """Every wheel's ``slip_pid`` of one run at a controller sample, with ideal sensors.
+
+    ``out`` are the contact rows of the step (omega, speed along the heading, ...): the slip
+    is measured as ``brakesim.sensors.Sensors`` does with ideal sensors and the true speed.
+    Wheels without a controller (``has = 0``) take the driver's torque.
+    """
+    for i in range(cpar.shape[0]):
+        if cpar[i, HAS] == 0.0:
+            demand[i] = drv[i]
+            continue
+        vl = out[i, 1]
+        w = out[i, 0] * r
+        vmin = cpar[i, V_MIN]
+        slip = (vl - w) / (vl if vl > vmin else vmin)
+        demand[i] = slip_pid_update(cpar[i], cst[i], slip, vl, drv[i], act[act_adr[i]],
+                                    steer[i])
+
 @njit(cache=True, nogil=True)
 def contact_control(ids, settled, t_rel, sample, sd, idx, consts, road_f, road_i, patches,
                     carcass, tstate, coef, pmu, kout, xfrc, act, act_adr, act_id, steer_ids,

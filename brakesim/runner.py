@@ -161,9 +161,13 @@ def prepare(s: Scenario, *, vehicle: Vehicle | None = None) -> dict[str, Any]:
     full = [s.driver.brake.front_torque_nm if w.is_front else s.driver.brake.rear_torque_nm
             for w in vehicle.wheels]
 
+    last = [None, [0.0] * len(full)]  # the pedal level and torques of the last call
+
     def brake(t: float) -> list[float]:
         x = pedal(t)
-        return [x * q for q in full]
+        if x != last[0]:  # a new list only when the pedal moves (the loop only reads it)
+            last[0], last[1] = x, [x * q for q in full]
+        return last[1]
 
     controllers = {}
     for wheel, (kind, params) in controller_specs(s, vehicle).items():

@@ -330,6 +330,23 @@ class _Loop:
         elif sensors is not None:
             sensors.reset()  # a run starts with no sensor history, like its controllers
         front_of = [veh.wheel_names.index(veh.front_of[w.name]) for w in wheels]
+        # slip_pid on every controlled wheel with ideal sensors: the compiled controllers of
+        # brakesim._batch_numba (the same arithmetic as brakesim.control, checked in tests)
+        bank = None
+        if has_ctrl and self.accelerate and kern is not None:
+            bank = _compiled_bank(ctrls, sensors, dt, n_ctrl)
+        if bank is not None:
+            from brakesim import _batch_numba as bn
+
+            control_bank = bn.control_bank
+            cpar, cst = bank
+            drv_np = np.zeros(nw)
+            steer_np = np.zeros(nw)
+            demand_np = np.zeros(nw)
+            act_np = d.act
+            act_adr_np = np.asarray(act_adr, dtype=np.int64)
+            self._bank_rows = [i for i in range(nw) if ctrls[i] is not None]
+            self._bank_cols = [bn.FSM, bn.SETPOINT, bn.MEASURED, bn.DRIVER, bn.CONTR]
         # the controllers' telemetry, read in C: (state, active, set-point, measured, ...)
         telemetry = operator.attrgetter("state", "active", "setpoint", "measured",
                                         "driver_torque_nm", "controller_torque_nm")
@@ -361,6 +378,7 @@ class _Loop:
         steer_now = 0.0
         warning = d.warning
         badqacc = int(mujoco.mjtWarning.mjWARN_BADQACC)
+        no_brake = [0.0] * nw
         steer_feedback = bool(getattr(steer, "feedback", False))
         if hasattr(steer, "reset"):
             steer.reset()
@@ -386,7 +404,7 @@ class _Loop:
                 mujoco.mj_step1(m, d)
                 sd = d.sensordata.tolist()
                 if settled:
-                    drv = list(brake(t_rel)) if brake is not None else [0.0] * nw
+                    drv = brake(t_rel) if brake is not None else no_brake  # read, never written
                     if steer_feedback:
                         qw_, qx_, qy_, qz_ = (sd[cquat], sd[cquat + 1], sd[cquat + 2],
                                               sd[cquat + 3])
@@ -401,7 +419,7 @@ class _Loop:
                 # 3. tyre forces at the contact patches (brakesim.contact)
                 if kern is not None:
                     de, bad = kern_step(sd_array, xfrc_np)
-                    if has_ctrl:  # the controllers read omega and speed from the rows
+                    if has_ctrl and bank is None:  # Python controllers read these rows
                         out = kern_out.tolist()
                 else:
                     de, bad = contact_python(sd, c_idx, carcass, consts, state, surface_of,
@@ -416,7 +434,14 @@ class _Loop:
                 if not settled:
                     demand = drv
                 elif has_ctrl:
-                    if steps % n_ctrl == 0:
+                    if steps % n_ctrl == 0 and bank is not None:
+                        drv_np[:] = drv
+                        for i in range(nw):
+                            steer_np[i] = steer_now if steer_id[i] >= 0 else 0.0
+                        control_bank(kern_out, cpar, cst, drv_np, act_np, act_adr_np, steer_np,
+                                     r, demand_np)
+                        demand = demand_np.tolist()
+                    elif steps % n_ctrl == 0:
                         for i in range(nw):
                             applied[i] = act[act_adr[i]]
                             steer_w[i] = steer_now if steer_id[i] >= 0 else 0.0
@@ -459,7 +484,9 @@ class _Loop:
                     wrows.append((kern_out[:nw].copy() if kern is not None
                                   else [o[:] for o in out], cmd[:], act_tolist(), drv,
                                   qpos_tolist()))
-                    if has_ctrl:
+                    if bank is not None:
+                        ctrl_log.append(cst.copy())  # rows and columns picked at the end
+                    elif has_ctrl:
                         ctrl_log.append([telemetry(cc) for cc in ctrl_objs])
                     if on_chunk is not None and len(rows) - chunk_start >= chunk_steps:
                         on_chunk(self._result(rows[chunk_start:], wrows[chunk_start:],
@@ -609,6 +636,19 @@ class _Loop:
             if cc is None:
                 continue
             j += 1  # ctrl_log rows hold the wheels that have a controller, in wheel order
+            if isinstance(ctrl_log[0], np.ndarray):  # compiled controllers: state rows
+                from brakesim._batch_control import STATE_NAMES
+
+                tel = np.stack(ctrl_log)[:, self._bank_rows[j], self._bank_cols]
+                code = tel[:, 0].astype(int)
+                out[wi.name] = ControlSeries(
+                    name=wi.name, kind=cc.kind,
+                    state=np.array(STATE_NAMES, dtype=str)[code],
+                    active=code == STATE_NAMES.index("active"),
+                    setpoint=tel[:, 1].copy(), measured=tel[:, 2].copy(),
+                    driver_torque_nm=tel[:, 3].copy(), controller_torque_nm=tel[:, 4].copy(),
+                )
+                continue
             col = [row[j] for row in ctrl_log]
             out[wi.name] = ControlSeries(
                 name=wi.name,
@@ -651,6 +691,24 @@ class YawHoldDriver:
         d = self.base(t) - self.k_yaw * err - self.k_rate * yaw_rate_radps
         m = self.max_angle_rad
         return m if d > m else (-m if d < -m else d)
+
+
+def _compiled_bank(ctrls, sensors, dt: float, n_ctrl: int):
+    """(cpar, cst) rows of the compiled slip controllers, or None when the run needs the
+    Python ones (another controller kind, or sensors that are not ideal)."""
+    from brakesim.control import SlipPidController
+
+    if not all(cc is None or type(cc) is SlipPidController for cc in ctrls):
+        return None
+    p = sensors.params
+    if (p.omega_noise_std_radps or p.encoder_teeth or p.speed_source != "true"
+            or p.accel_filter_s):
+        return None
+    from brakesim import _batch_control as bc
+
+    cpar = np.array([bc.pack(cc, p.slip_speed_min_mps) for cc in ctrls], dtype=float)
+    cst = np.array([bc.reset_state(cc) for cc in ctrls], dtype=float)
+    return cpar, cst
 
 
 def _peak_mu(surface: str) -> float:

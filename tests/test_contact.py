@@ -53,7 +53,8 @@ def test_one_step_matches_the_reference_on_random_states():
 
 def test_full_car_abs_run_matches_the_reference():
     """A split-mu ABS stop with steering: forces within 1e-6 N and positions within 1e-9 m
-    of the reference run over 3 s."""
+    of the reference run over 3 s; the compiled slip controllers (used with ideal sensors)
+    go through the same FSM states and ask for the same torques as brakesim.control's."""
     car = Vehicle("full_car")
 
     def run(accelerate):
@@ -72,6 +73,13 @@ def test_full_car_abs_run_matches_the_reference():
         np.testing.assert_array_equal(fast.wheels[name].surface_index,
                                       ref.wheels[name].surface_index)
     assert fast.energy["tyre_J"] == pytest.approx(ref.energy["tyre_J"], rel=1e-9)
+    for name in ref.control:
+        a, b = ref.control[name], fast.control[name]
+        np.testing.assert_array_equal(a.state, b.state)
+        np.testing.assert_array_equal(a.active, b.active)
+        np.testing.assert_allclose(b.controller_torque_nm, a.controller_torque_nm, atol=1e-6)
+        np.testing.assert_allclose(b.setpoint, a.setpoint, rtol=1e-12)
+        assert a.active.any()  # the controllers really regulated
 
 
 def test_accelerate_true_refuses_a_magic_formula_tyre():
