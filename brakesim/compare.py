@@ -51,6 +51,11 @@ _COLUMNS: tuple[tuple[str, str, str], ...] = (
 )
 
 
+# the summary KPIs a comparison row carries
+_SUMMARY_KEYS = ("status", "message", "model", "v0_mps", "stopping_distance_m",
+                 "stopping_time_s", "mfdd_mps2", "peak_mu", "adhesion_utilisation",
+                 "sim_time_s", "wall_time_s")
+
 def controller_overrides(base: Scenario, kind: str) -> list[str]:
     """The ``--set`` overrides that make ``base`` (already loaded) run controller ``kind``.
 
@@ -96,19 +101,7 @@ def _run_one(path: Path, kind: str, overrides: Sequence[str]) -> tuple[dict, Any
         return row, None
     result = simulate(**kwargs)
     summary = summarize(result)
-    row.update(
-        status=summary["status"],
-        message=summary["message"],
-        model=summary["model"],
-        v0_mps=summary["v0_mps"],
-        stopping_distance_m=summary["stopping_distance_m"],
-        stopping_time_s=summary["stopping_time_s"],
-        mfdd_mps2=summary["mfdd_mps2"],
-        peak_mu=summary["peak_mu"],
-        adhesion_utilisation=summary["adhesion_utilisation"],
-        sim_time_s=summary["sim_time_s"],
-        wall_time_s=summary["wall_time_s"],
-    )
+    row.update({key: summary[key] for key in _SUMMARY_KEYS})
     if row["status"] == "ok" and row["stopping_distance_m"] is None:
         row["message"] = (f"did not stop within sim.duration_s = {s.sim.duration_s:g} s "
                           f"(final speed {summary['final_speed_mps']:.2f} m/s)")
