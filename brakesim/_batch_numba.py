@@ -181,12 +181,13 @@ def control_bank(out, cpar, cst, drv, act, act_adr, steer, r, demand):
 def contact_control(ids, settled, t_rel, sample, sd, idx, consts, road_f, road_i, patches,
                     carcass, tstate, coef, pmu, kout, xfrc, act, act_adr, act_id, steer_ids,
                     ctrl, qpos, spin_qpos, chassis_adr, pv, prof_of, wpar, flags, rear, cpar,
-                    cst, demand, cmd, buf, nlog, speed, fail):
+                    cst, demand, cmd, buf, nlog, speed, fail, steps, log_every):
     """Steps 3-5 of ``sim.simulate`` for the copies ``ids`` after ``mj_step1``.
 
     Tyre forces into ``xfrc``, the driver's and the controllers' demands, select-low, the EMB
-    input (saturation, rate limit) into ``ctrl``, and, once settled, one logged row per copy
-    into ``buf[c, nlog[c]]``. A copy whose tyre state became non-finite gets
+    input (saturation, rate limit) into ``ctrl``, and, once settled, every ``log_every``-th
+    step (``steps[c]`` counts the settled steps) one logged row per copy into
+    ``buf[c, nlog[c]]``. A copy whose tyre state became non-finite gets
     ``fail[c] = (TYRE, wheel, omega)`` and nothing else is written for it. Returns the number
     of such copies.
     """
@@ -250,7 +251,7 @@ def contact_control(ids, settled, t_rel, sample, sd, idx, consts, road_f, road_i
         for q in range(steer_ids.shape[0]):
             ctrl[c, steer_ids[q]] = 0.0
         speed[c] = math.hypot(sdc[cvel], sdc[cvel + 1])
-        if settled:
+        if settled and steps[c] % log_every == 0:
             row = buf[c, nlog[c]]
             nlog[c] += 1
             row[0] = t_rel

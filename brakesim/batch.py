@@ -394,7 +394,7 @@ def _run_group(copies: list[_Copy], cache: VehicleCache, nthread: int,
             ids, settled, t_rel, step_k % n_ctrl == 0, sensordata, idx, consts, road_f, road_i,
             patches, carcass, tstate, coef, pmu, kout, xfrc2, act, act_adr, act_id, steer_ids,
             ctrl, qpos, spin_qpos, chassis_adr, pv, prof_of, wpar, flags, rear, cpar, cst,
-            demand, cmd, buf, nlog, speed, fail)
+            demand, cmd, buf, nlog, speed, fail, steps, 1)
         if nfail:
             when = "" if settled else "while settling on the springs, "
             for c in ids[fail[ids, 0] == bn.TYRE]:

@@ -23,19 +23,27 @@ from brakesim.result import Result
 from brakesim.road import Patch, Road
 from brakesim.scenario import Scenario, ScenarioError, resolve_tir
 from brakesim.sensors import SensorParams, Sensors
-from brakesim.sim import YawHoldDriver, simulate
+from brakesim.sim import YawHoldDriver, simulate, straight
 from brakesim.tyre import Burckhardt, MagicFormula
 from brakesim.vehicle import Vehicle, VehicleOverrides
 
 
 def pedal_profile(p) -> Callable[[float], float]:
-    """Pedal level 0..1 as a function of time for a :class:`~brakesim.scenario.BrakeProfile`."""
-    level, start, ramp = p.level, p.start_s, max(p.ramp_s, 1e-9)
-    if p.profile == "none":
-        return lambda t: 0.0
-    if p.profile in ("step", "ramp"):
-        release = p.release_s
+    """Pedal level 0..1 as a function of time for a :class:`~brakesim.scenario.BrakeProfile`.
 
+    The function carries ``row``: the same profile as the numbers of the compiled twin
+    (:func:`brakesim._fused_numba.pedal_level`), which the compiled stepping loop uses.
+    """
+    level, start, ramp = p.level, p.start_s, max(p.ramp_s, 1e-9)
+    release = p.release_s
+    row = [0.0 if p.profile == "none" else (2.0 if p.profile == "pulses" else 1.0),
+           float(level), float(start), float(ramp),
+           math.nan if release is None else float(release), float(p.period_s),
+           float(p.on_s), float(p.count)]
+    if p.profile == "none":
+        def pedal(t: float) -> float:
+            return 0.0
+    elif p.profile in ("step", "ramp"):
         def pedal(t: float) -> float:
             if t < start:
                 return 0.0
@@ -43,22 +51,22 @@ def pedal_profile(p) -> Callable[[float], float]:
             if release is not None and t >= release:
                 x = min(x, level * max(1.0 - (t - release) / ramp, 0.0))
             return x
+    else:
+        period, on, count = p.period_s, p.on_s, p.count
 
-        return pedal
-    period, on, count = p.period_s, p.on_s, p.count
+        def pedal(t: float) -> float:
+            if t < start:
+                return 0.0
+            k = int((t - start) // period)
+            if k >= count:
+                return 0.0
+            tau = t - start - k * period
+            if tau < on:
+                return level * min(tau / ramp, 1.0)
+            return level * max(1.0 - (tau - on) / ramp, 0.0)
 
-    def pulses(t: float) -> float:
-        if t < start:
-            return 0.0
-        k = int((t - start) // period)
-        if k >= count:
-            return 0.0
-        tau = t - start - k * period
-        if tau < on:
-            return level * min(tau / ramp, 1.0)
-        return level * max(1.0 - (tau - on) / ramp, 0.0)
-
-    return pulses
+    pedal.row = row
+    return pedal
 
 
 def steer_profile(p) -> Callable[..., float]:
@@ -67,6 +75,8 @@ def steer_profile(p) -> Callable[..., float]:
     if p.profile == "yaw_hold":
         return YawHoldDriver(lambda t: a, k_yaw=p.yaw_gain, k_rate=p.yaw_rate_gain_s,
                              max_angle_rad=math.radians(p.max_angle_deg))
+    if a == 0.0 and p.profile in ("constant", "ramp", "sine"):
+        return straight
     if p.profile == "constant":
         return lambda t: a
     if p.profile == "ramp":
@@ -168,6 +178,10 @@ def prepare(s: Scenario, *, vehicle: Vehicle | None = None) -> dict[str, Any]:
         if x != last[0]:  # a new list only when the pedal moves (the loop only reads it)
             last[0], last[1] = x, [x * q for q in full]
         return last[1]
+
+    # what the compiled loop needs to evaluate the same torques (brakesim.sim)
+    brake.pedal_row = getattr(pedal, "row", None)
+    brake.full_nm = list(full)
 
     controllers = {}
     for wheel, (kind, params) in controller_specs(s, vehicle).items():

@@ -83,7 +83,8 @@ class TyreContactParams:
     slip_speed_floor_mps: float = 0.1  # denominator floor of the logged kinematic slip [m/s]
 
 
-def _constant_zero(_t: float) -> float:
+def straight(_t: float) -> float:
+    """The steering profile of a straight stop: 0 rad at every time."""
     return 0.0
 
 
@@ -181,7 +182,7 @@ def simulate(
         v0_mps=float(v0_mps),
         duration_s=float(duration_s),
         brake=brake,
-        steer=steer or _constant_zero,
+        steer=steer or straight,
         settle_s=float(settle_s),
         stop_speed_mps=float(stop_speed_mps),
         stop_hold_s=float(stop_hold_s),
@@ -357,6 +358,17 @@ class _Loop:
         mujoco.mj_forward(m, d)
         for i in range(nw):
             frictionloss[dofs[i]] = act[act_adr[i]]
+        groups = getattr(self, "select_low", ())
+        if (kern is not None and (bank is not None or not has_ctrl) and m.na
+                and steer is straight and len(groups) <= 1
+                and (brake is None or getattr(brake, "pedal_row", None) is not None)
+                and _fused_available()):
+            return self._run_fused(
+                d, kern, bank, brake, groups, v0_mps=v0_mps, duration_s=duration_s,
+                settle_s=settle_s, stop_speed_mps=stop_speed_mps, stop_hold_s=stop_hold_s,
+                log_every=log_every, on_chunk=on_chunk, chunk_steps=chunk_steps,
+                n_ctrl=n_ctrl, rate_down=rate_down, t_max=t_max, rate_step=rate_step,
+                frictionloss_model=frictionloss_model)
         omegas = [0.0] * nw
         speeds = [0.0] * nw
         radii = [r] * nw
@@ -538,6 +550,166 @@ class _Loop:
                                   ctrl_log[chunk_start:], status, message, steps, wall, energy))
         return result
 
+    def _run_fused(self, d, kern, bank, brake, groups, *, v0_mps, duration_s, settle_s,
+                   stop_speed_mps, stop_hold_s, log_every, on_chunk, chunk_steps, n_ctrl,
+                   rate_down, t_max, rate_step, frictionloss_model) -> Result:
+        """The loop of :meth:`run`, compiled whole (:mod:`brakesim._fused_numba`): the same
+        steps in the same order with the same arithmetic, so the same Result bit for bit."""
+        from brakesim import _batch_control as bc
+        from brakesim import _batch_numba as bn
+        from brakesim import _fused_numba as fn
+
+        veh = self.vehicle
+        m = veh.model
+        dt = veh.dt_s
+        wheels = veh.wheels
+        nw = len(wheels)
+        if bank is not None:
+            cpar, cst = bank
+        else:
+            cpar = np.zeros((nw, bc.N_PARAMS))
+            cst = np.array([bc.reset_state(None)] * nw, dtype=float)
+        has_ctrl = bool(np.any(cpar[:, bn.HAS] != 0.0))
+        if brake is None:
+            pedal = np.zeros(8)
+            full = np.zeros(nw)
+        else:
+            pedal = np.asarray(brake.pedal_row, dtype=float)
+            full = np.asarray(brake.full_nm, dtype=float)
+        i64 = np.int64
+        act_adr = np.array([int(m.actuator_actadr[w.actuator]) for w in wheels], dtype=i64)
+        act_id = np.array([w.actuator for w in wheels], dtype=i64)
+        steer_ids = np.array(sorted({w.steer_actuator for w in wheels
+                                     if w.steer_actuator >= 0}), dtype=i64)
+        spin_qpos = np.array([w.spin_qpos for w in wheels], dtype=i64)
+        chassis_adr = np.array([veh.chassis_pos_adr, veh.chassis_quat_adr, veh.chassis_vel_adr],
+                               dtype=i64)
+        dofs = np.array([w.spin_dof for w in wheels], dtype=i64)
+        rear = np.array(groups[0] if groups else [0], dtype=i64)
+        wpar = np.array([[(rate_down[i], t_max[i], rate_step[i]) for i in range(nw)]])
+        flags = np.array([[has_ctrl, bool(groups)]], dtype=i64)
+        lastinfo = d.warning.lastinfo
+        warn = np.lib.stride_tricks.as_strided(
+            lastinfo, shape=(1, len(lastinfo), 2),
+            strides=(0, lastinfo.strides[0], lastinfo.itemsize))
+        cap = max(1, int(chunk_steps)) if on_chunk is not None else 4096
+        width = bn.N_CHASSIS + (bn.N_WHEEL_Q + bn.N_CTRL_Q) * nw
+        buf = np.zeros((1, cap, width))
+        nlog = np.zeros(1, dtype=i64)
+        steps = np.zeros(1, dtype=i64)
+        fail = np.zeros((1, 3))
+        speed = np.zeros(1)
+        tm = np.array([d.time])
+        energy = np.zeros(2)  # brake, tyre work [J]
+        xfrc = d.xfrc_applied.reshape(1, -1)
+        if not np.shares_memory(xfrc, d.xfrc_applied):
+            raise RuntimeError("xfrc_applied is not contiguous")
+        arrays = (
+            pedal, full, tm, energy, d.qvel, d.qfrc_constraint,
+            np.zeros(1, dtype=i64), d.sensordata[None], kern.idx, kern.consts, kern.road_f,
+            kern.road_i, kern.patches, kern.carcass[None], kern.state[None], kern.coef[None],
+            kern.pmu[None], kern.out[None], xfrc, d.act[None], act_adr, act_id, steer_ids,
+            d.ctrl[None], d.qpos[None], spin_qpos, chassis_adr, np.zeros((1, nw)),
+            np.zeros(1, dtype=i64), wpar, flags, rear, cpar[None], cst[None],
+            np.zeros((1, nw)), np.zeros((1, nw)), buf, nlog, speed, fail, dofs,
+            m.dof_frictionloss[None], steps, np.array([2.0 * v0_mps + 10.0]),
+            np.array([stop_speed_mps]), np.array([stop_hold_s]), np.array([np.nan]), warn,
+            int(mujoco.mjtWarning.mjWARN_BADQACC))
+        run_steps = fn.run_steps
+        m_addr, d_addr = m._address, d._address
+        settled = settle_s <= 0
+        t_start = d.time + settle_s
+        parts: list[np.ndarray] = []
+        status, message = "ok", ""
+
+        def emit() -> None:  # hand a full buffer over (and to the recorder)
+            parts.append(buf[0, :nlog[0]].copy())
+            nlog[0] = 0
+            if on_chunk is not None:
+                on_chunk(self._result_columns(parts[-1], status, message, int(steps[0]),
+                                              0.0, {}))
+
+        wall0 = _time.perf_counter()
+        try:
+            while True:
+                code, _ = run_steps(m_addr, d_addr, 1 << 14, settled, t_start, dt, duration_s,
+                                    n_ctrl, log_every, *arrays)
+                if code == fn.SETTLE:
+                    settled = True
+                    veh.shift_x(d, -veh.chassis_x(d))
+                    t_start = tm[0]
+                elif code == fn.BUFFER_FULL:
+                    emit()
+                elif code == fn.TYRE_FAIL:
+                    bad = int(fail[0, 1])
+                    when = "while settling on the springs, " if not settled else ""
+                    status = "diverged"
+                    message = (f"{when}t = {tm[0] - t_start:.4f} s: non-finite tyre state at "
+                               f"wheel {wheels[bad].name} (omega = {fail[0, 2]:.6g} rad/s)")
+                    break
+                elif code == fn.ENDED:
+                    why = fail[0, 0]
+                    if why == bn.BADQACC:
+                        status = "diverged"
+                        message = (f"t = {tm[0] - t_start:.4f} s: MuJoCo reports a bad "
+                                   "acceleration (mjWARN_BADQACC): the state is unstable at "
+                                   "this timestep")
+                    elif why == bn.SPEED:
+                        status = "diverged"
+                        message = (f"t = {tm[0] - t_start:.4f} s: speed "
+                                   f"{speed[0]:.3g} m/s exceeds 2 v0 + 10 m/s: energy is "
+                                   "being created")
+                    break
+                elif code == fn.DURATION:
+                    break
+        except KeyboardInterrupt:
+            status = "interrupted"
+            message = f"interrupted at t = {tm[0] - t_start:.4f} s"
+        finally:
+            m.dof_frictionloss[:] = frictionloss_model  # the model is left as it was given
+        if tm[0] != d.time:
+            raise RuntimeError(f"the compiled loop's time {tm[0]!r} s is not MuJoCo's "
+                               f"{d.time!r} s")
+        wall = _time.perf_counter() - wall0
+        energy_j = {"brake_J": float(energy[0]), "tyre_J": float(energy[1])}
+        tail = buf[0, :nlog[0]].copy()
+        rows = np.concatenate(parts + [tail], axis=0) if parts else tail
+        result = self._result_columns(rows, status, message, int(steps[0]), wall, energy_j)
+        if on_chunk is not None and len(tail):
+            on_chunk(self._result_columns(tail, status, message, int(steps[0]), wall,
+                                          energy_j))
+        return result
+
+    def _result_columns(self, arr, status, message, steps, wall, energy) -> Result:
+        """The Result of rows logged by the compiled loop (``brakesim._batch_numba`` layout)."""
+        from brakesim import _batch_control as bc
+        from brakesim import _batch_numba as bn
+
+        nw = len(self.vehicle.wheels)
+        n = len(arr)
+        b = bn.N_CHASSIS
+
+        def block(q0, q1):  # columns q0..q1-1 of each wheel -> (n, nw, q1 - q0)
+            return arr[:, b + q0 * nw:b + q1 * nw].reshape(n, q1 - q0, nw).transpose(0, 2, 1)
+
+        outs = block(0, N_OUT)
+        extra = block(N_OUT, bn.N_WHEEL_Q)
+        control = {}
+        names = np.array(bc.STATE_NAMES, dtype=str)
+        cb = b + bn.N_WHEEL_Q * nw
+        for j, wi in enumerate(self.vehicle.wheels):
+            cc = self.controllers.get(wi.name)
+            if cc is None:
+                continue
+            col = [arr[:, cb + nw * q + j] for q in range(bn.N_CTRL_Q)]
+            code = col[0].astype(int)
+            control[wi.name] = ControlSeries(
+                name=wi.name, kind=cc.kind, state=names[code], active=code == bc.ACTIVE,
+                setpoint=col[1].copy(), measured=col[2].copy(), driver_torque_nm=col[3].copy(),
+                controller_torque_nm=col[4].copy())
+        return self._build(arr[:, :b], outs, extra[:, :, 0], extra[:, :, 1], extra[:, :, 2],
+                           extra[:, :, 3], control, status, message, steps, wall, energy)
+
     def _result(self, rows, wrows, ctrl_log, status, message, steps, wall, energy) -> Result:
         veh = self.vehicle
         nw = len(veh.wheels)
@@ -552,6 +724,17 @@ class _Loop:
         drvs = np.asarray([w[3] for w in wrows], dtype=float).reshape(n, nw)
         spins = np.asarray([w[4] for w in wrows], dtype=float).reshape(n, m.nq)
         spins = spins[:, [w.spin_qpos for w in veh.wheels]]
+        return self._build(arr, outs, cmds, acts, drvs, spins,
+                           self._control_series(ctrl_log, n), status, message, steps, wall,
+                           energy)
+
+    def _build(self, arr, outs, cmds, acts, drvs, spins, control, status, message, steps,
+               wall, energy) -> Result:
+        """The Result from the logged arrays: chassis rows ``arr`` (``_CHASSIS_COLS``) and per
+        wheel (``[sample, wheel]``) the contact rows, EMB command and state, driver torque and
+        spin angle."""
+        veh = self.vehicle
+        n = len(arr)
         col = {name: arr[:, i] for i, name in enumerate(_CHASSIS_COLS)}
         t = col["t"]
         quat = arr[:, 4:8]
@@ -592,7 +775,6 @@ class _Loop:
                 spin_angle_rad=wc["spin"],
                 quat_wxyz=_wheel_quats(quat, wc["steer"], wc["spin"]),
             )
-        control = self._control_series(ctrl_log, len(t))
         regions = ()
         if len(t):
             x0 = float(np.min(col["x"])) - 10.0
@@ -676,7 +858,7 @@ class YawHoldDriver:
 
     def __init__(self, base: SteerProfile | None = None, *, k_yaw: float = 2.0,
                  k_rate: float = 0.3, max_angle_rad: float = 0.3) -> None:
-        self.base = base or _constant_zero
+        self.base = base or straight
         self.k_yaw, self.k_rate, self.max_angle_rad = k_yaw, k_rate, max_angle_rad
         self._ref: float | None = None
 
@@ -709,6 +891,12 @@ def _compiled_bank(ctrls, sensors, dt: float, n_ctrl: int):
     cpar = np.array([bc.pack(cc, p.slip_speed_min_mps) for cc in ctrls], dtype=float)
     cst = np.array([bc.reset_state(cc) for cc in ctrls], dtype=float)
     return cpar, cst
+
+
+def _fused_available() -> bool:
+    from brakesim import _fused_numba
+
+    return _fused_numba.available()
 
 
 def _peak_mu(surface: str) -> float:

@@ -1,0 +1,144 @@
+"""One run's whole stepping loop compiled (numba), calling MuJoCo's C ``mj_step1``/``mj_step2``.
+
+:func:`run_steps` is the loop of :func:`brakesim.sim.simulate` for the runs whose every part
+has a compiled twin: Burckhardt tyres (:func:`brakesim._contact_numba.kernel`), a driver
+pedal profile (:func:`pedal_level`, the arithmetic of :func:`brakesim.runner.pedal_profile`),
+no steering, ideal sensors and the controllers ``none`` / ``slip_pid``
+(:func:`brakesim._batch_numba.contact_control` and :func:`~brakesim._batch_numba.after_step`
+with a batch of one copy). MuJoCo's step functions are called on the ``MjModel``/``MjData``
+of the Python bindings through their addresses, so nothing of a step goes through Python;
+the loop comes back to Python only to settle, to hand over a full log buffer and to end.
+
+The shared library of the ``mujoco`` package is loaded into numba's symbol table when this
+module is imported; :func:`available` says whether that worked. At module level with
+``cache=True`` so that numba's on-disk cache finds the compiled code in the next process.
+"""
+
+from __future__ import annotations
+
+import glob
+import math
+import os
+
+import mujoco
+from numba import njit, types
+
+from brakesim._batch_numba import after_step, contact_control
+
+# run_steps return codes
+MAX_STEPS, SETTLE, DURATION, BUFFER_FULL, TYRE_FAIL, ENDED = 0, 1, 2, 3, 4, 5
+# pedal row: kind, level, start [s], ramp [s] (>= 1e-9), release [s] (nan: none),
+# period [s], on [s], count
+PEDAL_NONE, PEDAL_STEP, PEDAL_PULSES = 0.0, 1.0, 2.0
+
+
+def _library() -> str | None:
+    here = os.path.dirname(mujoco.__file__)
+    for pattern in ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll"):
+        hits = sorted(glob.glob(os.path.join(here, pattern)))
+        if hits:
+            return hits[0]
+    return None
+
+
+def _load() -> bool:
+    path = _library()
+    if path is None:
+        return False
+    try:
+        import llvmlite.binding as llvm
+
+        llvm.load_library_permanently(path)
+    except (OSError, RuntimeError):
+        return False
+    return True
+
+
+_LOADED = _load()
+
+
+def available() -> bool:
+    """Whether MuJoCo's C library could be bound (then :func:`run_steps` can run)."""
+    return _LOADED
+
+
+_sig = types.void(types.uint64, types.uint64)
+mj_step1 = types.ExternalFunction("mj_step1", _sig)
+mj_step2 = types.ExternalFunction("mj_step2", _sig)
+
+
+@njit(cache=True, nogil=True)
+def pedal_level(t, p):
+    """Pedal level 0..1 at ``t`` [s]: :func:`brakesim.runner.pedal_profile` on a row ``p``."""
+    kind, level, start, ramp = p[0], p[1], p[2], p[3]
+    if kind == PEDAL_NONE or t < start:
+        return 0.0
+    if kind == PEDAL_STEP:
+        x = level * min((t - start) / ramp, 1.0)
+        release = p[4]
+        if not math.isnan(release) and t >= release:
+            x = min(x, level * max(1.0 - (t - release) / ramp, 0.0))
+        return x
+    period, on, count = p[5], p[6], p[7]
+    k = int((t - start) // period)
+    if k >= count:
+        return 0.0
+    tau = t - start - k * period
+    if tau < on:
+        return level * min(tau / ramp, 1.0)
+    return level * max(1.0 - (tau - on) / ramp, 0.0)
+
+
+@njit(cache=True, nogil=True)
+def run_steps(m_addr, d_addr, max_steps, settled, t_start, dt, duration, n_ctrl, log_every,
+              pedal, full, tm, energy, qvel, qfrc_c,
+              ids, sd, idx, consts, road_f, road_i, patches, carcass, tstate, coef, pmu, kout,
+              xfrc, act, act_adr, act_id, steer_ids, ctrl, qpos, spin_qpos, chassis_adr, pv,
+              prof_of, wpar, flags, rear, cpar, cst, demand, cmd, buf, nlog, speed, fail,
+              dofs, frictionloss, steps, v_limit, stop_speed, stop_hold, still, warn, badqacc):
+    """Up to ``max_steps`` steps of one run (copy 0 of the batch arrays); returns
+    ``(code, steps_taken)``.
+
+    ``tm[0]`` is the simulated time, advanced by ``dt`` after each ``mj_step2`` exactly as
+    MuJoCo advances ``d.time``; ``energy`` accumulates the brake and tyre work [J].
+    Codes: ``SETTLE`` (the settling time is over: the caller shifts the car to x = 0 and
+    calls again with ``settled``), ``DURATION``, ``BUFFER_FULL`` (the caller empties
+    ``buf``), ``TYRE_FAIL`` (non-finite tyre state, ``fail`` says where), ``ENDED``
+    (``fail[0, 0]``: stopped, bad acceleration or runaway speed), ``MAX_STEPS``.
+    """
+    nw = idx.shape[0]
+    cap = buf.shape[1]
+    k = 0
+    while k < max_steps:
+        t_now = tm[0]
+        if not settled and t_now >= t_start - 0.5 * dt:
+            return SETTLE, k
+        t_rel = t_now - t_start
+        if settled:
+            if t_rel >= duration - 0.5 * dt:
+                return DURATION, k
+            x = pedal_level(t_rel, pedal)
+            for i in range(nw):
+                pv[0, i] = x * full[i]
+        mj_step1(m_addr, d_addr)
+        nfail = contact_control(
+            ids, settled, t_rel, steps[0] % n_ctrl == 0, sd, idx, consts, road_f, road_i,
+            patches, carcass, tstate, coef, pmu, kout, xfrc, act, act_adr, act_id, steer_ids,
+            ctrl, qpos, spin_qpos, chassis_adr, pv, prof_of, wpar, flags, rear, cpar, cst,
+            demand, cmd, buf, nlog, speed, fail, steps, log_every)
+        if nfail:
+            return TYRE_FAIL, k
+        energy[1] += kout[0, nw, 0]
+        mj_step2(m_addr, d_addr)
+        tm[0] += dt
+        for i in range(nw):
+            q = dofs[i]
+            energy[0] -= qfrc_c[q] * qvel[q] * dt
+        ended = after_step(ids, settled, act, act_adr, dofs, frictionloss, steps, tm, speed,
+                           v_limit, stop_speed, stop_hold, still, warn, badqacc, fail)
+        k += 1
+        if ended:
+            return ENDED, k
+        if settled and nlog[0] == cap:
+            return BUFFER_FULL, k
+    return MAX_STEPS, k
