@@ -289,16 +289,32 @@ def contact_control(ids, settled, t_rel, sample, sd, idx, consts, road_f, road_i
 
 @njit(cache=True, nogil=True)
 def after_step(ids, settled, act, act_adr, dofs, frictionloss, steps, tm, speed, v_limit,
-               stop_speed, stop_hold, still, warn, badqacc, fail):
-    """Step 6 of ``sim.simulate`` after ``mj_step2``: the brake for the next step, the step
-    count and the end tests. Sets ``fail[c, 0]`` to ``DONE`` (stopped), ``BADQACC`` or
-    ``SPEED``; returns the number of copies that ended."""
+               stop_speed, stop_hold, still, warn, badqacc, fail, qvel, qacc, qfrc_app,
+               slide_k, slide_min):
+    """Step 6 of ``sim.simulate`` after ``mj_step2``: the brake for the next step (an
+    applied torque while the wheel slides, joint friction near rest), the step count and
+    the end tests. Sets ``fail[c, 0]`` to ``DONE`` (stopped), ``BADQACC`` or ``SPEED``;
+    returns the number of copies that ended."""
     nw = dofs.shape[0]
     ended = 0
     for j in range(ids.shape[0]):
         c = ids[j]
         for i in range(nw):
-            frictionloss[c, dofs[i]] = act[c, act_adr[i]]
+            q = dofs[i]
+            om = qvel[c, q]
+            tb = act[c, act_adr[i]]
+            lim = slide_k[i] * abs(qacc[c, q])
+            if lim < slide_min:
+                lim = slide_min
+            if om > lim:
+                frictionloss[c, q] = 0.0
+                qfrc_app[c, q] = -tb
+            elif om < -lim:
+                frictionloss[c, q] = 0.0
+                qfrc_app[c, q] = tb
+            else:
+                frictionloss[c, q] = tb
+                qfrc_app[c, q] = 0.0
         if not settled:
             continue
         steps[c] += 1

@@ -95,11 +95,13 @@ def run_steps(m_addr, d_addr, max_steps, settled, t_start, dt, duration, n_ctrl,
               ids, sd, idx, consts, road_f, road_i, patches, carcass, tstate, coef, pmu, kout,
               xfrc, act, act_adr, act_id, steer_ids, ctrl, qpos, spin_qpos, chassis_adr, pv,
               prof_of, wpar, flags, rear, cpar, cst, demand, cmd, buf, nlog, speed, fail,
-              dofs, frictionloss, steps, v_limit, stop_speed, stop_hold, still, warn, badqacc):
+              dofs, frictionloss, steps, v_limit, stop_speed, stop_hold, still, warn, badqacc,
+              qvel2, qacc2, qfrc_app2, slide_k, slide_min):
     """Up to ``max_steps`` steps of one run (copy 0 of the batch arrays); returns
     ``(code, steps_taken)``.
 
-    ``tm[0]`` is the simulated time, advanced by ``dt`` after each ``mj_step2`` exactly as
+    ``qvel2``, ``qacc2``, ``qfrc_app2`` are ``d.qvel``, ``d.qacc``, ``d.qfrc_applied`` as rows
+    of one copy. ``tm[0]`` is the simulated time, advanced by ``dt`` after each ``mj_step2`` exactly as
     MuJoCo advances ``d.time``; ``energy`` accumulates the brake and tyre work [J].
     Codes: ``SETTLE`` (the settling time is over: the caller shifts the car to x = 0 and
     calls again with ``settled``), ``DURATION``, ``BUFFER_FULL`` (the caller empties
@@ -133,9 +135,10 @@ def run_steps(m_addr, d_addr, max_steps, settled, t_start, dt, duration, n_ctrl,
         tm[0] += dt
         for i in range(nw):
             q = dofs[i]
-            energy[0] -= qfrc_c[q] * qvel[q] * dt
+            energy[0] -= (qfrc_c[q] + qfrc_app2[0, q]) * qvel[q] * dt
         ended = after_step(ids, settled, act, act_adr, dofs, frictionloss, steps, tm, speed,
-                           v_limit, stop_speed, stop_hold, still, warn, badqacc, fail)
+                           v_limit, stop_speed, stop_hold, still, warn, badqacc, fail, qvel2,
+                           qacc2, qfrc_app2, slide_k, slide_min)
         k += 1
         if ended:
             return ENDED, k

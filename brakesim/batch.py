@@ -5,7 +5,8 @@ the :class:`~brakesim.result.Result` that :func:`brakesim.sim.simulate` gives on
 scenario, bit for bit (the tests compare every series). Each step does what ``sim.simulate``
 does, in the same order, for every copy:
 
-1. the EMB's torque (actuator state ``act``) is in each copy's joint ``frictionloss`` (an
+1. the EMB's torque (actuator state ``act``) is the brake of each copy's wheel: in
+   ``qfrc_applied`` while the wheel slides, else in the joint's ``frictionloss`` (an
    expanded, per-copy model field of the batch), written after the previous step;
 2. ``Batch.forward(stage=mjSTAGE_VEL)``: positions, velocities and sensors, as ``mj_step1``;
 3. :func:`brakesim._batch_numba.contact_control`, compiled: per copy the contact step of
@@ -44,7 +45,8 @@ import numpy as np
 from brakesim import _batch_control as bc
 from brakesim.contact import N_OUT, OUT_COLS, numba_available
 from brakesim.result import ControlSeries, Result, WheelSeries
-from brakesim.sim import TyreContactParams, _wheel_quats
+from brakesim.sim import (SLIDE_MARGIN, SLIDE_MIN_RADPS, TyreContactParams, _wheel_quats,
+                          brake_horizon_s)
 from brakesim.tyre import Burckhardt
 from brakesim.vehicle import Vehicle, euler_zyx, heading_velocity
 
@@ -327,6 +329,8 @@ def _run_group(copies: list[_Copy], cache: VehicleCache, nthread: int,
     qvel, act = b.bind("qvel"), b.bind("act")
     ctrl, xfrc = b.bind("ctrl"), b.bind("xfrc_applied")
     qpos, tm = b.bind("qpos"), b.bind("time")
+    qacc, qfrc_app = b.bind("qacc"), b.bind("qfrc_applied")
+    slide_k = np.array([SLIDE_MARGIN * brake_horizon_s(m, w.spin_dof) for w in wheels])
     sensordata = b.bind("sensordata")
     xfrc2 = xfrc.reshape(n, -1)
     if not np.shares_memory(xfrc2, xfrc):
@@ -408,7 +412,8 @@ def _run_group(copies: list[_Copy], cache: VehicleCache, nthread: int,
                 break
         b.step(None if all_alive else ids)
         ended = bn.after_step(ids, settled, act, act_adr, dofs, frictionloss, steps, tm, speed,
-                              v_limit, stop_speed, stop_hold, still, warn, badqacc, fail)
+                              v_limit, stop_speed, stop_hold, still, warn, badqacc, fail,
+                              qvel, qacc, qfrc_app, slide_k, SLIDE_MIN_RADPS)
         if ended:
             for c in ids[fail[ids, 0] != 0]:
                 code = fail[c, 0]

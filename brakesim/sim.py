@@ -2,10 +2,13 @@
 
 Each physics step of ``dt`` does, in this order:
 
-1. ``mj_step1`` (positions and velocities, fresh sensors); the brake acts as dry friction:
-   the wheel joint's ``frictionloss`` holds the EMB's applied torque (its actuator state,
-   written after the previous ``mj_step2``), so a locked wheel stays locked and never spins
-   backwards;
+1. ``mj_step1`` (positions and velocities, fresh sensors); the brake acts as dry friction
+   with the EMB's applied torque (its actuator state, written after the previous
+   ``mj_step2``): near rest it is the wheel joint's ``frictionloss``, so a locked wheel stays
+   locked and never spins backwards; while the wheel spins too fast to stop within a few
+   steps it is the same torque against the spin in ``qfrc_applied`` (there the friction
+   constraint transmits exactly its full torque, so both are one Coulomb brake; the direct
+   torque spares MuJoCo's constraint solver, half the cost of a step);
 2. tyre forces at each contact patch from the fresh state (:mod:`brakesim.contact`): the
    vertical load from the tyre's radial deflection (``Fz >= 0``; a lifted wheel has no
    force), the transient slip states, the tyre model on the surface under the wheel,
@@ -16,7 +19,7 @@ Each physics step of ``dt`` does, in this order:
 4. the EMB input: saturation and rate limit on the demand, written to the actuator's
    ``ctrl`` (MuJoCo adds the delay and the first-order lag);
 5. ``mj_step2`` (actuation, acceleration, integration), then the new EMB state into the
-   wheel joint's ``frictionloss``.
+   brake (``qfrc_applied`` or ``frictionloss``, see 1).
 
 Transient slip (relaxation). The tread is joined to the rim by a carcass spring of
 stiffness ``C_x`` [N/m]; the transient slip ``lambda'`` is the slip at which the
@@ -81,6 +84,29 @@ class TyreContactParams:
     stick_damping_nspm: float = 8000.0  # carcass damper of the anchored contact [N s/m]
     min_relaxation_m: float = 0.002  # floor of the secant relaxation length [m]
     slip_speed_floor_mps: float = 0.1  # denominator floor of the logged kinematic slip [m/s]
+
+
+#: The brake is MuJoCo joint friction (``frictionloss``) only near rest: while the wheel spins
+#: faster than ``max(SLIDE_MIN_RADPS, SLIDE_MARGIN * |wheel acceleration| * horizon)`` it is
+#: the same Coulomb torque applied directly (``qfrc_applied = -T sign(omega)``), which is what
+#: the friction constraint transmits there (it is saturated; measured: exactly ``T``) at half
+#: the cost of a step with constraints. ``horizon`` is :func:`brake_horizon_s`.
+SLIDE_MIN_RADPS = 0.5
+SLIDE_MARGIN = 4.0
+
+
+def brake_horizon_s(model: mujoco.MjModel, dof: int) -> float:
+    """The time [s] in which a wheel's friction constraint stops its spin: the larger of
+    the timestep and ``1 / b``, ``b = 2 / (dmax timeconst)`` its reference damping (from the
+    joint's ``solreffriction`` / ``solimpfriction``). Beyond ``|omega| > |a| * horizon`` the
+    constraint cannot stop the wheel within a step and transmits its full torque."""
+    dt = float(model.opt.timestep)
+    ref = model.dof_solref[dof]
+    if ref[0] <= 0.0:  # direct (stiffness, damping) form
+        b = -float(ref[1])
+    else:
+        b = 2.0 / (float(model.dof_solimp[dof][1]) * max(float(ref[0]), 2.0 * dt))
+    return max(dt, 1.0 / b) if b > 0.0 else dt
 
 
 def straight(_t: float) -> float:
@@ -264,7 +290,12 @@ class _Loop:
         qpos_tolist = d.qpos.tolist
         act_tolist = d.act.tolist if m.na else (lambda: [0.0])
         qvel = memoryview(d.qvel)
+        qacc = memoryview(d.qacc)
         qfrc_c = memoryview(d.qfrc_constraint)
+        qfrc_app = memoryview(d.qfrc_applied)
+        # the brake as an applied torque while the wheel slides, as joint friction near rest
+        slide_k = [SLIDE_MARGIN * brake_horizon_s(m, w.spin_dof) for w in wheels]
+        slide_min = SLIDE_MIN_RADPS
 
         # Static load per wheel for the carcass stiffness (the chassis CoG splits the weight).
         mujoco.mj_forward(m, d)
@@ -368,7 +399,7 @@ class _Loop:
                 settle_s=settle_s, stop_speed_mps=stop_speed_mps, stop_hold_s=stop_hold_s,
                 log_every=log_every, on_chunk=on_chunk, chunk_steps=chunk_steps,
                 n_ctrl=n_ctrl, rate_down=rate_down, t_max=t_max, rate_step=rate_step,
-                frictionloss_model=frictionloss_model)
+                frictionloss_model=frictionloss_model, slide_k=slide_k, slide_min=slide_min)
         omegas = [0.0] * nw
         speeds = [0.0] * nw
         radii = [r] * nw
@@ -509,9 +540,24 @@ class _Loop:
                 mujoco.mj_step2(m, d)
                 for i in range(nw):
                     dof = dofs[i]
-                    # brake work: the friction torque the joint transmits
-                    e_brake -= qfrc_c[dof] * qvel[dof] * dt
-                    frictionloss[dof] = act[act_adr[i]]  # the brake for the next step
+                    om = qvel[dof]
+                    # brake work: the torque the brake transmitted
+                    e_brake -= (qfrc_c[dof] + qfrc_app[dof]) * om * dt
+                    # the brake for the next step: the EMB's torque against the spin while
+                    # the wheel cannot stop within a few steps, else the joint's friction
+                    tb = act[act_adr[i]]
+                    lim = slide_k[i] * abs(qacc[dof])
+                    if lim < slide_min:
+                        lim = slide_min
+                    if om > lim:
+                        frictionloss[dof] = 0.0
+                        qfrc_app[dof] = -tb
+                    elif om < -lim:
+                        frictionloss[dof] = 0.0
+                        qfrc_app[dof] = tb
+                    else:
+                        frictionloss[dof] = tb
+                        qfrc_app[dof] = 0.0
                 if settled:
                     steps += 1
                     log_now = steps % log_every == 0
@@ -552,7 +598,8 @@ class _Loop:
 
     def _run_fused(self, d, kern, bank, brake, groups, *, v0_mps, duration_s, settle_s,
                    stop_speed_mps, stop_hold_s, log_every, on_chunk, chunk_steps, n_ctrl,
-                   rate_down, t_max, rate_step, frictionloss_model) -> Result:
+                   rate_down, t_max, rate_step, frictionloss_model, slide_k, slide_min
+                   ) -> Result:
         """The loop of :meth:`run`, compiled whole (:mod:`brakesim._fused_numba`): the same
         steps in the same order with the same arithmetic, so the same Result bit for bit."""
         from brakesim import _batch_control as bc
@@ -614,7 +661,8 @@ class _Loop:
             np.zeros((1, nw)), np.zeros((1, nw)), buf, nlog, speed, fail, dofs,
             m.dof_frictionloss[None], steps, np.array([2.0 * v0_mps + 10.0]),
             np.array([stop_speed_mps]), np.array([stop_hold_s]), np.array([np.nan]), warn,
-            int(mujoco.mjtWarning.mjWARN_BADQACC))
+            int(mujoco.mjtWarning.mjWARN_BADQACC), d.qvel[None], d.qacc[None],
+            d.qfrc_applied[None], np.asarray(slide_k, dtype=float), float(slide_min))
         run_steps = fn.run_steps
         m_addr, d_addr = m._address, d._address
         settled = settle_s <= 0

@@ -19,7 +19,7 @@
                                   suspension the tyre must damp the bounce itself)
 
   brakesim reads the brakesim_* custom fields below; the actuator is the EMB of one wheel
-  (state only, gear 0: brakesim writes its state into the wheel joint's frictionloss).
+  (state only, gear 0: brakesim applies its state as the brake torque on the wheel joint).
 -->
 <mujoco model="quarter_car">
   <compiler angle="radian" autolimits="true"/>
