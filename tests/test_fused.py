@@ -1,0 +1,260 @@
+"""The compiled stepping loop (brakesim._fused_numba) against the per-step loop of sim.py,
+and the brake applied outside MuJoCo's constraint solver while a wheel slides.
+
+The per-step loop (Python glue around the compiled contact and controllers) and the
+plain-Python reference stay the references: the compiled loop must give the same Result
+bit for bit, the plain-Python one to the stated tolerances.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("numba")
+
+from brakesim import _fused_numba as fn  # noqa: E402
+from brakesim import sim  # noqa: E402
+from brakesim.runner import pedal_profile, prepare  # noqa: E402
+from brakesim.scenario import BrakeProfile, load_scenario  # noqa: E402
+from brakesim.tyre import Burckhardt  # noqa: E402
+from brakesim.vehicle import Vehicle, models_dir  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+SC = ROOT / "scenarios"
+
+pytestmark = pytest.mark.skipif(not fn.available(), reason="MuJoCo's C library not bound")
+
+
+def _arrays(obj, prefix=""):
+    for f in dataclasses.fields(obj):
+        v = getattr(obj, f.name)
+        if isinstance(v, np.ndarray):
+            yield prefix + f.name, v
+
+
+def assert_same_result(a, b):
+    """Every series, the energy, the step count, status and message equal."""
+    assert (a.status, a.message, a.steps) == (b.status, b.message, b.steps)
+    assert a.energy == b.energy
+    for name, x in _arrays(a):
+        np.testing.assert_array_equal(x, getattr(b, name), err_msg=name)
+    assert set(a.wheels) == set(b.wheels) and set(a.control) == set(b.control)
+    for w in a.wheels:
+        for name, x in _arrays(a.wheels[w]):
+            np.testing.assert_array_equal(x, getattr(b.wheels[w], name), err_msg=f"{w}.{name}")
+    for w in a.control:
+        for name, x in _arrays(a.control[w]):
+            np.testing.assert_array_equal(x, getattr(b.control[w], name),
+                                          err_msg=f"{w}.control.{name}")
+
+
+class _Calls:
+    def __init__(self):
+        self.n = 0
+
+    def wrap(self, f):
+        def counted(*a, **k):
+            self.n += 1
+            return f(*a, **k)
+
+        return counted
+
+
+def run_both(monkeypatch, kwargs_of):
+    """(per-step loop, compiled loop) Results of the same stop; checks the compiled loop ran."""
+    calls = _Calls()
+    monkeypatch.setattr(sim, "_fused_available", lambda: False)
+    ref = sim.simulate(**kwargs_of())
+    monkeypatch.undo()
+    monkeypatch.setattr(fn, "run_steps", calls.wrap(fn.run_steps))
+    fast = sim.simulate(**kwargs_of())
+    monkeypatch.undo()
+    assert calls.n > 0, "the compiled loop did not run"
+    return ref, fast
+
+
+CASES = [
+    # four slip controllers to standstill (low-speed hold, stop hold)
+    ("dry_100kmh.yaml", []),
+    # locked wheels, no controller
+    ("dry_100kmh_no_abs.yaml", ["v0_kmh=60"]),
+    # pulsed pedal (apply, release, apply), controllers re-armed
+    ("repeated_braking_dry.yaml", []),
+    # select-low on the rear axle, a slow EMB that releases fast
+    ("dry_100kmh.yaml", ["control.select_low_rear=true", "actuator.bandwidth_radps=40",
+                         "actuator.release_rate_limit_nmps=20000"]),
+    # a road that changes under the wheels (patches), cut by its duration while rolling
+    ("mu_jump_dry_to_snow.yaml", ["sim.duration_s=2.5"]),
+    # front axle regulated, rear with the driver's torque; ramped pedal with release
+    ("dry_100kmh.yaml", ["control.rear={kind: none}", "driver.brake.profile=ramp",
+                         "driver.brake.ramp_s=0.4", "driver.brake.release_s=2.0"]),
+    # the quarter car (one wheel)
+    ("quarter_car_dry_100kmh.yaml", ["sim.duration_s=2"]),
+]
+
+
+@pytest.mark.parametrize("name,over", CASES, ids=[f"{n}{'+' if o else ''}{len(o)}"
+                                                  for n, o in CASES])
+def test_compiled_loop_gives_the_per_step_loops_result_bit_for_bit(monkeypatch, name, over):
+    s = load_scenario(SC / name, over)
+    ref, fast = run_both(monkeypatch, lambda: prepare(s))
+    assert len(ref.time_s) > 100
+    assert_same_result(ref, fast)
+
+
+def test_compiled_loop_logs_every_nth_step_and_streams_chunks(monkeypatch):
+    s = load_scenario(SC / "dry_100kmh.yaml", ["sim.duration_s=1.5"])
+    chunks_ref, chunks = [], []
+    sinks = iter([chunks_ref, chunks])  # the first run is the per-step loop's
+
+    def kw():
+        return {**prepare(s), "log_every": 3, "on_chunk": next(sinks).append,
+                "chunk_steps": 97}
+
+    ref, fast = run_both(monkeypatch, kw)
+    assert_same_result(ref, fast)
+    assert len(fast.time_s) == math.ceil(1.5 / 0.001 / 3)
+    assert [len(c.time_s) for c in chunks] == [len(c.time_s) for c in chunks_ref]
+    np.testing.assert_array_equal(np.concatenate([c.time_s for c in chunks]), fast.time_s)
+    np.testing.assert_array_equal(
+        np.concatenate([c.wheels["FL"].slip for c in chunks]), fast.wheels["FL"].slip)
+
+
+def test_compiled_loop_agrees_with_the_plain_python_reference():
+    """A 4 s straight ABS stop: positions within 1e-6 m and forces within 1e-3 N of the
+    plain-Python loop (contact and controllers in Python, the same formulas), the same FSM
+    states at every sample."""
+    s = load_scenario(SC / "dry_100kmh.yaml", ["sim.duration_s=4"])
+    ref = sim.simulate(**prepare(s), accelerate=False)
+    fast = sim.simulate(**prepare(s))
+    assert ref.status == fast.status == "ok" and ref.steps == fast.steps
+    np.testing.assert_allclose(fast.x_m, ref.x_m, atol=1e-6)
+    for w in ref.wheels:
+        np.testing.assert_allclose(fast.wheels[w].fx_n, ref.wheels[w].fx_n, atol=1e-3)
+        np.testing.assert_array_equal(fast.control[w].state, ref.control[w].state)
+    assert fast.energy["brake_J"] == pytest.approx(ref.energy["brake_J"], rel=1e-9)
+
+
+def test_an_interrupt_while_streaming_keeps_what_was_simulated():
+    s = load_scenario(SC / "dry_100kmh.yaml")
+    seen = []
+
+    def on_chunk(chunk):
+        seen.append(chunk)
+        if len(seen) == 2:
+            raise KeyboardInterrupt
+
+    r = sim.simulate(**prepare(s), on_chunk=on_chunk, chunk_steps=500)
+    assert r.status == "interrupted"
+    assert r.message == f"interrupted at t = {1000 * 0.001:.4f} s"
+    assert len(r.time_s) == 1000  # the two chunks handed over
+    np.testing.assert_array_equal(r.time_s, np.concatenate([c.time_s for c in seen]))
+
+
+class _NanTyre(Burckhardt):
+    """A Burckhardt tyre whose forces are not finite (on every surface)."""
+
+    def __init__(self):
+        super().__init__("dry_asphalt")
+        self._c = (math.nan, *self._c[1:])
+
+    def on_surface(self, surface):
+        return self
+
+
+def test_non_finite_tyre_force_in_the_compiled_loop_is_reported(monkeypatch):
+    calls = _Calls()
+    monkeypatch.setattr(fn, "run_steps", calls.wrap(fn.run_steps))
+    tyre = _NanTyre()
+    brake = pedal_profile(BrakeProfile())
+    full = [2500.0, 2500.0, 1200.0, 1200.0]
+
+    def drv(t):
+        return [brake(t) * q for q in full]
+
+    drv.pedal_row, drv.full_nm = brake.row, full
+    r = sim.simulate(vehicle="full_car", tyre=tyre, v0_mps=20.0, duration_s=1.0, brake=drv)
+    assert r.status == "diverged"
+    assert r.message.startswith("while settling on the springs, t = -0.5000 s: non-finite "
+                                "tyre state at wheel FL")
+    assert calls.n == 1
+
+
+def test_unstable_model_in_the_compiled_loop_stops_with_a_message(tmp_path, monkeypatch):
+    calls = _Calls()
+    monkeypatch.setattr(fn, "run_steps", calls.wrap(fn.run_steps))
+    text = (models_dir() / "quarter_car.xml").read_text()
+    text = text.replace('integrator="implicitfast"', 'integrator="Euler"').replace(
+        '<joint name="z" type="slide" axis="0 0 1"/>',
+        '<joint name="z" type="slide" axis="0 0 1" stiffness="1e9"/>')
+    path = tmp_path / "unstable.xml"
+    path.write_text(text)
+    r = sim.simulate(vehicle=Vehicle(path), tyre=Burckhardt(), v0_mps=10.0, duration_s=2.0,
+                     settle_s=0.0)
+    assert r.status == "diverged"
+    assert r.message.startswith("t = ")
+    assert r.time_s[-1] < 0.5
+    assert calls.n >= 1
+
+
+@pytest.mark.parametrize("profile", [
+    BrakeProfile(),
+    BrakeProfile(profile="ramp", ramp_s=0.7, start_s=0.3, level=0.8, release_s=1.6),
+    BrakeProfile(profile="step", ramp_s=0.0, release_s=0.9),
+    BrakeProfile(profile="pulses", start_s=0.2, period_s=0.9, on_s=0.4, count=3,
+                 ramp_s=0.05, level=0.6),
+    BrakeProfile(profile="none"),
+])
+def test_compiled_pedal_is_the_python_pedal_bit_for_bit(profile):
+    python = pedal_profile(profile)
+    row = np.asarray(python.row, dtype=float)
+    t = 0.0
+    for _ in range(4000):  # the loop's times: a sum of 1 ms steps from -0.5 s
+        t_rel = t - 0.5
+        assert fn.pedal_level(t_rel, row) == python(t_rel), t_rel
+        t += 0.001
+
+
+def test_sliding_wheel_brake_is_the_emb_torque_outside_the_solver(monkeypatch):
+    """While a wheel spins it is braked by exactly its EMB torque through qfrc_applied
+    (no constraint rows); near rest by the joint friction. A run with the joint friction
+    alone (the brake of a constraint solver throughout) stops within 1e-9 m of it: the
+    saturated friction constraint transmits the same torque."""
+    import mujoco
+
+    s = load_scenario(SC / "dry_100kmh_no_abs.yaml", ["v0_kmh=50"])
+    kw = prepare(s)
+    veh = kw["vehicle"]
+    dofs = [w.spin_dof for w in veh.wheels]
+    act_adr = [int(veh.model.actuator_actadr[w.actuator]) for w in veh.wheels]
+    seen = {"applied": 0, "friction": 0}
+    step1 = mujoco.mj_step1
+
+    def checking(m, d):
+        for q, a in zip(dofs, act_adr, strict=True):
+            tb, om = d.act[a], d.qvel[q]
+            if d.qfrc_applied[q] != 0.0:
+                assert m.dof_frictionloss[q] == 0.0
+                assert d.qfrc_applied[q] == -math.copysign(tb, om)
+                assert abs(om) > sim.SLIDE_MIN_RADPS
+                seen["applied"] += 1
+            elif tb > 0.0:
+                assert m.dof_frictionloss[q] == tb
+                seen["friction"] += 1
+        step1(m, d)
+
+    monkeypatch.setattr(sim, "_fused_available", lambda: False)
+    monkeypatch.setattr(mujoco, "mj_step1", checking)
+    mixed = sim.simulate(**kw, accelerate=False)
+    monkeypatch.setattr(mujoco, "mj_step1", step1)
+    assert seen["applied"] > 100 and seen["friction"] > 100
+    monkeypatch.setattr(sim, "SLIDE_MIN_RADPS", math.inf)
+    friction = sim.simulate(**prepare(s), accelerate=False)
+    assert mixed.status == friction.status == "ok"
+    assert mixed.x_m[-1] == pytest.approx(friction.x_m[-1], abs=1e-9)
+    assert mixed.energy["brake_J"] == pytest.approx(friction.energy["brake_J"], rel=1e-9)
