@@ -101,8 +101,8 @@ def run_steps(m_addr, d_addr, max_steps, settled, t_start, dt, duration, n_ctrl,
     ``(code, steps_taken)``.
 
     ``qvel2``, ``qacc2``, ``qfrc_app2`` are ``d.qvel``, ``d.qacc``, ``d.qfrc_applied`` as rows
-    of one copy. ``tm[0]`` is the simulated time, advanced by ``dt`` after each ``mj_step2`` exactly as
-    MuJoCo advances ``d.time``; ``energy`` accumulates the brake and tyre work [J].
+    of one copy. ``tm[0]`` is the simulated time, advanced by ``dt`` after each ``mj_step2``
+    exactly as MuJoCo advances ``d.time``; ``energy`` accumulates the brake and tyre work [J].
     Codes: ``SETTLE`` (the settling time is over: the caller shifts the car to x = 0 and
     calls again with ``settled``), ``DURATION``, ``BUFFER_FULL`` (the caller empties
     ``buf``), ``TYRE_FAIL`` (non-finite tyre state, ``fail`` says where), ``ENDED``

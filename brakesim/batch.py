@@ -43,12 +43,11 @@ import mujoco
 import numpy as np
 
 from brakesim import _batch_control as bc
-from brakesim.contact import N_OUT, OUT_COLS, numba_available
-from brakesim.result import ControlSeries, Result, WheelSeries
-from brakesim.sim import (SLIDE_MARGIN, SLIDE_MIN_RADPS, TyreContactParams, _wheel_quats,
-                          brake_horizon_s)
+from brakesim.contact import N_OUT, numba_available
+from brakesim.result import Result
+from brakesim.sim import SLIDE_MARGIN, SLIDE_MIN_RADPS, TyreContactParams, brake_horizon_s
 from brakesim.tyre import Burckhardt
-from brakesim.vehicle import Vehicle, euler_zyx, heading_velocity
+from brakesim.vehicle import Vehicle
 
 #: rows of the log buffer before it is copied out
 _CHUNK = 1024
@@ -437,58 +436,15 @@ def _run_group(copies: list[_Copy], cache: VehicleCache, nthread: int,
 
 def _result(copy: _Copy, arr: np.ndarray, nw: int, peak_mu: float, status: str, message: str,
             steps: int, wall: float) -> Result:
-    """The Result of one copy from its logged rows (as ``sim._Loop._result`` builds it)."""
-    from brakesim import _batch_numba as bn
+    """The Result of one copy from its logged rows: ``sim.simulate``'s own builder for the
+    rows of its compiled loop (the same layout)."""
+    from brakesim.road import Road
+    from brakesim.sim import _Loop
 
-    veh = copy.vehicle
-    n = len(arr)
-    cols = np.ascontiguousarray(arr.T)  # one row per logged quantity
-    t = cols[0]
-    quat = arr[:, 4:8].copy()
-    yaw, pitch, roll = euler_zyx(quat)
-    vx, vy = heading_velocity(yaw, cols[8], cols[9])
-    ax = np.gradient(vx, t) if len(t) > 1 else np.zeros_like(t)
-    wheels, control = {}, {}
-    base = bn.N_CHASSIS
-    zeros = np.zeros(n)
-    names = np.array(bc.STATE_NAMES, dtype=str)
-    for j, wi in enumerate(veh.wheels):
-        wc = {name: cols[base + nw * q + j] for q, name in enumerate(OUT_COLS)}
-        extra = [cols[base + nw * q + j] for q in range(13, 17)]
-        centre = np.stack([wc["px"], wc["py"], wc["pz"]], axis=1)
-        contact = centre.copy()
-        contact[:, 2] -= veh.rolling_radius_m
-        sidx = wc["surface"].astype(int)
-        wheels[wi.name] = WheelSeries(
-            name=wi.name, omega_radps=wc["omega"], speed_mps=wc["v_long"], slip=wc["slip"],
-            slip_angle_rad=wc["alpha"], fx_n=wc["fx"], fy_n=wc["fy"], fz_n=wc["fz"],
-            mu=np.full(n, peak_mu), surface_index=sidx, brake_torque_cmd_nm=extra[0],
-            brake_torque_nm=extra[1], driver_torque_nm=extra[2], steer_rad=zeros,
-            centre_m=centre, contact_m=contact, spin_angle_rad=extra[3],
-            quat_wxyz=_wheel_quats(quat, zeros, extra[3]))
-        cc = copy.controllers.get(wi.name)
-        if cc is not None:
-            cb = bn.N_CHASSIS + bn.N_WHEEL_Q * nw
-            col = [cols[cb + nw * q + j] for q in range(bn.N_CTRL_Q)]
-            state = col[0].astype(int)
-            control[wi.name] = ControlSeries(
-                name=wi.name, kind=cc.kind, state=names[state], active=state == bc.ACTIVE,
-                setpoint=col[1], measured=col[2], driver_torque_nm=col[3],
-                controller_torque_nm=col[4])
-    regions = ()
-    if n:
-        from brakesim.road import Road
-
-        x0 = float(np.min(cols[1])) - 10.0
-        x1 = float(np.max(cols[1])) + 10.0
-        regions = tuple(Road(copy.surface).regions(x0, x1))
-    return Result(
-        model=veh.name, dt_s=veh.dt_s, time_s=t, x_m=cols[1], y_m=cols[2],
-        z_m=cols[3], yaw_rad=yaw, pitch_rad=pitch, roll_rad=roll,
-        vx_mps=vx, vy_mps=vy, ax_mps2=ax, quat_wxyz=quat, wheels=wheels, control=control,
-        driver_brake=cols[10], driver_steer_rad=cols[11],
-        surfaces=(copy.surface,), geometry=veh.geometry(), road_regions=regions,
-        status=status, message=message, steps=steps, wall_time_s=wall, energy={})
+    loop = _Loop(copy.vehicle, copy.tyre, Road(copy.surface), TyreContactParams(),
+                 copy.controllers, None)
+    loop.peak_mu = [peak_mu]
+    return loop._result_columns(arr, status, message, steps, wall, {})
 
 
 def _run_chunk(args: tuple) -> list[Result | None]:

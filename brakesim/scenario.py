@@ -13,6 +13,7 @@ Units are in the field names (``_s``, ``_mps``, ``_kmh``, ``_nm``, ``_deg``, ...
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import types
 import typing
@@ -295,6 +296,12 @@ def _type_name(tp: Any) -> str:
     return getattr(tp, "__name__", str(tp))
 
 
+@functools.cache
+def _hints(tp: type) -> dict[str, Any]:
+    """``typing.get_type_hints`` of a section class (resolved once: sweeps build many)."""
+    return typing.get_type_hints(tp)
+
+
 def _build(tp: Any, value: Any, path: str, lines: _Lines) -> Any:
     where = lines.where(path)
 
@@ -326,7 +333,7 @@ def _build(tp: Any, value: Any, path: str, lines: _Lines) -> Any:
         if not isinstance(value, dict):
             raise fail(f"expected a mapping of {', '.join(f.name for f in _fields(tp))}, "
                        f"got {value!r}")
-        hints = typing.get_type_hints(tp)
+        hints = _hints(tp)
         names = {f.name for f in _fields(tp)} - {"source"}
         for key in value:
             if key not in names:

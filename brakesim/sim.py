@@ -793,12 +793,15 @@ class _Loop:
         r = veh.rolling_radius_m
         surfaces = self.road.surfaces
         peak = np.asarray(self.peak_mu)
+        steers = np.stack([col["steer"] if wi.steer_actuator >= 0 else np.zeros(n)
+                           for wi in veh.wheels])
+        wquat = _wheel_quats(quat, steers, np.ascontiguousarray(spins.T))
         for j, wi in enumerate(veh.wheels):
             wc = {name: outs[:, j, i] for i, name in enumerate(OUT_COLS)}
             wc["cx"], wc["cy"], wc["cz"] = wc["px"], wc["py"], wc["pz"]
             wc["cmd"], wc["applied"], wc["driver"] = cmds[:, j], acts[:, j], drvs[:, j]
             wc["spin"] = spins[:, j]
-            wc["steer"] = col["steer"] if wi.steer_actuator >= 0 else np.zeros(n)
+            wc["steer"] = steers[j]
             centre = np.stack([wc["cx"], wc["cy"], wc["cz"]], axis=1)
             contact = centre.copy()
             contact[:, 2] -= r
@@ -821,7 +824,7 @@ class _Loop:
                 centre_m=centre,
                 contact_m=contact,
                 spin_angle_rad=wc["spin"],
-                quat_wxyz=_wheel_quats(quat, wc["steer"], wc["spin"]),
+                quat_wxyz=wquat[j],
             )
         regions = ()
         if len(t):
@@ -954,19 +957,19 @@ def _peak_mu(surface: str) -> float:
 
 
 def _wheel_quats(chassis: np.ndarray, steer: np.ndarray, spin: np.ndarray) -> np.ndarray:
-    """World orientation of a wheel: chassis * rot_z(steer) * rot_y(spin) (w, x, y, z)."""
-    n = len(steer)
-    qs = np.stack([np.cos(steer / 2), np.zeros(n), np.zeros(n), np.sin(steer / 2)], axis=1)
-    qy = np.stack([np.cos(spin / 2), np.zeros(n), np.sin(spin / 2), np.zeros(n)], axis=1)
-    return _qmul(_qmul(chassis, qs), qy)
+    """World orientation of the wheels: chassis * rot_z(steer) * rot_y(spin) (w, x, y, z).
 
-
-def _qmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    w1, x1, y1, z1 = a.T
-    w2, x2, y2, z2 = b.T
+    ``chassis`` is (n, 4); ``steer`` and ``spin`` [rad] are (wheels, n); returns
+    (wheels, n, 4).
+    """
+    h, g = 0.5 * steer, 0.5 * spin
+    cs, ss, cy, sy = np.cos(h), np.sin(h), np.cos(g), np.sin(g)
+    # rot_z(steer) * rot_y(spin) = (cs cy, -ss sy, cs sy, ss cy)
+    w2, x2, y2, z2 = cs * cy, -ss * sy, cs * sy, ss * cy
+    w1, x1, y1, z1 = (chassis[None, :, k] for k in range(4))
     return np.stack([
         w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
         w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
         w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
         w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-    ], axis=1)
+    ], axis=2)

@@ -399,14 +399,19 @@ class _Loader:
     """``load_scenario(base, overrides)`` with the base file read once: the overrides are
     applied to the base scenario's data and checked by ``scenario_from_dict``. The first
     point of each base is also loaded from the file and the fast path is used only if both
-    scenarios are equal."""
+    scenarios are equal. A base file that changed on disk is read again."""
 
     def __init__(self) -> None:
-        self._data: dict[str, dict | None] = {}
+        self._data: dict[tuple, dict | None] = {}
 
     def load(self, base: str, over: Mapping[str, Any]):
         texts = [_override_text(k, v) for k, v in over.items()]
-        if base not in self._data:
+        try:
+            st = os.stat(base)
+            key = (base, st.st_mtime_ns, st.st_size)
+        except OSError:  # load_scenario says what is wrong with the name
+            return load_scenario(base, texts)
+        if key not in self._data:
             s = load_scenario(base, texts)
             data = _lists(scenario_to_dict(load_scenario(base)))
             data.pop("source", None)
@@ -414,9 +419,9 @@ class _Loader:
                 same = self._apply(base, data, texts) == s
             except ScenarioError:
                 same = False
-            self._data[base] = data if same else None
+            self._data[key] = data if same else None
             return s
-        data = self._data[base]
+        data = self._data[key]
         if data is None:
             return load_scenario(base, texts)
         return self._apply(base, data, texts)
@@ -438,6 +443,64 @@ class _Loader:
                     raise ScenarioError(f"{key}: not a mapping")
             node[last] = value
         return scenario_from_dict(d, source=str(base))
+
+
+class _Vehicles:
+    """The vehicles of the last ``size`` distinct vehicle definitions (model, timestep,
+    vehicle and actuator sections) compiled in this process: the stops of a sweep that
+    differ in speed, road or controller share one; a sweep over a continuous mass range does
+    not fill the memory."""
+
+    def __init__(self, size: int = 32) -> None:
+        from collections import OrderedDict
+
+        self.size = size
+        self._v: OrderedDict[str, Any] = OrderedDict()
+
+    def prepare(self, s) -> dict[str, Any]:
+        """``runner.prepare(s)`` on the cached vehicle of ``s`` (compiled when new)."""
+        from brakesim.batch import VehicleCache
+        from brakesim.runner import prepare
+
+        key = VehicleCache.key(s)
+        vehicle = self._v.pop(key, None)
+        kwargs = prepare(s, vehicle=vehicle)
+        self._v[key] = kwargs["vehicle"]
+        while len(self._v) > self.size:
+            self._v.popitem(last=False)
+        return kwargs
+
+
+#: per worker process, kept from one job to the next
+_PROCESS_LOADER = _Loader()
+_PROCESS_VEHICLES = _Vehicles()
+
+
+def run_tasks_compiled(tasks: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """The rows of :func:`run_task` for ``tasks``, one ``sim.simulate`` each with what this
+    process has already built: the base scenario parsed once (overrides applied to its
+    data), the vehicle compiled once per definition. ``simulate`` then runs the compiled
+    stepping loop whenever the stop allows it. The rows are those of :func:`run_task`
+    (compared in the tests); a point that fails here runs again with :func:`run_task`,
+    which makes it its error row. Rows come in the order of ``tasks``."""
+    from brakesim.sim import simulate
+
+    rows = []
+    for task in tasks:
+        t0 = time.perf_counter()
+        over = {**task["fixed"], **task["overrides"]}
+        try:
+            s = _PROCESS_LOADER.load(task["base"], over)
+            row = row_from_result(task, simulate(**_PROCESS_VEHICLES.prepare(s)))
+        except KeyboardInterrupt:
+            raise
+        except Exception:
+            rows.append(run_task(task))
+            continue
+        row["run_wall_time_s"] = time.perf_counter() - t0
+        row["worker_pid"] = os.getpid()
+        rows.append(row)
+    return rows
 
 
 def run_tasks_batched(tasks: Sequence[Mapping[str, Any]], *, max_copies: int = 64
@@ -686,10 +749,23 @@ class _Bar:
             sys.stderr.write("\n")
 
 
+#: how ``run_sweep`` runs its points locally
+ENGINES = ("compiled", "batch", "per_point")
+
+
 def _run_local(tasks: list[dict], workers: int, on_row: Callable[[dict], None], *,
-               batch: bool = True, max_copies: int = 64) -> None:
-    jobs = _batches(tasks, workers, max_copies) if batch else [[t] for t in tasks]
-    run = partial(run_tasks_batched, max_copies=max_copies) if batch else _run_one
+               engine: str = "compiled", max_copies: int = 64) -> None:
+    if engine == "compiled":
+        jobs = _batches(tasks, workers, 32)
+        run = run_tasks_compiled
+    elif engine == "batch":
+        jobs = _batches(tasks, workers, max_copies)
+        run = partial(run_tasks_batched, max_copies=max_copies)
+    elif engine == "per_point":
+        jobs = [[t] for t in tasks]
+        run = _run_one
+    else:
+        raise ValueError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
     if workers <= 1:
         for job in jobs:
             for row in run(job):
@@ -757,7 +833,7 @@ def run_sweep(
     limit: int | None = None,
     progress: bool = True,
     plots: bool = True,
-    batch: bool = True,
+    engine: str = "compiled",
     max_copies: int = 64,
 ) -> SweepTable:
     """Run a sweep (skipping the runs already in ``out_dir``'s journal) and return its table.
@@ -771,12 +847,18 @@ def run_sweep(
         limit: run at most this many of the points (in order).
         progress: a progress bar on stderr when it is a terminal.
         plots: write ``sweep.png``.
-        batch: run locally the points the batched path supports (uniform road, Burckhardt
-            tyre, ideal sensor, straight stop, ``none`` / ``slip_pid``) in ``mujoco.batch``
-            batches of up to ``max_copies`` stops per process (:func:`run_tasks_batched`;
-            the rows are those of per-point runs); the other points, and every point sent
-            to a Dask cluster, run one ``sim.simulate`` each.
+        engine: how the points run locally (a Dask cluster runs one :func:`run_task`
+            per point). ``"compiled"`` (default): each worker process runs its points one
+            after the other with the base scenario parsed once and each vehicle compiled
+            once (:func:`run_tasks_compiled`); ``simulate`` steps every stop it can with
+            its compiled loop. ``"batch"``: the points the batched path supports (uniform
+            road, Burckhardt tyre, ideal sensor, straight stop, ``none`` / ``slip_pid``)
+            in ``mujoco.batch`` batches of up to ``max_copies`` stops per process
+            (:func:`run_tasks_batched`). ``"per_point"``: one :func:`run_task` per point,
+            built from the files. The rows are the same with every engine.
     """
+    if engine not in ENGINES:
+        raise ValueError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
     if not isinstance(spec, SweepSpec):
         spec = load_sweep(spec)
     out = Path(out_dir)
@@ -805,7 +887,7 @@ def run_sweep(
         elif scheduler is not None:
             _run_dask(tasks, scheduler, on_row)
         else:
-            _run_local(tasks, workers or os.cpu_count() or 1, on_row, batch=batch,
+            _run_local(tasks, workers or os.cpu_count() or 1, on_row, engine=engine,
                        max_copies=max_copies)
     finally:
         journal.close()

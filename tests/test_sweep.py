@@ -121,20 +121,24 @@ def test_dask_cluster_gives_the_same_table(local, tmp_path):
 _WALL = ("wall_time_s", "run_wall_time_s", "worker_pid")
 
 
-def test_batched_rows_equal_per_point_rows(local, tmp_path, monkeypatch):
-    """The sweep's batched rows (two processes) are those of one sim.simulate per point, bit
-    for bit; only the point outside the batched scope runs on its own."""
+def test_every_engine_gives_the_per_point_rows(local, tmp_path, monkeypatch):
+    """The sweep's rows with the default engine (two processes, cached scenarios and
+    vehicles, the compiled loop), with the mujoco.batch engine and with the compiled engine
+    in this process are those of one sim.simulate per point built from the files, bit for
+    bit; only the point that cannot run (a missing model) goes to run_task."""
     spec, _, table = local
     calls = []
     real = sweep.run_task
     monkeypatch.setattr(sweep, "run_task", lambda t: calls.append(t["run_id"]) or real(t))
     in_process = sweep.run_tasks_batched(sweep.tasks_of(spec))
     assert calls == ["r-missing-model"]
+    compiled = sweep.run_tasks_compiled(sweep.tasks_of(spec))
+    assert calls == ["r-missing-model"] * 2
     monkeypatch.setattr(sweep, "run_task", real)
     per_point = run_sweep(spec, tmp_path / "per_point", workers=1, progress=False, plots=False,
-                          batch=False)
+                          engine="per_point")
     expected = per_point.by_id()
-    for rows in (table.rows, in_process):
+    for rows in (table.rows, in_process, compiled):
         assert sorted(r["run_id"] for r in rows) == sorted(expected)
         for r in rows:
             e = expected[r["run_id"]]
