@@ -181,20 +181,19 @@ def control_bank(out, cpar, cst, drv, act, act_adr, steer, r, demand):
 def contact_control(ids, settled, t_rel, sample, sd, idx, consts, road_f, road_i, patches,
                     carcass, tstate, coef, pmu, kout, xfrc, act, act_adr, act_id, steer_ids,
                     ctrl, qpos, spin_qpos, chassis_adr, pv, prof_of, wpar, flags, rear, cpar,
-                    cst, demand, cmd, buf, nlog, speed, fail, steps, log_every):
+                    cst, demand, cmd, buf, nlog, speed, fail, steps, log_every, drv):
     """Steps 3-5 of ``sim.simulate`` for the copies ``ids`` after ``mj_step1``.
 
     Tyre forces into ``xfrc``, the driver's and the controllers' demands, select-low, the EMB
     input (saturation, rate limit) into ``ctrl``, and, once settled, every ``log_every``-th
     step (``steps[c]`` counts the settled steps) one logged row per copy into
     ``buf[c, nlog[c]]``. A copy whose tyre state became non-finite gets
-    ``fail[c] = (TYRE, wheel, omega)`` and nothing else is written for it. Returns the number
-    of such copies.
+    ``fail[c] = (TYRE, wheel, omega)`` and nothing else is written for it. ``drv`` is
+    scratch space for one copy's driver torques. Returns the number of such copies.
     """
     nw = idx.shape[0]
     r = consts[0]
     cpos, cquat, cvel = chassis_adr[0], chassis_adr[1], chassis_adr[2]
-    drv = np.zeros(nw)
     nfail = 0
     for j in range(ids.shape[0]):
         c = ids[j]

@@ -21,6 +21,7 @@ import math
 import os
 
 import mujoco
+import numpy as np
 from numba import njit, types
 
 from brakesim._batch_numba import after_step, contact_control
@@ -110,6 +111,7 @@ def run_steps(m_addr, d_addr, max_steps, settled, t_start, dt, duration, n_ctrl,
     """
     nw = idx.shape[0]
     cap = buf.shape[1]
+    drv = np.zeros(nw)
     k = 0
     while k < max_steps:
         t_now = tm[0]
@@ -127,7 +129,7 @@ def run_steps(m_addr, d_addr, max_steps, settled, t_start, dt, duration, n_ctrl,
             ids, settled, t_rel, steps[0] % n_ctrl == 0, sd, idx, consts, road_f, road_i,
             patches, carcass, tstate, coef, pmu, kout, xfrc, act, act_adr, act_id, steer_ids,
             ctrl, qpos, spin_qpos, chassis_adr, pv, prof_of, wpar, flags, rear, cpar, cst,
-            demand, cmd, buf, nlog, speed, fail, steps, log_every)
+            demand, cmd, buf, nlog, speed, fail, steps, log_every, drv)
         if nfail:
             return TYRE_FAIL, k
         energy[1] += kout[0, nw, 0]

@@ -360,6 +360,7 @@ def _run_group(copies: list[_Copy], cache: VehicleCache, nthread: int,
     settled = settle_s <= 0
     step_k = 0
     pv = np.zeros((len(profiles), nw))
+    drv_scratch = np.zeros(nw)
     wall0 = _time.perf_counter()
     vel = mujoco.mjtStage.mjSTAGE_VEL
 
@@ -397,7 +398,7 @@ def _run_group(copies: list[_Copy], cache: VehicleCache, nthread: int,
             ids, settled, t_rel, step_k % n_ctrl == 0, sensordata, idx, consts, road_f, road_i,
             patches, carcass, tstate, coef, pmu, kout, xfrc2, act, act_adr, act_id, steer_ids,
             ctrl, qpos, spin_qpos, chassis_adr, pv, prof_of, wpar, flags, rear, cpar, cst,
-            demand, cmd, buf, nlog, speed, fail, steps, 1)
+            demand, cmd, buf, nlog, speed, fail, steps, 1, drv_scratch)
         if nfail:
             when = "" if settled else "while settling on the springs, "
             for c in ids[fail[ids, 0] == bn.TYRE]:

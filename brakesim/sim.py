@@ -247,7 +247,7 @@ class _Loop:
             log_every, on_chunk, chunk_steps) -> Result:
         veh = self.vehicle
         m = veh.model
-        d = veh.new_data()
+        d = veh.run_data()
         dt = veh.dt_s
         wheels = veh.wheels
         nw = len(wheels)
@@ -641,7 +641,9 @@ class _Loop:
             strides=(0, lastinfo.strides[0], lastinfo.itemsize))
         cap = max(1, int(chunk_steps)) if on_chunk is not None else 4096
         width = bn.N_CHASSIS + (bn.N_WHEEL_Q + bn.N_CTRL_Q) * nw
-        buf = np.zeros((1, cap, width))
+        buf = veh.__dict__.get("_log_buffer")  # reused: a fresh one costs its page faults
+        if buf is None or buf.shape != (1, cap, width):
+            buf = veh.__dict__["_log_buffer"] = np.zeros((1, cap, width))
         nlog = np.zeros(1, dtype=i64)
         steps = np.zeros(1, dtype=i64)
         fail = np.zeros((1, 3))

@@ -284,6 +284,17 @@ class Vehicle:
     def new_data(self) -> mujoco.MjData:
         return mujoco.MjData(self.model)
 
+    def run_data(self) -> mujoco.MjData:
+        """This vehicle's MjData for a run, reset to the model's initial state: the same as
+        :meth:`new_data` without allocating MuJoCo's arena again (14 MB for the full car).
+        One run at a time per vehicle: the next call resets it."""
+        d = self.__dict__.get("_run_data")
+        if d is None:
+            d = self.__dict__["_run_data"] = mujoco.MjData(self.model)
+        else:
+            mujoco.mj_resetData(self.model, d)
+        return d
+
     def set_speed(self, data: mujoco.MjData, speed_mps: float) -> None:
         """Set the chassis forward speed and roll every wheel at that speed (no slip)."""
         data.qvel[self._x_qvel] = speed_mps
