@@ -130,3 +130,20 @@ def kernel(sd, idx, carcass, consts, state, road_f, road_i, patches, coef, pmu, 
         out[i, 12] = v_lat
     out[idx.shape[0], 0] = e_tyre
     return -1
+
+
+@njit(cache=True, nogil=True)
+def wheel_quats(chassis, steer, spin, out):
+    """``brakesim.sim._wheel_quats`` in one pass: ``out[j, k]`` is the world orientation
+    (w, x, y, z) of wheel ``j`` at sample ``k``, chassis * rot_z(steer) * rot_y(spin)."""
+    for j in range(steer.shape[0]):
+        for k in range(steer.shape[1]):
+            h = 0.5 * steer[j, k]
+            g = 0.5 * spin[j, k]
+            cs, ss, cy, sy = math.cos(h), math.sin(h), math.cos(g), math.sin(g)
+            w2, x2, y2, z2 = cs * cy, -ss * sy, cs * sy, ss * cy
+            w1, x1, y1, z1 = chassis[k, 0], chassis[k, 1], chassis[k, 2], chassis[k, 3]
+            out[j, k, 0] = w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2
+            out[j, k, 1] = w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2
+            out[j, k, 2] = w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2
+            out[j, k, 3] = w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2

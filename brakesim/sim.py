@@ -964,6 +964,13 @@ def _wheel_quats(chassis: np.ndarray, steer: np.ndarray, spin: np.ndarray) -> np
     ``chassis`` is (n, 4); ``steer`` and ``spin`` [rad] are (wheels, n); returns
     (wheels, n, 4).
     """
+    if numba_available():
+        from brakesim._contact_numba import wheel_quats
+
+        out = np.empty((steer.shape[0], steer.shape[1], 4))
+        wheel_quats(np.ascontiguousarray(chassis), np.ascontiguousarray(steer),
+                    np.ascontiguousarray(spin), out)
+        return out
     h, g = 0.5 * steer, 0.5 * spin
     cs, ss, cy, sy = np.cos(h), np.sin(h), np.cos(g), np.sin(g)
     # rot_z(steer) * rot_y(spin) = (cs cy, -ss sy, cs sy, ss cy)

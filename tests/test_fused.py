@@ -258,3 +258,28 @@ def test_sliding_wheel_brake_is_the_emb_torque_outside_the_solver(monkeypatch):
     assert mixed.status == friction.status == "ok"
     assert mixed.x_m[-1] == pytest.approx(friction.x_m[-1], abs=1e-9)
     assert mixed.energy["brake_J"] == pytest.approx(friction.energy["brake_J"], rel=1e-9)
+
+
+def test_wheel_orientations_against_scipy_rotations(monkeypatch):
+    """World orientation of a wheel = chassis * Rz(steer) * Ry(spin), compiled and numpy
+    versions both against scipy's rotation composition (1e-12 on the quaternion, sign
+    aligned)."""
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(3)
+    n = 200
+    chassis = rng.standard_normal((n, 4))
+    chassis /= np.linalg.norm(chassis, axis=1, keepdims=True)
+    steer = 0.4 * rng.standard_normal((2, n))
+    spin = 30.0 * rng.standard_normal((2, n))
+    fast = sim._wheel_quats(chassis, steer, spin)
+    monkeypatch.setattr(sim, "numba_available", lambda: False)
+    plain = sim._wheel_quats(chassis, steer, spin)
+    for j in range(2):
+        ref = (Rotation.from_quat(chassis, scalar_first=True)
+               * Rotation.from_euler("z", steer[j][:, None])
+               * Rotation.from_euler("y", spin[j][:, None]))
+        q = ref.as_quat(scalar_first=True)
+        for got in (fast[j], plain[j]):
+            sign = np.sign(np.sum(got * q, axis=1))[:, None]
+            np.testing.assert_allclose(got, sign * q, atol=1e-12)
