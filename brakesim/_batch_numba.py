@@ -181,7 +181,8 @@ def control_bank(out, cpar, cst, drv, act, act_adr, steer, r, demand):
 def contact_control(ids, settled, t_rel, sample, sd, idx, consts, road_f, road_i, patches,
                     carcass, tstate, coef, pmu, kout, xfrc, act, act_adr, act_id, steer_ids,
                     ctrl, qpos, spin_qpos, chassis_adr, pv, prof_of, wpar, flags, rear, cpar,
-                    cst, demand, cmd, buf, nlog, speed, fail, steps, log_every, drv):
+                    cst, demand, cmd, buf, nlog, speed, fail, steps, log_every, drv, steer,
+                    steered):
     """Steps 3-5 of ``sim.simulate`` for the copies ``ids`` after ``mj_step1``.
 
     Tyre forces into ``xfrc``, the driver's and the controllers' demands, select-low, the EMB
@@ -189,7 +190,9 @@ def contact_control(ids, settled, t_rel, sample, sd, idx, consts, road_f, road_i
     step (``steps[c]`` counts the settled steps) one logged row per copy into
     ``buf[c, nlog[c]]``. A copy whose tyre state became non-finite gets
     ``fail[c] = (TYRE, wheel, omega)`` and nothing else is written for it. ``drv`` is
-    scratch space for one copy's driver torques. Returns the number of such copies.
+    scratch space for one copy's driver torques; ``steer[c]`` is the copy's road-wheel angle
+    [rad] (the steering actuators' input, and the controllers' of the wheels with
+    ``steered[i]``). Returns the number of such copies.
     """
     nw = idx.shape[0]
     r = consts[0]
@@ -225,7 +228,8 @@ def contact_control(ids, settled, t_rel, sample, sd, idx, consts, road_f, road_i
                     vmin = cpar[c, i, V_MIN]
                     slip = (vl - w) / (vl if vl > vmin else vmin)
                     demand[c, i] = slip_pid_update(cpar[c, i], cst[c, i], slip, vl, drv[i],
-                                                   act[c, act_adr[i]], 0.0)
+                                                   act[c, act_adr[i]],
+                                                   steer[c] if steered[i] else 0.0)
         else:
             for i in range(nw):
                 demand[c, i] = drv[i]
@@ -248,7 +252,7 @@ def contact_control(ids, settled, t_rel, sample, sd, idx, consts, road_f, road_i
             cmd[c, i] = u
             ctrl[c, act_id[i]] = u
         for q in range(steer_ids.shape[0]):
-            ctrl[c, steer_ids[q]] = 0.0
+            ctrl[c, steer_ids[q]] = steer[c]
         speed[c] = math.hypot(sdc[cvel], sdc[cvel + 1])
         if settled and steps[c] % log_every == 0:
             row = buf[c, nlog[c]]
@@ -266,7 +270,7 @@ def contact_control(ids, settled, t_rel, sample, sd, idx, consts, road_f, road_i
                 if drv[i] > top:
                     top = drv[i]
             row[10] = top
-            row[11] = 0.0
+            row[11] = steer[c]
             for i in range(nw):
                 for q in range(13):
                     row[N_CHASSIS + q * nw + i] = out[i, q]

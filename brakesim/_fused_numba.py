@@ -1,11 +1,13 @@
 """One run's whole stepping loop compiled (numba), calling MuJoCo's C ``mj_step1``/``mj_step2``.
 
 :func:`run_steps` is the loop of :func:`brakesim.sim.simulate` for the runs whose every part
-has a compiled twin: Burckhardt tyres (:func:`brakesim._contact_numba.kernel`), a driver
-pedal profile (:func:`pedal_level`, the arithmetic of :func:`brakesim.runner.pedal_profile`),
-no steering, ideal sensors and the controllers ``none`` / ``slip_pid``
-(:func:`brakesim._batch_numba.contact_control` and :func:`~brakesim._batch_numba.after_step`
-with a batch of one copy). MuJoCo's step functions are called on the ``MjModel``/``MjData``
+has a compiled twin: Burckhardt tyres (:func:`brakesim._contact_numba.kernel`), ideal
+sensors and the controllers ``none`` / ``slip_pid``; the driver is a pedal profile
+(:func:`pedal_level`, the arithmetic of :func:`brakesim.runner.pedal_profile`) or tables of
+the Python brake and steering profiles evaluated ahead at the loop's own times (a driver who
+reacts to the car, :class:`brakesim.sim.YawHoldDriver`, stays in Python). The step itself is
+:func:`brakesim._batch_numba.contact_control` and :func:`~brakesim._batch_numba.after_step`
+with a batch of one copy. MuJoCo's step functions are called on the ``MjModel``/``MjData``
 of the Python bindings through their addresses, so nothing of a step goes through Python;
 the loop comes back to Python only to settle, to hand over a full log buffer and to end.
 
@@ -27,7 +29,7 @@ from numba import njit, types
 from brakesim._batch_numba import after_step, contact_control
 
 # run_steps return codes
-MAX_STEPS, SETTLE, DURATION, BUFFER_FULL, TYRE_FAIL, ENDED = 0, 1, 2, 3, 4, 5
+MAX_STEPS, SETTLE, DURATION, BUFFER_FULL, TYRE_FAIL, ENDED, TABLE_END = 0, 1, 2, 3, 4, 5, 6
 # pedal row: kind, level, start [s], ramp [s] (>= 1e-9), release [s] (nan: none),
 # period [s], on [s], count
 PEDAL_NONE, PEDAL_STEP, PEDAL_PULSES = 0.0, 1.0, 2.0
@@ -92,15 +94,20 @@ def pedal_level(t, p):
 
 @njit(cache=True, nogil=True)
 def run_steps(m_addr, d_addr, max_steps, settled, t_start, dt, duration, n_ctrl, log_every,
-              pedal, full, tm, energy, qvel, qfrc_c,
+              pedal, full, tables, drv_table, steer_table, table_at, tm, energy, qvel, qfrc_c,
               ids, sd, idx, consts, road_f, road_i, patches, carcass, tstate, coef, pmu, kout,
               xfrc, act, act_adr, act_id, steer_ids, ctrl, qpos, spin_qpos, chassis_adr, pv,
               prof_of, wpar, flags, rear, cpar, cst, demand, cmd, buf, nlog, speed, fail,
               dofs, frictionloss, steps, v_limit, stop_speed, stop_hold, still, warn, badqacc,
-              qvel2, qacc2, qfrc_app2, slide_k, slide_min):
+              qvel2, qacc2, qfrc_app2, slide_k, slide_min, steered):
     """Up to ``max_steps`` steps of one run (copy 0 of the batch arrays); returns
     ``(code, steps_taken)``.
 
+    The driver: with ``tables`` false, the pedal row ``pedal`` times the full-pedal torques
+    ``full`` and no steering; with ``tables`` true, row ``steps[0] - table_at[0]`` of
+    ``drv_table`` (torque per wheel) and ``steer_table`` (road-wheel angle) for each settled
+    step, the caller having evaluated its Python profiles at those times (``TABLE_END``
+    when the rows ``table_at[1]`` are used up).
     ``qvel2``, ``qacc2``, ``qfrc_app2`` are ``d.qvel``, ``d.qacc``, ``d.qfrc_applied`` as rows
     of one copy. ``tm[0]`` is the simulated time, advanced by ``dt`` after each ``mj_step2``
     exactly as MuJoCo advances ``d.time``; ``energy`` accumulates the brake and tyre work [J].
@@ -112,6 +119,7 @@ def run_steps(m_addr, d_addr, max_steps, settled, t_start, dt, duration, n_ctrl,
     nw = idx.shape[0]
     cap = buf.shape[1]
     drv = np.zeros(nw)
+    steer = np.zeros(1)
     k = 0
     while k < max_steps:
         t_now = tm[0]
@@ -121,15 +129,23 @@ def run_steps(m_addr, d_addr, max_steps, settled, t_start, dt, duration, n_ctrl,
         if settled:
             if t_rel >= duration - 0.5 * dt:
                 return DURATION, k
-            x = pedal_level(t_rel, pedal)
-            for i in range(nw):
-                pv[0, i] = x * full[i]
+            if tables:
+                row = steps[0] - table_at[0]
+                if row >= table_at[1]:
+                    return TABLE_END, k
+                for i in range(nw):
+                    pv[0, i] = drv_table[row, i]
+                steer[0] = steer_table[row]
+            else:
+                x = pedal_level(t_rel, pedal)
+                for i in range(nw):
+                    pv[0, i] = x * full[i]
         mj_step1(m_addr, d_addr)
         nfail = contact_control(
             ids, settled, t_rel, steps[0] % n_ctrl == 0, sd, idx, consts, road_f, road_i,
             patches, carcass, tstate, coef, pmu, kout, xfrc, act, act_adr, act_id, steer_ids,
             ctrl, qpos, spin_qpos, chassis_adr, pv, prof_of, wpar, flags, rear, cpar, cst,
-            demand, cmd, buf, nlog, speed, fail, steps, log_every, drv)
+            demand, cmd, buf, nlog, speed, fail, steps, log_every, drv, steer, steered)
         if nfail:
             return TYRE_FAIL, k
         energy[1] += kout[0, nw, 0]

@@ -361,6 +361,8 @@ def _run_group(copies: list[_Copy], cache: VehicleCache, nthread: int,
     step_k = 0
     pv = np.zeros((len(profiles), nw))
     drv_scratch = np.zeros(nw)
+    no_steer = np.zeros(n)  # straight stops
+    steered = np.array([w.steer_actuator >= 0 for w in wheels], dtype=np.int64)
     wall0 = _time.perf_counter()
     vel = mujoco.mjtStage.mjSTAGE_VEL
 
@@ -398,7 +400,7 @@ def _run_group(copies: list[_Copy], cache: VehicleCache, nthread: int,
             ids, settled, t_rel, step_k % n_ctrl == 0, sensordata, idx, consts, road_f, road_i,
             patches, carcass, tstate, coef, pmu, kout, xfrc2, act, act_adr, act_id, steer_ids,
             ctrl, qpos, spin_qpos, chassis_adr, pv, prof_of, wpar, flags, rear, cpar, cst,
-            demand, cmd, buf, nlog, speed, fail, steps, 1, drv_scratch)
+            demand, cmd, buf, nlog, speed, fail, steps, 1, drv_scratch, no_steer, steered)
         if nfail:
             when = "" if settled else "while settling on the springs, "
             for c in ids[fail[ids, 0] == bn.TYRE]:

@@ -391,11 +391,10 @@ class _Loop:
             frictionloss[dofs[i]] = act[act_adr[i]]
         groups = getattr(self, "select_low", ())
         if (kern is not None and (bank is not None or not has_ctrl) and m.na
-                and steer is straight and len(groups) <= 1
-                and (brake is None or getattr(brake, "pedal_row", None) is not None)
+                and not getattr(steer, "feedback", False) and len(groups) <= 1
                 and _fused_available()):
             return self._run_fused(
-                d, kern, bank, brake, groups, v0_mps=v0_mps, duration_s=duration_s,
+                d, kern, bank, brake, steer, groups, v0_mps=v0_mps, duration_s=duration_s,
                 settle_s=settle_s, stop_speed_mps=stop_speed_mps, stop_hold_s=stop_hold_s,
                 log_every=log_every, on_chunk=on_chunk, chunk_steps=chunk_steps,
                 n_ctrl=n_ctrl, rate_down=rate_down, t_max=t_max, rate_step=rate_step,
@@ -596,7 +595,7 @@ class _Loop:
                                   ctrl_log[chunk_start:], status, message, steps, wall, energy))
         return result
 
-    def _run_fused(self, d, kern, bank, brake, groups, *, v0_mps, duration_s, settle_s,
+    def _run_fused(self, d, kern, bank, brake, steer, groups, *, v0_mps, duration_s, settle_s,
                    stop_speed_mps, stop_hold_s, log_every, on_chunk, chunk_steps, n_ctrl,
                    rate_down, t_max, rate_step, frictionloss_model, slide_k, slide_min
                    ) -> Result:
@@ -617,12 +616,40 @@ class _Loop:
             cpar = np.zeros((nw, bc.N_PARAMS))
             cst = np.array([bc.reset_state(None)] * nw, dtype=float)
         has_ctrl = bool(np.any(cpar[:, bn.HAS] != 0.0))
-        if brake is None:
-            pedal = np.zeros(8)
-            full = np.zeros(nw)
-        else:
+        pedal = np.zeros(8)  # kind "none"
+        full = np.zeros(nw)
+        # a pedal profile and no steering run in the loop; any other Python profile is
+        # evaluated ahead, a table at a time, at the times the loop will reach
+        tables = not (steer is straight and (
+            brake is None or getattr(brake, "pedal_row", None) is not None))
+        if brake is not None and not tables:
             pedal = np.asarray(brake.pedal_row, dtype=float)
             full = np.asarray(brake.full_nm, dtype=float)
+        n_table = 512
+        drv_table = np.zeros((n_table, nw))
+        steer_table = np.zeros(n_table)
+        table_at = np.zeros(2, dtype=np.int64)  # settled step of row 0, valid rows
+        steered = np.array([w.steer_actuator >= 0 for w in wheels], dtype=np.int64)
+        pending: list[BaseException] = []  # a profile's exception, raised when its time comes
+
+        def fill_tables() -> None:
+            if pending:
+                raise pending[0]
+            t = tm[0]
+            table_at[0] = steps[0]
+            for j in range(n_table):
+                t_rel = t - t_start
+                try:
+                    if brake is not None:
+                        drv_table[j] = brake(t_rel)
+                    steer_table[j] = steer(t_rel)
+                except BaseException as exc:  # noqa: BLE001 (re-raised at its own step)
+                    pending.append(exc)
+                    break
+                t += dt  # as MuJoCo advances d.time
+            else:
+                j = n_table
+            table_at[1] = j
         i64 = np.int64
         act_adr = np.array([int(m.actuator_actadr[w.actuator]) for w in wheels], dtype=i64)
         act_id = np.array([w.actuator for w in wheels], dtype=i64)
@@ -654,7 +681,8 @@ class _Loop:
         if not np.shares_memory(xfrc, d.xfrc_applied):
             raise RuntimeError("xfrc_applied is not contiguous")
         arrays = (
-            pedal, full, tm, energy, d.qvel, d.qfrc_constraint,
+            pedal, full, tables, drv_table, steer_table, table_at, tm, energy, d.qvel,
+            d.qfrc_constraint,
             np.zeros(1, dtype=i64), d.sensordata[None], kern.idx, kern.consts, kern.road_f,
             kern.road_i, kern.patches, kern.carcass[None], kern.state[None], kern.coef[None],
             kern.pmu[None], kern.out[None], xfrc, d.act[None], act_adr, act_id, steer_ids,
@@ -664,7 +692,7 @@ class _Loop:
             m.dof_frictionloss[None], steps, np.array([2.0 * v0_mps + 10.0]),
             np.array([stop_speed_mps]), np.array([stop_hold_s]), np.array([np.nan]), warn,
             int(mujoco.mjtWarning.mjWARN_BADQACC), d.qvel[None], d.qacc[None],
-            d.qfrc_applied[None], np.asarray(slide_k, dtype=float), float(slide_min))
+            d.qfrc_applied[None], np.asarray(slide_k, dtype=float), float(slide_min), steered)
         run_steps = fn.run_steps
         m_addr, d_addr = m._address, d._address
         settled = settle_s <= 0
@@ -681,6 +709,8 @@ class _Loop:
 
         wall0 = _time.perf_counter()
         try:
+            if settled and tables:
+                fill_tables()
             while True:
                 code, _ = run_steps(m_addr, d_addr, 1 << 14, settled, t_start, dt, duration_s,
                                     n_ctrl, log_every, *arrays)
@@ -688,6 +718,10 @@ class _Loop:
                     settled = True
                     veh.shift_x(d, -veh.chassis_x(d))
                     t_start = tm[0]
+                    if tables:
+                        fill_tables()
+                elif code == fn.TABLE_END:
+                    fill_tables()
                 elif code == fn.BUFFER_FULL:
                     emit()
                 elif code == fn.TYRE_FAIL:

@@ -95,6 +95,11 @@ CASES = [
                          "driver.brake.ramp_s=0.4", "driver.brake.release_s=2.0"]),
     # the quarter car (one wheel)
     ("quarter_car_dry_100kmh.yaml", ["sim.duration_s=2"]),
+    # steering (a ramp into a curve): the profiles go to the loop as tables; the set-point
+    # follows the steering angle
+    ("braking_in_turn.yaml", ["sim.duration_s=3"]),
+    # no settling: the tables start with the run
+    ("dry_100kmh.yaml", ["sim.settle_s=0", "sim.duration_s=1", "driver.steer.angle_deg=0.5"]),
 ]
 
 
@@ -283,3 +288,48 @@ def test_wheel_orientations_against_scipy_rotations(monkeypatch):
         for got in (fast[j], plain[j]):
             sign = np.sign(np.sum(got * q, axis=1))[:, None]
             np.testing.assert_allclose(got, sign * q, atol=1e-12)
+
+
+def test_python_profiles_go_to_the_compiled_loop_as_tables(monkeypatch):
+    """A brake given as a plain function and a steering function: the compiled loop runs
+    (more than one table of 512 steps) and gives the per-step loop's Result."""
+    def kw():
+        return dict(vehicle="full_car", tyre=Burckhardt("wet_asphalt"), v0_mps=25.0,
+                    duration_s=2.2, brake=lambda t: [2000.0 * min(t / 0.3, 1.0)] * 2
+                    + [900.0] * 2, steer=lambda t: 0.02 * math.sin(3.0 * t))
+
+    ref, fast = run_both(monkeypatch, kw)
+    assert len(ref.time_s) > 3 * 512
+    assert np.ptp(fast.driver_steer_rad) > 0.03
+    assert_same_result(ref, fast)
+
+
+def test_an_exception_in_a_profile_comes_at_its_own_time(monkeypatch):
+    """A profile that fails at t = 0.8 s fails the compiled run as it fails the per-step
+    one (although its table is filled ahead), and a KeyboardInterrupt from it stops the run
+    at that time with everything before it kept."""
+    def failing(t):
+        if t >= 0.8:
+            raise ValueError("no pedal beyond 0.8 s")
+        return [1500.0] * 4
+
+    for use_fused in (False, True):
+        if not use_fused:
+            monkeypatch.setattr(sim, "_fused_available", lambda: False)
+        with pytest.raises(ValueError, match="beyond 0.8"):
+            sim.simulate(vehicle="full_car", tyre=Burckhardt(), v0_mps=20.0, duration_s=2.0,
+                         brake=failing)
+        monkeypatch.undo()
+
+    def interrupting(t):
+        if t >= 0.8:
+            raise KeyboardInterrupt
+        return [1500.0] * 4
+
+    ref, fast = run_both(monkeypatch, lambda: dict(
+        vehicle="full_car", tyre=Burckhardt(), v0_mps=20.0, duration_s=2.0,
+        brake=interrupting))
+    assert fast.status == "interrupted"
+    # the first logged time at or beyond 0.8 s (a sum of 1 ms steps) is never simulated
+    assert fast.time_s[-1] < 0.8 <= fast.time_s[-1] + 0.001 + 1e-9
+    assert_same_result(ref, fast)
