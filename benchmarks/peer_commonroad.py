@@ -6,7 +6,9 @@ takes a longitudinal acceleration input: -8 m/s^2 held, zero steering; brakesim 
 wheel torques: a constant 1000 N m front / 500 N m rear from t = 0 (no ABS, no wheel locks).
 CommonRoad is integrated with fixed-step RK4 at 1 ms (and scipy ``odeint``); brakesim with
 its stepping loop at 1 ms. Printed: wall time per simulated second, the simulated time
-reached, whether the speed came to rest cleanly (finite, |v| < 0.05 m/s) and the distance.
+reached, whether the speed came to rest cleanly (finite, |v| < 0.05 m/s) and the distance;
+brakesim's figure is its second run in the process (the first also loads compiled code
+from numba's cache, printed separately).
 
 The peer is not a brakesim dependency (``pip install brakesim[bench]``); without it the
 script says so and exits 0.
@@ -86,6 +88,9 @@ def main() -> int:
     s = load_scenario(ROOT / "scenarios" / "dry_100kmh_no_abs.yaml",
                       ["driver.brake.start_s=0.0", "driver.brake.front_torque_nm=1000",
                        "driver.brake.rear_torque_nm=500", "sim.duration_s=10"])
+    t0 = time.perf_counter()
+    r = simulate(**prepare(s))  # the first run in a process loads the compiled code
+    first = time.perf_counter() - t0
     kw = prepare(s)
     t0 = time.perf_counter()
     r = simulate(**kw)
@@ -96,7 +101,8 @@ def main() -> int:
     sim_s = r.steps * r.dt_s + kw["settle_s"]
     print(f"brakesim full car, 1 ms: {wall / sim_s * 1e3:8.1f} ms per simulated s, "
           f"reached t = {r.time_s[-1]:.3f} s, final v = {v_end:.3g} m/s, clean stop: {clean}, "
-          f"distance {sm['stopping_distance_m']:.2f} m")
+          f"distance {sm['stopping_distance_m']:.2f} m (the first run in the process, "
+          f"loading the compiled code: {first:.2f} s)")
     return 0
 
 

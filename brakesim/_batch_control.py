@@ -1,18 +1,29 @@
-"""``slip_pid`` of the batched path: parameter and state layout of the compiled controller.
+"""The compiled controllers: parameter and state layout.
 
-:func:`brakesim._batch_numba.slip_pid_update` is :meth:`brakesim.control._feedback.
-FeedbackController.update` of a :class:`~brakesim.control.slip.SlipPidController` (the PID
-(3.11) inside the activation FSM of Figure 3.10, re-arming included) written out for one
-wheel on rows of float arrays, with the same floating-point operations in the same order, so
-that a copy reproduces the scalar controller bit for bit (the law has no transcendental
-function per sample). This module packs a scalar controller's constants into such a row
-(:func:`pack`) and names the columns of both rows. Only the ideal sensor is supported (no
-noise, no quantisation, true speed): the measurement is computed from the contact rows.
+:func:`brakesim._batch_numba.feedback_update` is :meth:`brakesim.control._feedback.
+FeedbackController.update` (the PID (3.11) inside the activation FSM of Figure 3.10,
+re-arming included) written out for one wheel on rows of float arrays, with the same
+floating-point operations in the same order, so that it reproduces the scalar controllers
+bit for bit: :class:`~brakesim.control.slip.SlipPidController` (``slip_pid``),
+:class:`~brakesim.control.relative_slip.RelativeSlipController` (``relative_slip``) and
+:class:`~brakesim.control.deceleration.DecelerationController` (``deceleration``), which
+differ only in their regulated variable. This module packs a scalar controller's constants
+into such a row (:func:`pack`) and names the columns of both rows. Only the ideal sensor is
+supported (no noise, no quantisation, true speed; the wheel acceleration as
+:class:`brakesim.sensors.Sensors` derives it, optionally filtered): the measurement is
+computed from the contact rows.
 """
 
 from __future__ import annotations
 
+from brakesim.control.deceleration import DecelerationController
+from brakesim.control.relative_slip import RelativeSlipController
 from brakesim.control.slip import SlipPidController
+
+#: the regulated variable (``kind`` column)
+KIND_SLIP, KIND_RELATIVE, KIND_DECELERATION = 0.0, 1.0, 2.0
+KINDS = {SlipPidController: KIND_SLIP, RelativeSlipController: KIND_RELATIVE,
+         DecelerationController: KIND_DECELERATION}
 
 OFF, OFF_LOW_SPEED, ACTIVE, LOW_SPEED_HOLD = 0, 1, 2, 3
 STATE_NAMES = ("off", "off_low_speed", "active", "low_speed_hold")
@@ -21,35 +32,46 @@ STATE_NAMES = ("off", "off_low_speed", "active", "low_speed_hold")
 #: the driver's torque through
 PARAMS = ("has", "sp", "k", "floor", "d", "b", "ki_h", "a", "beta", "track", "du", "h",
           "alpha_rate", "alpha_lpf", "rho_off", "rho_on", "rho", "l1", "l2", "tb_rate_max",
-          "v_on", "v_stop", "h_v", "v_min", "du_down")
+          "v_on", "v_stop", "h_v", "v_min", "du_down", "kind", "accel_tf")
 #: state of one wheel's controller (``cst`` row): PID, FSM, output and telemetry
 STATE = ("xi", "xf", "e", "u", "fsm", "deact", "act", "lpf", "hold", "drate", "tprev",
-         "ffresh", "thr", "armed", "fresh", "out", "setpoint", "measured", "driver", "contr")
+         "ffresh", "thr", "armed", "fresh", "out", "setpoint", "measured", "driver", "contr",
+         "s_first", "s_t", "s_omega", "s_accel")
+#: the last four are the sensor's (``brakesim.sensors.Sensors``): first sample to come,
+#: time, measured spin and wheel acceleration of the previous sample
 N_PARAMS = len(PARAMS)
 N_STATE = len(STATE)
 
 
 def check(controller) -> None:
-    """Raise ``ValueError`` unless the batched path runs ``controller``."""
-    if not isinstance(controller, SlipPidController):
-        raise ValueError(f"the batched path runs slip_pid only, got {controller.kind!r}")
+    """Raise ``ValueError`` unless the compiled controllers run ``controller``."""
+    if type(controller) not in KINDS:
+        raise ValueError("the compiled controllers are slip_pid, relative_slip and "
+                         f"deceleration, got {controller.kind!r}")
 
 
-def pack(c: SlipPidController | None, slip_speed_min_mps: float = 0.1) -> list[float]:
-    """The ``cpar`` row of one wheel's controller (zeros with ``has = 0`` for none)."""
+def pack(c, slip_speed_min_mps: float = 0.1, accel_filter_s: float = 0.0) -> list[float]:
+    """The ``cpar`` row of one wheel's controller (zeros with ``has = 0`` for none);
+    ``slip_speed_min_mps`` and ``accel_filter_s`` are the sensor's."""
     if c is None:
-        return [0.0] * N_PARAMS
+        row = [0.0] * N_PARAMS
+        row[PARAMS.index("v_min")] = float(slip_speed_min_mps)
+        row[PARAMS.index("accel_tf")] = float(accel_filter_s)
+        return row
     check(c)
     p = c.fsm.params
+    kind = KINDS[type(c)]
     row = {
-        "has": 1.0, "sp": c._sp, "k": c._k, "floor": c._floor, "d": c.pid._d, "b": c.pid._b,
+        "has": 1.0, "sp": getattr(c, "_sp", 0.0), "k": getattr(c, "_k", 0.0),
+        "floor": getattr(c, "_floor", 0.0), "d": c.pid._d, "b": c.pid._b,
         "ki_h": c.pid._ki_h, "a": c.pid._a, "beta": c.pid._beta,
         "track": 1.0 if c._track_measured else 0.0, "du": c._rate_step_nm,
         "h": c.fsm.sample_time_s, "alpha_rate": c.fsm._alpha_rate,
         "alpha_lpf": c.fsm._alpha_lpf, "rho_off": p.rho_off, "rho_on": p.rho_on, "rho": p.rho,
         "l1": p.lambda1_th, "l2": p.lambda2_th, "tb_rate_max": p.tb_rate_max,
         "v_on": p.v_on_mps, "v_stop": p.v_stop_mps, "h_v": p.h_v_mps,
-        "v_min": slip_speed_min_mps, "du_down": c._release_step_nm,
+        "v_min": slip_speed_min_mps, "du_down": c._release_step_nm, "kind": kind,
+        "accel_tf": accel_filter_s,
     }
     return [float(row[k]) for k in PARAMS]
 
@@ -57,7 +79,7 @@ def pack(c: SlipPidController | None, slip_speed_min_mps: float = 0.1) -> list[f
 def reset_state(c: SlipPidController | None) -> list[float]:
     """The ``cst`` row of a controller just reset (``FeedbackController.reset``)."""
     row = dict.fromkeys(STATE, 0.0)
-    row["ffresh"] = row["armed"] = row["fresh"] = 1.0
+    row["ffresh"] = row["armed"] = row["fresh"] = row["s_first"] = 1.0
     if c is not None:
         row["thr"] = c.fsm.params.lambda1_th
     return [row[k] for k in STATE]

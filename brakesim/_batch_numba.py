@@ -2,8 +2,8 @@
 
 At module level with ``cache=True`` so that numba's on-disk cache finds the compiled code
 again in the next process. Per copy the contact step is :func:`brakesim._contact_numba.kernel`
-itself (the code ``sim.simulate`` runs), the controller is :func:`slip_pid_update` (the
-arithmetic of :class:`brakesim.control.slip.SlipPidController`, column layout in
+itself (the code ``sim.simulate`` runs), the controllers are :func:`feedback_update` (the
+arithmetic of :mod:`brakesim.control`'s FSM + PID controllers, column layout in
 :mod:`brakesim._batch_control`), and the driver, EMB input, logging and stop logic are those
 of :mod:`brakesim.sim` written out on arrays indexed ``[copy, wheel]``.
 """
@@ -18,11 +18,14 @@ from brakesim._contact_numba import kernel
 # cpar columns (brakesim._batch_control.PARAMS)
 HAS, SP, K, FLOOR, D, B, KI_H, A, BETA, TRACK, DU, H = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11
 ALPHA_RATE, ALPHA_LPF, RHO_OFF, RHO_ON, RHO, L1, L2, TB_MAX = 12, 13, 14, 15, 16, 17, 18, 19
-V_ON, V_STOP, H_V, V_MIN, DU_DOWN = 20, 21, 22, 23, 24
+V_ON, V_STOP, H_V, V_MIN, DU_DOWN, KIND, ACCEL_TF = 20, 21, 22, 23, 24, 25, 26
+KIND_SLIP, KIND_RELATIVE = 0.0, 1.0  # else deceleration
+G_MPS2 = 9.80665  # brakesim.control.deceleration.G_MPS2
 # cst columns (brakesim._batch_control.STATE)
 XI, XF, E, U, FSM, DEACT, ACT, LPF, HOLD, DRATE, TPREV = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10
 FFRESH, THR, ARMED, FRESH, OUT, SETPOINT, MEASURED, DRIVER, CONTR = (11, 12, 13, 14, 15, 16,
                                                                     17, 18, 19)
+S_FIRST, S_T, S_OMEGA, S_ACCEL = 20, 21, 22, 23
 OFF, OFF_LOW_SPEED, ACTIVE, LOW_SPEED_HOLD = 0, 1, 2, 3
 # logged row: chassis columns, then per quantity one column per wheel
 N_CHASSIS = 12
@@ -45,18 +48,50 @@ def _limited(u, prev, du, dd, t_dr):
 
 
 @njit(cache=True, nogil=True)
-def slip_pid_update(cp, cs, slip, v, drv, applied, steer):
-    """``SlipPidController.update`` for one wheel; returns the torque demand."""
+def sense_accel(cp, cs, t_s, omega, r, h):
+    """The wheel acceleration [m/s^2] ``brakesim.sensors.Sensors`` derives at a sample at
+    ``t_s`` [s] from the (ideal) spin ``omega``: a backward difference of ``omega r``,
+    first-order filtered when ``accel_tf > 0``, 0 on the first sample."""
+    first = cs[S_FIRST] != 0.0
+    dt = h if first else t_s - cs[S_T]
+    cs[S_T] = t_s
+    tf = cp[ACCEL_TF]
+    if first or dt <= 0.0:
+        acc = 0.0
+    elif tf > 0.0:
+        alpha = -math.expm1(-dt / tf)
+        a = cs[S_ACCEL]
+        acc = a + alpha * ((omega - cs[S_OMEGA]) * r / dt - a)
+    else:
+        acc = (omega - cs[S_OMEGA]) * r / dt
+    cs[S_ACCEL] = acc
+    cs[S_OMEGA] = omega
+    cs[S_FIRST] = 0.0
+    return acc
+
+
+@njit(cache=True, nogil=True)
+def feedback_update(cp, cs, slip, v, drv, applied, steer, omega, omega_front, accel):
+    """``FeedbackController.update`` of one wheel's ``slip_pid``, ``relative_slip`` or
+    ``deceleration`` controller (``cp[KIND]``); returns the torque demand."""
     t_dr = drv
     if t_dr < 0.0:
         t_dr = 0.0
-    k = cp[K]
-    if k == 0.0:
-        sp = cp[SP]
+    kind = cp[KIND]
+    if kind == KIND_SLIP:
+        k = cp[K]
+        if k == 0.0:
+            sp = cp[SP]
+        else:
+            f = 1.0 - k * abs(steer)
+            sp = cp[SP] * (f if f > cp[FLOOR] else cp[FLOOR])
+        y = slip
+    elif kind == KIND_RELATIVE:
+        sp = 0.0
+        y = omega_front - omega
     else:
-        f = 1.0 - k * abs(steer)
-        sp = cp[SP] * (f if f > cp[FLOOR] else cp[FLOOR])
-    y = slip
+        sp = cp[SP]
+        y = -accel / G_MPS2
     if cs[FRESH] != 0.0:
         cs[XI] = applied
         cs[XF] = 0.0
@@ -159,14 +194,18 @@ def slip_pid_update(cp, cs, slip, v, drv, applied, steer):
 
 
 @njit(cache=True, nogil=True)
-def control_bank(out, cpar, cst, drv, act, act_adr, steer, r, demand):
-    """Every wheel's ``slip_pid`` of one run at a controller sample, with ideal sensors.
+def control_bank(out, cpar, cst, drv, act, act_adr, steer, r, demand, t_s, front):
+    """Every wheel's controller of one run at a controller sample at ``t_s`` [s], with
+    ideal sensors.
 
     ``out`` are the contact rows of the step (omega, speed along the heading, ...): the slip
-    is measured as ``brakesim.sensors.Sensors`` does with ideal sensors and the true speed.
+    is measured as ``brakesim.sensors.Sensors`` does with ideal sensors and the true speed;
+    ``front[i]`` is the wheel whose spin a ``relative_slip`` controller compares with.
     Wheels without a controller (``has = 0``) take the driver's torque.
     """
+    h = cpar[0, H]
     for i in range(cpar.shape[0]):
+        acc = sense_accel(cpar[i], cst[i], t_s, out[i, 0], r, h)
         if cpar[i, HAS] == 0.0:
             demand[i] = drv[i]
             continue
@@ -174,15 +213,15 @@ def control_bank(out, cpar, cst, drv, act, act_adr, steer, r, demand):
         w = out[i, 0] * r
         vmin = cpar[i, V_MIN]
         slip = (vl - w) / (vl if vl > vmin else vmin)
-        demand[i] = slip_pid_update(cpar[i], cst[i], slip, vl, drv[i], act[act_adr[i]],
-                                    steer[i])
+        demand[i] = feedback_update(cpar[i], cst[i], slip, vl, drv[i], act[act_adr[i]],
+                                    steer[i], out[i, 0], out[front[i], 0], acc)
 
 @njit(cache=True, nogil=True)
 def contact_control(ids, settled, t_rel, sample, sd, idx, consts, road_f, road_i, patches,
                     carcass, tstate, coef, pmu, kout, xfrc, act, act_adr, act_id, steer_ids,
                     ctrl, qpos, spin_qpos, chassis_adr, pv, prof_of, wpar, flags, rear, cpar,
                     cst, demand, cmd, buf, nlog, speed, fail, steps, log_every, drv, steer,
-                    steered):
+                    steered, t_abs, front):
     """Steps 3-5 of ``sim.simulate`` for the copies ``ids`` after ``mj_step1``.
 
     Tyre forces into ``xfrc``, the driver's and the controllers' demands, select-low, the EMB
@@ -215,7 +254,11 @@ def contact_control(ids, settled, t_rel, sample, sd, idx, consts, road_f, road_i
             drv[i] = pv[p, i] if settled else 0.0
         # 4. demands: the driver's, or the controllers' at their period (zero-order hold)
         if settled and flags[c, 0] != 0:
+            acc = 0.0
             for i in range(nw):
+                if sample:  # the sensor sees every wheel
+                    acc = sense_accel(cpar[c, i], cst[c, i], t_abs[c], out[i, 0], r,
+                                      cpar[c, 0, H])
                 if cpar[c, i, HAS] == 0.0:
                     demand[c, i] = drv[i]
                 elif not sample:  # zero-order hold, never above the driver's torque
@@ -227,9 +270,10 @@ def contact_control(ids, settled, t_rel, sample, sd, idx, consts, road_f, road_i
                     w = om * r
                     vmin = cpar[c, i, V_MIN]
                     slip = (vl - w) / (vl if vl > vmin else vmin)
-                    demand[c, i] = slip_pid_update(cpar[c, i], cst[c, i], slip, vl, drv[i],
+                    demand[c, i] = feedback_update(cpar[c, i], cst[c, i], slip, vl, drv[i],
                                                    act[c, act_adr[i]],
-                                                   steer[c] if steered[i] else 0.0)
+                                                   steer[c] if steered[i] else 0.0, om,
+                                                   out[front[i], 0], acc)
         else:
             for i in range(nw):
                 demand[c, i] = drv[i]

@@ -99,7 +99,7 @@ def run_steps(m_addr, d_addr, max_steps, settled, t_start, dt, duration, n_ctrl,
               xfrc, act, act_adr, act_id, steer_ids, ctrl, qpos, spin_qpos, chassis_adr, pv,
               prof_of, wpar, flags, rear, cpar, cst, demand, cmd, buf, nlog, speed, fail,
               dofs, frictionloss, steps, v_limit, stop_speed, stop_hold, still, warn, badqacc,
-              qvel2, qacc2, qfrc_app2, slide_k, slide_min, steered):
+              qvel2, qacc2, qfrc_app2, slide_k, slide_min, steered, front):
     """Up to ``max_steps`` steps of one run (copy 0 of the batch arrays); returns
     ``(code, steps_taken)``.
 
@@ -145,7 +145,8 @@ def run_steps(m_addr, d_addr, max_steps, settled, t_start, dt, duration, n_ctrl,
             ids, settled, t_rel, steps[0] % n_ctrl == 0, sd, idx, consts, road_f, road_i,
             patches, carcass, tstate, coef, pmu, kout, xfrc, act, act_adr, act_id, steer_ids,
             ctrl, qpos, spin_qpos, chassis_adr, pv, prof_of, wpar, flags, rear, cpar, cst,
-            demand, cmd, buf, nlog, speed, fail, steps, log_every, drv, steer, steered)
+            demand, cmd, buf, nlog, speed, fail, steps, log_every, drv, steer, steered, tm,
+            front)
         if nfail:
             return TYRE_FAIL, k
         energy[1] += kout[0, nw, 0]

@@ -25,7 +25,8 @@ period go to separate batches. Scenarios that share a vehicle (model, timestep, 
 actuator sections) share one compiled :class:`~brakesim.vehicle.Vehicle`.
 
 Scope (:func:`unsupported` says why a scenario is outside it): uniform roads, the Burckhardt
-tyre, the ideal sensor, straight stops (no steering), controllers ``none`` or ``slip_pid``,
+tyre, the ideal sensor, straight stops (no steering), controllers ``none``, ``slip_pid``,
+``relative_slip`` or ``deceleration``,
 numba installed. Anything else raises ``ValueError`` (run it with ``sim.simulate``;
 :func:`brakesim.sweep.run_sweep` does so by itself).
 
@@ -89,8 +90,9 @@ def unsupported(scenario) -> str | None:
     kinds = {s.control.kind} | {c.kind for c in s.control.per_wheel.values()}
     if s.control.rear is not None:
         kinds.add(s.control.rear.kind)
-    if kinds - {"none", "slip_pid"}:
-        return "the batched path runs the controllers none and slip_pid only"
+    if kinds - {"none", "slip_pid", "relative_slip", "deceleration"}:
+        return ("the batched path runs the controllers none, slip_pid, relative_slip and "
+                "deceleration only")
     return None
 
 
@@ -363,6 +365,8 @@ def _run_group(copies: list[_Copy], cache: VehicleCache, nthread: int,
     drv_scratch = np.zeros(nw)
     no_steer = np.zeros(n)  # straight stops
     steered = np.array([w.steer_actuator >= 0 for w in wheels], dtype=np.int64)
+    names = [w.name for w in wheels]
+    front = np.array([names.index(v0.front_of[w.name]) for w in wheels], dtype=np.int64)
     wall0 = _time.perf_counter()
     vel = mujoco.mjtStage.mjSTAGE_VEL
 
@@ -400,7 +404,8 @@ def _run_group(copies: list[_Copy], cache: VehicleCache, nthread: int,
             ids, settled, t_rel, step_k % n_ctrl == 0, sensordata, idx, consts, road_f, road_i,
             patches, carcass, tstate, coef, pmu, kout, xfrc2, act, act_adr, act_id, steer_ids,
             ctrl, qpos, spin_qpos, chassis_adr, pv, prof_of, wpar, flags, rear, cpar, cst,
-            demand, cmd, buf, nlog, speed, fail, steps, 1, drv_scratch, no_steer, steered)
+            demand, cmd, buf, nlog, speed, fail, steps, 1, drv_scratch, no_steer, steered, tm,
+            front)
         if nfail:
             when = "" if settled else "while settling on the springs, "
             for c in ids[fail[ids, 0] == bn.TYRE]:

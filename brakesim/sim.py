@@ -377,6 +377,7 @@ class _Loop:
             demand_np = np.zeros(nw)
             act_np = d.act
             act_adr_np = np.asarray(act_adr, dtype=np.int64)
+            front_np = np.asarray(front_of, dtype=np.int64)
             self._bank_rows = [i for i in range(nw) if ctrls[i] is not None]
             self._bank_cols = [bn.FSM, bn.SETPOINT, bn.MEASURED, bn.DRIVER, bn.CONTR]
         # the controllers' telemetry, read in C: (state, active, set-point, measured, ...)
@@ -481,7 +482,7 @@ class _Loop:
                         for i in range(nw):
                             steer_np[i] = steer_now if steer_id[i] >= 0 else 0.0
                         control_bank(kern_out, cpar, cst, drv_np, act_np, act_adr_np, steer_np,
-                                     r, demand_np)
+                                     r, demand_np, d.time, front_np)
                         demand = demand_np.tolist()
                     elif steps % n_ctrl == 0:
                         for i in range(nw):
@@ -630,6 +631,7 @@ class _Loop:
         steer_table = np.zeros(n_table)
         table_at = np.zeros(2, dtype=np.int64)  # settled step of row 0, valid rows
         steered = np.array([w.steer_actuator >= 0 for w in wheels], dtype=np.int64)
+        front_of = [veh.wheel_names.index(veh.front_of[w.name]) for w in wheels]
         pending: list[BaseException] = []  # a profile's exception, raised when its time comes
 
         def fill_tables() -> None:
@@ -692,7 +694,8 @@ class _Loop:
             m.dof_frictionloss[None], steps, np.array([2.0 * v0_mps + 10.0]),
             np.array([stop_speed_mps]), np.array([stop_hold_s]), np.array([np.nan]), warn,
             int(mujoco.mjtWarning.mjWARN_BADQACC), d.qvel[None], d.qacc[None],
-            d.qfrc_applied[None], np.asarray(slide_k, dtype=float), float(slide_min), steered)
+            d.qfrc_applied[None], np.asarray(slide_k, dtype=float), float(slide_min), steered,
+            np.asarray(front_of, dtype=np.int64))
         run_steps = fn.run_steps
         m_addr, d_addr = m._address, d._address
         settled = settle_s <= 0
@@ -965,17 +968,15 @@ class YawHoldDriver:
 def _compiled_bank(ctrls, sensors, dt: float, n_ctrl: int):
     """(cpar, cst) rows of the compiled slip controllers, or None when the run needs the
     Python ones (another controller kind, or sensors that are not ideal)."""
-    from brakesim.control import SlipPidController
-
-    if not all(cc is None or type(cc) is SlipPidController for cc in ctrls):
-        return None
-    p = sensors.params
-    if (p.omega_noise_std_radps or p.encoder_teeth or p.speed_source != "true"
-            or p.accel_filter_s):
-        return None
     from brakesim import _batch_control as bc
 
-    cpar = np.array([bc.pack(cc, p.slip_speed_min_mps) for cc in ctrls], dtype=float)
+    if not all(cc is None or type(cc) in bc.KINDS for cc in ctrls):
+        return None
+    p = sensors.params
+    if p.omega_noise_std_radps or p.encoder_teeth or p.speed_source != "true":
+        return None
+    cpar = np.array([bc.pack(cc, p.slip_speed_min_mps, p.accel_filter_s) for cc in ctrls],
+                    dtype=float)
     cst = np.array([bc.reset_state(cc) for cc in ctrls], dtype=float)
     return cpar, cst
 

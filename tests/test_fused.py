@@ -98,6 +98,10 @@ CASES = [
     # steering (a ramp into a curve): the profiles go to the loop as tables; the set-point
     # follows the steering angle
     ("braking_in_turn.yaml", ["sim.duration_s=3"]),
+    # rear relative slip (front open loop, then with front slip control), deceleration
+    ("rear_relative_slip.yaml", ["sim.duration_s=3"]),
+    ("rear_relative_slip_front_pid.yaml", []),
+    ("dry_100kmh_no_abs.yaml", ["control.kind=deceleration", "sim.duration_s=3"]),
     # no settling: the tables start with the run
     ("dry_100kmh.yaml", ["sim.settle_s=0", "sim.duration_s=1", "driver.steer.angle_deg=0.5"]),
 ]
@@ -130,11 +134,13 @@ def test_compiled_loop_logs_every_nth_step_and_streams_chunks(monkeypatch):
         np.concatenate([c.wheels["FL"].slip for c in chunks]), fast.wheels["FL"].slip)
 
 
-def test_compiled_loop_agrees_with_the_plain_python_reference():
-    """A 4 s straight ABS stop: positions within 1e-6 m and forces within 1e-3 N of the
-    plain-Python loop (contact and controllers in Python, the same formulas), the same FSM
-    states at every sample."""
-    s = load_scenario(SC / "dry_100kmh.yaml", ["sim.duration_s=4"])
+@pytest.mark.parametrize("name", ["dry_100kmh.yaml", "rear_relative_slip_front_pid.yaml"])
+def test_compiled_loop_agrees_with_the_plain_python_reference(name):
+    """A 4 s straight ABS stop (slip control; front slip and rear relative slip control):
+    positions within 1e-6 m and forces within 1e-3 N of the plain-Python loop (contact,
+    sensors and controllers in Python, the same formulas), the same FSM states at every
+    sample."""
+    s = load_scenario(SC / name, ["sim.duration_s=4"])
     ref = sim.simulate(**prepare(s), accelerate=False)
     fast = sim.simulate(**prepare(s))
     assert ref.status == fast.status == "ok" and ref.steps == fast.steps

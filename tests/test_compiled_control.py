@@ -1,0 +1,87 @@
+"""The compiled controllers (brakesim._batch_numba) against brakesim.control's, bit for bit.
+
+Both are driven with the same measurements, sample by sample: a synthetic stop on which the
+wheels slip, lock, recover, the driver releases and brakes again and the car slows through
+the activation speed to rest, so that every FSM state and transition is visited. The
+plain-Python controllers and sensors are the reference.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip("numba")
+
+from brakesim import _batch_control as bc  # noqa: E402
+from brakesim import _batch_numba as bn  # noqa: E402
+from brakesim.control import make_controller  # noqa: E402
+from brakesim.sensors import SensorParams, Sensors  # noqa: E402
+
+R = 0.3
+H = 0.001
+WHEELS = (("FL", True), ("FR", True), ("RL", False), ("RR", False))
+FRONT = (0, 1, 0, 1)
+
+
+def _inputs(n: int):
+    """Per sample: true spin [rad/s], true speed [m/s], driver and applied torque [N m]."""
+    rng = np.random.default_rng(7)
+    t = np.arange(n) * H
+    v = np.maximum(30.0 - 9.0 * t, 0.0)
+    for k in range(n):
+        # slip per wheel: cycles up to lock and back, rear a bit lower, noise on top
+        base = 0.25 + 0.25 * np.sin(2 * np.pi * 2.5 * t[k] + np.arange(4))
+        lam = np.clip(base * np.array([1.0, 1.1, 0.7, 0.8]) + 0.01 * rng.standard_normal(4),
+                      -0.05, 1.0)
+        omega = v[k] * (1.0 - lam) / R
+        pedal = 1.0 if t[k] < 1.2 or t[k] > 1.5 else 0.0  # a release and a new application
+        driver = [2500.0 * pedal] * 2 + [1200.0 * pedal] * 2
+        applied = [d * (0.6 + 0.4 * math.sin(7 * t[k] + i)) for i, d in enumerate(driver)]
+        yield float(t[k]) + 0.5, list(omega), [float(v[k])] * 4, driver, applied
+
+
+@pytest.mark.parametrize("kinds", [
+    ("slip_pid",) * 4,
+    ("slip_pid", "slip_pid", "relative_slip", "relative_slip"),
+    ("deceleration",) * 4,
+    ("none", "slip_pid", "relative_slip", "deceleration"),
+])
+@pytest.mark.parametrize("accel_filter_s", [0.0, 0.004])
+def test_compiled_controllers_follow_the_python_ones_bit_for_bit(kinds, accel_filter_s):
+    params = {"slip_pid": {"setpoint": 0.17, "pid": "car_24k"}, "relative_slip": None,
+              "deceleration": None, "none": None}
+    ctrls = [None if k == "none" else
+             make_controller(k, params[k], wheel=w, is_front=f, sample_time_s=H)
+             for k, (w, f) in zip(kinds, WHEELS, strict=True)]
+    sp = SensorParams(accel_filter_s=accel_filter_s)
+    sensors = Sensors(sp, FRONT, sample_time_s=H)
+    cpar = np.array([bc.pack(c, sp.slip_speed_min_mps, accel_filter_s) for c in ctrls])
+    cst = np.array([bc.reset_state(c) for c in ctrls])
+    out = np.zeros((5, 13))
+    act = np.zeros(4)
+    demand = np.zeros(4)
+    states = {i: set() for i, c in enumerate(ctrls) if c is not None}
+    n = 4000
+    for t_s, omega, v, driver, applied in _inputs(n):
+        meas = sensors.measure(t_s, omega, [R] * 4, v, driver, applied, [0.0] * 4)
+        ref = [driver[i] if c is None else c.update(meas[i]) for i, c in enumerate(ctrls)]
+        out[:4, 0] = omega
+        out[:4, 1] = v
+        act[:] = applied
+        bn.control_bank(out, cpar, cst, np.array(driver), act, np.arange(4), np.zeros(4), R,
+                        demand, t_s, np.array(FRONT))
+        assert demand.tolist() == ref, t_s
+        for i, c in enumerate(ctrls):
+            if c is None:
+                continue
+            row = cst[i]
+            assert bc.STATE_NAMES[int(row[bn.FSM])] == c.state
+            assert (row[bn.SETPOINT], row[bn.MEASURED], row[bn.DRIVER], row[bn.CONTR]) == (
+                c.setpoint, c.measured, c.driver_torque_nm, c.controller_torque_nm), t_s
+            states[i].add(c.state)
+    # every controller regulated, and the stop went through the whole activation logic
+    assert all("active" in seen for seen in states.values())
+    assert set().union(*states.values()) == set(bc.STATE_NAMES)
