@@ -7,11 +7,11 @@ floating-point operations in the same order, so that it reproduces the scalar co
 bit for bit: :class:`~brakesim.control.slip.SlipPidController` (``slip_pid``),
 :class:`~brakesim.control.relative_slip.RelativeSlipController` (``relative_slip``) and
 :class:`~brakesim.control.deceleration.DecelerationController` (``deceleration``), which
-differ only in their regulated variable. This module packs a scalar controller's constants
-into such a row (:func:`pack`) and names the columns of both rows. Only the ideal sensor is
-supported (no noise, no quantisation, true speed; the wheel acceleration as
-:class:`brakesim.sensors.Sensors` derives it, optionally filtered): the measurement is
-computed from the contact rows.
+differ only in their regulated variable. :func:`brakesim._batch_numba.sense` is
+:meth:`brakesim.sensors.Sensors.measure` (encoder, noise from pre-drawn samples of the same
+generator, wheel acceleration, speed estimate). This module packs a scalar controller's
+constants into such a row (:func:`pack`), the sensor's into :func:`sensor_row`, draws the
+noise (:class:`NoiseDraws`) and names the columns.
 """
 
 from __future__ import annotations
@@ -36,9 +36,9 @@ PARAMS = ("has", "sp", "k", "floor", "d", "b", "ki_h", "a", "beta", "track", "du
 #: state of one wheel's controller (``cst`` row): PID, FSM, output and telemetry
 STATE = ("xi", "xf", "e", "u", "fsm", "deact", "act", "lpf", "hold", "drate", "tprev",
          "ffresh", "thr", "armed", "fresh", "out", "setpoint", "measured", "driver", "contr",
-         "s_first", "s_t", "s_omega", "s_accel")
-#: the last four are the sensor's (``brakesim.sensors.Sensors``): first sample to come,
-#: time, measured spin and wheel acceleration of the previous sample
+         "s_first", "s_t", "s_omega", "s_accel", "s_vref")
+#: the last five are the sensor's (``brakesim.sensors.Sensors``): first sample to come,
+#: time, measured spin, wheel acceleration and speed estimate of the previous sample
 N_PARAMS = len(PARAMS)
 N_STATE = len(STATE)
 
@@ -83,3 +83,35 @@ def reset_state(c: SlipPidController | None) -> list[float]:
     if c is not None:
         row["thr"] = c.fsm.params.lambda1_th
     return [row[k] for k in STATE]
+
+
+def sensor_row(p, sample_time_s: float) -> list[float]:
+    """The ``spar`` row of a :class:`brakesim.sensors.SensorParams` (``SP_*`` columns)."""
+    import math
+
+    win = p.encoder_window_s if p.encoder_window_s > 0.0 else sample_time_s
+    return [float(p.omega_noise_std_radps),
+            2.0 * math.pi / p.encoder_teeth if p.encoder_teeth else 0.0,
+            float(max(1, round(win / sample_time_s))),
+            1.0 if p.speed_source == "estimated" else 0.0,
+            float(p.estimate_decel_max_mps2), float(p.estimate_accel_max_mps2),
+            float(p.accel_filter_s), float(p.slip_speed_min_mps), float(sample_time_s)]
+
+
+class NoiseDraws:
+    """The sensor's Gaussian draws, ``random.Random(seed).gauss(0, std)`` one per wheel per
+    sample in wheel order, as :class:`brakesim.sensors.Sensors` makes them."""
+
+    def __init__(self, p, n_wheels: int) -> None:
+        import random
+
+        self._rng = random.Random(p.seed)
+        self._std = float(p.omega_noise_std_radps)
+        self._n = n_wheels
+
+    def fill(self, table) -> None:
+        """The next ``len(table)`` samples' draws into ``table`` (samples x wheels)."""
+        g = self._rng.gauss
+        std = self._std
+        for k in range(len(table)):
+            table[k] = [g(0.0, std) for _ in range(self._n)]

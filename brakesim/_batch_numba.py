@@ -25,7 +25,12 @@ G_MPS2 = 9.80665  # brakesim.control.deceleration.G_MPS2
 XI, XF, E, U, FSM, DEACT, ACT, LPF, HOLD, DRATE, TPREV = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10
 FFRESH, THR, ARMED, FRESH, OUT, SETPOINT, MEASURED, DRIVER, CONTR = (11, 12, 13, 14, 15, 16,
                                                                     17, 18, 19)
-S_FIRST, S_T, S_OMEGA, S_ACCEL = 20, 21, 22, 23
+S_FIRST, S_T, S_OMEGA, S_ACCEL, S_VREF = 20, 21, 22, 23, 24
+# spar: the sensor's parameters (brakesim.sensors.SensorParams; sensor_row packs them)
+SP_STD, SP_PITCH, SP_WIN, SP_EST, SP_ADEC, SP_AACC, SP_TF, SP_VMIN, SP_H = range(9)
+# meas columns: measured spin [rad/s], wheel speed [m/s], vehicle speed [m/s], slip,
+# wheel acceleration [m/s^2]
+M_OMEGA, M_SPEED, M_V, M_SLIP, M_ACCEL = range(5)
 OFF, OFF_LOW_SPEED, ACTIVE, LOW_SPEED_HOLD = 0, 1, 2, 3
 # logged row: chassis columns, then per quantity one column per wheel
 N_CHASSIS = 12
@@ -48,26 +53,84 @@ def _limited(u, prev, du, dd, t_dr):
 
 
 @njit(cache=True, nogil=True)
-def sense_accel(cp, cs, t_s, omega, r, h):
-    """The wheel acceleration [m/s^2] ``brakesim.sensors.Sensors`` derives at a sample at
-    ``t_s`` [s] from the (ideal) spin ``omega``: a backward difference of ``omega r``,
-    first-order filtered when ``accel_tf > 0``, 0 on the first sample."""
-    first = cs[S_FIRST] != 0.0
-    dt = h if first else t_s - cs[S_T]
-    cs[S_T] = t_s
-    tf = cp[ACCEL_TF]
-    if first or dt <= 0.0:
-        acc = 0.0
-    elif tf > 0.0:
-        alpha = -math.expm1(-dt / tf)
-        a = cs[S_ACCEL]
-        acc = a + alpha * ((omega - cs[S_OMEGA]) * r / dt - a)
+def sense(spar, cs, t_s, out, r, qpos, spin_qpos, noise, enc, encn, meas):
+    """``brakesim.sensors.Sensors.measure`` of every wheel of one run at a sample at ``t_s``
+    [s], into the rows ``meas[i]`` (``M_*`` columns); the same operations in the same order.
+
+    ``out`` are the contact rows (true spin, true speed of the wheel centre), ``qpos`` the
+    positions (true spin angles for the encoder), ``noise[i]`` the Gaussian draw of wheel
+    ``i`` at this sample (used when ``spar[SP_STD] != 0``), ``enc``/``encn`` the encoder's
+    edge history (a ring of ``window + 1`` (count, time) pairs per wheel; length, oldest).
+    The sensor's own state lives in the ``S_*`` columns of every wheel's row of ``cs``.
+    """
+    nw = meas.shape[0]
+    first = cs[0, S_FIRST] != 0.0
+    dt = spar[SP_H] if first else t_s - cs[0, S_T]
+    pitch = spar[SP_PITCH]
+    std = spar[SP_STD]
+    cap = enc.shape[1]
+    for i in range(nw):
+        w = out[i, 0]
+        if pitch > 0.0:
+            n, head = encn[i, 0], encn[i, 1]
+            k = (head + n) % cap
+            enc[i, k, 0] = math.floor(qpos[spin_qpos[i]] / pitch)
+            enc[i, k, 1] = t_s
+            if n < cap:
+                n += 1
+                encn[i, 0] = n
+            else:
+                head = (head + 1) % cap
+                encn[i, 1] = head
+            if n >= 2:
+                last = (head + n - 1) % cap
+                q = (enc[i, last, 0] - enc[i, head, 0]) * pitch / (enc[i, last, 1]
+                                                                    - enc[i, head, 1])
+                w = q
+        if std != 0.0:
+            w += noise[i]
+        meas[i, M_OMEGA] = w
+        meas[i, M_SPEED] = w * r
+    tf = spar[SP_TF]
+    alpha = -math.expm1(-dt / tf) if (tf > 0.0 and not first and dt > 0.0) else 0.0
+    for i in range(nw):
+        w = meas[i, M_OMEGA]
+        if first or dt <= 0.0:
+            acc = 0.0
+        elif tf > 0.0:
+            a = cs[i, S_ACCEL]
+            acc = a + alpha * ((w - cs[i, S_OMEGA]) * r / dt - a)
+        else:
+            acc = (w - cs[i, S_OMEGA]) * r / dt
+        meas[i, M_ACCEL] = acc
+        cs[i, S_ACCEL] = acc
+        cs[i, S_OMEGA] = w
+    if spar[SP_EST] != 0.0:
+        top = meas[0, M_SPEED]
+        for i in range(1, nw):
+            if meas[i, M_SPEED] > top:
+                top = meas[i, M_SPEED]
+        if first:
+            v_ref = top
+        else:
+            v_ref = cs[0, S_VREF]
+            lo = v_ref - spar[SP_ADEC] * dt
+            hi = v_ref + spar[SP_AACC] * dt
+            v_ref = lo if top < lo else (hi if top > hi else top)
+        if v_ref < 0.0:
+            v_ref = 0.0
+        for i in range(nw):
+            cs[i, S_VREF] = v_ref
+            meas[i, M_V] = v_ref
     else:
-        acc = (omega - cs[S_OMEGA]) * r / dt
-    cs[S_ACCEL] = acc
-    cs[S_OMEGA] = omega
-    cs[S_FIRST] = 0.0
-    return acc
+        for i in range(nw):
+            meas[i, M_V] = out[i, 1]
+    vmin = spar[SP_VMIN]
+    for i in range(nw):
+        v = meas[i, M_V]
+        meas[i, M_SLIP] = (v - meas[i, M_SPEED]) / (v if v > vmin else vmin)
+        cs[i, S_T] = t_s
+        cs[i, S_FIRST] = 0.0
 
 
 @njit(cache=True, nogil=True)
@@ -194,34 +257,29 @@ def feedback_update(cp, cs, slip, v, drv, applied, steer, omega, omega_front, ac
 
 
 @njit(cache=True, nogil=True)
-def control_bank(out, cpar, cst, drv, act, act_adr, steer, r, demand, t_s, front):
-    """Every wheel's controller of one run at a controller sample at ``t_s`` [s], with
-    ideal sensors.
-
-    ``out`` are the contact rows of the step (omega, speed along the heading, ...): the slip
-    is measured as ``brakesim.sensors.Sensors`` does with ideal sensors and the true speed;
-    ``front[i]`` is the wheel whose spin a ``relative_slip`` controller compares with.
-    Wheels without a controller (``has = 0``) take the driver's torque.
+def control_bank(out, cpar, cst, drv, act, act_adr, steer, r, demand, t_s, front, spar, qpos,
+                 spin_qpos, noise, enc, encn, meas):
+    """Every wheel's controller of one run at a controller sample at ``t_s`` [s]: the
+    sensor (:func:`sense`) measures every wheel from the contact rows ``out``, then each
+    controller updates (``front[i]`` is the wheel whose spin a ``relative_slip`` controller
+    compares with). Wheels without a controller (``has = 0``) take the driver's torque.
     """
-    h = cpar[0, H]
+    sense(spar, cst, t_s, out, r, qpos, spin_qpos, noise, enc, encn, meas)
     for i in range(cpar.shape[0]):
-        acc = sense_accel(cpar[i], cst[i], t_s, out[i, 0], r, h)
         if cpar[i, HAS] == 0.0:
             demand[i] = drv[i]
             continue
-        vl = out[i, 1]
-        w = out[i, 0] * r
-        vmin = cpar[i, V_MIN]
-        slip = (vl - w) / (vl if vl > vmin else vmin)
-        demand[i] = feedback_update(cpar[i], cst[i], slip, vl, drv[i], act[act_adr[i]],
-                                    steer[i], out[i, 0], out[front[i], 0], acc)
+        demand[i] = feedback_update(cpar[i], cst[i], meas[i, M_SLIP], meas[i, M_V], drv[i],
+                                    act[act_adr[i]], steer[i], meas[i, M_OMEGA],
+                                    meas[front[i], M_OMEGA], meas[i, M_ACCEL])
+
 
 @njit(cache=True, nogil=True)
 def contact_control(ids, settled, t_rel, sample, sd, idx, consts, road_f, road_i, patches,
                     carcass, tstate, coef, pmu, kout, xfrc, act, act_adr, act_id, steer_ids,
                     ctrl, qpos, spin_qpos, chassis_adr, pv, prof_of, wpar, flags, rear, cpar,
                     cst, demand, cmd, buf, nlog, speed, fail, steps, log_every, drv, steer,
-                    steered, t_abs, front):
+                    steered, t_abs, front, spar, noise, noise_at, enc, encn, meas):
     """Steps 3-5 of ``sim.simulate`` for the copies ``ids`` after ``mj_step1``.
 
     Tyre forces into ``xfrc``, the driver's and the controllers' demands, select-low, the EMB
@@ -231,7 +289,10 @@ def contact_control(ids, settled, t_rel, sample, sd, idx, consts, road_f, road_i
     ``fail[c] = (TYRE, wheel, omega)`` and nothing else is written for it. ``drv`` is
     scratch space for one copy's driver torques; ``steer[c]`` is the copy's road-wheel angle
     [rad] (the steering actuators' input, and the controllers' of the wheels with
-    ``steered[i]``). Returns the number of such copies.
+    ``steered[i]``). At a controller sample the sensor (:func:`sense`, parameters ``spar``)
+    measures with the copy's noise draws ``noise[c, k - noise_at[c, 0]]`` for sample
+    ``k = steps[c] // n_ctrl`` (the caller keeps them filled) and its encoder history
+    ``enc[c]``, ``encn[c]``; ``meas[c]`` is scratch space. Returns the number of such copies.
     """
     nw = idx.shape[0]
     r = consts[0]
@@ -254,26 +315,24 @@ def contact_control(ids, settled, t_rel, sample, sd, idx, consts, road_f, road_i
             drv[i] = pv[p, i] if settled else 0.0
         # 4. demands: the driver's, or the controllers' at their period (zero-order hold)
         if settled and flags[c, 0] != 0:
-            acc = 0.0
+            mc = meas[c]
+            if sample:  # the sensor sees every wheel
+                row_k = (steps[c] // flags[c, 2] - noise_at[c, 0]
+                         if spar[c, SP_STD] != 0.0 else 0)
+                sense(spar[c], cst[c], t_abs[c], out, r, qpos[c], spin_qpos, noise[c, row_k],
+                      enc[c], encn[c], mc)
             for i in range(nw):
-                if sample:  # the sensor sees every wheel
-                    acc = sense_accel(cpar[c, i], cst[c, i], t_abs[c], out[i, 0], r,
-                                      cpar[c, 0, H])
                 if cpar[c, i, HAS] == 0.0:
                     demand[c, i] = drv[i]
                 elif not sample:  # zero-order hold, never above the driver's torque
                     if drv[i] < demand[c, i]:
                         demand[c, i] = drv[i]
                 else:
-                    om = out[i, 0]
-                    vl = out[i, 1]
-                    w = om * r
-                    vmin = cpar[c, i, V_MIN]
-                    slip = (vl - w) / (vl if vl > vmin else vmin)
-                    demand[c, i] = feedback_update(cpar[c, i], cst[c, i], slip, vl, drv[i],
-                                                   act[c, act_adr[i]],
-                                                   steer[c] if steered[i] else 0.0, om,
-                                                   out[front[i], 0], acc)
+                    demand[c, i] = feedback_update(cpar[c, i], cst[c, i], mc[i, M_SLIP],
+                                                   mc[i, M_V], drv[i], act[c, act_adr[i]],
+                                                   steer[c] if steered[i] else 0.0,
+                                                   mc[i, M_OMEGA], mc[front[i], M_OMEGA],
+                                                   mc[i, M_ACCEL])
         else:
             for i in range(nw):
                 demand[c, i] = drv[i]

@@ -26,10 +26,10 @@ import mujoco
 import numpy as np
 from numba import njit, types
 
-from brakesim._batch_numba import after_step, contact_control
+from brakesim._batch_numba import SP_STD, after_step, contact_control
 
 # run_steps return codes
-MAX_STEPS, SETTLE, DURATION, BUFFER_FULL, TYRE_FAIL, ENDED, TABLE_END = 0, 1, 2, 3, 4, 5, 6
+MAX_STEPS, SETTLE, DURATION, BUFFER_FULL, TYRE_FAIL, ENDED, TABLE_END, NOISE_END = range(8)
 # pedal row: kind, level, start [s], ramp [s] (>= 1e-9), release [s] (nan: none),
 # period [s], on [s], count
 PEDAL_NONE, PEDAL_STEP, PEDAL_PULSES = 0.0, 1.0, 2.0
@@ -99,7 +99,8 @@ def run_steps(m_addr, d_addr, max_steps, settled, t_start, dt, duration, n_ctrl,
               xfrc, act, act_adr, act_id, steer_ids, ctrl, qpos, spin_qpos, chassis_adr, pv,
               prof_of, wpar, flags, rear, cpar, cst, demand, cmd, buf, nlog, speed, fail,
               dofs, frictionloss, steps, v_limit, stop_speed, stop_hold, still, warn, badqacc,
-              qvel2, qacc2, qfrc_app2, slide_k, slide_min, steered, front):
+              qvel2, qacc2, qfrc_app2, slide_k, slide_min, steered, front, spar, noise,
+              noise_at, enc, encn, meas):
     """Up to ``max_steps`` steps of one run (copy 0 of the batch arrays); returns
     ``(code, steps_taken)``.
 
@@ -107,7 +108,8 @@ def run_steps(m_addr, d_addr, max_steps, settled, t_start, dt, duration, n_ctrl,
     ``full`` and no steering; with ``tables`` true, row ``steps[0] - table_at[0]`` of
     ``drv_table`` (torque per wheel) and ``steer_table`` (road-wheel angle) for each settled
     step, the caller having evaluated its Python profiles at those times (``TABLE_END``
-    when the rows ``table_at[1]`` are used up).
+    when the rows ``table_at[1]`` are used up). The sensor's noise draws likewise
+    (``NOISE_END`` when the sample ``steps[0] // n_ctrl`` is past the rows ``noise_at[0]``).
     ``qvel2``, ``qacc2``, ``qfrc_app2`` are ``d.qvel``, ``d.qacc``, ``d.qfrc_applied`` as rows
     of one copy. ``tm[0]`` is the simulated time, advanced by ``dt`` after each ``mj_step2``
     exactly as MuJoCo advances ``d.time``; ``energy`` accumulates the brake and tyre work [J].
@@ -140,13 +142,16 @@ def run_steps(m_addr, d_addr, max_steps, settled, t_start, dt, duration, n_ctrl,
                 x = pedal_level(t_rel, pedal)
                 for i in range(nw):
                     pv[0, i] = x * full[i]
+            if (spar[0, SP_STD] != 0.0 and flags[0, 0] != 0 and steps[0] % n_ctrl == 0
+                    and steps[0] // n_ctrl - noise_at[0, 0] >= noise_at[0, 1]):
+                return NOISE_END, k
         mj_step1(m_addr, d_addr)
         nfail = contact_control(
             ids, settled, t_rel, steps[0] % n_ctrl == 0, sd, idx, consts, road_f, road_i,
             patches, carcass, tstate, coef, pmu, kout, xfrc, act, act_adr, act_id, steer_ids,
             ctrl, qpos, spin_qpos, chassis_adr, pv, prof_of, wpar, flags, rear, cpar, cst,
             demand, cmd, buf, nlog, speed, fail, steps, log_every, drv, steer, steered, tm,
-            front)
+            front, spar, noise, noise_at, enc, encn, meas)
         if nfail:
             return TYRE_FAIL, k
         energy[1] += kout[0, nw, 0]

@@ -274,7 +274,7 @@ def _run_group(copies: list[_Copy], cache: VehicleCache, nthread: int,
     wpar = np.zeros((n, nw, 3))  # (release rate step, max torque, rate step)
     coef = np.zeros((n, 1, 3))
     pmu = np.zeros((n, 1))
-    flags = np.zeros((n, 2), dtype=np.int64)  # (has controllers, select-low)
+    flags = np.zeros((n, 3), dtype=np.int64)  # (has controllers, select-low, period)
     cpar = np.zeros((n, nw, bc.N_PARAMS))
     cst = np.zeros((n, nw, bc.N_STATE))
     carcass_memo: dict[tuple, tuple] = {}
@@ -362,6 +362,17 @@ def _run_group(copies: list[_Copy], cache: VehicleCache, nthread: int,
     settled = settle_s <= 0
     step_k = 0
     pv = np.zeros((len(profiles), nw))
+    flags[:, 2] = n_ctrl
+    # the ideal sensor (the batched path's scope): no noise, no encoder, the true speed
+    from brakesim.sensors import SensorParams
+
+    spar = np.array([bc.sensor_row(SensorParams(slip_speed_min_mps=c.slip_speed_min_mps),
+                                   n_ctrl * dt) for c in copies])
+    noise = np.zeros((n, 1, nw))
+    noise_at = np.zeros((n, 2), dtype=np.int64)
+    enc = np.zeros((n, nw, 2, 2))
+    encn = np.zeros((n, nw, 2), dtype=np.int64)
+    meas = np.zeros((n, nw, 5))
     drv_scratch = np.zeros(nw)
     no_steer = np.zeros(n)  # straight stops
     steered = np.array([w.steer_actuator >= 0 for w in wheels], dtype=np.int64)
@@ -405,7 +416,7 @@ def _run_group(copies: list[_Copy], cache: VehicleCache, nthread: int,
             patches, carcass, tstate, coef, pmu, kout, xfrc2, act, act_adr, act_id, steer_ids,
             ctrl, qpos, spin_qpos, chassis_adr, pv, prof_of, wpar, flags, rear, cpar, cst,
             demand, cmd, buf, nlog, speed, fail, steps, 1, drv_scratch, no_steer, steered, tm,
-            front)
+            front, spar, noise, noise_at, enc, encn, meas)
         if nfail:
             when = "" if settled else "while settling on the springs, "
             for c in ids[fail[ids, 0] == bn.TYRE]:

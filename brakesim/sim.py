@@ -54,6 +54,7 @@ from __future__ import annotations
 
 import math
 import operator
+import random
 import time as _time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -369,6 +370,7 @@ class _Loop:
             bank = _compiled_bank(ctrls, sensors, dt, n_ctrl)
         if bank is not None:
             from brakesim import _batch_numba as bn
+            from brakesim._batch_control import sensor_row as bc_sensor_row
 
             control_bank = bn.control_bank
             cpar, cst = bank
@@ -378,6 +380,14 @@ class _Loop:
             act_np = d.act
             act_adr_np = np.asarray(act_adr, dtype=np.int64)
             front_np = np.asarray(front_of, dtype=np.int64)
+            spar_np = np.asarray(bc_sensor_row(sensors.params, sensors.sample_time_s))
+            enc_np = np.zeros((nw, int(spar_np[bn.SP_WIN]) + 1, 2))
+            encn_np = np.zeros((nw, 2), dtype=np.int64)
+            meas_np = np.zeros((nw, 5))
+            spin_np = np.array([w.spin_qpos for w in wheels], dtype=np.int64)
+            bank_noise = np.zeros(nw)
+            noise_std = float(sensors.params.omega_noise_std_radps)
+            gauss = random.Random(sensors.params.seed).gauss  # the sensor's draws, in order
             self._bank_rows = [i for i in range(nw) if ctrls[i] is not None]
             self._bank_cols = [bn.FSM, bn.SETPOINT, bn.MEASURED, bn.DRIVER, bn.CONTR]
         # the controllers' telemetry, read in C: (state, active, set-point, measured, ...)
@@ -399,7 +409,8 @@ class _Loop:
                 settle_s=settle_s, stop_speed_mps=stop_speed_mps, stop_hold_s=stop_hold_s,
                 log_every=log_every, on_chunk=on_chunk, chunk_steps=chunk_steps,
                 n_ctrl=n_ctrl, rate_down=rate_down, t_max=t_max, rate_step=rate_step,
-                frictionloss_model=frictionloss_model, slide_k=slide_k, slide_min=slide_min)
+                frictionloss_model=frictionloss_model, slide_k=slide_k, slide_min=slide_min,
+                sensors=sensors)
         omegas = [0.0] * nw
         speeds = [0.0] * nw
         radii = [r] * nw
@@ -481,8 +492,11 @@ class _Loop:
                         drv_np[:] = drv
                         for i in range(nw):
                             steer_np[i] = steer_now if steer_id[i] >= 0 else 0.0
+                        if noise_std:
+                            bank_noise[:] = [gauss(0.0, noise_std) for _ in range(nw)]
                         control_bank(kern_out, cpar, cst, drv_np, act_np, act_adr_np, steer_np,
-                                     r, demand_np, d.time, front_np)
+                                     r, demand_np, d.time, front_np, spar_np, d.qpos,
+                                     spin_np, bank_noise, enc_np, encn_np, meas_np)
                         demand = demand_np.tolist()
                     elif steps % n_ctrl == 0:
                         for i in range(nw):
@@ -598,8 +612,8 @@ class _Loop:
 
     def _run_fused(self, d, kern, bank, brake, steer, groups, *, v0_mps, duration_s, settle_s,
                    stop_speed_mps, stop_hold_s, log_every, on_chunk, chunk_steps, n_ctrl,
-                   rate_down, t_max, rate_step, frictionloss_model, slide_k, slide_min
-                   ) -> Result:
+                   rate_down, t_max, rate_step, frictionloss_model, slide_k, slide_min,
+                   sensors) -> Result:
         """The loop of :meth:`run`, compiled whole (:mod:`brakesim._fused_numba`): the same
         steps in the same order with the same arithmetic, so the same Result bit for bit."""
         from brakesim import _batch_control as bc
@@ -663,7 +677,25 @@ class _Loop:
         dofs = np.array([w.spin_dof for w in wheels], dtype=i64)
         rear = np.array(groups[0] if groups else [0], dtype=i64)
         wpar = np.array([[(rate_down[i], t_max[i], rate_step[i]) for i in range(nw)]])
-        flags = np.array([[has_ctrl, bool(groups)]], dtype=i64)
+        flags = np.array([[has_ctrl, bool(groups), n_ctrl]], dtype=i64)
+        from brakesim.sensors import SensorParams
+
+        sp = sensors.params if sensors is not None else SensorParams()
+        h = sensors.sample_time_s if sensors is not None else n_ctrl * dt
+        spar = np.array([bc.sensor_row(sp, h)])
+        window = int(spar[0, bn.SP_WIN])
+        enc = np.zeros((1, nw, window + 1, 2))
+        encn = np.zeros((1, nw, 2), dtype=i64)
+        meas = np.zeros((1, nw, 5))
+        n_noise = 512
+        noise = np.zeros((1, n_noise, nw))
+        noise_at = np.zeros((1, 2), dtype=i64)  # sample of row 0, valid rows
+        draws = bc.NoiseDraws(sp, nw)
+
+        def fill_noise() -> None:
+            noise_at[0, 0] = steps[0] // n_ctrl
+            draws.fill(noise[0])
+            noise_at[0, 1] = n_noise
         lastinfo = d.warning.lastinfo
         warn = np.lib.stride_tricks.as_strided(
             lastinfo, shape=(1, len(lastinfo), 2),
@@ -695,7 +727,7 @@ class _Loop:
             np.array([stop_speed_mps]), np.array([stop_hold_s]), np.array([np.nan]), warn,
             int(mujoco.mjtWarning.mjWARN_BADQACC), d.qvel[None], d.qacc[None],
             d.qfrc_applied[None], np.asarray(slide_k, dtype=float), float(slide_min), steered,
-            np.asarray(front_of, dtype=np.int64))
+            np.asarray(front_of, dtype=np.int64), spar, noise, noise_at, enc, encn, meas)
         run_steps = fn.run_steps
         m_addr, d_addr = m._address, d._address
         settled = settle_s <= 0
@@ -725,6 +757,8 @@ class _Loop:
                         fill_tables()
                 elif code == fn.TABLE_END:
                     fill_tables()
+                elif code == fn.NOISE_END:
+                    fill_noise()
                 elif code == fn.BUFFER_FULL:
                     emit()
                 elif code == fn.TYRE_FAIL:
@@ -966,15 +1000,13 @@ class YawHoldDriver:
 
 
 def _compiled_bank(ctrls, sensors, dt: float, n_ctrl: int):
-    """(cpar, cst) rows of the compiled slip controllers, or None when the run needs the
-    Python ones (another controller kind, or sensors that are not ideal)."""
+    """(cpar, cst) rows of the compiled controllers, or None when the run needs the Python
+    ones (another controller kind)."""
     from brakesim import _batch_control as bc
 
     if not all(cc is None or type(cc) in bc.KINDS for cc in ctrls):
         return None
     p = sensors.params
-    if p.omega_noise_std_radps or p.encoder_teeth or p.speed_source != "true":
-        return None
     cpar = np.array([bc.pack(cc, p.slip_speed_min_mps, p.accel_filter_s) for cc in ctrls],
                     dtype=float)
     cst = np.array([bc.reset_state(cc) for cc in ctrls], dtype=float)

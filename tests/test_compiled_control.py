@@ -1,9 +1,11 @@
-"""The compiled controllers (brakesim._batch_numba) against brakesim.control's, bit for bit.
+"""The compiled sensor and controllers (brakesim._batch_numba) against brakesim.sensors and
+brakesim.control, bit for bit.
 
-Both are driven with the same measurements, sample by sample: a synthetic stop on which the
-wheels slip, lock, recover, the driver releases and brakes again and the car slows through
-the activation speed to rest, so that every FSM state and transition is visited. The
-plain-Python controllers and sensors are the reference.
+Both are driven with the same truth, sample by sample: a synthetic stop on which the wheels
+slip, lock, recover, the driver releases and brakes again and the car slows through the
+activation speed to rest, so that every FSM state and transition is visited; the sensor
+with noise, an encoder, the speed estimate and the acceleration filter, alone and together.
+The plain-Python sensors and controllers are the reference.
 """
 
 from __future__ import annotations
@@ -43,37 +45,62 @@ def _inputs(n: int):
         yield float(t[k]) + 0.5, list(omega), [float(v[k])] * 4, driver, applied
 
 
+SENSORS = {
+    "ideal": SensorParams(),
+    "filtered": SensorParams(accel_filter_s=0.004),
+    "noise": SensorParams(omega_noise_std_radps=0.3, seed=5),
+    "encoder": SensorParams(encoder_teeth=48, encoder_window_s=0.005),
+    "estimate": SensorParams(speed_source="estimated"),
+    "all": SensorParams(omega_noise_std_radps=0.2, encoder_teeth=96, encoder_window_s=0.003,
+                        speed_source="estimated", accel_filter_s=0.002, seed=11),
+}
+
+
 @pytest.mark.parametrize("kinds", [
     ("slip_pid",) * 4,
     ("slip_pid", "slip_pid", "relative_slip", "relative_slip"),
     ("deceleration",) * 4,
     ("none", "slip_pid", "relative_slip", "deceleration"),
 ])
-@pytest.mark.parametrize("accel_filter_s", [0.0, 0.004])
-def test_compiled_controllers_follow_the_python_ones_bit_for_bit(kinds, accel_filter_s):
+@pytest.mark.parametrize("sensor", sorted(SENSORS))
+def test_compiled_sensor_and_controllers_follow_the_python_ones_bit_for_bit(kinds, sensor):
     params = {"slip_pid": {"setpoint": 0.17, "pid": "car_24k"}, "relative_slip": None,
               "deceleration": None, "none": None}
     ctrls = [None if k == "none" else
              make_controller(k, params[k], wheel=w, is_front=f, sample_time_s=H)
              for k, (w, f) in zip(kinds, WHEELS, strict=True)]
-    sp = SensorParams(accel_filter_s=accel_filter_s)
+    sp = SENSORS[sensor]
     sensors = Sensors(sp, FRONT, sample_time_s=H)
-    cpar = np.array([bc.pack(c, sp.slip_speed_min_mps, accel_filter_s) for c in ctrls])
+    cpar = np.array([bc.pack(c, sp.slip_speed_min_mps, sp.accel_filter_s) for c in ctrls])
     cst = np.array([bc.reset_state(c) for c in ctrls])
+    spar = np.array(bc.sensor_row(sp, H))
+    enc = np.zeros((4, int(spar[bn.SP_WIN]) + 1, 2))
+    encn = np.zeros((4, 2), dtype=np.int64)
+    scratch = np.zeros((4, 5))
+    noise = np.zeros((1, 4))
+    draws = bc.NoiseDraws(sp, 4)
     out = np.zeros((5, 13))
     act = np.zeros(4)
     demand = np.zeros(4)
+    angle = np.zeros(4)
     states = {i: set() for i, c in enumerate(ctrls) if c is not None}
     n = 4000
     for t_s, omega, v, driver, applied in _inputs(n):
-        meas = sensors.measure(t_s, omega, [R] * 4, v, driver, applied, [0.0] * 4)
+        angle += np.asarray(omega) * H
+        meas = sensors.measure(t_s, omega, [R] * 4, v, driver, applied, [0.0] * 4,
+                               list(angle) if sp.encoder_teeth else None)
         ref = [driver[i] if c is None else c.update(meas[i]) for i, c in enumerate(ctrls)]
         out[:4, 0] = omega
         out[:4, 1] = v
         act[:] = applied
+        draws.fill(noise)
         bn.control_bank(out, cpar, cst, np.array(driver), act, np.arange(4), np.zeros(4), R,
-                        demand, t_s, np.array(FRONT))
+                        demand, t_s, np.array(FRONT), spar, angle, np.arange(4), noise[0], enc,
+                        encn, scratch)
         assert demand.tolist() == ref, t_s
+        assert scratch[:, bn.M_OMEGA].tolist() == [m.omega_radps for m in meas], t_s
+        assert scratch[:, bn.M_V].tolist() == [m.vehicle_speed_mps for m in meas], t_s
+        assert scratch[:, bn.M_ACCEL].tolist() == [m.wheel_accel_mps2 for m in meas], t_s
         for i, c in enumerate(ctrls):
             if c is None:
                 continue
@@ -84,4 +111,5 @@ def test_compiled_controllers_follow_the_python_ones_bit_for_bit(kinds, accel_fi
             states[i].add(c.state)
     # every controller regulated, and the stop went through the whole activation logic
     assert all("active" in seen for seen in states.values())
-    assert set().union(*states.values()) == set(bc.STATE_NAMES)
+    if sensor == "ideal":
+        assert set().union(*states.values()) == set(bc.STATE_NAMES)

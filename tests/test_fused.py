@@ -102,6 +102,10 @@ CASES = [
     ("rear_relative_slip.yaml", ["sim.duration_s=3"]),
     ("rear_relative_slip_front_pid.yaml", []),
     ("dry_100kmh_no_abs.yaml", ["control.kind=deceleration", "sim.duration_s=3"]),
+    # sensors: noise (more than one table of draws), an encoder, the speed estimate
+    ("dry_100kmh.yaml", ["sensors.omega_noise_radps=0.2", "sensors.seed=3"]),
+    ("wet_100kmh.yaml", ["sensors.encoder_teeth=96", "sensors.encoder_window_s=0.004",
+                         "sensors.speed_source=estimated", "sim.duration_s=3"]),
     # no settling: the tables start with the run
     ("dry_100kmh.yaml", ["sim.settle_s=0", "sim.duration_s=1", "driver.steer.angle_deg=0.5"]),
 ]
@@ -134,13 +138,18 @@ def test_compiled_loop_logs_every_nth_step_and_streams_chunks(monkeypatch):
         np.concatenate([c.wheels["FL"].slip for c in chunks]), fast.wheels["FL"].slip)
 
 
-@pytest.mark.parametrize("name", ["dry_100kmh.yaml", "rear_relative_slip_front_pid.yaml"])
-def test_compiled_loop_agrees_with_the_plain_python_reference(name):
-    """A 4 s straight ABS stop (slip control; front slip and rear relative slip control):
+@pytest.mark.parametrize("name,over", [
+    ("dry_100kmh.yaml", []), ("rear_relative_slip_front_pid.yaml", []),
+    ("dry_100kmh.yaml", ["sensors.omega_noise_radps=0.2", "sensors.encoder_teeth=96",
+                         "sensors.encoder_window_s=0.004", "sensors.speed_source=estimated"]),
+])
+def test_compiled_loop_agrees_with_the_plain_python_reference(name, over):
+    """A 4 s straight ABS stop (slip control; front slip and rear relative slip control;
+    with noise, an encoder and the speed estimate):
     positions within 1e-6 m and forces within 1e-3 N of the plain-Python loop (contact,
     sensors and controllers in Python, the same formulas), the same FSM states at every
     sample."""
-    s = load_scenario(SC / name, ["sim.duration_s=4"])
+    s = load_scenario(SC / name, ["sim.duration_s=4", *over])
     ref = sim.simulate(**prepare(s), accelerate=False)
     fast = sim.simulate(**prepare(s))
     assert ref.status == fast.status == "ok" and ref.steps == fast.steps
