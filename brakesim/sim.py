@@ -700,11 +700,15 @@ class _Loop:
         warn = np.lib.stride_tricks.as_strided(
             lastinfo, shape=(1, len(lastinfo), 2),
             strides=(0, lastinfo.strides[0], lastinfo.itemsize))
-        cap = max(1, int(chunk_steps)) if on_chunk is not None else 4096
         width = bn.N_CHASSIS + (bn.N_WHEEL_Q + bn.N_CTRL_Q) * nw
-        buf = veh.__dict__.get("_log_buffer")  # reused: a fresh one costs its page faults
-        if buf is None or buf.shape != (1, cap, width):
-            buf = veh.__dict__["_log_buffer"] = np.zeros((1, cap, width))
+        if on_chunk is not None:  # one chunk at a time, handed over as it fills
+            cap = max(1, int(chunk_steps))
+            buf = veh.__dict__.get("_log_buffer")  # reused: a fresh one costs page faults
+            if buf is None or buf.shape != (1, cap, width):
+                buf = veh.__dict__["_log_buffer"] = np.empty((1, cap, width))
+        else:  # the whole run in one buffer, the Result's series are views of it
+            cap = min(int(duration_s / dt / log_every) + 2, 1 << 20)
+            buf = np.empty((1, cap, width))  # pages are only touched as rows are logged
         nlog = np.zeros(1, dtype=i64)
         steps = np.zeros(1, dtype=i64)
         fail = np.zeros((1, 3))
@@ -793,7 +797,7 @@ class _Loop:
                                f"{d.time!r} s")
         wall = _time.perf_counter() - wall0
         energy_j = {"brake_J": float(energy[0]), "tyre_J": float(energy[1])}
-        tail = buf[0, :nlog[0]].copy()
+        tail = buf[0, :nlog[0]] if on_chunk is None else buf[0, :nlog[0]].copy()
         rows = np.concatenate(parts + [tail], axis=0) if parts else tail
         result = self._result_columns(rows, status, message, int(steps[0]), wall, energy_j)
         if on_chunk is not None and len(tail):
@@ -826,8 +830,8 @@ class _Loop:
             code = col[0].astype(int)
             control[wi.name] = ControlSeries(
                 name=wi.name, kind=cc.kind, state=names[code], active=code == bc.ACTIVE,
-                setpoint=col[1].copy(), measured=col[2].copy(), driver_torque_nm=col[3].copy(),
-                controller_torque_nm=col[4].copy())
+                setpoint=col[1], measured=col[2], driver_torque_nm=col[3],
+                controller_torque_nm=col[4])
         return self._build(arr[:, :b], outs, extra[:, :, 0], extra[:, :, 1], extra[:, :, 2],
                            extra[:, :, 3], control, status, message, steps, wall, energy)
 
