@@ -89,6 +89,7 @@ def main() -> None:
     bare, braked = bare_rate(0.0), bare_rate(800.0)
     print(f"bare mj_step, 1 core: {bare:,.0f} steps/s rolling, {braked:,.0f} steps/s braked; "
           f"{cores} cores; control {args.control}")
+    reports = []
     spec = sweep_from_dict({"base": str(BASE), "set": {"control.kind": args.control},
                             "grid": {"v0_kmh": speeds}})
     settle = 500
@@ -102,8 +103,8 @@ def main() -> None:
         if bad:
             raise SystemExit(f"{engine}: {len(bad)} runs not ok: {bad[0].get('message')}")
         steps = sum(r["steps"] + settle for r in table.rows)
-        _report(f"sweep, engine {engine} ({cores} processes)", len(table.rows), steps, wall,
-                bare, braked)
+        reports.append((f"sweep, engine {engine} ({cores} processes)", len(table.rows), steps,
+                        wall))
     if not args.skip_threads:
         n = min(args.stops, 4 * args.copies)
         scenarios = [load_scenario(BASE, [f"v0_kmh={v}", f"control.kind={args.control}"])
@@ -112,7 +113,14 @@ def main() -> None:
         results = run_batch(scenarios, nthread=cores, max_copies=args.copies)
         wall = time.perf_counter() - t
         steps = sum(r.steps + settle for r in results)
-        _report(f"one process, batch nthread={cores}", n, steps, wall, bare, braked)
+        reports.append((f"one process, batch nthread={cores}", n, steps, wall))
+    # the reference is the faster of the bare rates before and after (the machine's rate,
+    # not a slow moment of it)
+    bare2, braked2 = bare_rate(0.0), bare_rate(800.0)
+    print(f"bare mj_step again: {bare2:,.0f} steps/s rolling, {braked2:,.0f} steps/s braked; "
+          "the ratios use the faster of each")
+    for label, stops, steps, wall in reports:
+        _report(label, stops, steps, wall, max(bare, bare2), max(braked, braked2))
 
 
 if __name__ == "__main__":

@@ -173,6 +173,9 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--scheduler", help="Dask scheduler address (tcp://host:port)")
     sw.add_argument("--limit", type=int, default=None, help="run at most this many points")
     sw.add_argument("--quiet", action="store_true")
+    sw.add_argument("--engine", choices=("compiled", "batch", "per_point"), default="compiled",
+                    help="how local workers run the points (default compiled: cached "
+                         "scenarios and vehicles, the compiled loop; the rows are the same)")
     sw.set_defaults(func=cmd_sweep)
     return p
 

@@ -919,12 +919,14 @@ def format_table(table: SweepTable) -> str:
 
 
 def main(args: argparse.Namespace) -> int:
-    """``brakesim sweep SWEEP.yaml [--out DIR] [--workers N] [--scheduler ADDR] [--limit N]``."""
+    """``brakesim sweep SWEEP.yaml [--out DIR] [--workers N] [--scheduler ADDR] [--limit N]
+    [--engine compiled|batch|per_point]``."""
     spec = load_sweep(args.sweep)
     out = Path(args.out) if args.out else Path("runs") / f"sweep_{spec.name}"
     try:
         table = run_sweep(spec, out, workers=args.workers, scheduler=args.scheduler,
-                          limit=args.limit, progress=not args.quiet)
+                          limit=args.limit, progress=not args.quiet,
+                          engine=getattr(args, "engine", "compiled"))
     except KeyboardInterrupt:
         print(f"interrupted; finished runs are in {out / JOURNAL}; re-run to resume",
               file=sys.stderr)

@@ -190,3 +190,18 @@ def test_cli_main_with_limit(tmp_path):
                               scheduler=None, limit=1, quiet=True)
     assert main(args) == 0
     assert len((tmp_path / "cli" / JOURNAL).read_text().splitlines()) == 1
+
+
+def test_cli_engine_option(tmp_path):
+    """``brakesim sweep --engine per_point`` runs the points from the files; an unknown
+    engine is refused by name."""
+    from brakesim.cli import build_parser
+
+    args = build_parser().parse_args(["sweep", str(SMOKE), "--out", str(tmp_path / "pp"),
+                                      "--workers", "1", "--limit", "2", "--quiet",
+                                      "--engine", "per_point"])
+    assert args.engine == "per_point"
+    assert main(args) == 0
+    assert len((tmp_path / "pp" / JOURNAL).read_text().splitlines()) == 2
+    with pytest.raises(ValueError, match="engine must be one of compiled, batch, per_point"):
+        run_sweep(load_sweep(SMOKE), tmp_path / "x", engine="fast", progress=False)
