@@ -4,10 +4,10 @@
 has a compiled twin: Burckhardt tyres (:func:`brakesim._contact_numba.kernel`), ideal
 sensors and the controllers ``none`` / ``slip_pid``; the driver is a pedal profile
 (:func:`pedal_level`, the arithmetic of :func:`brakesim.runner.pedal_profile`) or tables of
-the Python brake and steering profiles evaluated ahead at the loop's own times (a driver who
-reacts to the car, :class:`brakesim.sim.YawHoldDriver`, stays in Python). The step itself is
-:func:`brakesim._batch_numba.contact_control` and :func:`~brakesim._batch_numba.after_step`
-with a batch of one copy. MuJoCo's step functions are called on the ``MjModel``/``MjData``
+the Python brake and steering profiles evaluated ahead at the loop's own times, the
+heading-holding driver :class:`brakesim.sim.YawHoldDriver` compiled (:func:`yaw_hold`).
+The step itself is :func:`brakesim._batch_numba.contact_control` and
+:func:`~brakesim._batch_numba.after_step` with a batch of one copy. MuJoCo's step functions are called on the ``MjModel``/``MjData``
 of the Python bindings through their addresses, so nothing of a step goes through Python;
 the loop comes back to Python only to settle, to hand over a full log buffer and to end.
 
@@ -93,6 +93,27 @@ def pedal_level(t, p):
 
 
 @njit(cache=True, nogil=True)
+def yaw_hold(y, base, sd, cquat, dt):
+    """``brakesim.sim.YawHoldDriver`` at one step: the road-wheel angle [rad] from the
+    chassis quaternion in ``sd`` and the base angle ``base``. ``y`` holds the gains
+    ``(1, k_yaw, k_rate, max_angle)`` and the state ``(has_prev, yaw_prev, has_ref, ref)``
+    (the yaw rate is the wrapped difference of the yaw over the step, 0 on the first)."""
+    qw, qx, qy, qz = sd[cquat], sd[cquat + 1], sd[cquat + 2], sd[cquat + 3]
+    yaw = math.atan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
+    yaw_rate = 0.0 if y[4] == 0.0 else (
+        (yaw - y[5] + math.pi) % (2 * math.pi) - math.pi) / dt
+    y[4] = 1.0
+    y[5] = yaw
+    if y[6] == 0.0:
+        y[6] = 1.0
+        y[7] = yaw
+    err = (yaw - y[7] + math.pi) % (2 * math.pi) - math.pi
+    d = base - y[1] * err - y[2] * yaw_rate
+    m = y[3]
+    return m if d > m else (-m if d < -m else d)
+
+
+@njit(cache=True, nogil=True)
 def run_steps(m_addr, d_addr, max_steps, settled, t_start, dt, duration, n_ctrl, log_every,
               pedal, full, tables, drv_table, steer_table, table_at, tm, energy, qvel, qfrc_c,
               ids, sd, idx, consts, road_f, road_i, patches, carcass, tstate, coef, pmu, kout,
@@ -100,7 +121,7 @@ def run_steps(m_addr, d_addr, max_steps, settled, t_start, dt, duration, n_ctrl,
               prof_of, wpar, flags, rear, cpar, cst, demand, cmd, buf, nlog, speed, fail,
               dofs, frictionloss, steps, v_limit, stop_speed, stop_hold, still, warn, badqacc,
               qvel2, qacc2, qfrc_app2, slide_k, slide_min, steered, front, spar, noise,
-              noise_at, enc, encn, meas):
+              noise_at, enc, encn, meas, yaw):
     """Up to ``max_steps`` steps of one run (copy 0 of the batch arrays); returns
     ``(code, steps_taken)``.
 
@@ -108,7 +129,9 @@ def run_steps(m_addr, d_addr, max_steps, settled, t_start, dt, duration, n_ctrl,
     ``full`` and no steering; with ``tables`` true, row ``steps[0] - table_at[0]`` of
     ``drv_table`` (torque per wheel) and ``steer_table`` (road-wheel angle) for each settled
     step, the caller having evaluated its Python profiles at those times (``TABLE_END``
-    when the rows ``table_at[1]`` are used up). The sensor's noise draws likewise
+    when the rows ``table_at[1]`` are used up); with ``yaw[0]`` set the steering table
+    holds the base angle of a heading-holding driver (:func:`yaw_hold`). The sensor's noise
+    draws likewise
     (``NOISE_END`` when the sample ``steps[0] // n_ctrl`` is past the rows ``noise_at[0]``).
     ``qvel2``, ``qacc2``, ``qfrc_app2`` are ``d.qvel``, ``d.qacc``, ``d.qfrc_applied`` as rows
     of one copy. ``tm[0]`` is the simulated time, advanced by ``dt`` after each ``mj_step2``
@@ -146,6 +169,9 @@ def run_steps(m_addr, d_addr, max_steps, settled, t_start, dt, duration, n_ctrl,
                     and steps[0] // n_ctrl - noise_at[0, 0] >= noise_at[0, 1]):
                 return NOISE_END, k
         mj_step1(m_addr, d_addr)
+        if settled and yaw[0] != 0.0:  # the driver holds the heading (base from the table)
+            steer[0] = yaw_hold(yaw, steer_table[steps[0] - table_at[0]], sd[0],
+                                chassis_adr[1], dt)
         nfail = contact_control(
             ids, settled, t_rel, steps[0] % n_ctrl == 0, sd, idx, consts, road_f, road_i,
             patches, carcass, tstate, coef, pmu, kout, xfrc, act, act_adr, act_id, steer_ids,

@@ -402,7 +402,8 @@ class _Loop:
             frictionloss[dofs[i]] = act[act_adr[i]]
         groups = getattr(self, "select_low", ())
         if (kern is not None and (bank is not None or not has_ctrl) and m.na
-                and not getattr(steer, "feedback", False) and len(groups) <= 1
+                and (not getattr(steer, "feedback", False) or type(steer) is YawHoldDriver)
+                and len(groups) <= 1
                 and _fused_available()):
             return self._run_fused(
                 d, kern, bank, brake, steer, groups, v0_mps=v0_mps, duration_s=duration_s,
@@ -640,6 +641,12 @@ class _Loop:
         if brake is not None and not tables:
             pedal = np.asarray(brake.pedal_row, dtype=float)
             full = np.asarray(brake.full_nm, dtype=float)
+        yaw = np.zeros(8)  # a heading-holding driver: gains and state (_fused_numba.yaw_hold)
+        base = steer
+        if type(steer) is YawHoldDriver:
+            tables = True
+            base = steer.base
+            yaw[:4] = 1.0, steer.k_yaw, steer.k_rate, steer.max_angle_rad
         n_table = 512
         drv_table = np.zeros((n_table, nw))
         steer_table = np.zeros(n_table)
@@ -658,7 +665,7 @@ class _Loop:
                 try:
                     if brake is not None:
                         drv_table[j] = brake(t_rel)
-                    steer_table[j] = steer(t_rel)
+                    steer_table[j] = base(t_rel)
                 except BaseException as exc:  # noqa: BLE001 (re-raised at its own step)
                     pending.append(exc)
                     break
@@ -731,7 +738,7 @@ class _Loop:
             np.array([stop_speed_mps]), np.array([stop_hold_s]), np.array([np.nan]), warn,
             int(mujoco.mjtWarning.mjWARN_BADQACC), d.qvel[None], d.qacc[None],
             d.qfrc_applied[None], np.asarray(slide_k, dtype=float), float(slide_min), steered,
-            np.asarray(front_of, dtype=np.int64), spar, noise, noise_at, enc, encn, meas)
+            np.asarray(front_of, dtype=np.int64), spar, noise, noise_at, enc, encn, meas, yaw)
         run_steps = fn.run_steps
         m_addr, d_addr = m._address, d._address
         settled = settle_s <= 0

@@ -102,6 +102,10 @@ CASES = [
     ("rear_relative_slip.yaml", ["sim.duration_s=3"]),
     ("rear_relative_slip_front_pid.yaml", []),
     ("dry_100kmh_no_abs.yaml", ["control.kind=deceleration", "sim.duration_s=3"]),
+    # split-mu: a driver who holds the heading (compiled), select-low on the rear axle;
+    # without ABS the car spins
+    ("split_mu.yaml", ["sim.duration_s=3"]),
+    ("split_mu_no_abs.yaml", ["sim.duration_s=3"]),
     # sensors: noise (more than one table of draws), an encoder, the speed estimate
     ("dry_100kmh.yaml", ["sensors.omega_noise_radps=0.2", "sensors.seed=3"]),
     ("wet_100kmh.yaml", ["sensors.encoder_teeth=96", "sensors.encoder_window_s=0.004",
@@ -139,13 +143,13 @@ def test_compiled_loop_logs_every_nth_step_and_streams_chunks(monkeypatch):
 
 
 @pytest.mark.parametrize("name,over", [
-    ("dry_100kmh.yaml", []), ("rear_relative_slip_front_pid.yaml", []),
+    ("dry_100kmh.yaml", []), ("rear_relative_slip_front_pid.yaml", []), ("split_mu.yaml", []),
     ("dry_100kmh.yaml", ["sensors.omega_noise_radps=0.2", "sensors.encoder_teeth=96",
                          "sensors.encoder_window_s=0.004", "sensors.speed_source=estimated"]),
 ])
 def test_compiled_loop_agrees_with_the_plain_python_reference(name, over):
-    """A 4 s straight ABS stop (slip control; front slip and rear relative slip control;
-    with noise, an encoder and the speed estimate):
+    """A 4 s ABS stop (slip control; front slip and rear relative slip control; split-mu
+    with the heading-holding driver; with noise, an encoder and the speed estimate):
     positions within 1e-6 m and forces within 1e-3 N of the plain-Python loop (contact,
     sensors and controllers in Python, the same formulas), the same FSM states at every
     sample."""
