@@ -1,15 +1,17 @@
 """One run's whole stepping loop compiled (numba), calling MuJoCo's C ``mj_step1``/``mj_step2``.
 
 :func:`run_steps` is the loop of :func:`brakesim.sim.simulate` for the runs whose every part
-has a compiled twin: Burckhardt tyres (:func:`brakesim._contact_numba.kernel`), ideal
-sensors and the controllers ``none`` / ``slip_pid``; the driver is a pedal profile
-(:func:`pedal_level`, the arithmetic of :func:`brakesim.runner.pedal_profile`) or tables of
-the Python brake and steering profiles evaluated ahead at the loop's own times, the
-heading-holding driver :class:`brakesim.sim.YawHoldDriver` compiled (:func:`yaw_hold`).
-The step itself is :func:`brakesim._batch_numba.contact_control` and
-:func:`~brakesim._batch_numba.after_step` with a batch of one copy. MuJoCo's step functions are called on the ``MjModel``/``MjData``
+has a compiled twin: Burckhardt tyres (:func:`brakesim._contact_numba.kernel`), the sensor
+model and the controllers ``none`` / ``slip_pid`` / ``relative_slip`` / ``deceleration``;
+the driver is a pedal profile (:func:`pedal_level`, the arithmetic of
+:func:`brakesim.runner.pedal_profile`) or tables of the Python brake and steering profiles
+evaluated ahead at the loop's own times, the heading-holding driver
+:class:`brakesim.sim.YawHoldDriver` compiled (:func:`yaw_hold`). The step itself is
+:func:`brakesim._batch_numba.contact_control` and :func:`~brakesim._batch_numba.after_step`
+with a batch of one copy. MuJoCo's step functions are called on the ``MjModel``/``MjData``
 of the Python bindings through their addresses, so nothing of a step goes through Python;
-the loop comes back to Python only to settle, to hand over a full log buffer and to end.
+the loop comes back to Python only to settle, to refill its tables, to hand over a full log
+buffer and to end.
 
 The shared library of the ``mujoco`` package is loaded into numba's symbol table when this
 module is imported; :func:`available` says whether that worked. At module level with
