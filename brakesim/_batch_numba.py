@@ -13,7 +13,11 @@ import math
 import numpy as np
 from numba import njit
 
-from brakesim._contact_numba import kernel
+from brakesim._jit_cache import drop_if_changed
+
+drop_if_changed(__file__, ("_contact_numba.py",))
+
+from brakesim._contact_numba import kernel  # noqa: E402
 
 # cpar columns (brakesim._batch_control.PARAMS)
 HAS, SP, K, FLOOR, D, B, KI_H, A, BETA, TRACK, DU, H = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11
@@ -40,7 +44,7 @@ N_CTRL_Q = 5  # state, setpoint, measured, driver, controller torque
 DONE, TYRE, BADQACC, SPEED = -1, 1, 2, 3
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _limited(u, prev, du, dd, t_dr):
     """``FeedbackController._limited``: rate steps from ``prev``, within ``[0, t_dr]``."""
     if u > prev + du:
@@ -52,7 +56,7 @@ def _limited(u, prev, du, dd, t_dr):
     return u if u > 0.0 else 0.0
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def sense(spar, cs, t_s, out, r, qpos, spin_qpos, noise, enc, encn, meas):
     """``brakesim.sensors.Sensors.measure`` of every wheel of one run at a sample at ``t_s``
     [s], into the rows ``meas[i]`` (``M_*`` columns); the same operations in the same order.
@@ -133,7 +137,7 @@ def sense(spar, cs, t_s, out, r, qpos, spin_qpos, noise, enc, encn, meas):
         cs[i, S_FIRST] = 0.0
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def feedback_update(cp, cs, slip, v, drv, applied, steer, omega, omega_front, accel):
     """``FeedbackController.update`` of one wheel's ``slip_pid``, ``relative_slip`` or
     ``deceleration`` controller (``cp[KIND]``); returns the torque demand."""

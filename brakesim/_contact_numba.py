@@ -11,7 +11,7 @@ import math
 from numba import njit
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def road_index(x, y, split_y, left_i, right_i, patches):
     for k in range(patches.shape[0]):
         x0, x1, side, idx = patches[k, 0], patches[k, 1], patches[k, 2], patches[k, 3]
@@ -20,7 +20,7 @@ def road_index(x, y, split_y, left_i, right_i, patches):
     return left_i if y >= split_y else right_i
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def kernel(sd, idx, carcass, consts, state, road_f, road_i, patches, coef, pmu, xfrc, out):
     r, r0, kz, cz_damp, dt = consts[0], consts[1], consts[2], consts[3], consts[4]
     v_stick, v_slide, c_stick = consts[5], consts[6], consts[7]

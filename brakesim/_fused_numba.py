@@ -28,7 +28,11 @@ import mujoco
 import numpy as np
 from numba import njit, types
 
-from brakesim._batch_numba import SP_STD, after_step, contact_control
+from brakesim._jit_cache import drop_if_changed
+
+drop_if_changed(__file__, ("_batch_numba.py", "_contact_numba.py"))
+
+from brakesim._batch_numba import SP_STD, after_step, contact_control  # noqa: E402
 
 # run_steps return codes
 MAX_STEPS, SETTLE, DURATION, BUFFER_FULL, TYRE_FAIL, ENDED, TABLE_END, NOISE_END = range(8)

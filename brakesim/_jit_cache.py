@@ -1,0 +1,39 @@
+"""numba's on-disk cache knows a compiled function by its own source file only.
+
+A compiled function that calls compiled code of another module embeds that code, and its
+cache entry stays valid when only the other module changed (an edited source tree, an
+install over an older one with the same file of the caller). :func:`drop_if_changed`,
+called when a module is imported (before any of its functions is first called), removes
+that module's cache entries when a file they depend on differs from the last time.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+
+def drop_if_changed(module_file: str, depends_on: tuple[str, ...]) -> None:
+    """Remove the numba cache entries of ``module_file`` if ``depends_on`` changed.
+
+    The dependencies' contents are hashed into ``__pycache__/<module>.deps``; a missing or
+    unwritable cache folder is left alone (numba then keeps its own judgement).
+    """
+    here = Path(module_file)
+    cache = here.parent / "__pycache__"
+    digest = hashlib.sha256()
+    for name in depends_on:
+        digest.update((here.parent / name).read_bytes())
+    stamp = cache / f"{here.stem}.deps"
+    try:
+        if stamp.read_text() == digest.hexdigest():
+            return
+    except OSError:
+        pass
+    try:
+        for entry in cache.glob(f"{here.stem}.*.nb[ic]"):
+            entry.unlink(missing_ok=True)
+        cache.mkdir(exist_ok=True)
+        stamp.write_text(digest.hexdigest())
+    except OSError:
+        pass
