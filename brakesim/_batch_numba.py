@@ -15,7 +15,7 @@ from numba import njit
 
 from brakesim._jit_cache import drop_if_changed
 
-drop_if_changed(__file__, ("_contact_numba.py",))
+drop_if_changed(__file__, ("_contact_numba.py", "tyre/_mf_numba.py"))
 
 from brakesim._contact_numba import kernel  # noqa: E402
 

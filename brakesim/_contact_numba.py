@@ -3,12 +3,37 @@
 Kept in its own module, at module level, so that numba's on-disk cache finds the compiled
 code again in the next process (and so that ``import brakesim`` does not import numba).
 The arithmetic is :func:`brakesim.contact.contact_python` line for line, with the
-Burckhardt combined-slip rule of :mod:`brakesim.tyre.burckhardt` inlined.
+Burckhardt combined-slip rule of :mod:`brakesim.tyre.burckhardt` inlined and the Magic
+Formula of :mod:`brakesim.tyre._mf_numba`.
 """
 
 import math
 
 from numba import njit
+
+from brakesim._jit_cache import drop_if_changed
+
+drop_if_changed(__file__, ("tyre/_mf_numba.py",))
+
+from brakesim.tyre._mf_numba import N_COEF, mf_forces  # noqa: E402
+
+#: a tyre's row of ``coef``: its model, then its coefficients
+BURCKHARDT, MAGIC_FORMULA = 0.0, 1.0
+COEF_WIDTH = 1 + N_COEF
+
+
+def coef_row(tyre) -> list[float]:
+    """The ``coef`` row of a Burckhardt or Magic Formula tyre (on its surface)."""
+    from brakesim.tyre import Burckhardt, MagicFormula
+
+    if isinstance(tyre, MagicFormula):
+        row = [MAGIC_FORMULA, *tyre._k]
+    elif isinstance(tyre, Burckhardt):
+        row = [BURCKHARDT, *tyre._c]
+    else:
+        raise TypeError(f"the compiled contact runs Burckhardt and Magic Formula tyres, "
+                        f"not {type(tyre).__name__}")
+    return row + [0.0] * (COEF_WIDTH - len(row))
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -62,15 +87,18 @@ def kernel(sd, idx, carcass, consts, state, road_f, road_i, patches, coef, pmu, 
         ti = state[i, 1]
         alpha = math.atan(ti)
         if fz > 0.0:
-            # Burckhardt combined slip (brakesim.tyre.burckhardt._combined)
-            c1, c2, c3 = coef[si, 0], coef[si, 1], coef[si, 2]
-            sxs = li * math.cos(alpha)
-            sys_ = math.sin(alpha)
-            s = max(math.hypot(sxs, sys_), 1e-12)
-            sm = min(s, 1.0)
-            gg = fz * (c1 * -math.expm1(-c2 * sm) - c3 * sm) / s
-            fx = -gg * sxs
-            fy = gg * sys_
+            if coef[si, 0] == MAGIC_FORMULA:
+                fx, fy = mf_forces(coef[si, 1:], -li, alpha, fz)
+            else:
+                # Burckhardt combined slip (brakesim.tyre.burckhardt._combined)
+                c1, c2, c3 = coef[si, 1], coef[si, 2], coef[si, 3]
+                sxs = li * math.cos(alpha)
+                sys_ = math.sin(alpha)
+                s = max(math.hypot(sxs, sys_), 1e-12)
+                sm = min(s, 1.0)
+                gg = fz * (c1 * -math.expm1(-c2 * sm) - c3 * sm) / s
+                fx = -gg * sxs
+                fy = gg * sys_
             if li > 1e-7 or li < -1e-7:
                 s_new = abs(fx / li) / ckx
                 state[i, 2] = s_new if s_new > sig_min else sig_min

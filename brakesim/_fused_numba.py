@@ -30,7 +30,7 @@ from numba import njit, types
 
 from brakesim._jit_cache import drop_if_changed
 
-drop_if_changed(__file__, ("_batch_numba.py", "_contact_numba.py"))
+drop_if_changed(__file__, ("_batch_numba.py", "_contact_numba.py", "tyre/_mf_numba.py"))
 
 from brakesim._batch_numba import SP_STD, after_step, contact_control  # noqa: E402
 

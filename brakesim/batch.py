@@ -272,7 +272,9 @@ def _run_group(copies: list[_Copy], cache: VehicleCache, nthread: int,
     carcass = np.zeros((n, nw, 2))
     tstate = np.zeros((n, nw, 6))
     wpar = np.zeros((n, nw, 3))  # (release rate step, max torque, rate step)
-    coef = np.zeros((n, 1, 3))
+    from brakesim._contact_numba import COEF_WIDTH, coef_row
+
+    coef = np.zeros((n, 1, COEF_WIDTH))
     pmu = np.zeros((n, 1))
     flags = np.zeros((n, 3), dtype=np.int64)  # (has controllers, select-low, period)
     cpar = np.zeros((n, nw, bc.N_PARAMS))
@@ -303,7 +305,7 @@ def _run_group(copies: list[_Copy], cache: VehicleCache, nthread: int,
             tstate[k, i, 3] = sy
         ts = c.tyre.on_surface(c.surface)
         pmu[k, 0] = ts.peak_mu_x(sum(fz0) / nw)
-        coef[k, 0] = ts._c
+        coef[k, 0] = coef_row(ts)
         row = [c.controllers.get(w.name) for w in wheels]
         flags[k, 0] = any(cc is not None for cc in row)
         flags[k, 1] = c.select_low

@@ -161,7 +161,8 @@ def _compile():
 
 
 class ContactKernel:
-    """The compiled contact step for Burckhardt tyres on a :class:`~brakesim.road.Road`.
+    """The compiled contact step for Burckhardt or Magic Formula tyres on a
+    :class:`~brakesim.road.Road`.
 
     ``step(sensordata, xfrc_flat)`` does what :func:`contact_python` does and returns
     ``(e_tyre_J, bad)``; the state and output rows live in numpy arrays
@@ -169,10 +170,9 @@ class ContactKernel:
     """
 
     def __init__(self, idx, carcass, consts, state, road, tyres, pmu) -> None:
-        from brakesim.tyre import Burckhardt
+        from brakesim._contact_numba import coef_row
 
-        if not all(isinstance(t, Burckhardt) for t in tyres):
-            raise TypeError("the compiled contact supports Burckhardt tyres only")
+        coef = [coef_row(t) for t in tyres]  # TypeError for another tyre model
         self._kernel = _compile()
         n = len(idx)
         self.idx = np.asarray(idx, dtype=np.int64).reshape(n, 5)
@@ -185,7 +185,7 @@ class ContactKernel:
         side = {"both": 0.0, "left": 1.0, "right": 2.0}
         rows = [(x0, x1, side[s], i) for x0, x1, s, i in road._patches]
         self.patches = np.array(rows, dtype=float).reshape(-1, 4)
-        self.coef = np.array([t._c for t in tyres], dtype=float).reshape(-1, 3)
+        self.coef = np.array(coef, dtype=float)
         self.pmu = np.asarray(pmu, dtype=float)
         self.out = np.zeros((n + 1, N_OUT))
 

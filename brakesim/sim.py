@@ -168,8 +168,9 @@ def simulate(
         on_chunk: called with each chunk of logged samples (a partial :class:`Result`) as the
             run goes, so a recorder can stream; the last chunk comes before return.
         chunk_steps: samples per chunk for ``on_chunk``.
-        accelerate: run the contact step compiled with numba (``brakesim.contact``):
-            ``"auto"`` when numba is installed and every tyre is Burckhardt, ``True`` to
+        accelerate: run compiled with numba (``brakesim.contact``, and the whole loop when
+            every part has a compiled twin, ``brakesim._fused_numba``): ``"auto"`` when
+            numba is installed and every tyre is Burckhardt or Magic Formula, ``True`` to
             require it, ``False`` for the plain-Python reference path.
     """
     if isinstance(vehicle, str):
@@ -187,12 +188,13 @@ def simulate(
     if log_every < 1:
         raise ValueError(f"log_every must be >= 1, got {log_every!r}")
     loop = _Loop(vehicle, tyre, road, contact, controllers, sensors)
-    from brakesim.tyre import Burckhardt
+    from brakesim.tyre import Burckhardt, MagicFormula
 
-    can = numba_available() and all(isinstance(t, Burckhardt) for t in loop.tyres)
+    can = numba_available() and all(isinstance(t, (Burckhardt, MagicFormula))
+                                    for t in loop.tyres)
     if accelerate is True and not can:
         raise ValueError("accelerate=True needs numba (a brakesim dependency) and "
-                         "Burckhardt tyres on every surface")
+                         "Burckhardt or Magic Formula tyres on every surface")
     if accelerate not in (True, False, "auto"):
         raise ValueError(f"accelerate must be True, False or 'auto', got {accelerate!r}")
     loop.accelerate = can if accelerate == "auto" else bool(accelerate)

@@ -82,10 +82,60 @@ def test_full_car_abs_run_matches_the_reference():
         assert a.active.any()  # the controllers really regulated
 
 
-def test_accelerate_true_refuses_a_magic_formula_tyre():
+def test_accelerate_true_refuses_a_tyre_with_no_compiled_twin():
+    class Other:
+        """A tyre model of the user's own (here delegating to Burckhardt): no compiled twin."""
+
+        def __init__(self):
+            self.base = Burckhardt("dry_asphalt")
+
+        def __getattr__(self, name):
+            return getattr(self.base, name)
+
+        def on_surface(self, surface):
+            return self
+
+    with pytest.raises(ValueError, match="Burckhardt or Magic Formula"):
+        simulate(vehicle="quarter_car", tyre=Other(), v0_mps=10.0, duration_s=0.1,
+                 accelerate=True)
+
+
+def test_magic_formula_forces_compiled_equal_the_plain_python_ones():
+    """brakesim.tyre._mf_numba.mf_forces against MagicFormula.forces (math module) on a
+    grid of slips, slip angles and loads for both shipped files and a snow-scaled tyre:
+    equal to 1e-12 relative (the same equations in the same order)."""
     from brakesim.tyre import MagicFormula
+    from brakesim.tyre._mf_numba import mf_forces
     from brakesim.vehicle import models_dir
 
-    mf = MagicFormula.from_tir(models_dir() / "tyres" / "PacejkaBook_Defaults.tir")
-    with pytest.raises(ValueError, match="Burckhardt"):
-        simulate(vehicle="quarter_car", tyre=mf, v0_mps=10.0, duration_s=0.1, accelerate=True)
+    for name in ("PacejkaBook_Defaults.tir", "MagicFormula62_Parameters.tir"):
+        path = models_dir() / "tyres" / name
+        if not path.exists():
+            continue
+        for mf in (MagicFormula.from_tir(path), MagicFormula.from_tir(path).on_surface("snow")):
+            k = np.array(mf._k)
+            for kappa in np.linspace(-1.0, 0.3, 27):
+                for alpha in np.linspace(-0.3, 0.3, 13):
+                    for fz in (0.0, 800.0, 4000.0, 9000.0):
+                        ref = mf.forces(float(kappa), float(alpha), fz)
+                        got = mf_forces(k, float(kappa), float(alpha), fz)
+                        np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-9)
+
+
+def test_full_car_magic_formula_run_matches_the_reference():
+    """A 3 s Magic Formula ABS stop: the compiled loop within 1e-6 m and 1e-3 N of the
+    plain-Python reference, the same FSM states."""
+    from pathlib import Path
+
+    from brakesim.runner import prepare
+    from brakesim.scenario import load_scenario
+
+    s = load_scenario(Path(__file__).resolve().parent.parent / "scenarios"
+                      / "dry_100kmh_magic_formula.yaml", ["sim.duration_s=3"])
+    ref = simulate(**prepare(s), accelerate=False)
+    fast = simulate(**prepare(s))
+    np.testing.assert_allclose(fast.x_m, ref.x_m, atol=1e-6)
+    for name in ref.wheels:
+        np.testing.assert_allclose(fast.wheels[name].fx_n, ref.wheels[name].fx_n, atol=1e-3)
+    for name in ref.control:
+        np.testing.assert_array_equal(fast.control[name].state, ref.control[name].state)

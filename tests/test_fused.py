@@ -102,6 +102,8 @@ CASES = [
     ("rear_relative_slip.yaml", ["sim.duration_s=3"]),
     ("rear_relative_slip_front_pid.yaml", []),
     ("dry_100kmh_no_abs.yaml", ["control.kind=deceleration", "sim.duration_s=3"]),
+    # Magic Formula tyres (the .tir file's coefficients in the compiled contact step)
+    ("dry_100kmh_magic_formula.yaml", ["sim.duration_s=2"]),
     # split-mu: a driver who holds the heading (compiled), select-low on the rear axle;
     # without ABS the car spins
     ("split_mu.yaml", ["sim.duration_s=3"]),
