@@ -22,7 +22,6 @@ from brakesim import sim  # noqa: E402
 from brakesim.runner import pedal_profile, prepare  # noqa: E402
 from brakesim.scenario import BrakeProfile, load_scenario  # noqa: E402
 from brakesim.tyre import Burckhardt  # noqa: E402
-from brakesim.vehicle import Vehicle, models_dir  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 SC = ROOT / "scenarios"
@@ -209,23 +208,6 @@ def test_non_finite_tyre_force_in_the_compiled_loop_is_reported(monkeypatch):
     assert r.message.startswith("while settling on the springs, t = -0.5000 s: non-finite "
                                 "tyre state at wheel FL")
     assert calls.n == 1
-
-
-def test_unstable_model_in_the_compiled_loop_stops_with_a_message(tmp_path, monkeypatch):
-    calls = _Calls()
-    monkeypatch.setattr(fn, "run_steps", calls.wrap(fn.run_steps))
-    text = (models_dir() / "quarter_car.xml").read_text()
-    text = text.replace('integrator="implicitfast"', 'integrator="Euler"').replace(
-        '<joint name="z" type="slide" axis="0 0 1"/>',
-        '<joint name="z" type="slide" axis="0 0 1" stiffness="1e9"/>')
-    path = tmp_path / "unstable.xml"
-    path.write_text(text)
-    r = sim.simulate(vehicle=Vehicle(path), tyre=Burckhardt(), v0_mps=10.0, duration_s=2.0,
-                     settle_s=0.0)
-    assert r.status == "diverged"
-    assert r.message.startswith("t = ")
-    assert r.time_s[-1] < 0.5
-    assert calls.n >= 1
 
 
 @pytest.mark.parametrize("profile", [

@@ -259,7 +259,8 @@ def test_overrides_change_mass_and_cog_height():
     assert base.mass_kg == pytest.approx(1093.31, abs=0.01)
 
 
-def test_a_model_that_blows_up_stops_with_a_message(tmp_path):
+@pytest.mark.parametrize("accelerate", [False, "auto"])  # plain Python; the compiled loop
+def test_a_model_that_blows_up_stops_with_a_message(tmp_path, accelerate):
     """An unstable model (Euler, a 1e9 N/m joint spring) ends as 'diverged', saying when
     and what, instead of being reset by MuJoCo and running on."""
     text = (models_dir() / "quarter_car.xml").read_text()
@@ -268,8 +269,8 @@ def test_a_model_that_blows_up_stops_with_a_message(tmp_path):
         '<joint name="z" type="slide" axis="0 0 1" stiffness="1e9"/>')
     path = tmp_path / "unstable.xml"
     path.write_text(text)
-    res = simulate(vehicle=Vehicle(path), tyre=Burckhardt(), v0_mps=10.0, duration_s=2.0,
-                   settle_s=0.0)
+    res = _simulate(vehicle=Vehicle(path), tyre=Burckhardt(), v0_mps=10.0, duration_s=2.0,
+                    settle_s=0.0, accelerate=accelerate)
     assert res.status == "diverged"
     assert res.message.startswith("t = ") and ("energy" in res.message or "non-finite"
                                                 in res.message)
