@@ -18,25 +18,32 @@ from __future__ import annotations
 
 from brakesim.control.deceleration import DecelerationController
 from brakesim.control.relative_slip import RelativeSlipController
+from brakesim.control.rule_based import PHASES, RuleBasedController
 from brakesim.control.slip import SlipPidController
 
-#: the regulated variable (``kind`` column)
-KIND_SLIP, KIND_RELATIVE, KIND_DECELERATION = 0.0, 1.0, 2.0
+#: the controller (``kind`` column): the FSM + PID ones by regulated variable, rule-based
+KIND_SLIP, KIND_RELATIVE, KIND_DECELERATION, KIND_RULE = 0.0, 1.0, 2.0, 3.0
 KINDS = {SlipPidController: KIND_SLIP, RelativeSlipController: KIND_RELATIVE,
-         DecelerationController: KIND_DECELERATION}
+         DecelerationController: KIND_DECELERATION, RuleBasedController: KIND_RULE}
 
 OFF, OFF_LOW_SPEED, ACTIVE, LOW_SPEED_HOLD = 0, 1, 2, 3
 STATE_NAMES = ("off", "off_low_speed", "active", "low_speed_hold")
+#: the ``fsm`` column of a ``rule_based`` controller holds ``RULE_BASE + phase index``
+RULE_BASE = len(STATE_NAMES)
+ALL_STATE_NAMES = STATE_NAMES + PHASES
 
 #: constants of one wheel's controller (``cpar`` row); ``has`` is 0 for a wheel that passes
 #: the driver's torque through
 PARAMS = ("has", "sp", "k", "floor", "d", "b", "ki_h", "a", "beta", "track", "du", "h",
           "alpha_rate", "alpha_lpf", "rho_off", "rho_on", "rho", "l1", "l2", "tb_rate_max",
-          "v_on", "v_stop", "h_v", "v_min", "du_down", "kind", "accel_tf")
+          "v_on", "v_stop", "h_v", "v_min", "du_down", "kind", "accel_tf",
+          "rb_a_dec", "rb_a_acc", "rb_a_high", "rb_slip", "rb_dump", "rb_build", "rb_stage",
+          "rb_stage_s", "rb_timeout_s", "rb_v_min")
+#: the ``rb_*`` columns are those of ``rule_based`` (brakesim.control.rule_based)
 #: state of one wheel's controller (``cst`` row): PID, FSM, output and telemetry
 STATE = ("xi", "xf", "e", "u", "fsm", "deact", "act", "lpf", "hold", "drate", "tprev",
          "ffresh", "thr", "armed", "fresh", "out", "setpoint", "measured", "driver", "contr",
-         "s_first", "s_t", "s_omega", "s_accel", "s_vref")
+         "s_first", "s_t", "s_omega", "s_accel", "s_vref", "rb_tq", "rb_timer", "rb_exceeded")
 #: the last five are the sensor's (``brakesim.sensors.Sensors``): first sample to come,
 #: time, measured spin, wheel acceleration and speed estimate of the previous sample
 N_PARAMS = len(PARAMS)
@@ -59,8 +66,19 @@ def pack(c, slip_speed_min_mps: float = 0.1, accel_filter_s: float = 0.0) -> lis
         row[PARAMS.index("accel_tf")] = float(accel_filter_s)
         return row
     check(c)
-    p = c.fsm.params
     kind = KINDS[type(c)]
+    if kind == KIND_RULE:
+        rp = c.params
+        row = dict.fromkeys(PARAMS, 0.0)
+        row.update({
+            "has": 1.0, "kind": kind, "h": c.sample_time_s, "v_min": slip_speed_min_mps,
+            "accel_tf": accel_filter_s, "rb_a_dec": c._a_dec, "rb_a_acc": c._a_acc,
+            "rb_a_high": c._a_high, "rb_slip": rp.slip_threshold, "rb_dump": c._dump_step,
+            "rb_build": c._build_step, "rb_stage": rp.stage_step_nm,
+            "rb_stage_s": rp.stage_period_s, "rb_timeout_s": rp.reaccel_timeout_s,
+            "rb_v_min": rp.v_min_mps})
+        return [float(row[k]) for k in PARAMS]
+    p = c.fsm.params
     row = {
         "has": 1.0, "sp": getattr(c, "_sp", 0.0), "k": getattr(c, "_k", 0.0),
         "floor": getattr(c, "_floor", 0.0), "d": c.pid._d, "b": c.pid._b,
@@ -73,14 +91,18 @@ def pack(c, slip_speed_min_mps: float = 0.1, accel_filter_s: float = 0.0) -> lis
         "v_min": slip_speed_min_mps, "du_down": c._release_step_nm, "kind": kind,
         "accel_tf": accel_filter_s,
     }
+    row.update({k: 0.0 for k in PARAMS if k.startswith("rb_")})
     return [float(row[k]) for k in PARAMS]
 
 
-def reset_state(c: SlipPidController | None) -> list[float]:
+def reset_state(c) -> list[float]:
     """The ``cst`` row of a controller just reset (``FeedbackController.reset``)."""
     row = dict.fromkeys(STATE, 0.0)
     row["ffresh"] = row["armed"] = row["fresh"] = row["s_first"] = 1.0
-    if c is not None:
+    if isinstance(c, RuleBasedController):
+        row["fsm"] = float(RULE_BASE)  # phase "off"
+        row["setpoint"] = c.params.slip_threshold
+    elif c is not None:
         row["thr"] = c.fsm.params.lambda1_th
     return [row[k] for k in STATE]
 

@@ -23,13 +23,19 @@ from brakesim._contact_numba import kernel  # noqa: E402
 HAS, SP, K, FLOOR, D, B, KI_H, A, BETA, TRACK, DU, H = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11
 ALPHA_RATE, ALPHA_LPF, RHO_OFF, RHO_ON, RHO, L1, L2, TB_MAX = 12, 13, 14, 15, 16, 17, 18, 19
 V_ON, V_STOP, H_V, V_MIN, DU_DOWN, KIND, ACCEL_TF = 20, 21, 22, 23, 24, 25, 26
-KIND_SLIP, KIND_RELATIVE = 0.0, 1.0  # else deceleration
+RB_A_DEC, RB_A_ACC, RB_A_HIGH, RB_SLIP, RB_DUMP, RB_BUILD, RB_STAGE = 27, 28, 29, 30, 31, 32, 33
+RB_STAGE_S, RB_TIMEOUT_S, RB_V_MIN = 34, 35, 36
+KIND_SLIP, KIND_RELATIVE, KIND_DECELERATION, KIND_RULE = 0.0, 1.0, 2.0, 3.0
 G_MPS2 = 9.80665  # brakesim.control.deceleration.G_MPS2
 # cst columns (brakesim._batch_control.STATE)
 XI, XF, E, U, FSM, DEACT, ACT, LPF, HOLD, DRATE, TPREV = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10
 FFRESH, THR, ARMED, FRESH, OUT, SETPOINT, MEASURED, DRIVER, CONTR = (11, 12, 13, 14, 15, 16,
                                                                     17, 18, 19)
 S_FIRST, S_T, S_OMEGA, S_ACCEL, S_VREF = 20, 21, 22, 23, 24
+RB_TQ, RB_TIMER, RB_EXCEEDED = 25, 26, 27
+# rule_based phases (brakesim.control.rule_based.PHASES), stored as RULE_BASE + index
+RULE_BASE = 4
+R_OFF, R_HOLD, R_DUMP, R_HOLD_REACCEL, R_BUILD_FAST, R_HOLD_HIGH, R_BUILD_STAGED = range(7)
 # spar: the sensor's parameters (brakesim.sensors.SensorParams; sensor_row packs them)
 SP_STD, SP_PITCH, SP_WIN, SP_EST, SP_ADEC, SP_AACC, SP_TF, SP_VMIN, SP_H = range(9)
 # meas columns: measured spin [rad/s], wheel speed [m/s], vehicle speed [m/s], slip,
@@ -135,6 +141,87 @@ def sense(spar, cs, t_s, out, r, qpos, spin_qpos, noise, enc, encn, meas):
         meas[i, M_SLIP] = (v - meas[i, M_SPEED]) / (v if v > vmin else vmin)
         cs[i, S_T] = t_s
         cs[i, S_FIRST] = 0.0
+
+
+@njit(cache=True, nogil=True, inline="always")
+def rule_update(cp, cs, slip, v, drv, accel):
+    """``RuleBasedController.update`` for one wheel; returns the torque demand."""
+    t_dr = drv if drv > 0.0 else 0.0
+    a = accel / G_MPS2
+    state = int(cs[FSM]) - RULE_BASE
+    if t_dr <= 0.0 or v < cp[RB_V_MIN]:
+        if state != R_OFF:
+            cs[RB_TIMER] = 0.0
+            cs[RB_EXCEEDED] = 0.0
+        state = R_OFF
+    elif state == R_OFF:
+        if a < cp[RB_A_DEC]:
+            state = R_HOLD
+            cs[RB_TIMER] = 0.0
+            cs[RB_EXCEEDED] = 0.0
+    else:
+        cs[RB_TIMER] += cp[H]
+        new = state
+        if state == R_HOLD:
+            if slip > cp[RB_SLIP]:
+                new = R_DUMP
+            elif a > cp[RB_A_DEC]:
+                new = R_BUILD_STAGED
+        elif state == R_DUMP:
+            if a > cp[RB_A_DEC]:
+                new = R_HOLD_REACCEL
+        elif state == R_HOLD_REACCEL:
+            if a > cp[RB_A_HIGH]:
+                new = R_BUILD_FAST
+            elif a > cp[RB_A_ACC]:
+                cs[RB_EXCEEDED] = 1.0
+            elif a < cp[RB_A_DEC]:
+                new = R_DUMP
+            elif cs[RB_EXCEEDED] != 0.0:
+                new = R_BUILD_STAGED
+            elif cs[RB_TIMER] > cp[RB_TIMEOUT_S]:
+                new = R_DUMP if slip > cp[RB_SLIP] else R_BUILD_STAGED
+        elif state == R_BUILD_FAST:
+            if a < cp[RB_A_HIGH]:
+                new = R_HOLD_HIGH
+        elif state == R_HOLD_HIGH:
+            if a < cp[RB_A_ACC]:
+                new = R_BUILD_STAGED
+        elif state == R_BUILD_STAGED:
+            if a < cp[RB_A_DEC]:
+                new = R_DUMP
+        if new != state:  # _enter
+            state = new
+            cs[RB_TIMER] = 0.0
+            cs[RB_EXCEEDED] = 0.0
+    tq = cs[RB_TQ]
+    if state == R_OFF:
+        tq = t_dr
+    elif state == R_DUMP:
+        tq -= cp[RB_DUMP]
+    elif state == R_BUILD_FAST:
+        tq += cp[RB_BUILD]
+    elif state == R_BUILD_STAGED and cs[RB_TIMER] >= cp[RB_STAGE_S]:
+        tq += cp[RB_STAGE]
+        cs[RB_TIMER] = 0.0
+    if tq > t_dr:
+        tq = t_dr
+    if tq < 0.0:
+        tq = 0.0
+    cs[RB_TQ] = tq
+    cs[FSM] = RULE_BASE + state
+    cs[MEASURED] = slip
+    cs[DRIVER] = t_dr
+    cs[CONTR] = tq
+    return tq
+
+
+@njit(cache=True, nogil=True, inline="always")
+def controller_update(cp, cs, slip, v, drv, applied, steer, omega, omega_front, accel):
+    """One wheel's compiled controller (``cp[KIND]``) at a sample; its torque demand."""
+    if cp[KIND] == KIND_RULE:
+        return rule_update(cp, cs, slip, v, drv, accel)
+    return feedback_update(cp, cs, slip, v, drv, applied, steer, omega, omega_front, accel)
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -273,9 +360,9 @@ def control_bank(out, cpar, cst, drv, act, act_adr, steer, r, demand, t_s, front
         if cpar[i, HAS] == 0.0:
             demand[i] = drv[i]
             continue
-        demand[i] = feedback_update(cpar[i], cst[i], meas[i, M_SLIP], meas[i, M_V], drv[i],
-                                    act[act_adr[i]], steer[i], meas[i, M_OMEGA],
-                                    meas[front[i], M_OMEGA], meas[i, M_ACCEL])
+        demand[i] = controller_update(cpar[i], cst[i], meas[i, M_SLIP], meas[i, M_V], drv[i],
+                                      act[act_adr[i]], steer[i], meas[i, M_OMEGA],
+                                      meas[front[i], M_OMEGA], meas[i, M_ACCEL])
 
 
 @njit(cache=True, nogil=True)
@@ -332,11 +419,11 @@ def contact_control(ids, settled, t_rel, sample, sd, idx, consts, road_f, road_i
                     if drv[i] < demand[c, i]:
                         demand[c, i] = drv[i]
                 else:
-                    demand[c, i] = feedback_update(cpar[c, i], cst[c, i], mc[i, M_SLIP],
-                                                   mc[i, M_V], drv[i], act[c, act_adr[i]],
-                                                   steer[c] if steered[i] else 0.0,
-                                                   mc[i, M_OMEGA], mc[front[i], M_OMEGA],
-                                                   mc[i, M_ACCEL])
+                    demand[c, i] = controller_update(cpar[c, i], cst[c, i], mc[i, M_SLIP],
+                                                     mc[i, M_V], drv[i], act[c, act_adr[i]],
+                                                     steer[c] if steered[i] else 0.0,
+                                                     mc[i, M_OMEGA], mc[front[i], M_OMEGA],
+                                                     mc[i, M_ACCEL])
         else:
             for i in range(nw):
                 demand[c, i] = drv[i]

@@ -25,8 +25,8 @@ period go to separate batches. Scenarios that share a vehicle (model, timestep, 
 actuator sections) share one compiled :class:`~brakesim.vehicle.Vehicle`.
 
 Scope (:func:`unsupported` says why a scenario is outside it): uniform roads, the Burckhardt
-tyre, the ideal sensor, straight stops (no steering), controllers ``none``, ``slip_pid``,
-``relative_slip`` or ``deceleration``,
+tyre, the ideal sensor, straight stops (no steering), any controller (``none``,
+``slip_pid``, ``relative_slip``, ``deceleration``, ``rule_based``),
 numba installed. Anything else raises ``ValueError`` (run it with ``sim.simulate``;
 :func:`brakesim.sweep.run_sweep` does so by itself).
 
@@ -90,9 +90,9 @@ def unsupported(scenario) -> str | None:
     kinds = {s.control.kind} | {c.kind for c in s.control.per_wheel.values()}
     if s.control.rear is not None:
         kinds.add(s.control.rear.kind)
-    if kinds - {"none", "slip_pid", "relative_slip", "deceleration"}:
-        return ("the batched path runs the controllers none, slip_pid, relative_slip and "
-                "deceleration only")
+    if kinds - {"none", "slip_pid", "relative_slip", "deceleration", "rule_based"}:
+        return ("the batched path runs the controllers none, slip_pid, relative_slip, "
+                "deceleration and rule_based only")
     return None
 
 

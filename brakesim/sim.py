@@ -829,7 +829,7 @@ class _Loop:
         outs = block(0, N_OUT)
         extra = block(N_OUT, bn.N_WHEEL_Q)
         control = {}
-        names = np.array(bc.STATE_NAMES, dtype=str)
+        names = np.array(bc.ALL_STATE_NAMES, dtype=str)
         cb = b + bn.N_WHEEL_Q * nw
         for j, wi in enumerate(self.vehicle.wheels):
             cc = self.controllers.get(wi.name)
@@ -838,7 +838,7 @@ class _Loop:
             col = [arr[:, cb + nw * q + j] for q in range(bn.N_CTRL_Q)]
             code = col[0].astype(int)
             control[wi.name] = ControlSeries(
-                name=wi.name, kind=cc.kind, state=names[code], active=code == bc.ACTIVE,
+                name=wi.name, kind=cc.kind, state=names[code], active=_active(code),
                 setpoint=col[1], measured=col[2], driver_torque_nm=col[3],
                 controller_torque_nm=col[4])
         return self._build(arr[:, :b], outs, extra[:, :, 0], extra[:, :, 1], extra[:, :, 2],
@@ -956,14 +956,14 @@ class _Loop:
                 continue
             j += 1  # ctrl_log rows hold the wheels that have a controller, in wheel order
             if isinstance(ctrl_log[0], np.ndarray):  # compiled controllers: state rows
-                from brakesim._batch_control import STATE_NAMES
+                from brakesim._batch_control import ALL_STATE_NAMES
 
                 tel = np.stack(ctrl_log)[:, self._bank_rows[j], self._bank_cols]
                 code = tel[:, 0].astype(int)
                 out[wi.name] = ControlSeries(
                     name=wi.name, kind=cc.kind,
-                    state=np.array(STATE_NAMES, dtype=str)[code],
-                    active=code == STATE_NAMES.index("active"),
+                    state=np.array(ALL_STATE_NAMES, dtype=str)[code],
+                    active=_active(code),
                     setpoint=tel[:, 1].copy(), measured=tel[:, 2].copy(),
                     driver_torque_nm=tel[:, 3].copy(), controller_torque_nm=tel[:, 4].copy(),
                 )
@@ -1024,6 +1024,14 @@ def _compiled_bank(ctrls, sensors, dt: float, n_ctrl: int):
                     dtype=float)
     cst = np.array([bc.reset_state(cc) for cc in ctrls], dtype=float)
     return cpar, cst
+
+
+def _active(code: np.ndarray) -> np.ndarray:
+    """``active`` telemetry from the compiled controllers' state codes: the FSM + PID
+    controllers in ``active``, ``rule_based`` in any phase but ``off``."""
+    from brakesim import _batch_control as bc
+
+    return (code == bc.ACTIVE) | (code > bc.RULE_BASE)
 
 
 def _fused_available() -> bool:

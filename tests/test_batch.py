@@ -111,7 +111,6 @@ def test_column_layout_matches_the_packing():
 
 @pytest.mark.parametrize("name, overrides, why", [
     ("split_mu_no_abs.yaml", [], "uniform roads"),
-    ("dry_100kmh_no_abs.yaml", ["control.kind=rule_based"], "controllers none, slip_pid"),
     ("dry_100kmh_no_abs.yaml", ["sensors.omega_noise_radps=0.5"], "ideal sensor"),
     ("dry_100kmh_no_abs.yaml", ["driver.steer.profile=yaw_hold"], "straight"),
     ("dry_100kmh_magic_formula.yaml", [], "Burckhardt"),

@@ -61,11 +61,12 @@ SENSORS = {
     ("slip_pid", "slip_pid", "relative_slip", "relative_slip"),
     ("deceleration",) * 4,
     ("none", "slip_pid", "relative_slip", "deceleration"),
+    ("rule_based",) * 4,
 ])
 @pytest.mark.parametrize("sensor", sorted(SENSORS))
 def test_compiled_sensor_and_controllers_follow_the_python_ones_bit_for_bit(kinds, sensor):
     params = {"slip_pid": {"setpoint": 0.17, "pid": "car_24k"}, "relative_slip": None,
-              "deceleration": None, "none": None}
+              "deceleration": None, "none": None, "rule_based": None}
     ctrls = [None if k == "none" else
              make_controller(k, params[k], wheel=w, is_front=f, sample_time_s=H)
              for k, (w, f) in zip(kinds, WHEELS, strict=True)]
@@ -105,11 +106,15 @@ def test_compiled_sensor_and_controllers_follow_the_python_ones_bit_for_bit(kind
             if c is None:
                 continue
             row = cst[i]
-            assert bc.STATE_NAMES[int(row[bn.FSM])] == c.state
+            assert bc.ALL_STATE_NAMES[int(row[bn.FSM])] == c.state
             assert (row[bn.SETPOINT], row[bn.MEASURED], row[bn.DRIVER], row[bn.CONTR]) == (
                 c.setpoint, c.measured, c.driver_torque_nm, c.controller_torque_nm), t_s
             states[i].add(c.state)
     # every controller regulated, and the stop went through the whole activation logic
+    if kinds[0] == "rule_based":
+        seen = set().union(*states.values())
+        assert {"off", "hold", "dump", "hold_reaccel", "build_staged"} <= seen, seen
+        return
     assert all("active" in seen for seen in states.values())
     if sensor == "ideal":
         assert set().union(*states.values()) == set(bc.STATE_NAMES)

@@ -101,6 +101,8 @@ CASES = [
     ("rear_relative_slip.yaml", ["sim.duration_s=3"]),
     ("rear_relative_slip_front_pid.yaml", []),
     ("dry_100kmh_no_abs.yaml", ["control.kind=deceleration", "sim.duration_s=3"]),
+    # the rule-based (Bosch-type phase) ABS
+    ("dry_100kmh_no_abs.yaml", ["control.kind=rule_based", "sim.duration_s=3"]),
     # Magic Formula tyres (the .tir file's coefficients in the compiled contact step)
     ("dry_100kmh_magic_formula.yaml", ["sim.duration_s=2"]),
     # split-mu: a driver who holds the heading (compiled), select-low on the rear axle;
@@ -145,6 +147,7 @@ def test_compiled_loop_logs_every_nth_step_and_streams_chunks(monkeypatch):
 
 @pytest.mark.parametrize("name,over", [
     ("dry_100kmh.yaml", []), ("rear_relative_slip_front_pid.yaml", []), ("split_mu.yaml", []),
+    ("dry_100kmh_no_abs.yaml", ["control.kind=rule_based"]),
     ("dry_100kmh.yaml", ["sensors.omega_noise_radps=0.2", "sensors.encoder_teeth=96",
                          "sensors.encoder_window_s=0.004", "sensors.speed_source=estimated"]),
 ])
