@@ -16,8 +16,8 @@ from pathlib import Path
 def drop_if_changed(module_file: str, depends_on: tuple[str, ...]) -> None:
     """Remove the numba cache entries of ``module_file`` if ``depends_on`` changed.
 
-    The dependencies' contents are hashed into ``__pycache__/<module>.deps``; a missing or
-    unwritable cache folder is left alone (numba then keeps its own judgement).
+    The dependencies' contents are hashed into ``__pycache__/<module>.deps``; entries in
+    ``NUMBA_CACHE_DIR`` are dropped too. An unwritable package folder is left alone.
     """
     here = Path(module_file)
     cache = here.parent / "__pycache__"
@@ -33,7 +33,20 @@ def drop_if_changed(module_file: str, depends_on: tuple[str, ...]) -> None:
     try:
         for entry in cache.glob(f"{here.stem}.*.nb[ic]"):
             entry.unlink(missing_ok=True)
+        for entry in _elsewhere(here.stem):
+            entry.unlink(missing_ok=True)
         cache.mkdir(exist_ok=True)
         stamp.write_text(digest.hexdigest())
     except OSError:
         pass
+
+
+def _elsewhere(stem: str) -> list[Path]:
+    """Cache entries of ``stem`` in numba's own cache folder (``NUMBA_CACHE_DIR``, where
+    numba writes when the package folder is read-only)."""
+    import os
+
+    root = os.environ.get("NUMBA_CACHE_DIR")
+    if not root or not Path(root).is_dir():
+        return []
+    return [p for p in Path(root).rglob(f"{stem}.*.nb[ic]") if "brakesim" in str(p)]

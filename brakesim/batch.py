@@ -39,6 +39,7 @@ from __future__ import annotations
 import time as _time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -107,8 +108,22 @@ class VehicleCache:
 
     @staticmethod
     def key(s) -> str:
+        """What defines the compiled vehicle of scenario ``s``, including the model file's
+        stamp (an edited model file is compiled again)."""
+        from brakesim.runner import _model_path
+
         where = str(s.base_dir) if s.model.endswith(".xml") else ""
-        return repr((s.model, where, s.sim.dt_s, s.vehicle, s.actuator))
+        path = _model_path(s)
+        if not s.model.endswith(".xml"):
+            from brakesim.vehicle import models_dir
+
+            path = models_dir() / f"{s.model}.xml"
+        try:
+            st = Path(path).stat()
+            stamp = (st.st_mtime_ns, st.st_size)
+        except OSError:
+            stamp = None
+        return repr((s.model, where, stamp, s.sim.dt_s, s.vehicle, s.actuator))
 
     def copy_of(self, s) -> _Copy:
         """The batched stop of scenario ``s`` (``ValueError`` outside the batched scope)."""

@@ -182,6 +182,7 @@ def prepare(s: Scenario, *, vehicle: Vehicle | None = None) -> dict[str, Any]:
     # what the compiled loop needs to evaluate the same torques (brakesim.sim)
     brake.pedal_row = getattr(pedal, "row", None)
     brake.full_nm = list(full)
+    brake.pedal_of = brake if brake.pedal_row is not None else None  # not a wrapper's
 
     controllers = {}
     for wheel, (kind, params) in controller_specs(s, vehicle).items():

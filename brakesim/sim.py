@@ -110,6 +110,10 @@ def brake_horizon_s(model: mujoco.MjModel, dof: int) -> float:
     return max(dt, 1.0 / b) if b > 0.0 else dt
 
 
+#: the smallest MuJoCo arena [bytes] the compiled loop runs with (the shipped models: 14 MB)
+_MIN_ARENA_BYTES = 1 << 20
+
+
 def straight(_t: float) -> float:
     """The steering profile of a straight stop: 0 rad at every time."""
     return 0.0
@@ -201,6 +205,8 @@ def simulate(
     names = vehicle.wheel_names
     groups = []
     for g in select_low:
+        if not g:
+            raise ValueError("select_low: a group names no wheel")
         missing = [w for w in g if w not in names]
         if missing:
             raise ValueError(f"select_low names unknown wheels {missing}; wheels are "
@@ -400,20 +406,27 @@ class _Loop:
 
         veh.set_speed(d, v0_mps)
         mujoco.mj_forward(m, d)
+        if hasattr(steer, "reset"):
+            steer.reset()
         for i in range(nw):
             frictionloss[dofs[i]] = act[act_adr[i]]
         groups = getattr(self, "select_low", ())
+        # MuJoCo's own errors (an arena too small) end the process when its step is called
+        # from compiled code: small arenas run the per-step loop, which raises them
         if (kern is not None and (bank is not None or not has_ctrl) and m.na
                 and (not getattr(steer, "feedback", False) or type(steer) is YawHoldDriver)
-                and len(groups) <= 1
+                and len(groups) <= 1 and m.narena >= _MIN_ARENA_BYTES
                 and _fused_available()):
-            return self._run_fused(
-                d, kern, bank, brake, steer, groups, v0_mps=v0_mps, duration_s=duration_s,
-                settle_s=settle_s, stop_speed_mps=stop_speed_mps, stop_hold_s=stop_hold_s,
-                log_every=log_every, on_chunk=on_chunk, chunk_steps=chunk_steps,
-                n_ctrl=n_ctrl, rate_down=rate_down, t_max=t_max, rate_step=rate_step,
-                frictionloss_model=frictionloss_model, slide_k=slide_k, slide_min=slide_min,
-                sensors=sensors)
+            try:
+                return self._run_fused(
+                    d, kern, bank, brake, steer, groups, v0_mps=v0_mps,
+                    duration_s=duration_s, settle_s=settle_s, stop_speed_mps=stop_speed_mps,
+                    stop_hold_s=stop_hold_s, log_every=log_every, on_chunk=on_chunk,
+                    chunk_steps=chunk_steps, n_ctrl=n_ctrl, rate_down=rate_down,
+                    t_max=t_max, rate_step=rate_step, frictionloss_model=frictionloss_model,
+                    slide_k=slide_k, slide_min=slide_min, sensors=sensors)
+            finally:
+                m.dof_frictionloss[:] = frictionloss_model
         omegas = [0.0] * nw
         speeds = [0.0] * nw
         radii = [r] * nw
@@ -437,8 +450,6 @@ class _Loop:
         badqacc = int(mujoco.mjtWarning.mjWARN_BADQACC)
         no_brake = [0.0] * nw
         steer_feedback = bool(getattr(steer, "feedback", False))
-        if hasattr(steer, "reset"):
-            steer.reset()
         # the encoder model counts edges of the true wheel angle
         spin_q = [w.spin_qpos for w in wheels]
         qpos_mv = memoryview(d.qpos)
@@ -462,6 +473,9 @@ class _Loop:
                 sd = d.sensordata.tolist()
                 if settled:
                     drv = brake(t_rel) if brake is not None else no_brake  # read, never written
+                    if len(drv) != nw:
+                        raise ValueError(f"brake({t_rel:.6g}) gave {len(drv)} torques for "
+                                         f"{nw} wheels")
                     if steer_feedback:
                         qw_, qx_, qy_, qz_ = (sd[cquat], sd[cquat + 1], sd[cquat + 2],
                                               sd[cquat + 3])
@@ -638,8 +652,13 @@ class _Loop:
         full = np.zeros(nw)
         # a pedal profile and no steering run in the loop; any other Python profile is
         # evaluated ahead, a table at a time, at the times the loop will reach
-        tables = not (steer is straight and (
-            brake is None or getattr(brake, "pedal_row", None) is not None))
+        # the pedal twin only for the runner's own brake function (a wrapper that copied its
+        # attributes is a Python profile), with one torque per wheel
+        pedal_ok = brake is None or (
+            getattr(brake, "pedal_of", None) is brake
+            and len(getattr(brake, "pedal_row", ())) == 8
+            and len(getattr(brake, "full_nm", ())) == nw)
+        tables = not (steer is straight and pedal_ok)
         if brake is not None and not tables:
             pedal = np.asarray(brake.pedal_row, dtype=float)
             full = np.asarray(brake.full_nm, dtype=float)
@@ -662,18 +681,24 @@ class _Loop:
                 raise pending[0]
             t = tm[0]
             table_at[0] = steps[0]
-            for j in range(n_table):
+            j = 0
+            while j < n_table:
                 t_rel = t - t_start
+                if t_rel >= duration_s - 0.5 * dt:  # the loop ends before this step
+                    break
                 try:
                     if brake is not None:
-                        drv_table[j] = brake(t_rel)
+                        v = brake(t_rel)
+                        if len(v) != nw:
+                            raise ValueError(f"brake({t_rel:.6g}) gave {len(v)} torques for "
+                                             f"{nw} wheels")
+                        drv_table[j] = v
                     steer_table[j] = base(t_rel)
-                except BaseException as exc:  # noqa: BLE001 (re-raised at its own step)
+                except (Exception, KeyboardInterrupt) as exc:  # raised at its own step
                     pending.append(exc)
                     break
                 t += dt  # as MuJoCo advances d.time
-            else:
-                j = n_table
+                j += 1
             table_at[1] = j
         i64 = np.int64
         act_adr = np.array([int(m.actuator_actadr[w.actuator]) for w in wheels], dtype=i64)
@@ -752,8 +777,9 @@ class _Loop:
             parts.append(buf[0, :nlog[0]].copy())
             nlog[0] = 0
             if on_chunk is not None:
-                on_chunk(self._result_columns(parts[-1], status, message, int(steps[0]),
-                                              0.0, {}))
+                # the per-step loop hands a chunk over before the step that filled it ends
+                on_chunk(self._result_columns(parts[-1], status, message,
+                                              int(steps[0]) - 1, 0.0, {}))
 
         wall0 = _time.perf_counter()
         try:
@@ -801,6 +827,10 @@ class _Loop:
             message = f"interrupted at t = {tm[0] - t_start:.4f} s"
         finally:
             m.dof_frictionloss[:] = frictionloss_model  # the model is left as it was given
+        if status == "ok" and any(isinstance(e, KeyboardInterrupt) for e in pending):
+            # Ctrl-C while a table was filled, for a step the run did not reach
+            status = "interrupted"
+            message = f"interrupted at t = {tm[0] - t_start:.4f} s"
         if tm[0] != d.time:
             raise RuntimeError(f"the compiled loop's time {tm[0]!r} s is not MuJoCo's "
                                f"{d.time!r} s")
@@ -833,7 +863,7 @@ class _Loop:
         cb = b + bn.N_WHEEL_Q * nw
         for j, wi in enumerate(self.vehicle.wheels):
             cc = self.controllers.get(wi.name)
-            if cc is None:
+            if cc is None or n == 0:  # no samples: no series (as the per-step loop)
                 continue
             col = [arr[:, cb + nw * q + j] for q in range(bn.N_CTRL_Q)]
             code = col[0].astype(int)
@@ -1018,6 +1048,13 @@ def _compiled_bank(ctrls, sensors, dt: float, n_ctrl: int):
     from brakesim import _batch_control as bc
 
     if not all(cc is None or type(cc) in bc.KINDS for cc in ctrls):
+        return None
+    from brakesim.sensors import Sensors
+
+    if type(sensors) is not Sensors:  # a sensor model of the user's own
+        return None
+    objs = [id(cc) for cc in ctrls if cc is not None]
+    if len(set(objs)) != len(objs):  # one controller object on two wheels shares its state
         return None
     p = sensors.params
     cpar = np.array([bc.pack(cc, p.slip_speed_min_mps, p.accel_filter_s) for cc in ctrls],

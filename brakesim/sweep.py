@@ -446,12 +446,13 @@ class _Loader:
 
 
 class _Vehicles:
-    """The vehicles of the last ``size`` distinct vehicle definitions (model, timestep,
-    vehicle and actuator sections) compiled in this process: the stops of a sweep that
+    """The vehicles of the last ``size`` distinct vehicle definitions (model file and its
+    stamp, timestep, vehicle and actuator sections) compiled in this process (each holds
+    its MjData, 15 MB for the full car): the stops of a sweep that
     differ in speed, road or controller share one; a sweep over a continuous mass range does
     not fill the memory."""
 
-    def __init__(self, size: int = 32) -> None:
+    def __init__(self, size: int = 8) -> None:
         from collections import OrderedDict
 
         self.size = size
@@ -479,10 +480,11 @@ _PROCESS_VEHICLES = _Vehicles()
 def run_tasks_compiled(tasks: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     """The rows of :func:`run_task` for ``tasks``, one ``sim.simulate`` each with what this
     process has already built: the base scenario parsed once (overrides applied to its
-    data), the vehicle compiled once per definition. ``simulate`` then runs the compiled
-    stepping loop whenever the stop allows it. The rows are those of :func:`run_task`
-    (compared in the tests); a point that fails here runs again with :func:`run_task`,
-    which makes it its error row. Rows come in the order of ``tasks``."""
+    data), the vehicle compiled once per definition (again when a file changed).
+    ``simulate`` then runs the compiled stepping loop whenever the stop allows it. The rows
+    are those of :func:`run_task` (compared in the tests); a point that fails here runs
+    again with :func:`run_task`, which makes it its error row. Rows come in the order of
+    ``tasks``."""
     from brakesim.sim import simulate
 
     rows = []

@@ -22,6 +22,7 @@ from brakesim import sim  # noqa: E402
 from brakesim.runner import pedal_profile, prepare  # noqa: E402
 from brakesim.scenario import BrakeProfile, load_scenario  # noqa: E402
 from brakesim.tyre import Burckhardt  # noqa: E402
+from brakesim.vehicle import Vehicle  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 SC = ROOT / "scenarios"
@@ -205,7 +206,7 @@ def test_non_finite_tyre_force_in_the_compiled_loop_is_reported(monkeypatch):
     def drv(t):
         return [brake(t) * q for q in full]
 
-    drv.pedal_row, drv.full_nm = brake.row, full
+    drv.pedal_row, drv.full_nm, drv.pedal_of = brake.row, full, drv
     r = sim.simulate(vehicle="full_car", tyre=tyre, v0_mps=20.0, duration_s=1.0, brake=drv)
     assert r.status == "diverged"
     assert r.message.startswith("while settling on the springs, t = -0.5000 s: non-finite "
@@ -338,4 +339,64 @@ def test_an_exception_in_a_profile_comes_at_its_own_time(monkeypatch):
     assert fast.status == "interrupted"
     # the first logged time at or beyond 0.8 s (a sum of 1 ms steps) is never simulated
     assert fast.time_s[-1] < 0.8 <= fast.time_s[-1] + 0.001 + 1e-9
+    assert_same_result(ref, fast)
+
+
+def test_a_small_mujoco_arena_runs_the_per_step_loop(tmp_path):
+    """MuJoCo's errors end the process when its step is called from compiled code, so a
+    model with a tiny arena runs the per-step loop, where an overflow is an exception."""
+    import mujoco
+
+    from brakesim.vehicle import models_dir
+
+    text = (models_dir() / "quarter_car.xml").read_text().replace(
+        '<compiler angle="radian" autolimits="true"/>',
+        '<compiler angle="radian" autolimits="true"/>\n  <size memory="800"/>')
+    assert 'memory="800"' in text
+    path = tmp_path / "small.xml"
+    path.write_text(text)
+    with pytest.raises(mujoco.FatalError, match="out of memory"):
+        sim.simulate(vehicle=Vehicle(path), tyre=Burckhardt(), v0_mps=10.0, duration_s=1.0,
+                     brake=lambda t: [1500.0])
+
+
+def test_inputs_the_compiled_loop_cannot_take_are_refused_or_run_per_step(monkeypatch):
+    """A brake giving the wrong number of torques fails on both paths with the same
+    message; a wrapper of the runner's brake is evaluated as a Python profile; an empty
+    select-low group is refused."""
+    import functools
+
+    bad = dict(vehicle="full_car", tyre=Burckhardt(), v0_mps=10.0, duration_s=0.5,
+               brake=lambda t: [1000.0, 1000.0])
+    msgs = []
+    for fused in (False, True):
+        if not fused:
+            monkeypatch.setattr(sim, "_fused_available", lambda: False)
+        with pytest.raises(ValueError, match="gave 2 torques for 4 wheels") as e:
+            sim.simulate(**bad)
+        msgs.append(str(e.value))
+        monkeypatch.undo()
+    assert msgs[0] == msgs[1]
+
+    s = load_scenario(SC / "dry_100kmh_no_abs.yaml", ["sim.duration_s=1"])
+    kw = prepare(s)
+    inner = kw["brake"]
+
+    @functools.wraps(inner)  # copies the pedal attributes, but halves the torque
+    def half(t):
+        return [0.5 * q for q in inner(t)]
+
+    r = sim.simulate(**{**kw, "brake": half})
+    full = sim.simulate(**prepare(s))
+    assert r.wheels["FL"].driver_torque_nm.max() == pytest.approx(
+        0.5 * full.wheels["FL"].driver_torque_nm.max(), rel=1e-12)
+    with pytest.raises(ValueError, match="names no wheel"):
+        sim.simulate(**{**prepare(s), "select_low": [()]})
+
+
+def test_a_run_with_no_logged_sample_is_the_same_on_both_paths(monkeypatch):
+    """Four controllers, a tyre that fails while the car settles: no sample, no series."""
+    s = load_scenario(SC / "dry_100kmh.yaml")
+    ref, fast = run_both(monkeypatch, lambda: {**prepare(s), "tyre": _NanTyre()})
+    assert fast.status == "diverged" and len(fast.time_s) == 0 and fast.control == {}
     assert_same_result(ref, fast)

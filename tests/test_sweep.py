@@ -205,3 +205,27 @@ def test_cli_engine_option(tmp_path):
     assert len((tmp_path / "pp" / JOURNAL).read_text().splitlines()) == 2
     with pytest.raises(ValueError, match="engine must be one of compiled, batch, per_point"):
         run_sweep(load_sweep(SMOKE), tmp_path / "x", engine="fast", progress=False)
+
+
+def test_compiled_engine_compiles_an_edited_model_file_again(tmp_path):
+    """The vehicle cache of a worker knows a model file by its stamp: a heavier wheel in
+    the edited file gives the row run_task gives, not the cached vehicle's."""
+    from brakesim.vehicle import models_dir
+
+    car = tmp_path / "car.xml"
+    car.write_text((models_dir() / "quarter_car.xml").read_text())
+    base = tmp_path / "base.yaml"
+    base.write_text((ROOT / "scenarios" / "quarter_car_dry_100kmh_no_abs.yaml").read_text()
+                    .replace("model: quarter_car", "model: car.xml"))
+    task = {"run_id": "a", "index": 0, "base": str(base), "overrides": {"v0_kmh": 40},
+            "fixed": {"sim.duration_s": 6}}
+    first = sweep.run_tasks_compiled([task])[0]
+    text = car.read_text()
+    heavier = text.replace('mass="', 'mass="2', 1)  # the first body 10x+ heavier
+    assert heavier != text
+    car.write_text(heavier)
+    again = sweep.run_tasks_compiled([task])[0]
+    fresh = sweep.run_task(task)
+    assert first["status"] == again["status"] == fresh["status"] == "ok"
+    assert again["stopping_distance_m"] == fresh["stopping_distance_m"]
+    assert again["stopping_distance_m"] != first["stopping_distance_m"]
