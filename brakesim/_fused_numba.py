@@ -71,6 +71,23 @@ def available() -> bool:
     return _LOADED
 
 
+def compiled_on_disk() -> bool:
+    """Whether numba's cache already holds :func:`run_steps` (else the first run compiles
+    it, some 10-20 s once after an install or an update)."""
+    cache = os.path.join(os.path.dirname(__file__), "__pycache__")
+    return bool(glob.glob(os.path.join(cache, "_fused_numba.run_steps-*.nbi")))
+
+
+def warm_up() -> None:
+    """Compile :func:`run_steps` into numba's cache with a short quarter-car stop (so that
+    processes started afterwards load it instead of each compiling it)."""
+    from brakesim.sim import simulate
+    from brakesim.tyre import Burckhardt
+
+    simulate(vehicle="quarter_car", tyre=Burckhardt(), v0_mps=5.0, duration_s=0.01,
+             settle_s=0.0)
+
+
 _sig = types.void(types.uint64, types.uint64)
 mj_step1 = types.ExternalFunction("mj_step1", _sig)
 mj_step2 = types.ExternalFunction("mj_step2", _sig)

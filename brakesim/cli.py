@@ -37,6 +37,7 @@ def _find(name: str) -> Path:
 def cmd_run(args: argparse.Namespace) -> int:
     from brakesim.runner import format_summary, run_scenario
 
+    _say_if_compiling(args)
     worst = 0
     for name in args.scenario:
         s = load_scenario(_find(name), args.set or ())
@@ -53,6 +54,19 @@ def cmd_run(args: argparse.Namespace) -> int:
                   file=sys.stderr)
             worst = 1
     return worst
+
+
+def _say_if_compiling(args: argparse.Namespace) -> None:
+    """A note on stderr when the compiled stepping loop is not in numba's cache yet."""
+    if getattr(args, "quiet", False):
+        return
+    try:
+        from brakesim import _fused_numba
+    except ImportError:  # no numba: the plain-Python path
+        return
+    if _fused_numba.available() and not _fused_numba.compiled_on_disk():
+        print("compiling brakesim's stepping loop (once after an install, 10-20 s) ...",
+              file=sys.stderr, flush=True)
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
@@ -126,6 +140,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 def cmd_sweep(args: argparse.Namespace) -> int:
     from brakesim.sweep import main as sweep_main
 
+    _say_if_compiling(args)
     args.sweep = str(_find(args.sweep))
     return sweep_main(args)
 

@@ -775,6 +775,14 @@ def _run_local(tasks: list[dict], workers: int, on_row: Callable[[dict], None], 
         return
     import multiprocessing as mp
 
+    if engine == "compiled":  # compile once here, not once in every worker
+        try:
+            from brakesim import _fused_numba
+
+            if _fused_numba.available() and not _fused_numba.compiled_on_disk():
+                _fused_numba.warm_up()
+        except ImportError:
+            pass
     ctx = mp.get_context("spawn" if sys.platform == "darwin" else "forkserver")
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
         pending = {pool.submit(run, job): job for job in jobs}

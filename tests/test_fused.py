@@ -400,3 +400,22 @@ def test_a_run_with_no_logged_sample_is_the_same_on_both_paths(monkeypatch):
     ref, fast = run_both(monkeypatch, lambda: {**prepare(s), "tyre": _NanTyre()})
     assert fast.status == "diverged" and len(fast.time_s) == 0 and fast.control == {}
     assert_same_result(ref, fast)
+
+
+def test_the_compiled_loop_is_found_in_the_cache_and_the_cli_says_when_it_is_not(
+        monkeypatch, capsys):
+    import argparse
+    import os
+
+    from brakesim import cli
+
+    fn.warm_up()
+    if os.access(os.path.join(os.path.dirname(fn.__file__), "__pycache__"), os.W_OK):
+        assert fn.compiled_on_disk()
+    cli._say_if_compiling(argparse.Namespace(quiet=False))
+    assert capsys.readouterr().err == ""
+    monkeypatch.setattr(fn, "compiled_on_disk", lambda: False)
+    cli._say_if_compiling(argparse.Namespace(quiet=False))
+    assert "compiling brakesim's stepping loop" in capsys.readouterr().err
+    cli._say_if_compiling(argparse.Namespace(quiet=True))
+    assert capsys.readouterr().err == ""
