@@ -21,6 +21,12 @@ Each physics step of ``dt`` does, in this order:
 5. ``mj_step2`` (actuation, acceleration, integration), then the new EMB state into the
    brake (``qfrc_applied`` or ``frictionloss``, see 1).
 
+When every part of a run has a compiled twin (the tyres Burckhardt or Magic Formula, the
+controllers and sensors of brakesim, the runner's pedal or any Python profile evaluated
+ahead, the heading-holding driver) the whole loop runs compiled
+(:mod:`brakesim._fused_numba`, MuJoCo's step called from it) and gives the same Result bit
+for bit; ``accelerate=False`` runs the plain-Python reference.
+
 Transient slip (relaxation). The tread is joined to the rim by a carcass spring of
 stiffness ``C_x`` [N/m]; the transient slip ``lambda'`` is the slip at which the
 steady-state curve gives the carcass force, and obeys
