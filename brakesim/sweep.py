@@ -845,6 +845,7 @@ def run_sweep(
     plots: bool = True,
     engine: str = "compiled",
     max_copies: int = 64,
+    batch: bool | None = None,
 ) -> SweepTable:
     """Run a sweep (skipping the runs already in ``out_dir``'s journal) and return its table.
 
@@ -866,7 +867,15 @@ def run_sweep(
             in ``mujoco.batch`` batches of up to ``max_copies`` stops per process
             (:func:`run_tasks_batched`). ``"per_point"``: one :func:`run_task` per point,
             built from the files. The rows are the same with every engine.
+        batch: the option of brakesim 0.1 (``True``: ``engine="batch"``, ``False``:
+            ``engine="per_point"``); deprecated, use ``engine``.
     """
+    if batch is not None:
+        import warnings
+
+        warnings.warn("run_sweep(batch=...) is deprecated; use engine='batch' or "
+                      "engine='per_point'", DeprecationWarning, stacklevel=2)
+        engine = "batch" if batch else "per_point"
     if engine not in ENGINES:
         raise ValueError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
     if not isinstance(spec, SweepSpec):

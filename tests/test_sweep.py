@@ -229,3 +229,10 @@ def test_compiled_engine_compiles_an_edited_model_file_again(tmp_path):
     assert first["status"] == again["status"] == fresh["status"] == "ok"
     assert again["stopping_distance_m"] == fresh["stopping_distance_m"]
     assert again["stopping_distance_m"] != first["stopping_distance_m"]
+
+
+def test_the_batch_option_of_0_1_still_works(tmp_path):
+    with pytest.warns(DeprecationWarning, match="engine="):
+        table = run_sweep(load_sweep(SMOKE), tmp_path / "old", workers=1, limit=1,
+                          progress=False, plots=False, batch=False)
+    assert [r["status"] for r in table.rows] == ["ok"]
