@@ -72,10 +72,15 @@ def available() -> bool:
 
 
 def compiled_on_disk() -> bool:
-    """Whether numba's cache already holds :func:`run_steps` (else the first run compiles
-    it, some 10-20 s once after an install or an update)."""
-    cache = os.path.join(os.path.dirname(__file__), "__pycache__")
-    return bool(glob.glob(os.path.join(cache, "_fused_numba.run_steps-*.nbi")))
+    """Whether numba's cache holds a valid :func:`run_steps` for this source (else the
+    first run compiles it, some 10-20 s once after an install or an update). Asks numba's
+    own index (wherever ``NUMBA_CACHE_DIR`` puts it); a numba without that interface is
+    answered from the package's cache folder."""
+    try:
+        return bool(run_steps._cache._cache_file._load_index())
+    except (AttributeError, OSError, TypeError, ValueError):
+        cache = os.path.join(os.path.dirname(__file__), "__pycache__")
+        return bool(glob.glob(os.path.join(cache, "_fused_numba.run_steps-*.nbi")))
 
 
 def warm_up() -> None:

@@ -418,11 +418,11 @@ class _Loop:
             frictionloss[dofs[i]] = act[act_adr[i]]
         groups = getattr(self, "select_low", ())
         # MuJoCo's own errors (an arena too small) end the process when its step is called
-        # from compiled code: small arenas run the per-step loop, which raises them
+        # from compiled code: models that could overflow theirs run the per-step loop,
+        # which raises them
         if (kern is not None and (bank is not None or not has_ctrl) and m.na
                 and (not getattr(steer, "feedback", False) or type(steer) is YawHoldDriver)
-                and len(groups) <= 1 and m.narena >= _MIN_ARENA_BYTES
-                and _fused_available()):
+                and len(groups) <= 1 and _arena_safe(m) and _fused_available()):
             try:
                 return self._run_fused(
                     d, kern, bank, brake, steer, groups, v0_mps=v0_mps,
@@ -846,8 +846,12 @@ class _Loop:
         rows = np.concatenate(parts + [tail], axis=0) if parts else tail
         result = self._result_columns(rows, status, message, int(steps[0]), wall, energy_j)
         if on_chunk is not None and len(tail):
-            on_chunk(self._result_columns(tail, status, message, int(steps[0]), wall,
-                                          energy_j))
+            if len(tail) == buf.shape[1]:  # the last step filled a chunk: handed over as
+                # the per-step loop does, while that step ran
+                on_chunk(self._result_columns(tail, "ok", "", int(steps[0]) - 1, 0.0, {}))
+            else:
+                on_chunk(self._result_columns(tail, status, message, int(steps[0]), wall,
+                                              energy_j))
         return result
 
     def _result_columns(self, arr, status, message, steps, wall, energy) -> Result:
@@ -1075,6 +1079,17 @@ def _active(code: np.ndarray) -> np.ndarray:
     from brakesim import _batch_control as bc
 
     return (code == bc.ACTIVE) | (code > bc.RULE_BASE)
+
+
+def _arena_safe(m: mujoco.MjModel) -> bool:
+    """Whether the model's constraints cannot outgrow its arena: MuJoCo contacts off
+    (brakesim's tyres replace them; the shipped models disable them) and at least
+    ``_MIN_ARENA_BYTES`` of arena."""
+    if m.narena < _MIN_ARENA_BYTES:
+        return False
+    if m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT:
+        return True
+    return m.npair == 0 and not (np.any(m.geom_contype) and np.any(m.geom_conaffinity))
 
 
 def _fused_available() -> bool:

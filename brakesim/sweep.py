@@ -781,7 +781,7 @@ def _run_local(tasks: list[dict], workers: int, on_row: Callable[[dict], None], 
 
             if _fused_numba.available() and not _fused_numba.compiled_on_disk():
                 _fused_numba.warm_up()
-        except ImportError:
+        except Exception:  # noqa: BLE001 (the points still run, and fail as rows)
             pass
     ctx = mp.get_context("spawn" if sys.platform == "darwin" else "forkserver")
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:

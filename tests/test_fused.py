@@ -419,3 +419,38 @@ def test_the_compiled_loop_is_found_in_the_cache_and_the_cli_says_when_it_is_not
     assert "compiling brakesim's stepping loop" in capsys.readouterr().err
     cli._say_if_compiling(argparse.Namespace(quiet=True))
     assert capsys.readouterr().err == ""
+
+
+def test_chunks_match_when_the_last_step_fills_one(monkeypatch):
+    """A stop whose logged rows are a whole number of chunks: the last chunk is handed over
+    as the per-step loop does (within the step that filled it), the same lengths, step
+    counts and statuses on both paths."""
+    s = load_scenario(SC / "quarter_car_dry_100kmh_no_abs.yaml", ["v0_kmh=30"])
+    n = len(sim.simulate(**prepare(s)).time_s)
+    for size in (n, n // 2) if n % 2 == 0 else (n,):
+        seen = [[], []]
+        sinks = iter(seen)
+
+        def kw(size=size, sinks=sinks):
+            return {**prepare(s), "on_chunk": next(sinks).append, "chunk_steps": size}
+
+        ref, fast = run_both(monkeypatch, kw)
+        assert_same_result(ref, fast)
+        got = [[(len(c.time_s), c.steps, c.status) for c in chunks] for chunks in seen]
+        assert got[0] == got[1] and sum(x[0] for x in got[0]) == n
+
+
+def test_models_with_mujoco_contacts_run_the_per_step_loop(tmp_path, monkeypatch):
+    """MuJoCo contacts could outgrow any arena; such a model runs per step (where an
+    overflow is an exception, not the end of the process)."""
+    from brakesim.vehicle import models_dir
+
+    text = (models_dir() / "quarter_car.xml").read_text()
+    assert 'contact="disable"' in text
+    path = tmp_path / "contacts.xml"
+    path.write_text(text.replace('<flag contact="disable"/>', '')
+                    .replace('contype="0" conaffinity="0"', 'contype="1" conaffinity="1"'))
+    calls = _Calls()
+    monkeypatch.setattr(fn, "run_steps", calls.wrap(fn.run_steps))
+    r = sim.simulate(vehicle=Vehicle(path), tyre=Burckhardt(), v0_mps=10.0, duration_s=0.2)
+    assert r.status == "ok" and calls.n == 0
