@@ -36,7 +36,7 @@ ALL_STATE_NAMES = STATE_NAMES + PHASES
 #: the driver's torque through
 PARAMS = ("has", "sp", "k", "floor", "d", "b", "ki_h", "a", "beta", "track", "du", "h",
           "alpha_rate", "alpha_lpf", "rho_off", "rho_on", "rho", "l1", "l2", "tb_rate_max",
-          "v_on", "v_stop", "h_v", "v_min", "du_down", "kind", "accel_tf",
+          "v_on", "v_stop", "h_v", "du_down", "kind",
           "rb_a_dec", "rb_a_acc", "rb_a_high", "rb_slip", "rb_dump", "rb_build", "rb_stage",
           "rb_stage_s", "rb_timeout_s", "rb_v_min")
 #: the ``rb_*`` columns are those of ``rule_based`` (brakesim.control.rule_based)
@@ -57,22 +57,19 @@ def check(controller) -> None:
                          f"deceleration, got {controller.kind!r}")
 
 
-def pack(c, slip_speed_min_mps: float = 0.1, accel_filter_s: float = 0.0) -> list[float]:
-    """The ``cpar`` row of one wheel's controller (zeros with ``has = 0`` for none);
-    ``slip_speed_min_mps`` and ``accel_filter_s`` are the sensor's."""
+def pack(c) -> list[float]:
+    """The ``cpar`` row of one wheel's controller (zeros with ``has = 0`` for none; the
+    sensor's constants are in :func:`sensor_row`)."""
     if c is None:
-        row = [0.0] * N_PARAMS
-        row[PARAMS.index("v_min")] = float(slip_speed_min_mps)
-        row[PARAMS.index("accel_tf")] = float(accel_filter_s)
-        return row
+        return [0.0] * N_PARAMS
     check(c)
     kind = KINDS[type(c)]
     if kind == KIND_RULE:
         rp = c.params
         row = dict.fromkeys(PARAMS, 0.0)
         row.update({
-            "has": 1.0, "kind": kind, "h": c.sample_time_s, "v_min": slip_speed_min_mps,
-            "accel_tf": accel_filter_s, "rb_a_dec": c._a_dec, "rb_a_acc": c._a_acc,
+            "has": 1.0, "kind": kind, "h": c.sample_time_s,
+            "rb_a_dec": c._a_dec, "rb_a_acc": c._a_acc,
             "rb_a_high": c._a_high, "rb_slip": rp.slip_threshold, "rb_dump": c._dump_step,
             "rb_build": c._build_step, "rb_stage": rp.stage_step_nm,
             "rb_stage_s": rp.stage_period_s, "rb_timeout_s": rp.reaccel_timeout_s,
@@ -88,8 +85,7 @@ def pack(c, slip_speed_min_mps: float = 0.1, accel_filter_s: float = 0.0) -> lis
         "alpha_lpf": c.fsm._alpha_lpf, "rho_off": p.rho_off, "rho_on": p.rho_on, "rho": p.rho,
         "l1": p.lambda1_th, "l2": p.lambda2_th, "tb_rate_max": p.tb_rate_max,
         "v_on": p.v_on_mps, "v_stop": p.v_stop_mps, "h_v": p.h_v_mps,
-        "v_min": slip_speed_min_mps, "du_down": c._release_step_nm, "kind": kind,
-        "accel_tf": accel_filter_s,
+        "du_down": c._release_step_nm, "kind": kind,
     }
     row.update({k: 0.0 for k in PARAMS if k.startswith("rb_")})
     return [float(row[k]) for k in PARAMS]

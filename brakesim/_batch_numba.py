@@ -22,9 +22,9 @@ from brakesim._contact_numba import kernel  # noqa: E402
 # cpar columns (brakesim._batch_control.PARAMS)
 HAS, SP, K, FLOOR, D, B, KI_H, A, BETA, TRACK, DU, H = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11
 ALPHA_RATE, ALPHA_LPF, RHO_OFF, RHO_ON, RHO, L1, L2, TB_MAX = 12, 13, 14, 15, 16, 17, 18, 19
-V_ON, V_STOP, H_V, V_MIN, DU_DOWN, KIND, ACCEL_TF = 20, 21, 22, 23, 24, 25, 26
-RB_A_DEC, RB_A_ACC, RB_A_HIGH, RB_SLIP, RB_DUMP, RB_BUILD, RB_STAGE = 27, 28, 29, 30, 31, 32, 33
-RB_STAGE_S, RB_TIMEOUT_S, RB_V_MIN = 34, 35, 36
+V_ON, V_STOP, H_V, DU_DOWN, KIND = 20, 21, 22, 23, 24
+RB_A_DEC, RB_A_ACC, RB_A_HIGH, RB_SLIP, RB_DUMP, RB_BUILD, RB_STAGE = 25, 26, 27, 28, 29, 30, 31
+RB_STAGE_S, RB_TIMEOUT_S, RB_V_MIN = 32, 33, 34
 KIND_SLIP, KIND_RELATIVE, KIND_DECELERATION, KIND_RULE = 0.0, 1.0, 2.0, 3.0
 G_MPS2 = 9.80665  # brakesim.control.deceleration.G_MPS2
 # cst columns (brakesim._batch_control.STATE)

@@ -327,7 +327,7 @@ def _run_group(copies: list[_Copy], cache: VehicleCache, nthread: int,
         for i, cc in enumerate(row):
             if cc is not None:
                 cc.reset()
-            cpar[k, i] = bc.pack(cc, c.slip_speed_min_mps)
+            cpar[k, i] = bc.pack(cc)
             cst[k, i] = bc.reset_state(cc)
     v0s = np.array([c.v0_mps for c in copies])
     v_limit = 2.0 * v0s + 10.0

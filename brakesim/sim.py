@@ -743,9 +743,9 @@ class _Loop:
         width = bn.N_CHASSIS + (bn.N_WHEEL_Q + bn.N_CTRL_Q) * nw
         if on_chunk is not None:  # one chunk at a time, handed over as it fills
             cap = max(1, int(chunk_steps))
-            buf = veh.__dict__.get("_log_buffer")  # reused: a fresh one costs page faults
+            buf = veh.chunk_buffer  # reused: a fresh one costs page faults
             if buf is None or buf.shape != (1, cap, width):
-                buf = veh.__dict__["_log_buffer"] = np.empty((1, cap, width))
+                buf = veh.chunk_buffer = np.empty((1, cap, width))
         else:  # the whole run in one buffer, the Result's series are views of it
             cap = min(int(duration_s / dt / log_every) + 2, 1 << 20)
             buf = np.empty((1, cap, width))  # pages are only touched as rows are logged
@@ -1066,9 +1066,7 @@ def _compiled_bank(ctrls, sensors, dt: float, n_ctrl: int):
     objs = [id(cc) for cc in ctrls if cc is not None]
     if len(set(objs)) != len(objs):  # one controller object on two wheels shares its state
         return None
-    p = sensors.params
-    cpar = np.array([bc.pack(cc, p.slip_speed_min_mps, p.accel_filter_s) for cc in ctrls],
-                    dtype=float)
+    cpar = np.array([bc.pack(cc) for cc in ctrls], dtype=float)
     cst = np.array([bc.reset_state(cc) for cc in ctrls], dtype=float)
     return cpar, cst
 

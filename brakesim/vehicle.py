@@ -151,6 +151,9 @@ class Vehicle:
         self.model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
         self.actuator_params = self._actuator_params
         self._index()
+        # a run's MjData (run_data) and the compiled loop's chunk buffer, reused run to run
+        self._run_data: mujoco.MjData | None = None
+        self.chunk_buffer = None
 
     # ---------------------------------------------------------------- building
     def _apply_actuators(self, spec: mujoco.MjSpec, actuators) -> None:
@@ -288,9 +291,9 @@ class Vehicle:
         """This vehicle's MjData for a run, reset to the model's initial state: the same as
         :meth:`new_data` without allocating MuJoCo's arena again (14 MB for the full car).
         One run at a time per vehicle: the next call resets it."""
-        d = self.__dict__.get("_run_data")
+        d = self._run_data
         if d is None:
-            d = self.__dict__["_run_data"] = mujoco.MjData(self.model)
+            d = self._run_data = mujoco.MjData(self.model)
         else:
             mujoco.mj_resetData(self.model, d)
         return d

@@ -72,7 +72,7 @@ def test_compiled_sensor_and_controllers_follow_the_python_ones_bit_for_bit(kind
              for k, (w, f) in zip(kinds, WHEELS, strict=True)]
     sp = SENSORS[sensor]
     sensors = Sensors(sp, FRONT, sample_time_s=H)
-    cpar = np.array([bc.pack(c, sp.slip_speed_min_mps, sp.accel_filter_s) for c in ctrls])
+    cpar = np.array([bc.pack(c) for c in ctrls])
     cst = np.array([bc.reset_state(c) for c in ctrls])
     spar = np.array(bc.sensor_row(sp, H))
     enc = np.zeros((4, int(spar[bn.SP_WIN]) + 1, 2))
