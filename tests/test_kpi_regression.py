@@ -1,0 +1,47 @@
+"""Every shipped scenario (and the sensor variants of ``tests/data/generate_kpis.py``) gives
+the KPIs recorded in ``tests/data/kpis_before_core.json`` before the stepping loop was
+rebuilt: the rebuild changes structure, not behaviour.
+
+Reference: that table, written by the generator from the code of the commit it names (not
+by the code under test). Tolerance: 1e-9 relative (1e-12 absolute for values that are 0),
+integers and strings exactly.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+
+import pytest
+
+DATA = Path(__file__).with_name("data")
+sys.path.insert(0, str(DATA))
+from generate_kpis import kpis  # noqa: E402
+
+TABLE = json.loads((DATA / "kpis_before_core.json").read_text())["cases"]
+REL, ABS = 1e-9, 1e-12
+
+
+def _differences(got, want, path=""):
+    if isinstance(want, dict):
+        assert isinstance(got, dict), path
+        missing = set(want) - set(got)
+        yield from (f"{path}.{k}: missing" for k in sorted(missing))
+        for k in want:
+            if k in got:
+                yield from _differences(got[k], want[k], f"{path}.{k}")
+    elif isinstance(want, float) and not isinstance(got, (str, type(None))):
+        if not math.isclose(float(got), want, rel_tol=REL, abs_tol=ABS):
+            yield f"{path}: {got!r} != {want!r}"
+    elif got != want:
+        yield f"{path}: {got!r} != {want!r}"
+
+
+@pytest.mark.parametrize("name", sorted(TABLE))
+def test_kpis_unchanged(name):
+    case = TABLE[name]
+    got = kpis(case["scenario"], case["overrides"])
+    diffs = list(_differences(got, case["kpis"]))
+    assert not diffs, "\n".join(diffs)
