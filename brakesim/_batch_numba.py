@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numba import njit
 
-from brakesim._jit_cache import drop_if_changed
+from brakesim.core.jit import drop_if_changed
 
 drop_if_changed(__file__, ("_contact_numba.py", "tyre/_mf_numba.py"))
 

@@ -11,7 +11,7 @@ import math
 
 from numba import njit
 
-from brakesim._jit_cache import drop_if_changed
+from brakesim.core.jit import drop_if_changed
 
 drop_if_changed(__file__, ("tyre/_mf_numba.py",))
 

@@ -28,7 +28,7 @@ import mujoco
 import numpy as np
 from numba import njit, types
 
-from brakesim._jit_cache import drop_if_changed
+from brakesim.core.jit import drop_if_changed
 
 drop_if_changed(__file__, ("_batch_numba.py", "_contact_numba.py", "tyre/_mf_numba.py"))
 

@@ -1,9 +1,9 @@
-"""brakesim._jit_cache: compiled code that embeds another module's is dropped when that
+"""brakesim.core.jit: compiled code that embeds another module's is dropped when that
 module changes (numba's cache alone only watches a function's own file)."""
 
 from __future__ import annotations
 
-from brakesim._jit_cache import drop_if_changed
+from brakesim.core.jit import drop_if_changed
 
 
 def test_entries_are_dropped_when_a_dependency_changes(tmp_path):

@@ -1,4 +1,10 @@
-"""numba's on-disk cache knows a compiled function by its own source file only.
+"""The ``jit`` decorator of every compiled law, and numba's on-disk cache kept honest.
+
+``@jit`` is ``numba.njit(cache=True, nogil=True)``: compiled on first call, cached on disk
+for the next process; ``@jit(inline=True)`` also asks numba to inline it into its callers.
+With ``NUMBA_DISABLE_JIT=1`` in the environment the same functions run as plain Python.
+
+numba's on-disk cache knows a compiled function by its own source file only.
 
 A compiled function that calls compiled code of another module embeds that code, and its
 cache entry stays valid when only the other module changed (an edited source tree, an
@@ -12,6 +18,18 @@ from __future__ import annotations
 import hashlib
 from pathlib import Path
 
+from numba import njit
+
+
+def jit(fn=None, *, inline: bool = False):
+    """``numba.njit(cache=True, nogil=True)``, optionally ``inline="always"``."""
+    opts = {"cache": True, "nogil": True}
+    if inline:
+        opts["inline"] = "always"
+    if fn is None:
+        return njit(**opts)
+    return njit(**opts)(fn)
+
 
 def drop_if_changed(module_file: str, depends_on: tuple[str, ...]) -> None:
     """Remove the numba cache entries of ``module_file`` if ``depends_on`` changed.
@@ -21,9 +39,11 @@ def drop_if_changed(module_file: str, depends_on: tuple[str, ...]) -> None:
     """
     here = Path(module_file)
     cache = here.parent / "__pycache__"
+    package = Path(__file__).resolve().parents[1]  # brakesim/
     digest = hashlib.sha256()
-    for name in depends_on:
-        digest.update((here.parent / name).read_bytes())
+    for name in depends_on:  # relative to the module's folder, or "brakesim/..." paths
+        path = package.parent / name if name.startswith("brakesim/") else here.parent / name
+        digest.update(path.read_bytes())
     stamp = cache / f"{here.stem}.deps"
     try:
         if stamp.read_text() == digest.hexdigest():
