@@ -1,7 +1,11 @@
 """What a wheel controller may see: wheel-speed sensing, its errors, and a speed estimate.
 
 :class:`Sensors` turns the simulator's truth into one :class:`WheelMeasurement` per wheel
-per controller sample. Pure Python, deterministic for a given seed.
+per controller sample, deterministic for a given seed. The law is written once, as the
+compiled function :func:`measure` over the records :data:`SENSOR_PARAMS`,
+:data:`SENSOR_STATE`, :data:`SENSOR_WHEEL_STATE` and an encoder edge ring (built fresh for a
+run by :func:`sensor_records`); :class:`Sensors` fills those records and calls it, and the
+compiled stepping loop calls it on its own copies.
 
 Wheel spin (in this order)
 --------------------------
@@ -45,18 +49,67 @@ Derived signals
   wheel, its own).
 
 With ``SensorParams()`` (no noise, no quantisation, true speed) the spin, speeds and slip
-are the truth and :meth:`Sensors.measure` skips the sensor model entirely; its cost
-(about 9 us for four wheels in CPython 3.11) is mostly building the four frozen records.
+are the truth (the same numbers, copied).
+
+Compiled API (what a stepping loop calls; every record is passed as ``array[0]`` or as the
+per-wheel array, so that writes land in the arrays)::
+
+    rec = sensor_records(params, sample_time_s, n_wheels)      # once per run
+    measure(rec.params[0], rec.state[0], rec.wheels, rec.ring, t_s,
+            truth, spin_angles_rad, noise_radps, radius_m, meas)   # at every sample
+
+with ``truth`` a :data:`~brakesim.core.records.CONTACT_OUT` array (n,), ``spin_angles_rad``,
+``noise_radps`` (this sample's draws, one row of a :class:`NoiseDraws` table) and
+``radius_m`` float64 arrays (n,), and ``meas`` a
+:data:`~brakesim.core.records.MEASUREMENT` array (n,) written in place.
 """
 
 from __future__ import annotations
 
 import math
 import random
-from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
+
+import numpy as np
+
+from brakesim.core.jit import jit
+from brakesim.core.records import CONTACT_OUT, MEASUREMENT
+
+f8, i8 = np.float64, np.int64
+
+#: the sensor's constants for a run (one row), filled by :func:`sensor_records`
+SENSOR_PARAMS = np.dtype([
+    ("omega_noise_std_radps", f8),  # std of the Gaussian noise on the spin rate
+    ("encoder_pitch_rad", f8),  # 2 pi / teeth; 0 = no quantisation
+    ("encoder_window_samples", i8),  # W >= 1: the edge-counting window, in samples
+    ("speed_estimated", i8),  # 1: the reference-speed estimate, 0: the true speed
+    ("estimate_decel_max_mps2", f8),  # a_dec: fastest fall of the estimate
+    ("estimate_accel_max_mps2", f8),  # a_acc: fastest rise of the estimate
+    ("accel_filter_s", f8),  # time constant of the wheel-acceleration filter; 0 = none
+    ("slip_speed_min_mps", f8),  # v_min in the slip's denominator
+    ("sample_time_s", f8),  # h: the controller period (dt of the first sample)
+])
+
+#: the sensor's state of a run (one row)
+SENSOR_STATE = np.dtype([
+    ("first_sample", i8),  # 1 until the first sample has been measured
+    ("t_prev_s", f8),  # time of the previous sample
+    ("v_ref_mps", f8),  # the reference-speed estimate
+])
+
+#: the sensor's state of one wheel (one row per wheel)
+SENSOR_WHEEL_STATE = np.dtype([
+    ("omega_prev_radps", f8),  # measured spin at the previous sample
+    ("accel_mps2", f8),  # (filtered) wheel acceleration at the previous sample
+    ("ring_length", i8),  # edge records held in this wheel's ring, <= W + 1
+    ("ring_head", i8),  # index of the oldest one
+    ("angle_rad", f8),  # spin angle integrated from the true rate (no simulator angle)
+])
+
+#: columns of the encoder ring ``ring[wheel, slot, :]``: edge count, time of the sample [s]
+RING_COUNT, RING_TIME = 0, 1
 
 
 class WheelMeasurement(NamedTuple):
@@ -119,6 +172,198 @@ class SensorParams:
             raise bad("accel_filter_s", "a number >= 0 (s)")
 
 
+# ---------------------------------------------------------------------------------------
+# The law (compiled; NUMBA_DISABLE_JIT=1 runs it as plain Python). Records are read and
+# written as rec["field"] so that numpy's record views work too.
+
+
+@jit(inline=True)
+def _sample_step(p, s, t_s):
+    """(first sample?, dt [s]): ``dt = h`` on the first sample, else ``t_s - t_prev``."""
+    first = s["first_sample"] != 0
+    dt = p["sample_time_s"] if first else t_s - s["t_prev_s"]
+    return first, dt
+
+
+@jit(inline=True)
+def encoder_rate(p, wheel, ring, t_s, angle_rad, true_rate_radps):
+    """Edge-counting spin rate of one wheel, ``d (n_k - n_{k-W}) / (t_k - t_{k-W})``.
+
+    Pushes ``(n_k = floor(angle / d), t_s)`` into the wheel's ``ring`` (``W + 1`` slots of
+    (count, time); ``wheel`` holds its length and head) and returns the rate over the
+    records held, or ``true_rate_radps`` while only one is held (no edge history yet).
+    """
+    pitch = p["encoder_pitch_rad"]
+    cap = ring.shape[0]
+    n, head = wheel["ring_length"], wheel["ring_head"]
+    k = (head + n) % cap
+    ring[k, RING_COUNT] = math.floor(angle_rad / pitch)
+    ring[k, RING_TIME] = t_s
+    if n < cap:
+        n += 1
+        wheel["ring_length"] = n
+    else:
+        head = (head + 1) % cap
+        wheel["ring_head"] = head
+    if n < 2:
+        return true_rate_radps
+    last = (head + n - 1) % cap
+    return (ring[last, RING_COUNT] - ring[head, RING_COUNT]) * pitch / (
+        ring[last, RING_TIME] - ring[head, RING_TIME])
+
+
+@jit(inline=True)
+def wheel_accelerations(p, wheels, first, dt, radius_m, meas):
+    """``a_k = (omega_k - omega_{k-1}) r / dt`` of the measured spin (0 on the first sample
+    or when ``dt <= 0``), low-passed ``a_k = a_{k-1} + (1 - exp(-dt / tau)) (raw - a_{k-1})``
+    when ``tau = accel_filter_s > 0``; into ``meas[i]["wheel_accel_mps2"]``."""
+    tf = p["accel_filter_s"]
+    alpha = -math.expm1(-dt / tf) if (tf > 0.0 and not first and dt > 0.0) else 0.0
+    for i in range(meas.shape[0]):
+        wheel = wheels[i]
+        w = meas[i]["omega_radps"]
+        if first or dt <= 0.0:
+            acc = 0.0
+        elif tf > 0.0:
+            a = wheel["accel_mps2"]
+            acc = a + alpha * ((w - wheel["omega_prev_radps"]) * radius_m[i] / dt - a)
+        else:
+            acc = (w - wheel["omega_prev_radps"]) * radius_m[i] / dt
+        meas[i]["wheel_accel_mps2"] = acc
+        wheel["accel_mps2"] = acc
+        wheel["omega_prev_radps"] = w
+
+
+@jit(inline=True)
+def vehicle_speeds(p, s, first, dt, truth, meas):
+    """The true wheel-centre speed, or the reference speed
+    ``v_k = max(0, min(max(max_i v_wheel_i, v_{k-1} - a_dec dt), v_{k-1} + a_acc dt))``
+    (``v_0`` the fastest wheel speed) for every wheel; into ``meas[i]["vehicle_speed_mps"]``."""
+    nw = meas.shape[0]
+    if p["speed_estimated"] != 0:
+        top = meas[0]["wheel_speed_mps"]
+        for i in range(1, nw):
+            if meas[i]["wheel_speed_mps"] > top:
+                top = meas[i]["wheel_speed_mps"]
+        if first:
+            v_ref = top
+        else:
+            v_ref = s["v_ref_mps"]
+            lo = v_ref - p["estimate_decel_max_mps2"] * dt
+            hi = v_ref + p["estimate_accel_max_mps2"] * dt
+            v_ref = lo if top < lo else (hi if top > hi else top)
+        if v_ref < 0.0:
+            v_ref = 0.0
+        s["v_ref_mps"] = v_ref
+        for i in range(nw):
+            meas[i]["vehicle_speed_mps"] = v_ref
+    else:
+        for i in range(nw):
+            meas[i]["vehicle_speed_mps"] = truth[i]["v_long_mps"]
+
+
+@jit(inline=True)
+def slips(p, meas):
+    """``lambda = (v - omega r) / max(v, v_min)`` of every wheel, positive braking."""
+    vmin = p["slip_speed_min_mps"]
+    for i in range(meas.shape[0]):
+        v = meas[i]["vehicle_speed_mps"]
+        meas[i]["slip"] = (v - meas[i]["wheel_speed_mps"]) / (v if v > vmin else vmin)
+
+
+@jit
+def measure(p, s, wheels, ring, t_s, truth, spin_angles_rad, noise_radps, radius_m, meas):
+    """Every wheel's measurement at the sample at ``t_s`` [s] (the module docstring's law).
+
+    ``p``: a :data:`SENSOR_PARAMS` record, ``s``: a :data:`SENSOR_STATE` record (pass
+    ``array[0]``), ``wheels``: :data:`SENSOR_WHEEL_STATE` (n,), ``ring``: float64
+    (n, W + 1, 2) encoder edge records; ``truth``: :data:`~brakesim.core.records.CONTACT_OUT`
+    (n,) (true spin ``omega_radps``, wheel-centre speed ``v_long_mps``); ``spin_angles_rad``
+    (true spin angles, read when ``encoder_pitch_rad > 0``), ``noise_radps`` (this sample's
+    Gaussian draws, added when ``omega_noise_std_radps != 0``) and ``radius_m`` (rolling
+    radii): float64 (n,). Writes ``meas``, :data:`~brakesim.core.records.MEASUREMENT` (n,),
+    and advances the state.
+    """
+    first, dt = _sample_step(p, s, t_s)
+    pitch = p["encoder_pitch_rad"]
+    std = p["omega_noise_std_radps"]
+    for i in range(meas.shape[0]):
+        w = truth[i]["omega_radps"]
+        if pitch > 0.0:
+            w = encoder_rate(p, wheels[i], ring[i], t_s, spin_angles_rad[i], w)
+        if std != 0.0:
+            w += noise_radps[i]
+        meas[i]["omega_radps"] = w
+        meas[i]["wheel_speed_mps"] = w * radius_m[i]
+    wheel_accelerations(p, wheels, first, dt, radius_m, meas)
+    vehicle_speeds(p, s, first, dt, truth, meas)
+    slips(p, meas)
+    s["t_prev_s"] = t_s
+    s["first_sample"] = 0
+
+
+@jit
+def integrate_spin_angles(p, s, wheels, t_s, truth, spin_angles_rad):
+    """Spin angles from the true rates when the simulator gives none (rectangle rule):
+    ``theta_k = theta_{k-1} + omega_k dt`` (``theta_0 = 0``), into ``spin_angles_rad`` (n,)
+    and ``wheels[i]["angle_rad"]``. Call before :func:`measure` of the same sample."""
+    first, dt = _sample_step(p, s, t_s)
+    for i in range(wheels.shape[0]):
+        angle = wheels[i]["angle_rad"] + (0.0 if first else truth[i]["omega_radps"] * dt)
+        wheels[i]["angle_rad"] = angle
+        spin_angles_rad[i] = angle
+
+
+# ---------------------------------------------------------------------------------------
+# Python side: the records of a run, the noise draws, the friendly class
+
+
+@dataclass(frozen=True, slots=True)
+class SensorRecords:
+    """The sensor's records of one run (arrays; pass ``params[0]`` and ``state[0]``)."""
+
+    params: np.ndarray  # SENSOR_PARAMS (1,)
+    state: np.ndarray  # SENSOR_STATE (1,)
+    wheels: np.ndarray  # SENSOR_WHEEL_STATE (n,)
+    ring: np.ndarray  # float64 (n, W + 1, 2): encoder (edge count, time) records
+
+
+def sensor_records(params: SensorParams, sample_time_s: float, n_wheels: int) -> SensorRecords:
+    """The records of a run about to start: ``params`` packed for the controller period
+    ``sample_time_s`` [s] (window ``W = max(1, round(window / h))``, 0 meaning one
+    period), no history."""
+    window_s = params.encoder_window_s if params.encoder_window_s > 0.0 else sample_time_s
+    window = max(1, round(window_s / sample_time_s))
+    p = np.zeros(1, dtype=SENSOR_PARAMS)
+    p[0] = (float(params.omega_noise_std_radps),
+            2.0 * math.pi / params.encoder_teeth if params.encoder_teeth else 0.0,
+            window, 1 if params.speed_source == "estimated" else 0,
+            float(params.estimate_decel_max_mps2), float(params.estimate_accel_max_mps2),
+            float(params.accel_filter_s), float(params.slip_speed_min_mps),
+            float(sample_time_s))
+    state = np.zeros(1, dtype=SENSOR_STATE)
+    state[0]["first_sample"] = 1
+    return SensorRecords(p, state, np.zeros(n_wheels, dtype=SENSOR_WHEEL_STATE),
+                         np.zeros((n_wheels, window + 1, 2)))
+
+
+class NoiseDraws:
+    """The sensor's Gaussian draws, ``random.Random(seed).gauss(0, std)`` one per wheel per
+    sample in wheel order (the sequence :class:`Sensors` adds)."""
+
+    def __init__(self, p: SensorParams, n_wheels: int) -> None:
+        self._rng = random.Random(p.seed)
+        self._std = float(p.omega_noise_std_radps)
+        self._n = n_wheels
+
+    def fill(self, table) -> None:
+        """The next ``len(table)`` samples' draws into ``table`` (samples x wheels)."""
+        g = self._rng.gauss
+        std = self._std
+        for k in range(len(table)):
+            table[k] = [g(0.0, std) for _ in range(self._n)]
+
+
 class Sensors:
     """Wheel-speed sensing for ``n`` wheels; see the module docstring for the model.
 
@@ -126,7 +371,7 @@ class Sensors:
     (``front_index[i] == i`` for a front wheel), given here or to :meth:`measure`;
     ``Sensors()`` is the ideal sensor. ``sample_time_s`` is the controller
     period, used for the encoder window; the actual ``dt`` between calls comes from
-    ``t_s``.
+    ``t_s``. The measurement is :func:`measure` on this object's own records.
     """
 
     def __init__(
@@ -142,12 +387,6 @@ class Sensors:
             raise ValueError(f"sample_time_s: expected a number > 0 (s), got {sample_time_s!r}")
         self.params = params
         self.sample_time_s = sample_time_s
-        win = params.encoder_window_s if params.encoder_window_s > 0.0 else sample_time_s
-        self._window_samples = max(1, round(win / sample_time_s))
-        self._pitch = 2.0 * math.pi / params.encoder_teeth if params.encoder_teeth else 0.0
-        self._ideal = params.encoder_teeth == 0 and params.omega_noise_std_radps == 0.0
-        self._estimated = params.speed_source == "estimated"
-        self._accel_tf = params.accel_filter_s
         self.front_index: tuple[int, ...] = ()
         self.n_wheels = 0
         self._front_src: object = None
@@ -171,24 +410,13 @@ class Sensors:
     def reset(self) -> None:
         """Forget the history (angles, filters, speed estimate) and re-seed the noise."""
         n = self.n_wheels
-        self._rng = random.Random(self.params.seed)
-        self._t_prev: float | None = None
-        self._angle = [0.0] * n
-        self._counts: list[deque[tuple[int, float]]] = [deque() for _ in range(n)]
-        self._omega_prev = [0.0] * n
-        self._accel = [0.0] * n
-        self._v_ref = 0.0
-
-    def _quantise(self, i: int, angle: float, t_s: float) -> float:
-        """Edge count over the last window, as a spin rate; NaN with no history yet."""
-        hist = self._counts[i]
-        hist.append((math.floor(angle / self._pitch), t_s))
-        if len(hist) > self._window_samples + 1:
-            hist.popleft()
-        if len(hist) < 2:
-            return math.nan
-        (c0, t0), (c1, t1) = hist[0], hist[-1]
-        return (c1 - c0) * self._pitch / (t1 - t0)
+        self.records = sensor_records(self.params, self.sample_time_s, n)
+        self._draws = NoiseDraws(self.params, n)
+        self._noise = np.zeros((1, n))
+        self._truth = np.zeros(n, dtype=CONTACT_OUT)
+        self._angles = np.zeros(n)
+        self._radii = np.zeros(n)
+        self._meas = np.zeros(n, dtype=MEASUREMENT)
 
     def measure(
         self,
@@ -205,11 +433,12 @@ class Sensors:
         """Measurements of every wheel at time ``t_s`` from the simulator's truth.
 
         All sequences are per wheel, in the order of ``front_index``: true spin rate
-        (rad/s, positive rolling forward), rolling radius (m), true speed of the wheel
-        centre along its heading (m/s), driver torque and actuator torque (N m), road-wheel
-        steering angle (rad, positive left), and optionally the true wheel spin angle
-        (rad) for the encoder. ``front_index`` may be given here instead of to the
-        constructor (it is validated once per new sequence object).
+        (rad/s, positive rolling forward), rolling radius (m, may differ per wheel), true
+        speed of the wheel centre along its heading (m/s), driver torque and actuator
+        torque (N m), road-wheel steering angle (rad, positive left), and optionally the
+        true wheel spin angle (rad) for the encoder (integrated from the spin rate when
+        not given). ``front_index`` may be given here instead of to the constructor (it
+        is validated once per new sequence object).
         """
         if front_index is not None and front_index is not self._front_src:
             self._set_front_index(front_index)
@@ -218,80 +447,26 @@ class Sensors:
                 "front_index: expected the front wheel index of every wheel, "
                 "given to Sensors() or to measure()"
             )
-        p = self.params
-        n = self.n_wheels
-        first = self._t_prev is None
-        dt = self.sample_time_s if first else t_s - self._t_prev
-        self._t_prev = t_s
-        if self._ideal:
-            omegas = omegas_radps
-        else:
-            omegas = self._measured_omegas(t_s, dt, first, omegas_radps, spin_angles_rad)
-        speeds = [omegas[i] * radii_m[i] for i in range(n)]
-        # wheel acceleration from the measured signal
-        accels = self._accel
-        prev = self._omega_prev
-        if first or dt <= 0.0:
-            accels = [0.0] * n
-        elif self._accel_tf > 0.0:
-            alpha = -math.expm1(-dt / self._accel_tf)
-            accels = [
-                a + alpha * ((omegas[i] - prev[i]) * radii_m[i] / dt - a)
-                for i, a in enumerate(accels)
-            ]
-        else:
-            accels = [(omegas[i] - prev[i]) * radii_m[i] / dt for i in range(n)]
-        self._accel = accels
-        self._omega_prev = list(omegas)  # a copy: the caller may reuse its list
-        # vehicle speed
-        if self._estimated:
-            top = max(speeds)
-            if first:
-                v_ref = top
+        rec = self.records
+        p, s = rec.params[0], rec.state[0]
+        truth = self._truth
+        truth["omega_radps"] = omegas_radps
+        truth["v_long_mps"] = vehicle_speeds_mps
+        self._radii[:] = radii_m
+        t_s = float(t_s)
+        if self.params.encoder_teeth:
+            if spin_angles_rad is None:
+                integrate_spin_angles(p, s, rec.wheels, t_s, truth, self._angles)
             else:
-                v_ref = self._v_ref
-                lo = v_ref - p.estimate_decel_max_mps2 * dt
-                hi = v_ref + p.estimate_accel_max_mps2 * dt
-                v_ref = lo if top < lo else (hi if top > hi else top)
-            if v_ref < 0.0:
-                v_ref = 0.0
-            self._v_ref = v_ref
-            vs = [v_ref] * n
-        else:
-            vs = vehicle_speeds_mps
-        vmin = p.slip_speed_min_mps
-        slips = [(v - w) / (v if v > vmin else vmin) for v, w in zip(vs, speeds, strict=True)]
+                self._angles[:] = spin_angles_rad
+        if self.params.omega_noise_std_radps:
+            self._draws.fill(self._noise)
+        measure(p, s, rec.wheels, rec.ring, t_s, truth, self._angles, self._noise[0],
+                self._radii, self._meas)
+        rows = self._meas.tolist()  # (omega, wheel speed, vehicle speed, slip, accel)
         wm = WheelMeasurement
         return tuple([
-            wm(t_s, omegas[i], speeds[i], vs[i], slips[i], accels[i], driver_torques_nm[i],
-               applied_torques_nm[i], steering_rad[i], omegas[f], slips[f])
+            wm(t_s, *rows[i], driver_torques_nm[i], applied_torques_nm[i], steering_rad[i],
+               rows[f][0], rows[f][3])
             for i, f in enumerate(self.front_index)
         ])
-
-    def _measured_omegas(
-        self,
-        t_s: float,
-        dt: float,
-        first: bool,
-        omegas_radps: Sequence[float],
-        spin_angles_rad: Sequence[float] | None,
-    ) -> list[float]:
-        """Quantised and noisy spin rates (module docstring, steps 1 and 2)."""
-        n = self.n_wheels
-        omegas = [0.0] * n
-        rng = self._rng
-        std = self.params.omega_noise_std_radps
-        for i in range(n):
-            w = omegas_radps[i]
-            if self._pitch:
-                if spin_angles_rad is not None:
-                    ang = spin_angles_rad[i]
-                else:
-                    ang = self._angle[i] + (0.0 if first else w * dt)
-                    self._angle[i] = ang
-                q = self._quantise(i, ang, t_s)
-                w = w if q != q else q  # NaN on the first sample: no edge history yet
-            if std:
-                w += rng.gauss(0.0, std)
-            omegas[i] = w
-        return omegas

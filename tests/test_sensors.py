@@ -2,16 +2,31 @@
 
 References: the truth fed in, the one-tooth-per-window bound of an edge counter, the
 parameter std for the noise, and the closed-form slopes of the rate-limited estimator.
+The compiled law (:func:`brakesim.sensors.measure`, through :class:`Sensors`) is also
+compared with the plain-Python oracle ``tests/oracle/sensors.py`` on a long synthetic stop
+with lock-ups, in every sensor mode: 1e-12 relative, 1e-12 absolute (m/s, rad/s, m/s^2,
+slip), pass-through inputs exactly; and with itself run under ``NUMBA_DISABLE_JIT=1``
+(same tolerance: compiled and interpreted ``expm1``/division may round differently).
 """
 
 from __future__ import annotations
 
+import json
 import math
+import os
+import random
 import statistics
+import subprocess
+import sys
+from pathlib import Path
 
+import numpy as np
 import pytest
+from oracle.sensors import OracleSensors
 
-from brakesim.sensors import SensorParams, Sensors
+from brakesim import sensors as sensor_module
+from brakesim.core.records import CONTACT_OUT, MEASUREMENT
+from brakesim.sensors import NoiseDraws, SensorParams, Sensors, sensor_records
 
 H = 0.001
 FRONT = (0, 1, 0, 1)  # FL, FR, RL, RR
@@ -192,3 +207,186 @@ def test_default_sensors_take_front_index_at_measure_time() -> None:
     out = s.measure(0.0, (80.0, 81.0, 70.0, 71.0), R, (25.0,) * 4, Z, Z, Z, front_index=front)
     assert out[3].front_omega_radps == 81.0 and out[2].omega_radps == 70.0
     assert s.measure(H, (80.0,) * 4, R, (25.0,) * 4, Z, Z, Z, front_index=front)[0].t_s == H
+
+
+# --- the compiled law against the plain-Python oracle ----------------------------------
+
+RTOL = ATOL = 1e-12
+
+
+def synthetic_stop(h: float = H, duration_s: float = 3.6, jitter: bool = False):
+    """Truth of a 4-wheel stop from 30 m/s at 9 m/s^2 to standstill: per sample
+    (t, spins, wheel-centre speeds, spin angles, driver torques, applied torques, steer).
+
+    The wheels cycle in slip (0..0.25, different phases), each locks alone once
+    (omega = 0 for 80 ms), all four lock together in 2.0..2.15 s, and the outer wheels run
+    2 % faster (a curve). Angles: trapezoid integral of the spin. ``jitter`` moves the
+    sample times by up to 20 us (dt not constant).
+    """
+    rows = []
+    angles = [0.1, 2.0, 4.0, 5.5]
+    prev = None
+    for k in range(round(duration_s / h)):
+        t = k * h + (2e-5 * math.sin(7.3 * k) if jitter else 0.0)
+        v_car = max(0.0, 30.0 - 9.0 * t)
+        speeds, spins = [], []
+        for i in range(4):
+            v = v_car * (1.02 if i % 2 else 1.0)
+            slip = 0.125 * (1.0 - math.cos(2 * math.pi * (3.1 + 0.4 * i) * t + i))
+            if 0.5 + 0.35 * i <= t < 0.58 + 0.35 * i or 2.0 <= t < 2.15:
+                slip = 1.0
+            speeds.append(v)
+            spins.append(v * (1.0 - slip) / R[i])
+        if prev is not None:
+            dt = t - prev[0]
+            pairs = zip(angles, spins, prev[1], strict=True)
+            angles = [a + 0.5 * (w + w0) * dt for a, w, w0 in pairs]
+        prev = (t, spins)
+        drv = [1200.0 - 100.0 * i for i in range(4)]
+        applied = [900.0 + 10.0 * i + 50.0 * math.sin(3 * t) for i in range(4)]
+        steer = [0.02 * math.sin(t), 0.021 * math.sin(t), 0.0, 0.0]
+        rows.append((t, spins, speeds, list(angles), drv, applied, steer))
+    return rows
+
+
+def run_sensor(s, rows, given_angles: bool) -> list:
+    """Every sample's measurements of ``s`` (a Sensors or an OracleSensors)."""
+    return [
+        s.measure(t, w, R, v, drv, app, st, spin_angles_rad=ang if given_angles else None)
+        for t, w, v, ang, drv, app, st in rows
+    ]
+
+
+MODES = {  # name: (parameters, controller period in s)
+    "ideal": (SensorParams(), H),
+    "noise": (SensorParams(omega_noise_std_radps=0.5, seed=3), H),
+    "encoder48": (SensorParams(encoder_teeth=48), H),
+    "encoder100_w5ms": (SensorParams(encoder_teeth=100, encoder_window_s=0.005), H),
+    "encoder48_w10ms": (SensorParams(encoder_teeth=48, encoder_window_s=0.010), H),
+    "encoder60_w3.4ms": (SensorParams(encoder_teeth=60, encoder_window_s=0.0034), H),
+    "encoder48_h2ms_w6ms": (SensorParams(encoder_teeth=48, encoder_window_s=0.006), 0.002),
+    "estimated": (SensorParams(speed_source="estimated"), H),
+    "estimated_tight": (
+        SensorParams(speed_source="estimated", estimate_decel_max_mps2=8.0,
+                     estimate_accel_max_mps2=2.0, slip_speed_min_mps=0.5), H),
+    "filtered": (SensorParams(accel_filter_s=0.005), H),
+    "noise_estimated": (
+        SensorParams(omega_noise_std_radps=1.0, seed=9, speed_source="estimated"), H),
+    "encoder_filtered": (
+        SensorParams(encoder_teeth=100, encoder_window_s=0.003, accel_filter_s=0.01), H),
+    "everything": (
+        SensorParams(omega_noise_std_radps=0.2, seed=5, encoder_teeth=48,
+                     encoder_window_s=0.01, speed_source="estimated", accel_filter_s=0.004),
+        H),
+    "everything_h2ms": (
+        SensorParams(omega_noise_std_radps=0.3, seed=6, encoder_teeth=80,
+                     speed_source="estimated", accel_filter_s=0.02), 0.002),
+}
+_STOPS: dict = {}
+
+
+def _stop(h: float, jitter: bool):
+    if (h, jitter) not in _STOPS:
+        _STOPS[h, jitter] = synthetic_stop(h, jitter=jitter)
+    return _STOPS[h, jitter]
+
+
+def _assert_close(got: list, want: list) -> None:
+    a = np.array(got, dtype=float)  # samples x wheels x fields
+    b = np.array(want, dtype=float)
+    assert a.shape == b.shape
+    np.testing.assert_allclose(a, b, rtol=RTOL, atol=ATOL)
+
+
+@pytest.mark.parametrize("jitter", [False, True])
+@pytest.mark.parametrize("given_angles", [True, False])
+@pytest.mark.parametrize("mode", sorted(MODES))
+def test_compiled_law_matches_the_plain_oracle(mode: str, given_angles: bool, jitter: bool):
+    params, h = MODES[mode]
+    rows = _stop(h, jitter)
+    got = run_sensor(Sensors(params, FRONT, sample_time_s=h), rows, given_angles)
+    want = run_sensor(OracleSensors(params, FRONT, sample_time_s=h), rows, given_angles)
+    _assert_close(got, want)
+    # the inputs passed through, exactly
+    assert [m[6:9] for ms in got for m in ms] == [m[6:9] for ms in want for m in ms]
+    # the stop really visits lock-ups and standstill
+    slips = np.array([[m.slip for m in ms] for ms in want])
+    assert slips.max() > 0.9 and rows[-1][2][0] == 0.0
+
+
+def test_oracle_comparison_sees_every_mode_at_work():
+    """The modes differ from the truth where they should (the comparison is not vacuous)."""
+    rows = _stop(H, False)
+    ideal = np.array(run_sensor(Sensors(MODES["ideal"][0], FRONT), rows, True), dtype=float)
+    for mode in ("noise", "encoder48", "estimated", "filtered"):
+        other = np.array(run_sensor(Sensors(MODES[mode][0], FRONT), rows, True), dtype=float)
+        assert np.abs(other - ideal).max() > 1e-3, mode
+
+
+def test_kernel_records_directly_give_the_class_results():
+    """The stepping loop's call (records, CONTACT_OUT truth, a row of a NoiseDraws table)
+    gives what Sensors gives, bit for bit (the same code)."""
+    params, h = MODES["everything"]
+    rows = _stop(h, False)[:400]
+    want = run_sensor(Sensors(params, FRONT, sample_time_s=h), rows, True)
+    rec = sensor_records(params, h, 4)
+    assert rec.ring.shape == (4, 11, 2) and rec.params[0]["encoder_window_samples"] == 10
+    draws = NoiseDraws(params, 4)
+    table = np.zeros((64, 4))
+    truth = np.zeros(4, dtype=CONTACT_OUT)
+    meas = np.zeros(4, dtype=MEASUREMENT)
+    radius = np.array(R)
+    for k, (t, w, v, ang, *_) in enumerate(rows):
+        if k % len(table) == 0:
+            draws.fill(table)
+        truth["omega_radps"] = w
+        truth["v_long_mps"] = v
+        sensor_module.measure(rec.params[0], rec.state[0], rec.wheels, rec.ring, t, truth,
+                              np.array(ang), table[k % len(table)], radius, meas)
+        assert meas.tolist() == [m[1:6] for m in want[k]]
+
+
+def test_noise_draws_are_the_seeded_gauss_sequence():
+    p = SensorParams(omega_noise_std_radps=0.7, seed=11)
+    table = np.zeros((5, 3))
+    NoiseDraws(p, 3).fill(table)
+    g = random.Random(11).gauss
+    assert table.ravel().tolist() == [g(0.0, 0.7) for _ in range(15)]
+
+
+def test_sensor_records_pack_the_parameters():
+    p = SensorParams(omega_noise_std_radps=0.1, encoder_teeth=50, encoder_window_s=0.0,
+                     speed_source="estimated", accel_filter_s=0.003)
+    rec = sensor_records(p, 0.002, 2)
+    row = rec.params[0]
+    assert row["encoder_pitch_rad"] == 2.0 * math.pi / 50
+    assert row["encoder_window_samples"] == 1 and rec.ring.shape == (2, 2, 2)
+    assert row["speed_estimated"] == 1 and row["sample_time_s"] == 0.002
+    assert rec.state[0]["first_sample"] == 1
+    assert sensor_records(SensorParams(), H, 4).params[0]["encoder_pitch_rad"] == 0.0
+
+
+_INTERPRETED = """
+import json, sys
+sys.path.insert(0, sys.argv[1])
+import numba
+from brakesim import sensors
+from test_sensors import FRONT, MODES, run_sensor, synthetic_stop
+assert not isinstance(sensors.measure, numba.core.dispatcher.Dispatcher)
+params, h = MODES["everything"]
+rows = synthetic_stop(h, duration_s=0.4, jitter=True)
+out = run_sensor(sensors.Sensors(params, FRONT, sample_time_s=h), rows, False)
+print(json.dumps([[list(m) for m in ms] for ms in out]))
+"""
+
+
+def test_numba_disable_jit_runs_the_same_law_as_plain_python():
+    env = dict(os.environ, NUMBA_DISABLE_JIT="1")
+    here = str(Path(__file__).parent)
+    done = subprocess.run([sys.executable, "-c", _INTERPRETED, here], env=env, check=True,
+                          capture_output=True, text=True, timeout=120)
+    interpreted = json.loads(done.stdout)
+    params, h = MODES["everything"]
+    rows = synthetic_stop(h, duration_s=0.4, jitter=True)
+    compiled = run_sensor(Sensors(params, FRONT, sample_time_s=h), rows, False)
+    _assert_close(interpreted, compiled)
