@@ -10,17 +10,14 @@ run, one after the other:
 - ``run_sweep(engine="compiled")`` (the default): one process per core, each running its
   stops one after the other with cached scenarios and vehicles and ``simulate``'s compiled
   loop;
-- ``run_sweep(engine="batch")``: one process per core, each stepping its stops in
-  single-threaded ``mujoco.batch`` batches of ``--copies`` stops;
-- ``run_sweep(engine="per_point")``: one process per core, each stop built from the files;
-- ``brakesim.batch.run_batch`` in this process with ``nthread`` = the core count.
+- ``run_sweep(engine="per_point")``: one process per core, each stop built from the files.
 
 Wall times include starting the worker processes, building the stops, their KPIs and the
 table; steps count the settling steps too. ``--stops N`` runs a smaller sweep (the
 1,000-stop time is then extrapolated and marked so).
 
-    python benchmarks/sweep_throughput.py [--stops 1000] [--engines compiled,batch]
-        [--control none|slip_pid] [--skip-threads]
+    python benchmarks/sweep_throughput.py [--stops 1000] [--engines compiled,per_point]
+        [--control none|slip_pid]
 """
 
 from __future__ import annotations
@@ -34,7 +31,6 @@ from pathlib import Path
 
 import mujoco
 
-from brakesim.batch import run_batch
 from brakesim.runner import prepare
 from brakesim.scenario import load_scenario
 from brakesim.sweep import run_sweep, sweep_from_dict
@@ -77,11 +73,9 @@ def _report(label: str, stops: int, steps: int, wall: float, bare: float,
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--stops", type=int, default=1000)
-    ap.add_argument("--copies", type=int, default=64, help="stops per batch")
     ap.add_argument("--control", default="none", choices=("none", "slip_pid"))
-    ap.add_argument("--engines", default="compiled,batch",
-                    help="comma-separated sweep engines to run (compiled, batch, per_point)")
-    ap.add_argument("--skip-threads", action="store_true", help="skip the one-process batch")
+    ap.add_argument("--engines", default="compiled",
+                    help="comma-separated sweep engines to run (compiled, per_point)")
     args = ap.parse_args()
     rng = random.Random(1)
     speeds = [round(rng.uniform(40, 60), 3) for _ in range(args.stops)]
@@ -97,7 +91,7 @@ def main() -> None:
         with tempfile.TemporaryDirectory() as tmp:
             t = time.perf_counter()
             table = run_sweep(spec, tmp, workers=cores, progress=False, plots=False,
-                              engine=engine, max_copies=args.copies)
+                              engine=engine)
             wall = time.perf_counter() - t
         bad = [r for r in table.rows if r["status"] != "ok"]
         if bad:
@@ -105,15 +99,6 @@ def main() -> None:
         steps = sum(r["steps"] + settle for r in table.rows)
         reports.append((f"sweep, engine {engine} ({cores} processes)", len(table.rows), steps,
                         wall))
-    if not args.skip_threads:
-        n = min(args.stops, 4 * args.copies)
-        scenarios = [load_scenario(BASE, [f"v0_kmh={v}", f"control.kind={args.control}"])
-                     for v in speeds[:n]]
-        t = time.perf_counter()
-        results = run_batch(scenarios, nthread=cores, max_copies=args.copies)
-        wall = time.perf_counter() - t
-        steps = sum(r.steps + settle for r in results)
-        reports.append((f"one process, batch nthread={cores}", n, steps, wall))
     # the reference is the faster of the bare rates before and after (the machine's rate,
     # not a slow moment of it)
     bare2, braked2 = bare_rate(0.0), bare_rate(800.0)

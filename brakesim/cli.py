@@ -141,7 +141,15 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from brakesim.sweep import main as sweep_main
 
     _say_if_compiling(args)
-    args.sweep = str(_find(args.sweep))
+    path = _find(args.sweep)
+    parts = Path(args.sweep).parts
+    if not path.exists() and len(parts) > 1 and parts[0] == "scenarios":
+        shipped = _find(str(Path(*parts[1:])))  # the repository's path of a shipped sweep
+        if shipped.is_file():
+            print(f"{args.sweep}: not in this folder; running the shipped {shipped}",
+                  file=sys.stderr)
+            path = shipped
+    args.sweep = str(path)
     return sweep_main(args)
 
 
@@ -188,9 +196,10 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--scheduler", help="Dask scheduler address (tcp://host:port)")
     sw.add_argument("--limit", type=int, default=None, help="run at most this many points")
     sw.add_argument("--quiet", action="store_true")
-    sw.add_argument("--engine", choices=("compiled", "batch", "per_point"), default="compiled",
+    sw.add_argument("--engine", choices=("compiled", "per_point"), default="compiled",
                     help="how local workers run the points (default compiled: cached "
-                         "scenarios and vehicles, the compiled loop; the rows are the same)")
+                         "scenarios and vehicles, the compiled loop; per_point: each point "
+                         "built from the files; the rows are the same)")
     sw.set_defaults(func=cmd_sweep)
     return p
 

@@ -12,7 +12,16 @@ import pytest
 
 from brakesim import sweep
 from brakesim.scenario import ScenarioError
-from brakesim.sweep import JOURNAL, SweepPoint, load_sweep, main, run_sweep, sweep_from_dict
+from brakesim.sweep import (
+    JOURNAL,
+    SweepPoint,
+    engines,
+    load_sweep,
+    main,
+    points,
+    run_sweep,
+    sweep_from_dict,
+)
 from brakesim.tyre import SURFACES, peak_mu
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -123,22 +132,20 @@ _WALL = ("wall_time_s", "run_wall_time_s", "worker_pid")
 
 def test_every_engine_gives_the_per_point_rows(local, tmp_path, monkeypatch):
     """The sweep's rows with the default engine (two processes, cached scenarios and
-    vehicles, the compiled loop), with the mujoco.batch engine and with the compiled engine
-    in this process are those of one sim.simulate per point built from the files, bit for
-    bit; only the point that cannot run (a missing model) goes to run_task."""
+    vehicles, the compiled loop) and with the compiled engine in this process are those of
+    one sim.simulate per point built from the files, bit for bit; only the point that
+    cannot run (a missing model) goes to run_task."""
     spec, _, table = local
     calls = []
-    real = sweep.run_task
-    monkeypatch.setattr(sweep, "run_task", lambda t: calls.append(t["run_id"]) or real(t))
-    in_process = sweep.run_tasks_batched(sweep.tasks_of(spec))
-    assert calls == ["r-missing-model"]
+    real = points.run_task
+    monkeypatch.setattr(points, "run_task", lambda t: calls.append(t["run_id"]) or real(t))
     compiled = sweep.run_tasks_compiled(sweep.tasks_of(spec))
-    assert calls == ["r-missing-model"] * 2
-    monkeypatch.setattr(sweep, "run_task", real)
+    assert calls == ["r-missing-model"]
+    monkeypatch.setattr(points, "run_task", real)
     per_point = run_sweep(spec, tmp_path / "per_point", workers=1, progress=False, plots=False,
                           engine="per_point")
     expected = per_point.by_id()
-    for rows in (table.rows, in_process, compiled):
+    for rows in (table.rows, compiled):
         assert sorted(r["run_id"] for r in rows) == sorted(expected)
         for r in rows:
             e = expected[r["run_id"]]
@@ -148,27 +155,44 @@ def test_every_engine_gives_the_per_point_rows(local, tmp_path, monkeypatch):
                     assert r[k] == v, (r["run_id"], k)
 
 
+def test_compiled_jobs_keep_points_of_one_vehicle_together():
+    """Jobs hold at most JOB_SIZE points, at least one job per worker, and points that
+    share a vehicle (same mass) are neighbours."""
+    tasks = [{"run_id": str(i), "index": i, "base": "b.yaml", "fixed": {},
+              "overrides": {"vehicle.mass_kg": [1000, 1200][i % 2], "v0_kmh": 40 + i}}
+             for i in range(100)]
+    jobs = engines.split_into_jobs(tasks, workers=2, job_size=engines.JOB_SIZE)
+    assert [len(j) for j in jobs] == [32, 32, 32, 4]
+    masses = [t["overrides"]["vehicle.mass_kg"] for job in jobs for t in job]
+    assert masses == [1000] * 50 + [1200] * 50
+    assert [len(j) for j in engines.split_into_jobs(tasks[:10], 4, 32)] == [3, 3, 3, 1]
+
+
 def _write(tmp_path: Path, text: str) -> Path:
     p = tmp_path / "bad.yaml"
     p.write_text(text)
     return p
 
 
-@pytest.mark.parametrize("body, key", [
-    ("grid:\n  road.surfce: [dry_asphalt]\n", "road.surfce"),
-    ("grid:\n  road.surface: [tarmac]\n", "road.surface"),
-    ("grid:\n  v0_kmh: 50\n", "grid.v0_kmh"),
-    ("random:\n  samples: 3\n  params:\n    v0_kmh: {lo: 1, high: 2}\n", "random.params.v0_kmh"),
+@pytest.mark.parametrize("body, key, line", [
+    ("grid:\n  road.surfce: [dry_asphalt]\n", "road.surfce", 3),
+    ("set:\n  v0_kmh: 40\ngrid:\n  road.surface: [tarmac]\n", "road.surface", 5),
+    ("grid:\n  v0_kmh: 50\n", "grid.v0_kmh", 3),
+    ("random:\n  samples: 3\n  params:\n    v0_kmh: {lo: 1, high: 2}\n", "random.params.v0_kmh",
+     5),
     ("random:\n  samples: 2\n  params:\n    actuator.delay_s: {low: 0.0101, high: 0.0101}\n",
-     "delay_s"),
-    ("grids:\n  v0_kmh: [50]\n", "grids"),
+     "delay_s", 5),
+    ("random:\n  samples: -1\n", "random.samples", 3),
+    ("grids:\n  v0_kmh: [50]\n", "grids", 2),
+    ("set:\n  control.kind: slip_pid\n  control.params.setpoint: 1.5\n", "setpoint", 4),
 ])
-def test_bad_sweep_names_the_key(tmp_path, body, key):
+def test_bad_sweep_names_the_file_line_and_key(tmp_path, body, key, line):
     base = ROOT / "scenarios" / "dry_100kmh_no_abs.yaml"
     path = _write(tmp_path, f"base: {base}\n{body}")
     with pytest.raises(ScenarioError) as err:
         load_sweep(path)
-    assert key in str(err.value) and "bad.yaml" in str(err.value)
+    message = str(err.value)
+    assert message.startswith(f"{path}:{line}: ") and key in message, message
 
 
 def test_random_design_is_seeded_and_scaled():
@@ -203,7 +227,9 @@ def test_cli_engine_option(tmp_path):
     assert args.engine == "per_point"
     assert main(args) == 0
     assert len((tmp_path / "pp" / JOURNAL).read_text().splitlines()) == 2
-    with pytest.raises(ValueError, match="engine must be one of compiled, batch, per_point"):
+    with pytest.raises(SystemExit):  # the mujoco.batch engine of 0.2 is gone
+        build_parser().parse_args(["sweep", str(SMOKE), "--engine", "batch"])
+    with pytest.raises(ValueError, match="engine must be one of compiled, per_point"):
         run_sweep(load_sweep(SMOKE), tmp_path / "x", engine="fast", progress=False)
 
 
@@ -231,8 +257,13 @@ def test_compiled_engine_compiles_an_edited_model_file_again(tmp_path):
     assert again["stopping_distance_m"] != first["stopping_distance_m"]
 
 
-def test_the_batch_option_of_0_1_still_works(tmp_path):
-    with pytest.warns(DeprecationWarning, match="engine="):
-        table = run_sweep(load_sweep(SMOKE), tmp_path / "old", workers=1, limit=1,
-                          progress=False, plots=False, batch=False)
-    assert [r["status"] for r in table.rows] == ["ok"]
+def test_cli_finds_a_shipped_sweep_by_its_repository_path(tmp_path, monkeypatch, capsys):
+    """``brakesim sweep scenarios/sweeps/smoke.yaml`` from another folder runs the shipped
+    sweep and says so."""
+    from brakesim.cli import main as cli_main
+
+    monkeypatch.chdir(tmp_path)
+    assert cli_main(["sweep", "scenarios/sweeps/smoke.yaml", "--workers", "1", "--limit", "1",
+                     "--quiet"]) == 0
+    assert "running the shipped" in capsys.readouterr().err
+    assert len((tmp_path / "runs" / "sweep_smoke" / JOURNAL).read_text().splitlines()) == 1
