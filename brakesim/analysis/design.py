@@ -29,13 +29,12 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-from brakesim.analysis import figures
 from brakesim.analysis._friction import FRICTION_SOURCE, surface_names
 from brakesim.analysis.bounds import kappa_from_plant, kappa_worst_case, stability_bounds
 from brakesim.analysis.double_corner import (
@@ -44,6 +43,7 @@ from brakesim.analysis.double_corner import (
     rear_transfer_functions,
     relative_slip_gains,
 )
+from brakesim.analysis.figures import bode, bode_ss, nyquist, pole_map
 from brakesim.analysis.loop import (
     Actuator,
     Controller,
@@ -199,140 +199,180 @@ def _actuator(rd: _Reader, data: Any, key: str) -> Actuator:
                     rd.number(a, "delay_s", key, nonneg=True))
 
 
-def load_design(path: str | Path) -> Design:
-    """Read and validate a design YAML; ``ValueError`` naming file, key and expectation."""
-    path = str(path)
-    rd = _Reader(path)
+def _read_yaml(path: str) -> Any:
+    """The parsed YAML of ``path``; ``ValueError`` when it cannot be read or parsed."""
     try:
         with open(path, encoding="utf-8") as fh:
-            raw = yaml.safe_load(fh)
+            return yaml.safe_load(fh)
     except yaml.YAMLError as exc:
         raise ValueError(f"{path}: not valid YAML: {exc}") from None
     except OSError as exc:
         raise ValueError(f"{path}: cannot read the design file: {exc}") from None
+
+
+def _design_block(rd: _Reader, raw: Any) -> tuple[dict, str]:
+    """The design mapping of a file and its default name.
+
+    A scenario embeds its design under ``design:`` and names it; a plain design file is
+    named after its stem. A scenario without a ``design:`` mapping is refused.
+    """
     data = rd.mapping(raw, "<top level>")
-    default_name = Path(path).stem
+    default_name = Path(rd.path).stem
     if "design" in data:
         if isinstance(data.get("name"), str):
             default_name = data["name"]  # a scenario's name names its embedded design
         data = rd.mapping(data["design"], "design")
     elif _SCENARIO_KEYS & set(data):
         raise ValueError(
-            f"{path}: this is a scenario file without a 'design:' mapping; add one (the keys "
+            f"{rd.path}: this is a scenario file without a 'design:' mapping; add one (the keys "
             "of a design file, e.g. plant, vehicle, actuator, controller, speeds_mps) to "
             "analyse it"
         )
     rd.unknown(data, _DESIGN_KEYS | {"name", "description"}, "")
+    return data, default_name
 
-    vehicle = None
-    if "vehicle" in data:
-        v = rd.mapping(data["vehicle"], "vehicle")
-        rd.unknown(v, {"m_kg", "j_kgm2", "r_m", "load_factor", "fz_n"}, "vehicle")
-        if ("load_factor" in v) == ("fz_n" in v):
-            raise rd.fail("vehicle.load_factor", "exactly one of load_factor and fz_n",
-                          sorted(v))
-        vehicle = Vehicle(
-            rd.number(v, "m_kg", "vehicle", positive=True),
-            rd.number(v, "j_kgm2", "vehicle", positive=True),
-            rd.number(v, "r_m", "vehicle", positive=True),
-            rd.number(v, "load_factor", "vehicle", positive=True, default=None),
-            rd.number(v, "fz_n", "vehicle", positive=True, default=None),
-        )
-    surface = slip = None
-    if "operating_point" in data:
-        op = rd.mapping(data["operating_point"], "operating_point")
-        rd.unknown(op, {"surface", "slip"}, "operating_point")
-        surface = rd.surface(op.get("surface"), "operating_point.surface")
-        slip = rd.number(op, "slip", "operating_point")
-        if not 0.0 <= slip <= 1.0:
-            raise rd.fail("operating_point.slip", "a slip in [0, 1]", slip)
 
+def _vehicle(rd: _Reader, data: dict) -> Vehicle | None:
+    """The optional ``vehicle`` block (exactly one of ``load_factor`` and ``fz_n``)."""
+    if "vehicle" not in data:
+        return None
+    v = rd.mapping(data["vehicle"], "vehicle")
+    rd.unknown(v, {"m_kg", "j_kgm2", "r_m", "load_factor", "fz_n"}, "vehicle")
+    if ("load_factor" in v) == ("fz_n" in v):
+        raise rd.fail("vehicle.load_factor", "exactly one of load_factor and fz_n", sorted(v))
+    return Vehicle(
+        rd.number(v, "m_kg", "vehicle", positive=True),
+        rd.number(v, "j_kgm2", "vehicle", positive=True),
+        rd.number(v, "r_m", "vehicle", positive=True),
+        rd.number(v, "load_factor", "vehicle", positive=True, default=None),
+        rd.number(v, "fz_n", "vehicle", positive=True, default=None),
+    )
+
+
+def _operating_point(rd: _Reader, data: dict) -> tuple[str | None, float | None]:
+    """``(surface, slip)`` of the optional ``operating_point`` block, slip in [0, 1]."""
+    if "operating_point" not in data:
+        return None, None
+    op = rd.mapping(data["operating_point"], "operating_point")
+    rd.unknown(op, {"surface", "slip"}, "operating_point")
+    surface = rd.surface(op.get("surface"), "operating_point.surface")
+    slip = rd.number(op, "slip", "operating_point")
+    if not 0.0 <= slip <= 1.0:
+        raise rd.fail("operating_point.slip", "a slip in [0, 1]", slip)
+    return surface, slip
+
+
+def _plant(rd: _Reader, data: dict, vehicle: Vehicle | None, surface: str | None,
+           slip: float | None) -> tuple[float, float, str]:
+    """``(rho_v, gamma_v, source)``: the ``plant`` block, or the vehicle linearised (3.2)."""
     if "plant" in data:
         p = rd.mapping(data["plant"], "plant")
         rd.unknown(p, {"rho_v", "gamma_v"}, "plant")
-        rho_v = rd.number(p, "rho_v", "plant", positive=True)
-        gamma_v = rd.number(p, "gamma_v", "plant")
-        source = "plant (rho_v, gamma_v) from the design file"
-    elif vehicle is not None and surface is not None:
+        return (rd.number(p, "rho_v", "plant", positive=True), rd.number(p, "gamma_v", "plant"),
+                "plant (rho_v, gamma_v) from the design file")
+    if vehicle is not None and surface is not None:
         lin = slip_plant_from_vehicle(1.0, slip, surface, m_kg=vehicle.m_kg,
                                       j_kgm2=vehicle.j_kgm2, r_m=vehicle.r_m,
                                       load_factor=vehicle.n)
-        rho_v, gamma_v = lin.rho_v, lin.gamma_v
-        source = f"vehicle linearised on {surface} at slip {slip} (eq. 3.2)"
-    else:
-        raise rd.fail("plant", "a plant block, or vehicle + operating_point", None)
+        return lin.rho_v, lin.gamma_v, f"vehicle linearised on {surface} at slip {slip} (eq. 3.2)"
+    raise rd.fail("plant", "a plant block, or vehicle + operating_point", None)
 
-    surfaces = surface_names()
-    if "surfaces" in data:
-        if not isinstance(data["surfaces"], list) or not data["surfaces"]:
-            raise rd.fail("surfaces", "a non-empty list of surface names", data["surfaces"])
-        surfaces = [rd.surface(s, "surfaces") for s in data["surfaces"]]
 
-    if "actuator" not in data:
-        raise rd.fail("actuator", "a mapping with bandwidth_radps and delay_s", None)
-    actuator = _actuator(rd, data["actuator"], "actuator")
-    if "controller" not in data:
-        raise rd.fail("controller", "a mapping (type P/PI/PID or tuning)", None)
-    controller, label = _controller(rd, data["controller"])
-    if "speeds_mps" not in data:
-        raise rd.fail("speeds_mps", "a non-empty list of positive speeds in m/s", None)
-    speeds = rd.speeds(data["speeds_mps"], "speeds_mps")
+def _surfaces(rd: _Reader, data: dict) -> list[str]:
+    """The ``surfaces`` list (default: every Burckhardt surface)."""
+    if "surfaces" not in data:
+        return surface_names()
+    if not isinstance(data["surfaces"], list) or not data["surfaces"]:
+        raise rd.fail("surfaces", "a non-empty list of surface names", data["surfaces"])
+    return [rd.surface(s, "surfaces") for s in data["surfaces"]]
 
-    req = dict(_DEFAULTS["requirements"])
-    if "requirements" in data:
-        r = rd.mapping(data["requirements"], "requirements")
-        rd.unknown(r, {"bandwidth_hz", "v_on_mps"}, "requirements")
-        req.update(r)
+
+def _required(rd: _Reader, data: dict, key: str, expected: str) -> Any:
+    """``data[key]``; a missing key fails with ``expected``."""
+    if key not in data:
+        raise rd.fail(key, expected, None)
+    return data[key]
+
+
+def _with_defaults(rd: _Reader, data: dict, key: str) -> dict:
+    """The block ``key`` laid over its ``_DEFAULTS`` (only the default keys allowed)."""
+    block = dict(_DEFAULTS[key])
+    if key in data:
+        given = rd.mapping(data[key], key)
+        rd.unknown(given, set(_DEFAULTS[key]), key)
+        block.update(given)
+    return block
+
+
+def _bandwidth_range(rd: _Reader, req: dict) -> tuple[float, float]:
+    """``requirements.bandwidth_hz`` as ``(low_hz, high_hz)`` with low < high."""
     bw = req["bandwidth_hz"]
     if not (isinstance(bw, list) and len(bw) == 2 and all(isinstance(x, int | float)
                                                            for x in bw) and bw[0] < bw[1]):
         raise rd.fail("requirements.bandwidth_hz", "[low_hz, high_hz] with low < high", bw)
-    v_on = rd.number(req, "v_on_mps", "requirements", positive=True)
+    return float(bw[0]), float(bw[1])
 
-    ny = dict(_DEFAULTS["nyquist_example"])
-    if "nyquist_example" in data:
-        n = rd.mapping(data["nyquist_example"], "nyquist_example")
-        rd.unknown(n, {"K", "v_mps", "actuators"}, "nyquist_example")
-        ny.update(n)
+
+def _nyquist_actuators(rd: _Reader, ny: dict) -> list[Actuator]:
+    """The actuators of the Nyquist example (a non-empty list)."""
     if not isinstance(ny["actuators"], list) or not ny["actuators"]:
         raise rd.fail("nyquist_example.actuators", "a non-empty list of actuators",
                       ny["actuators"])
-    ny_acts = [_actuator(rd, a, f"nyquist_example.actuators[{i}]")
-               for i, a in enumerate(ny["actuators"])]
+    return [_actuator(rd, a, f"nyquist_example.actuators[{i}]")
+            for i, a in enumerate(ny["actuators"])]
 
-    bd = dict(_DEFAULTS["bode"])
-    if "bode" in data:
-        b = rd.mapping(data["bode"], "bode")
-        rd.unknown(b, set(bd), "bode")
-        bd.update(b)
 
-    dc = None
-    dc_point: dict[str, Any] = {}
-    if "double_corner" in data:
-        d = rd.mapping(data["double_corner"], "double_corner")
-        fields = {"m_kg", "j_kgm2", "r_m", "a_m", "b_m", "h_m"}
-        rd.unknown(d, fields | {"lambda_f", "lambda_r", "surface", "speeds_mps",
-                                "include_inertial_term"}, "double_corner")
-        base = DoubleCorner()
-        kw = {f: rd.number(d, f, "double_corner", positive=True, default=getattr(base, f))
-              for f in fields}
-        inertial = d.get("include_inertial_term", True)
-        if not isinstance(inertial, bool):
-            raise rd.fail("double_corner.include_inertial_term", "true or false", inertial)
-        dc = DoubleCorner(**kw, include_inertial_term=inertial)
-        dc_point = {
-            "lambda_f": rd.number(d, "lambda_f", "double_corner", default=0.05),
-            "lambda_r": rd.number(d, "lambda_r", "double_corner", default=0.05),
-            "surface": rd.surface(d.get("surface", "dry_asphalt"), "double_corner.surface"),
-            "speeds_mps": rd.speeds(d.get("speeds_mps", [25.0, 15.0, 5.0]),
-                                    "double_corner.speeds_mps"),
-        }
+def _double_corner(rd: _Reader, data: dict) -> tuple[DoubleCorner | None, dict[str, Any]]:
+    """The optional ``double_corner`` block: its parameters and its operating point."""
+    if "double_corner" not in data:
+        return None, {}
+    d = rd.mapping(data["double_corner"], "double_corner")
+    fields = {"m_kg", "j_kgm2", "r_m", "a_m", "b_m", "h_m"}
+    rd.unknown(d, fields | {"lambda_f", "lambda_r", "surface", "speeds_mps",
+                            "include_inertial_term"}, "double_corner")
+    base = DoubleCorner()
+    kw = {f: rd.number(d, f, "double_corner", positive=True, default=getattr(base, f))
+          for f in fields}
+    inertial = d.get("include_inertial_term", True)
+    if not isinstance(inertial, bool):
+        raise rd.fail("double_corner.include_inertial_term", "true or false", inertial)
+    point = {
+        "lambda_f": rd.number(d, "lambda_f", "double_corner", default=0.05),
+        "lambda_r": rd.number(d, "lambda_r", "double_corner", default=0.05),
+        "surface": rd.surface(d.get("surface", "dry_asphalt"), "double_corner.surface"),
+        "speeds_mps": rd.speeds(d.get("speeds_mps", [25.0, 15.0, 5.0]),
+                                "double_corner.speeds_mps"),
+    }
+    return DoubleCorner(**kw, include_inertial_term=inertial), point
 
+
+def load_design(path: str | Path) -> Design:
+    """Read and validate a design YAML; ``ValueError`` naming file, key and expectation."""
+    path = str(path)
+    rd = _Reader(path)
+    data, default_name = _design_block(rd, _read_yaml(path))
+    vehicle = _vehicle(rd, data)
+    surface, slip = _operating_point(rd, data)
+    rho_v, gamma_v, source = _plant(rd, data, vehicle, surface, slip)
+    surfaces = _surfaces(rd, data)
+    actuator = _actuator(rd, _required(rd, data, "actuator",
+                                       "a mapping with bandwidth_radps and delay_s"), "actuator")
+    controller, label = _controller(
+        rd, _required(rd, data, "controller", "a mapping (type P/PI/PID or tuning)"))
+    speeds = rd.speeds(_required(rd, data, "speeds_mps",
+                                 "a non-empty list of positive speeds in m/s"), "speeds_mps")
+    req = _with_defaults(rd, data, "requirements")
+    bandwidth_hz = _bandwidth_range(rd, req)
+    v_on = rd.number(req, "v_on_mps", "requirements", positive=True)
+    ny = _with_defaults(rd, data, "nyquist_example")
+    ny_acts = _nyquist_actuators(rd, ny)
+    bd = _with_defaults(rd, data, "bode")
+    dc, dc_point = _double_corner(rd, data)
     return Design(
         name=str(data.get("name", default_name)), path=path, rho_v=rho_v, gamma_v=gamma_v,
         plant_source=source, vehicle=vehicle, surface=surface, slip=slip, surfaces=surfaces,
         actuator=actuator, controller=controller, controller_label=label, speeds_mps=speeds,
-        bandwidth_hz=(float(bw[0]), float(bw[1])), v_on_mps=v_on,
+        bandwidth_hz=bandwidth_hz, v_on_mps=v_on,
         nyquist_k=rd.number(ny, "K", "nyquist_example", positive=True),
         nyquist_v_mps=rd.number(ny, "v_mps", "nyquist_example", positive=True),
         nyquist_actuators=ny_acts,
@@ -355,51 +395,23 @@ def _clean(x: Any) -> Any:
     return x
 
 
-def run_analysis(design_path: str | Path, out_dir: str | Path) -> dict:
-    """Analyse a design file; write ``analysis.json`` and PNG figures into ``out_dir``.
+@dataclass
+class _Study:
+    """One part of the analysis: its keys of ``analysis.json``, figures written, findings."""
 
-    Returns the dict that was written. Per-speed entries (``speeds``) give stability
-    (Nyquist with the exact delay, Pade-5 cross-check), crossover (rad/s), phase margin
-    (deg), delay margin (s), -3 dB bandwidth of T (Hz) and peak |T|.
-    """
-    d = load_design(design_path)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    plant_kw = {"rho_v": d.rho_v, "gamma_v": d.gamma_v}
-    findings: list[str] = []
+    block: dict[str, Any]
+    figures: list[str] = field(default_factory=list)
+    findings: list[str] = field(default_factory=list)
 
-    reports = [analyse_loop(speed_loop(v, controller=d.controller, actuator=d.actuator,
-                                       **plant_kw), v) for v in d.speeds_mps]
-    speeds = [r.as_dict() for r in reports]
-    crit = critical_speed(controller=d.controller, actuator=d.actuator, **plant_kw)
 
-    lo_hz, hi_hz = d.bandwidth_hz
-    bw_rows = []
-    for r in reports:
-        wc_hz = r.crossover_rad_s / (2 * math.pi) if r.crossover_rad_s else None
-        bw_rows.append({"v_mps": r.v_mps, "stable": r.stable, "bandwidth_hz": r.bandwidth_hz,
-                        "crossover_hz": wc_hz,
-                        "meets": r.stable and lo_hz <= r.bandwidth_hz <= hi_hz})
-    bad = [row for row in bw_rows if not row["meets"]]
-    if bad:
-        findings.append(
-            "closed-loop -3 dB bandwidth outside the required "
-            f"{lo_hz:g}-{hi_hz:g} Hz at v = "
-            + ", ".join(f"{row['v_mps']:g} m/s ({row['bandwidth_hz']:.1f} Hz"
-                        + ("" if row["stable"] else ", unstable") + ")" for row in bad))
-    if crit.v_mps is not None and crit.v_mps > d.v_on_mps:
-        findings.append(
-            f"critical speed {crit.v_mps:.2f} m/s is above the activation threshold "
-            f"v_on = {d.v_on_mps:g} m/s: the loop is unstable between them")
+def _plant_kw(d: Design) -> dict[str, float]:
+    """The loop plant of the design as keyword arguments ``rho_v``, ``gamma_v``."""
+    return {"rho_v": d.rho_v, "gamma_v": d.gamma_v}
 
-    # stability bounds (no actuator): for the loop plant, and worst case for the vehicle
-    bounds = {"plant": stability_bounds(kappa_from_plant(**plant_kw), controller=d.controller,
-                                        rho_v=d.rho_v, speeds_mps=d.speeds_mps)}
-    meets = bounds["plant"].get("meets", {})
-    if meets.get("3.13") and not meets.get("exact_routh", True):
-        findings.append("the PID meets (3.13)/(3.14) but not the exact Routh condition of "
-                        "(3.12) at some speed")
-    result: dict[str, Any] = {
+
+def _design_header(d: Design) -> dict[str, Any]:
+    """What was analysed and how: design, plant, actuator, controller, friction, method."""
+    return {
         "design": d.name,
         "design_file": d.path,
         "plant": {"rho_v": d.rho_v, "gamma_v": d.gamma_v, "source": d.plant_source,
@@ -414,131 +426,222 @@ def run_analysis(design_path: str | Path, out_dir: str | Path) -> dict:
             "stability": "Nyquist Z = P + N_cw, D-contour indented around s = 0",
             "critical_speed": "log scan then bisection to 1e-3 m/s on the Nyquist verdict",
         },
-        "speeds": speeds,
+    }
+
+
+def _bandwidth_rows(d: Design, reports: list) -> list[dict[str, Any]]:
+    """Per speed: stability, -3 dB bandwidth, crossover (Hz) and whether the range is met."""
+    lo_hz, hi_hz = d.bandwidth_hz
+    rows = []
+    for r in reports:
+        wc_hz = r.crossover_rad_s / (2 * math.pi) if r.crossover_rad_s else None
+        rows.append({"v_mps": r.v_mps, "stable": r.stable, "bandwidth_hz": r.bandwidth_hz,
+                     "crossover_hz": wc_hz,
+                     "meets": r.stable and lo_hz <= r.bandwidth_hz <= hi_hz})
+    return rows
+
+
+def _bandwidth_finding(d: Design, bad: list[dict[str, Any]]) -> list[str]:
+    """The speeds whose closed-loop bandwidth misses the required range, as one finding."""
+    if not bad:
+        return []
+    lo_hz, hi_hz = d.bandwidth_hz
+    return ["closed-loop -3 dB bandwidth outside the required "
+            f"{lo_hz:g}-{hi_hz:g} Hz at v = "
+            + ", ".join(f"{row['v_mps']:g} m/s ({row['bandwidth_hz']:.1f} Hz"
+                        + ("" if row["stable"] else ", unstable") + ")" for row in bad)]
+
+
+def _stability_bounds(d: Design) -> dict[str, Any]:
+    """Gain bounds without actuator: for the loop plant, and worst case for the vehicle."""
+    bounds = {"plant": stability_bounds(kappa_from_plant(**_plant_kw(d)),
+                                        controller=d.controller, rho_v=d.rho_v,
+                                        speeds_mps=d.speeds_mps)}
+    if d.vehicle is not None:
+        veh = d.vehicle
+        kw = kappa_worst_case(load_factor=veh.n, surfaces=d.surfaces, m_kg=veh.m_kg,
+                              j_kgm2=veh.j_kgm2, r_m=veh.r_m)
+        bounds["vehicle_worst_case"] = stability_bounds(
+            kw, controller=d.controller, rho_v=veh.r_m / veh.j_kgm2, speeds_mps=d.speeds_mps)
+    return bounds
+
+
+def _speed_study(d: Design) -> _Study:
+    """The loop at every design speed: margins, bandwidth, critical speed, gain bounds."""
+    plant_kw = _plant_kw(d)
+    reports = [analyse_loop(speed_loop(v, controller=d.controller, actuator=d.actuator,
+                                       **plant_kw), v) for v in d.speeds_mps]
+    crit = critical_speed(controller=d.controller, actuator=d.actuator, **plant_kw)
+    bw_rows = _bandwidth_rows(d, reports)
+    bad = [row for row in bw_rows if not row["meets"]]
+    findings = _bandwidth_finding(d, bad)
+    if crit.v_mps is not None and crit.v_mps > d.v_on_mps:
+        findings.append(
+            f"critical speed {crit.v_mps:.2f} m/s is above the activation threshold "
+            f"v_on = {d.v_on_mps:g} m/s: the loop is unstable between them")
+    bounds = _stability_bounds(d)
+    meets = bounds["plant"].get("meets", {})
+    if meets.get("3.13") and not meets.get("exact_routh", True):
+        findings.append("the PID meets (3.13)/(3.14) but not the exact Routh condition of "
+                        "(3.12) at some speed")
+    block = {
+        **_design_header(d),
+        "speeds": [r.as_dict() for r in reports],
         "critical_speed_mps": crit.v_mps,
         "critical_speed": {"bracket_mps": crit.bracket, "note": crit.note,
                            "v_on_mps": d.v_on_mps,
                            "v_on_above_critical": (crit.v_mps is not None
                                                    and d.v_on_mps > crit.v_mps)},
-        "bandwidth_requirement": {"range_hz": [lo_hz, hi_hz], "per_speed": bw_rows,
+        "bandwidth_requirement": {"range_hz": list(d.bandwidth_hz), "per_speed": bw_rows,
                                   "all_met": not bad},
         "stability_bounds": bounds,
     }
+    return _Study(block, findings=findings)
 
-    figs: list[str] = []
-    if d.vehicle is not None:
-        veh = d.vehicle
-        vk = {"m_kg": veh.m_kg, "j_kgm2": veh.j_kgm2, "r_m": veh.r_m}
-        kw = kappa_worst_case(load_factor=veh.n, surfaces=d.surfaces, **vk)
-        bounds["vehicle_worst_case"] = stability_bounds(
-            kw, controller=d.controller, rho_v=veh.r_m / veh.j_kgm2, speeds_mps=d.speeds_mps)
-        wc = worst_case_point(load_factor=veh.n, surfaces=d.surfaces, **vk)
-        vehicle_block: dict[str, Any] = {**asdict(veh), "load_factor_used": veh.n,
-                                         "rho_v_vehicle": veh.r_m / veh.j_kgm2,
-                                         "worst_case_pole": asdict(wc)}
-        if d.surface is not None:
-            lin = slip_plant_from_vehicle(1.0, d.slip, d.surface, load_factor=veh.n, **vk)
-            lin_mu = slip_plant_from_vehicle(1.0, d.slip, d.surface, load_factor=veh.n,
-                                             include_mu_term=True, **vk)
-            back = vehicle_for_plant(rho_v=d.rho_v, gamma_v=d.gamma_v, slip=d.slip,
-                                     surface=d.surface, load_factor=veh.n, r_m=veh.r_m)
-            vehicle_block["operating_point"] = {
-                "surface": d.surface, "slip": d.slip, "mu": lin.mu, "mu1": lin.mu1,
-                "rho_v": lin.rho_v, "gamma_v": lin.gamma_v,
-                "gamma_v_with_mu_term": lin_mu.gamma_v,
-                "vehicle_reproducing_plant_at_this_r": back,
-            }
-            rel = abs(lin.gamma_v - d.gamma_v) / abs(d.gamma_v) if d.gamma_v else math.inf
-            if "plant" in d.plant_source and (rel > 0.05 or
-                                              abs(lin.rho_v - d.rho_v) > 0.05 * d.rho_v):
-                findings.append(
-                    f"the vehicle (m {veh.m_kg:g} kg, J {veh.j_kgm2:g} kg m^2, r {veh.r_m:g} m, "
-                    f"N {veh.n:g}) on {d.surface} at slip {d.slip:g} gives rho_v = "
-                    f"{lin.rho_v:.3g}, gamma_v = {lin.gamma_v:.4g}, not the plant's "
-                    f"{d.rho_v:g}, {d.gamma_v:g}; that plant needs m = {back['m_kg']:.1f} kg "
-                    f"with J = {back['j_kgm2']:.3g} kg m^2 at r = {veh.r_m:g} m")
-        result["vehicle"] = vehicle_block
-        figs.append(str(figures.pole_map(out / "fig3_5_pole_map.png", load_factor=veh.n,
-                                         surfaces=d.surfaces, **vk)))
 
-    # figure 3.6: P controller with nominal and degraded actuators
-    ny_rows, ny_loops = [], []
+def _plant_mismatch(d: Design, veh: Vehicle, lin: Any, back: dict[str, float]) -> list[str]:
+    """A finding when the vehicle at the operating point does not give the design's plant
+    (more than 5 % off in rho_v or gamma_v)."""
+    rel = abs(lin.gamma_v - d.gamma_v) / abs(d.gamma_v) if d.gamma_v else math.inf
+    if "plant" not in d.plant_source or not (rel > 0.05 or
+                                             abs(lin.rho_v - d.rho_v) > 0.05 * d.rho_v):
+        return []
+    return [f"the vehicle (m {veh.m_kg:g} kg, J {veh.j_kgm2:g} kg m^2, r {veh.r_m:g} m, "
+            f"N {veh.n:g}) on {d.surface} at slip {d.slip:g} gives rho_v = "
+            f"{lin.rho_v:.3g}, gamma_v = {lin.gamma_v:.4g}, not the plant's "
+            f"{d.rho_v:g}, {d.gamma_v:g}; that plant needs m = {back['m_kg']:.1f} kg "
+            f"with J = {back['j_kgm2']:.3g} kg m^2 at r = {veh.r_m:g} m"]
+
+
+def _vehicle_study(d: Design, veh: Vehicle, out: Path) -> _Study:
+    """The vehicle: worst-case pole, linearisation at the operating point, figure 3.5."""
+    vk = {"m_kg": veh.m_kg, "j_kgm2": veh.j_kgm2, "r_m": veh.r_m}
+    wc = worst_case_point(load_factor=veh.n, surfaces=d.surfaces, **vk)
+    block: dict[str, Any] = {**asdict(veh), "load_factor_used": veh.n,
+                             "rho_v_vehicle": veh.r_m / veh.j_kgm2,
+                             "worst_case_pole": asdict(wc)}
+    findings: list[str] = []
+    if d.surface is not None:
+        lin = slip_plant_from_vehicle(1.0, d.slip, d.surface, load_factor=veh.n, **vk)
+        lin_mu = slip_plant_from_vehicle(1.0, d.slip, d.surface, load_factor=veh.n,
+                                         include_mu_term=True, **vk)
+        back = vehicle_for_plant(rho_v=d.rho_v, gamma_v=d.gamma_v, slip=d.slip,
+                                 surface=d.surface, load_factor=veh.n, r_m=veh.r_m)
+        block["operating_point"] = {
+            "surface": d.surface, "slip": d.slip, "mu": lin.mu, "mu1": lin.mu1,
+            "rho_v": lin.rho_v, "gamma_v": lin.gamma_v,
+            "gamma_v_with_mu_term": lin_mu.gamma_v,
+            "vehicle_reproducing_plant_at_this_r": back,
+        }
+        findings = _plant_mismatch(d, veh, lin, back)
+    fig = pole_map(out / "fig3_5_pole_map.png", load_factor=veh.n, surfaces=d.surfaces, **vk)
+    return _Study({"vehicle": block}, [str(fig)], findings)
+
+
+def _nyquist_study(d: Design, out: Path) -> _Study:
+    """Figure 3.6: the P controller with the nominal and the degraded actuators."""
+    rows, loops = [], []
     p_ctrl = Controller("P", d.nyquist_k)
-    plant_v = slip_plant(d.nyquist_v_mps, **plant_kw)
+    plant_v = slip_plant(d.nyquist_v_mps, **_plant_kw(d))
     for act in d.nyquist_actuators:
         loop = make_loop(p_ctrl, act, plant_v)
         rep = analyse_loop(loop, d.nyquist_v_mps)
         label = f"tau {act.delay_s * 1e3:g} ms, omega_act {act.bandwidth_radps:g} rad/s"
-        ny_loops.append((label + (" (stable)" if rep.stable else " (unstable)"), loop))
-        ny_rows.append({"label": label, **asdict(act), "stable": rep.stable,
-                        "closed_loop_rhp_poles": rep.nyquist.closed_loop_rhp_poles,
-                        "pade_rhp_poles": rep.pade_rhp_poles,
-                        "crossover_rad_s": rep.crossover_rad_s,
-                        "phase_margin_deg": rep.phase_margin_deg,
-                        "delay_margin_s": rep.delay_margin_s})
-    result["nyquist_example"] = {"K": d.nyquist_k, "v_mps": d.nyquist_v_mps, "cases": ny_rows}
-    if len(ny_rows) >= 1 and not ny_rows[0]["stable"]:
+        loops.append((label + (" (stable)" if rep.stable else " (unstable)"), loop))
+        rows.append({"label": label, **asdict(act), "stable": rep.stable,
+                     "closed_loop_rhp_poles": rep.nyquist.closed_loop_rhp_poles,
+                     "pade_rhp_poles": rep.pade_rhp_poles,
+                     "crossover_rad_s": rep.crossover_rad_s,
+                     "phase_margin_deg": rep.phase_margin_deg,
+                     "delay_margin_s": rep.delay_margin_s})
+    findings = []
+    if len(rows) >= 1 and not rows[0]["stable"]:
         findings.append(f"K = {d.nyquist_k:g} at {d.nyquist_v_mps:g} m/s is unstable with the "
                         "first (nominal) actuator of the Nyquist example")
-    for row in ny_rows[1:]:
+    for row in rows[1:]:
         if row["stable"]:
             findings.append(f"K = {d.nyquist_k:g} at {d.nyquist_v_mps:g} m/s is still stable "
                             f"with the degraded actuator {row['label']}")
-    figs.append(str(figures.nyquist(out / "fig3_6_nyquist.png", ny_loops,
-                                    title=f"L = K D(s), K = {d.nyquist_k:g}, "
-                                          f"v = {d.nyquist_v_mps:g} m/s (exact delay)")))
+    fig = nyquist(out / "fig3_6_nyquist.png", loops,
+                  title=f"L = K D(s), K = {d.nyquist_k:g}, v = {d.nyquist_v_mps:g} m/s "
+                        "(exact delay)")
+    block = {"K": d.nyquist_k, "v_mps": d.nyquist_v_mps, "cases": rows}
+    return _Study({"nyquist_example": block}, [str(fig)], findings)
 
-    # figures 3.7 / 3.8: Bode across speeds, unstable and sign-flipped (stable) plant
+
+def _bode_study(d: Design, out: Path) -> _Study:
+    """Figures 3.7/3.8: Bode across speeds of the unstable and the sign-flipped plant."""
     loops_u = [(f"v = {v:g} m/s", speed_loop(v, controller=d.controller, actuator=d.actuator,
-                                             **plant_kw)) for v in d.bode_unstable_speeds]
-    figs.append(str(figures.bode(out / "fig3_7_bode_unstable.png", loops_u,
-                                 title=f"L1 = R D, gamma_v = {d.gamma_v:g} (exact delay)")))
+                                             **_plant_kw(d))) for v in d.bode_unstable_speeds]
+    fig_u = bode(out / "fig3_7_bode_unstable.png", loops_u,
+                 title=f"L1 = R D, gamma_v = {d.gamma_v:g} (exact delay)")
     stable_kw = {"rho_v": d.rho_v, "gamma_v": abs(d.gamma_v)}
-    st_rows, loops_s = [], []
+    rows, loops_s = [], []
     for v in d.bode_stable_speeds:
         loop = speed_loop(v, controller=d.controller, actuator=d.actuator, **stable_kw)
         rep = analyse_loop(loop, v)
         loops_s.append((f"v = {v:g} m/s ({'stable' if rep.stable else 'unstable'})", loop))
-        st_rows.append({"v_mps": v, "stable": rep.stable,
-                        "crossover_rad_s": rep.crossover_rad_s,
-                        "phase_margin_deg": rep.phase_margin_deg,
-                        "delay_margin_s": rep.delay_margin_s})
-    crit_st = critical_speed(controller=d.controller, actuator=d.actuator, **stable_kw)
-    result["stable_plant"] = {"gamma_v": abs(d.gamma_v), "speeds": st_rows,
-                              "critical_speed_mps": crit_st.v_mps}
-    figs.append(str(figures.bode(out / "fig3_8_bode_stable.png", loops_s,
-                                 title=f"L2 = R D_st, gamma_v = {abs(d.gamma_v):g} "
-                                       "(exact delay)")))
+        rows.append({"v_mps": v, "stable": rep.stable,
+                     "crossover_rad_s": rep.crossover_rad_s,
+                     "phase_margin_deg": rep.phase_margin_deg,
+                     "delay_margin_s": rep.delay_margin_s})
+    crit = critical_speed(controller=d.controller, actuator=d.actuator, **stable_kw)
+    fig_s = bode(out / "fig3_8_bode_stable.png", loops_s,
+                 title=f"L2 = R D_st, gamma_v = {abs(d.gamma_v):g} (exact delay)")
+    block = {"gamma_v": abs(d.gamma_v), "speeds": rows, "critical_speed_mps": crit.v_mps}
+    return _Study({"stable_plant": block}, [str(fig_u), str(fig_s)])
 
+
+def _double_corner_study(d: Design, p: DoubleCorner, out: Path) -> _Study:
+    """Section 3.8: gain bounds, relative-slip gains and figure 3.14 of the double corner."""
+    pt = d.dc_point
+    rows = relative_slip_gains(pt["speeds_mps"], pt["lambda_f"], pt["lambda_r"],
+                               pt["surface"], p)
+    block = {"parameters": asdict(p), "gain_bounds": gain_bounds(p, surfaces=d.surfaces),
+             "operating_point": pt, "relative_slip": rows}
+    sys_rel, sys_rr = [], []
+    for v in pt["speeds_mps"]:
+        tfs = rear_transfer_functions(v, pt["lambda_f"], pt["lambda_r"], pt["surface"], p)
+        sys_rel.append((f"v = {v:g} m/s", tfs["G_rel"]))
+        sys_rr.append((f"v = {v:g} m/s", tfs["G_rr"]))
+    figs = [str(bode_ss(out / "fig3_14a_relative_slip.png", sys_rel,
+                        title="G_{omega_f - omega_r}: T_b_r -> omega_f - omega_r",
+                        unit="rad/s per N m")),
+            str(bode_ss(out / "fig3_14b_rear_slip.png", sys_rr,
+                        title="G_rr: T_b_r -> lambda_r", unit="per N m"))]
+    static = [r["G_rel_static_radps_per_nm"] for r in rows]
+    printed = [r["G_rel_static_as_printed_3_30"] for r in rows]
+    findings = []
+    if p.j_kgm2 != 1.0 and any(abs(a - b) > 1e-3 * abs(a) for a, b in
+                               zip(static, printed, strict=True)):
+        findings.append(
+            "G_{omega_f-omega_r}(0) = v/(r dPsi_r/dlambda_r); the printed (3.30) "
+            f"v J/(r dPsi_rr) is J = {p.j_kgm2:g} kg m^2 times larger (dimensionally "
+            "inconsistent with (3.21))")
+    return _Study({"double_corner": block}, figs, findings)
+
+
+def run_analysis(design_path: str | Path, out_dir: str | Path) -> dict:
+    """Analyse a design file; write ``analysis.json`` and PNG figures into ``out_dir``.
+
+    Returns the dict that was written. Per-speed entries (``speeds``) give stability
+    (Nyquist with the exact delay, Pade-5 cross-check), crossover (rad/s), phase margin
+    (deg), delay margin (s), -3 dB bandwidth of T (Hz) and peak |T|.
+    """
+    d = load_design(design_path)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    studies = [_speed_study(d)]
+    if d.vehicle is not None:
+        studies.append(_vehicle_study(d, d.vehicle, out))
+    studies += [_nyquist_study(d, out), _bode_study(d, out)]
     if d.double_corner is not None:
-        p = d.double_corner
-        pt = d.dc_point
-        gb = gain_bounds(p, surfaces=d.surfaces)
-        rows = relative_slip_gains(pt["speeds_mps"], pt["lambda_f"], pt["lambda_r"],
-                                   pt["surface"], p)
-        result["double_corner"] = {"parameters": asdict(p), "gain_bounds": gb,
-                                   "operating_point": pt, "relative_slip": rows}
-        sys_rel, sys_rr = [], []
-        for v in pt["speeds_mps"]:
-            tfs = rear_transfer_functions(v, pt["lambda_f"], pt["lambda_r"], pt["surface"], p)
-            sys_rel.append((f"v = {v:g} m/s", tfs["G_rel"]))
-            sys_rr.append((f"v = {v:g} m/s", tfs["G_rr"]))
-        figs.append(str(figures.bode_ss(out / "fig3_14a_relative_slip.png", sys_rel,
-                                        title="G_{omega_f - omega_r}: T_b_r -> omega_f - "
-                                              "omega_r", unit="rad/s per N m")))
-        figs.append(str(figures.bode_ss(out / "fig3_14b_rear_slip.png", sys_rr,
-                                        title="G_rr: T_b_r -> lambda_r", unit="per N m")))
-        static = [r["G_rel_static_radps_per_nm"] for r in rows]
-        printed = [r["G_rel_static_as_printed_3_30"] for r in rows]
-        if p.j_kgm2 != 1.0 and any(abs(a - b) > 1e-3 * abs(a) for a, b in
-                                   zip(static, printed, strict=True)):
-            findings.append(
-                "G_{omega_f-omega_r}(0) = v/(r dPsi_r/dlambda_r); the printed (3.30) "
-                f"v J/(r dPsi_rr) is J = {p.j_kgm2:g} kg m^2 times larger (dimensionally "
-                "inconsistent with (3.21))")
-
-    result["figures"] = figs
-    result["findings"] = findings
+        studies.append(_double_corner_study(d, d.double_corner, out))
+    result: dict[str, Any] = {}
+    for study in studies:
+        result.update(study.block)
+    result["figures"] = [f for study in studies for f in study.figures]
+    result["findings"] = [f for study in studies for f in study.findings]
     result = _clean(result)
     with open(out / "analysis.json", "w", encoding="utf-8") as fh:
         json.dump(result, fh, indent=2)

@@ -60,40 +60,42 @@ def nyquist(path: Path, loops: list[tuple[str, Loop]], *, title: str) -> Path:
     return _save(fig, path)
 
 
-def bode(path: Path, loops: list[tuple[str, Loop]], *, title: str) -> Path:
-    """Figures 3.7/3.8: magnitude (dB) and phase (deg) of exact-delay loops."""
-    w = np.logspace(-1, 3.0, 2000)
+def _bode_figure(path: Path, w: np.ndarray, responses: list[tuple[str, np.ndarray]], *,
+                 title: str, magnitude_label: str, phase_label: str,
+                 reference_lines: tuple[float, float] | None = None) -> Path:
+    """Magnitude (dB) and unwrapped phase (deg) of frequency responses over ``w`` (rad/s).
+
+    ``reference_lines`` draws a 0 dB and a phase line (e.g. ``(0.0, -180.0)``).
+    """
     fig, (am, ap) = plt.subplots(2, 1, sharex=True, figsize=(7, 6))
-    for label, loop in loops:
-        ell = loop(w)
-        am.semilogx(w, 20 * np.log10(np.abs(ell)), label=label)
-        ap.semilogx(w, np.degrees(np.unwrap(np.angle(ell))), label=label)
-    am.axhline(0.0, color="k", lw=0.6)
-    ap.axhline(-180.0, color="k", lw=0.6)
-    am.set_ylabel("|L| [dB]")
-    ap.set_ylabel("phase L [deg]")
+    for label, resp in responses:
+        am.semilogx(w, 20 * np.log10(np.abs(resp)), label=label)
+        ap.semilogx(w, np.degrees(np.unwrap(np.angle(resp))), label=label)
+    if reference_lines is not None:
+        am.axhline(reference_lines[0], color="k", lw=0.6)
+        ap.axhline(reference_lines[1], color="k", lw=0.6)
+    am.set_ylabel(magnitude_label)
+    ap.set_ylabel(phase_label)
     ap.set_xlabel("omega [rad/s]")
     am.set_title(title, fontsize=9)
     for a in (am, ap):
         a.grid(True, which="both")
     am.legend(fontsize=8)
     return _save(fig, path)
+
+
+def bode(path: Path, loops: list[tuple[str, Loop]], *, title: str) -> Path:
+    """Figures 3.7/3.8: magnitude (dB) and phase (deg) of exact-delay loops."""
+    w = np.logspace(-1, 3.0, 2000)
+    return _bode_figure(path, w, [(label, loop(w)) for label, loop in loops], title=title,
+                        magnitude_label="|L| [dB]", phase_label="phase L [deg]",
+                        reference_lines=(0.0, -180.0))
 
 
 def bode_ss(path: Path, systems: list[tuple[str, ct.StateSpace]], *, title: str,
             unit: str) -> Path:
     """Figure 3.14: Bode diagrams of rational systems (no delay)."""
     w = np.logspace(-1, 3.5, 800)
-    fig, (am, ap) = plt.subplots(2, 1, sharex=True, figsize=(7, 6))
-    for label, sys in systems:
-        resp = np.squeeze(sys(1j * w))
-        am.semilogx(w, 20 * np.log10(np.abs(resp)), label=label)
-        ap.semilogx(w, np.degrees(np.unwrap(np.angle(resp))), label=label)
-    am.set_ylabel(f"|G| [dB {unit}]")
-    ap.set_ylabel("phase [deg]")
-    ap.set_xlabel("omega [rad/s]")
-    am.set_title(title, fontsize=9)
-    for a in (am, ap):
-        a.grid(True, which="both")
-    am.legend(fontsize=8)
-    return _save(fig, path)
+    return _bode_figure(path, w, [(label, np.squeeze(sys(1j * w))) for label, sys in systems],
+                        title=title, magnitude_label=f"|G| [dB {unit}]",
+                        phase_label="phase [deg]")

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import os
 import uuid
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -142,6 +143,39 @@ def write_rrd(
     return path
 
 
+@dataclass(frozen=True)
+class _Frame:
+    """What every entity of one recording shares: wheels, colours, timelines, geometry."""
+
+    wheels: tuple[str, ...]
+    colours: list[tuple[int, int, int]]
+    time_s: np.ndarray
+    t: rr.TimeColumn  # every sample
+    idx_3d: np.ndarray  # samples kept for the 3-D view
+    t_3d: rr.TimeColumn
+    radius_m: float
+    width_m: float
+    geometry: dict
+
+
+def _frame(result: Any, wheels: tuple[str, ...], rate_3d_hz: float | None) -> _Frame:
+    """The shared timelines (all samples, and decimated to ``rate_3d_hz``) and geometry."""
+    geometry = dict(getattr(result, "geometry", {}) or {})
+    t_s = np.asarray(result.time_s, dtype=float)
+    idx = decimate_indices(t_s, rate_3d_hz)
+    return _Frame(
+        wheels=wheels,
+        colours=[wheel_colour(w, k) for k, w in enumerate(wheels)],
+        time_s=t_s,
+        t=rr.TimeColumn("sim_time", duration=t_s),
+        idx_3d=idx,
+        t_3d=rr.TimeColumn("sim_time", duration=t_s[idx]),
+        radius_m=float(geometry.get("wheel_radius_m", 0.3)),
+        width_m=float(geometry.get("wheel_width_m", 0.2)),
+        geometry=geometry,
+    )
+
+
 def _log_all(
     rec: rr.RecordingStream,
     result: Any,
@@ -150,73 +184,97 @@ def _log_all(
     rate_3d_hz: float | None,
     force_scale_m_per_n: float,
 ) -> None:
-    geometry = dict(getattr(result, "geometry", {}) or {})
-    radius = float(geometry.get("wheel_radius_m", 0.3))
-    width = float(geometry.get("wheel_width_m", 0.2))
-    t_s = np.asarray(result.time_s, dtype=float)
-    t = rr.TimeColumn("sim_time", duration=t_s)
-    colours = [wheel_colour(w, k) for k, w in enumerate(wheels)]
+    """Every entity of the recording: the run note, the time series, then the 3-D view."""
+    fr = _frame(result, wheels, rate_3d_hz)
+    _log_run_note(rec, result, scenario_name, fr.time_s.size)
+    _log_vehicle_series(rec, result, fr)
+    control = getattr(result, "control", None) or {}
+    for k, w in enumerate(wheels):
+        _log_wheel_series(rec, result.wheels[w], control.get(w), w, fr.colours[k], fr.t)
+    rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    _log_road(rec, getattr(result, "road_regions", ()) or ())
+    _log_chassis(rec, result, fr)
+    yaw = np.asarray(result.yaw_rad, dtype=float)
+    for k, w in enumerate(wheels):
+        ws = result.wheels[w]
+        _log_wheel_body(rec, ws, w, fr)
+        _log_force_arrow(rec, ws, w, yaw, fr.colours[k], fr, force_scale_m_per_n)
 
+
+def _log_run_note(rec: rr.RecordingStream, result: Any, scenario_name: str, n: int) -> None:
+    """A static markdown note: scenario, model, time step, samples and run status."""
     rec.log(
         "run",
         rr.TextDocument(
             f"# {scenario_name}\n\nmodel `{result.model}`, dt {result.dt_s:g} s, "
-            f"{t_s.size} samples, status `{getattr(result, 'status', 'ok')}` "
+            f"{n} samples, status `{getattr(result, 'status', 'ok')}` "
             f"{getattr(result, 'message', '')}",
             media_type="text/markdown",
         ),
         static=True,
     )
 
-    # -- time series --------------------------------------------------------------------
+
+def _log_vehicle_series(rec: rr.RecordingStream, result: Any, fr: _Frame) -> None:
+    """Speeds (vehicle and omega r per wheel), tyre forces and mu per wheel, and ax."""
+    wheels = fr.wheels
     speed = np.hypot(np.asarray(result.vx_mps), np.asarray(result.vy_mps))
-    wheel_speeds = [np.asarray(result.wheels[w].omega_radps) * radius for w in wheels]
+    wheel_speeds = [np.asarray(result.wheels[w].omega_radps) * fr.radius_m for w in wheels]
     _series(
         rec,
         "plots/speed_mps",
-        t,
+        fr.t,
         np.column_stack([speed, *wheel_speeds]),
         ["vehicle", *[f"wheel {w} (omega r)" for w in wheels]],
-        [(0, 0, 0), *colours],
+        [(0, 0, 0), *fr.colours],
     )
-    for key, attr in (("fx_n", "fx_n"), ("fy_n", "fy_n"), ("fz_n", "fz_n"), ("mu", "mu")):
+    for attr in ("fx_n", "fy_n", "fz_n", "mu"):
         _series(
             rec,
-            f"plots/{key}",
-            t,
+            f"plots/{attr}",
+            fr.t,
             np.column_stack([np.asarray(getattr(result.wheels[w], attr)) for w in wheels]),
             list(wheels),
-            colours,
+            fr.colours,
         )
-    _series(rec, "plots/ax_mps2", t, np.asarray(result.ax_mps2, dtype=float), ["ax"])
-    control = getattr(result, "control", None) or {}
-    for k, w in enumerate(wheels):
-        ws = result.wheels[w]
-        cols = [np.asarray(ws.slip, dtype=float)]
-        names = ["slip"]
-        styles = [colours[k]]
-        cs = control.get(w)
-        if cs is not None:
-            if slip_setpoint_is_slip(cs.kind):
-                cols.append(np.asarray(cs.setpoint, dtype=float))
-                names.append("slip set-point")
-                styles.append((90, 90, 90))
-            cols.append(np.asarray(cs.active, dtype=float))
-            names.append("activation (1 = closed loop)")
-            styles.append((160, 160, 160))
-        _series(rec, f"plots/slip/{w}", t, np.column_stack(cols), names, styles)
-        _series(
-            rec,
-            f"plots/brake_torque_nm/{w}",
-            t,
-            np.column_stack([ws.brake_torque_cmd_nm, ws.brake_torque_nm, ws.driver_torque_nm]),
-            ["demanded", "applied", "driver"],
-            [(214, 39, 40), (31, 119, 180), (120, 120, 120)],
-        )
+    _series(rec, "plots/ax_mps2", fr.t, np.asarray(result.ax_mps2, dtype=float), ["ax"])
 
-    # -- 3-D ----------------------------------------------------------------------------
-    rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-    for k, region in enumerate(getattr(result, "road_regions", ()) or ()):
+
+def _log_wheel_series(
+    rec: rr.RecordingStream,
+    ws: Any,
+    cs: Any | None,
+    w: str,
+    colour: tuple[int, int, int],
+    t: rr.TimeColumn,
+) -> None:
+    """One wheel's slip (with the slip set-point and activation of its controller ``cs``)
+    and its brake torques (demanded, applied, driver)."""
+    cols = [np.asarray(ws.slip, dtype=float)]
+    names = ["slip"]
+    styles = [colour]
+    if cs is not None:
+        if slip_setpoint_is_slip(cs.kind):
+            cols.append(np.asarray(cs.setpoint, dtype=float))
+            names.append("slip set-point")
+            styles.append((90, 90, 90))
+        cols.append(np.asarray(cs.active, dtype=float))
+        names.append("activation (1 = closed loop)")
+        styles.append((160, 160, 160))
+    _series(rec, f"plots/slip/{w}", t, np.column_stack(cols), names, styles)
+    _series(
+        rec,
+        f"plots/brake_torque_nm/{w}",
+        t,
+        np.column_stack([ws.brake_torque_cmd_nm, ws.brake_torque_nm, ws.driver_torque_nm]),
+        ["demanded", "applied", "driver"],
+        [(214, 39, 40), (31, 119, 180), (120, 120, 120)],
+    )
+
+
+def _log_road(rec: rr.RecordingStream, regions: Any) -> None:
+    """Static flat boxes of the road regions, coloured by peak mu and labelled."""
+    for k, region in enumerate(regions):
         x0, x1, y0, y1, surface, mu = region_fields(region)
         rgb = tuple(int(255 * c) for c in colour_for_mu(mu))
         rec.log(
@@ -230,9 +288,12 @@ def _log_all(
             ),
             static=True,
         )
-    idx = decimate_indices(t_s, rate_3d_hz)
-    t3 = rr.TimeColumn("sim_time", duration=t_s[idx])
-    size = np.asarray(geometry.get("chassis_size_m", (4.0, 1.8, 0.6)), dtype=float)
+
+
+def _log_chassis(rec: rr.RecordingStream, result: Any, fr: _Frame) -> None:
+    """The chassis box (static) and its pose over the 3-D timeline."""
+    idx = fr.idx_3d
+    size = np.asarray(fr.geometry.get("chassis_size_m", (4.0, 1.8, 0.6)), dtype=float)
     rec.log(
         "world/chassis/body",
         rr.Boxes3D(half_sizes=[size / 2], colors=[(50, 115, 205, 128)], fill_mode="solid"),
@@ -240,7 +301,7 @@ def _log_all(
     )
     rec.send_columns(
         "world/chassis",
-        indexes=[t3],
+        indexes=[fr.t_3d],
         columns=rr.Transform3D.columns(
             translation=np.column_stack(
                 [
@@ -252,54 +313,69 @@ def _log_all(
             quaternion=_xyzw(np.asarray(result.quat_wxyz)[idx]),
         ),
     )
+
+
+def _log_wheel_body(rec: rr.RecordingStream, ws: Any, w: str, fr: _Frame) -> None:
+    """A wheel's tyre cylinder and spoke (static children) and its pose over time."""
     axle = rr.Quaternion(xyzw=[np.sin(np.pi / 4), 0.0, 0.0, np.cos(np.pi / 4)])  # z -> y
-    yaw = np.asarray(result.yaw_rad, dtype=float)
-    for k, w in enumerate(wheels):
-        ws = result.wheels[w]
-        rec.log(
-            f"world/wheel_{w}/tyre",
-            rr.Cylinders3D(
-                lengths=[width],
-                radii=[radius],
-                quaternions=[axle],
-                colors=[(30, 30, 30)],
-                fill_mode="solid",
-            ),
-            static=True,
-        )
-        rec.log(
-            f"world/wheel_{w}/spoke",
-            rr.Boxes3D(
-                half_sizes=[(0.9 * radius, 0.53 * width, 0.02)],
-                colors=[(240, 190, 25)],
-                fill_mode="solid",
-            ),
-            static=True,
-        )
-        rec.send_columns(
-            f"world/wheel_{w}",
-            indexes=[t3],
-            columns=rr.Transform3D.columns(
-                translation=np.asarray(ws.centre_m, dtype=float)[idx],
-                quaternion=_xyzw(np.asarray(ws.quat_wxyz)[idx]),
-            ),
-        )
-        heading = (yaw + np.asarray(ws.steer_rad, dtype=float))[idx]
-        fx = np.asarray(ws.fx_n, dtype=float)[idx]
-        fy = np.asarray(ws.fy_n, dtype=float)[idx]
-        fz = np.asarray(ws.fz_n, dtype=float)[idx]
-        c, s = np.cos(heading), np.sin(heading)
-        vectors = force_scale_m_per_n * np.column_stack([c * fx - s * fy, s * fx + c * fy, fz])
-        rec.log(
-            f"world/forces/{w}",
-            rr.Arrows3D.from_fields(colors=[colours[k]], radii=[0.02]),
-            static=True,
-        )
-        rec.send_columns(
-            f"world/forces/{w}",
-            indexes=[t3],
-            columns=rr.Arrows3D.columns(
-                vectors=np.nan_to_num(vectors),
-                origins=np.asarray(ws.contact_m, dtype=float)[idx],
-            ),
-        )
+    rec.log(
+        f"world/wheel_{w}/tyre",
+        rr.Cylinders3D(
+            lengths=[fr.width_m],
+            radii=[fr.radius_m],
+            quaternions=[axle],
+            colors=[(30, 30, 30)],
+            fill_mode="solid",
+        ),
+        static=True,
+    )
+    rec.log(
+        f"world/wheel_{w}/spoke",
+        rr.Boxes3D(
+            half_sizes=[(0.9 * fr.radius_m, 0.53 * fr.width_m, 0.02)],
+            colors=[(240, 190, 25)],
+            fill_mode="solid",
+        ),
+        static=True,
+    )
+    rec.send_columns(
+        f"world/wheel_{w}",
+        indexes=[fr.t_3d],
+        columns=rr.Transform3D.columns(
+            translation=np.asarray(ws.centre_m, dtype=float)[fr.idx_3d],
+            quaternion=_xyzw(np.asarray(ws.quat_wxyz)[fr.idx_3d]),
+        ),
+    )
+
+
+def _log_force_arrow(
+    rec: rr.RecordingStream,
+    ws: Any,
+    w: str,
+    yaw: np.ndarray,
+    colour: tuple[int, int, int],
+    fr: _Frame,
+    force_scale_m_per_n: float,
+) -> None:
+    """The tyre force (fx, fy rotated by yaw + steer into the world frame; fz) as an arrow
+    from the contact patch, ``force_scale_m_per_n`` metres per newton."""
+    idx = fr.idx_3d
+    heading = (yaw + np.asarray(ws.steer_rad, dtype=float))[idx]
+    fx = np.asarray(ws.fx_n, dtype=float)[idx]
+    fy = np.asarray(ws.fy_n, dtype=float)[idx]
+    fz = np.asarray(ws.fz_n, dtype=float)[idx]
+    c, s = np.cos(heading), np.sin(heading)
+    vectors = force_scale_m_per_n * np.column_stack([c * fx - s * fy, s * fx + c * fy, fz])
+    rec.log(
+        f"world/forces/{w}",
+        rr.Arrows3D.from_fields(colors=[colour], radii=[0.02]),
+        static=True,
+    )
+    rec.send_columns(
+        f"world/forces/{w}",
+        indexes=[fr.t_3d],
+        columns=rr.Arrows3D.columns(
+            vectors=np.nan_to_num(vectors),
+            origins=np.asarray(ws.contact_m, dtype=float)[idx],
+        ),
+    )
