@@ -1,184 +1,477 @@
-"""Tyre-road contact of one physics step, for every wheel.
+"""Tyre-road contact of one physics step, for every wheel: the law written once.
 
-``contact_python`` is the reference: plain Python floats, any tyre model of
-:mod:`brakesim.tyre`. ``ContactKernel`` is the same arithmetic, line for line, compiled
-with numba for Burckhardt tyres (numba is a dependency); ``simulate(accelerate=...)``
-picks it. The equations (radial load, transient slip with a secant relaxation length, the
-anchored carcass spring at standstill, the force at the patch) are documented in
-:mod:`brakesim.sim`.
+Per wheel and step (the equations are documented in :mod:`brakesim.sim`):
 
-Per wheel, the sensor block read from ``sensordata`` is: centre position (3), centre
-linear velocity in the world (3), spin axis in the world (3), spin rate (1). The state
-per wheel is ``[lambda', tan(alpha'), sigma_x, sigma_y, u_x, u_y]``; the output row is
-``OUT_COLS``.
+1. :func:`wheel_slip`: the wheel's heading ``h = (a_y, -a_x) / |a|`` from its spin axis
+   ``a``, the centre velocity along and across it (``v_long``, ``v_lat``), the radial load
+   ``fz = max(kz (r0 - z) - cz v_z, 0)`` (0 off the ground), the slip velocity
+   ``v_sx = v_long - omega r`` and the transient slips, exact for ``sigma`` and the slip
+   velocity held over the step (``g = 1 - exp(-|v| dt / sigma)``)::
+
+       lambda' <- lambda' (1 - g) + v_sx g / |v|,
+       tan(alpha') <- tan(alpha') (1 - g) - v_lat g / |v|
+
+   (``lambda' += v_sx dt / sigma_x`` when ``|v| dt / sigma < 1e-9``);
+2. the road's surface under the centre (:func:`brakesim.road.road_surface_index`) and the
+   tyre's steady-state force there at ``(lambda', alpha' = atan(tan(alpha')), fz)``
+   (:func:`brakesim.tyre.table.tyre_forces`, or a Python tyre's ISO-W ``forces``);
+3. :func:`wheel_patch`: the secant relaxation lengths ``sigma = max(|f / slip| / c, sigma_min)``
+   for the next step, the anchored carcass spring ``u += v dt`` clipped to
+   ``|u| <= mu_peak fz / c``, its force ``-(c u + c_stick v)`` (limited to ``mu_peak fz``)
+   below ``slide_speed`` blended into the slip force with ``(1 + cos)/2`` weights (all of it
+   below ``stick_speed``), the world force ``(fx h - fy h_perp, fz)`` at the patch ``r``
+   below the centre and its moment into ``xfrc_applied``, and the output row.
+
+Signs: ``slip`` (lambda) positive braking; brakesim's slip angle ``alpha`` with
+``tan(alpha) = -v_lat / |v_long|`` (positive gives ``fy > 0``; ISO-W's is ``-alpha``);
+``fx`` positive forward, ``fy`` positive left.
+
+:func:`contact_step` runs every wheel with compiled tyres; :func:`contact_step_python_tyres`
+runs the same two kernels with any :class:`brakesim.tyre.TyreModel` in between.
+:func:`build_contact` prepares the records of a run.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
-# one output row per wheel
+from brakesim.core.jit import drop_if_changed, jit
+
+drop_if_changed(__file__, ("road.py", "tyre/table.py", "tyre/burckhardt.py",
+                           "tyre/magic_formula.py"))
+
+from brakesim.core.records import CONTACT_OUT  # noqa: E402
+from brakesim.road import road_surface_index  # noqa: E402
+from brakesim.tyre.table import compiled_tyre, tyre_forces, tyre_table  # noqa: E402
+
+f8, i8 = np.float64, np.int64
+
+#: constants of the contact shared by every wheel of a run
+CONTACT_PARAMS = np.dtype([
+    ("rolling_radius_m", f8),  # r: patch below the centre, omega r the wheel speed
+    ("unloaded_radius_m", f8),  # r0: the tyre touches the road below it
+    ("tyre_stiffness_npm", f8),  # kz, radial
+    ("tyre_damping_nspm", f8),  # cz, radial
+    ("dt_s", f8),  # physics step
+    ("stick_speed_mps", f8),  # below it the force is the anchored carcass spring's
+    ("slide_speed_mps", f8),  # above it the force is the slip model's
+    ("stick_damping_nspm", f8),  # c_stick, carcass damper of the anchored contact
+    ("min_relaxation_m", f8),  # sigma_min, floor of the secant relaxation lengths
+    ("slip_speed_floor_mps", f8),  # denominator floor of the logged kinematic slip
+])
+
+#: where one wheel's signals are, and its carcass
+WHEEL_CONTACT = np.dtype([
+    ("pos_adr", i8),  # sensordata address of the centre position (x, y, z), world
+    ("vel_adr", i8),  # ... of the centre linear velocity (3), world
+    ("axis_adr", i8),  # ... of the spin axis (3), world
+    ("omega_adr", i8),  # ... of the spin rate
+    ("xfrc_adr", i8),  # 6 * body index: the wheel body's row in flat xfrc_applied
+    ("carcass_x_npm", f8),  # cx: longitudinal carcass stiffness, slip stiffness / sigma_x
+    ("carcass_y_npm", f8),  # cy: lateral, cornering stiffness / sigma_y
+])
+
+#: one wheel's contact state, carried from step to step
+CONTACT_STATE = np.dtype([
+    ("slip", f8),  # transient braking slip lambda'
+    ("tan_alpha", f8),  # tan of the transient slip angle alpha' (brakesim's sign)
+    ("sigma_x_m", f8),  # longitudinal relaxation length
+    ("sigma_y_m", f8),  # lateral relaxation length
+    ("u_x_m", f8),  # anchored carcass deflection, longitudinal
+    ("u_y_m", f8),  # ... lateral
+])
+
+#: the scratch a wheel's kinematics hand from wheel_slip to wheel_patch (one record reused)
+CONTACT_KINEMATICS = np.dtype([
+    ("px_m", f8), ("py_m", f8), ("pz_m", f8),  # wheel centre, world
+    ("heading_x", f8), ("heading_y", f8),  # unit heading in the ground plane
+    ("omega_radps", f8),  # spin rate
+    ("v_long_mps", f8), ("v_lat_mps", f8),  # centre velocity along / across the heading
+    ("v_slip_mps", f8),  # v_long - omega r
+    ("speed_mps", f8),  # |v_long|
+    ("fz_n", f8),  # radial load
+    ("slip", f8),  # lambda' after this step's update
+    ("tan_alpha", f8),  # tan(alpha') after the update
+    ("alpha_rad", f8),  # atan(tan_alpha)
+    ("surface", i8),  # index of the surface under the centre
+    ("finite", i8),  # 1 when wheel_patch found fx, fy, v_long finite
+])
+
+# The old row layout, for the loop until it reads CONTACT_OUT records.
 OUT_COLS = ("omega", "v_long", "slip", "alpha", "fx", "fy", "fz", "surface", "px", "py",
             "pz", "vsx", "v_lat")
 N_OUT = len(OUT_COLS)
-# constants shared by all wheels (``consts`` array)
-CONST_NAMES = ("r", "r0", "kz", "cz", "dt", "v_stick", "v_slide", "c_stick", "sig_min",
-               "v_floor")
 
 
-def contact_python(sd, idx, carcass, consts, state, surface_of, forces, pmu, xfrc, out):
-    """Tyre forces of every wheel from the fresh sensors ``sd`` (a list of floats).
+@jit(inline=True)
+def _relax(value: float, rate_input: float, speed: float, sigma: float, dt: float) -> float:
+    """One exact step of ``d value / dt = (rate_input - speed value) / sigma``."""
+    a = speed / sigma
+    if a * dt > 1e-9:
+        g = -math.expm1(-a * dt)
+        return value * (1.0 - g) + rate_input * g / speed
+    return value + rate_input * dt / sigma
 
-    Writes the world force and moment at each patch into ``xfrc`` (flat ``xfrc_applied``),
-    updates ``state`` in place, fills ``out`` rows and returns ``(e_tyre_J, bad)``: the slip
-    work of this step and the index of a wheel whose state became non-finite (-1 if none).
-    ``surface_of(x, y)`` is the road's surface index, ``forces[s]`` the tyre on surface
-    ``s``, ``pmu[s]`` its peak friction.
+
+@jit(inline=True)
+def wheel_slip(sd, params, wheel, state, kin) -> None:
+    """Phase 1: kinematics, radial load and transient-slip update of one wheel.
+
+    Reads the ``sensordata`` array ``sd`` at the addresses of ``wheel`` (a
+    :data:`WHEEL_CONTACT` record), updates ``state`` (:data:`CONTACT_STATE`) and fills ``kin``
+    (:data:`CONTACT_KINEMATICS`; its ``surface`` is the caller's to set).
     """
-    r, r0, kz, cz_damp, dt, v_stick, v_slide, c_stick, sig_min, v_floor = consts
+    pa, va, aa = wheel["pos_adr"], wheel["vel_adr"], wheel["axis_adr"]
+    px, py, pz = sd[pa], sd[pa + 1], sd[pa + 2]
+    vx, vy, vz = sd[va], sd[va + 1], sd[va + 2]
+    ax_, ay_ = sd[aa], sd[aa + 1]
+    om = sd[wheel["omega_adr"]]
+    hn = math.hypot(ax_, ay_)
+    hx, hy = ay_ / hn, -ax_ / hn  # heading = spin axis x up
+    v_long = vx * hx + vy * hy
+    v_lat = vy * hx - vx * hy  # lateral axis = up x heading = (-hy, hx)
+    defl = params["unloaded_radius_m"] - pz
+    fz = (params["tyre_stiffness_npm"] * defl - params["tyre_damping_nspm"] * vz
+          if defl > 0.0 else 0.0)
+    if fz < 0.0:
+        fz = 0.0
+    vsx = v_long - om * params["rolling_radius_m"]
+    av = abs(v_long)
+    dt = params["dt_s"]
+    # transient slip states, exact for sigma and slip velocity held over the step
+    state["slip"] = _relax(state["slip"], vsx, av, state["sigma_x_m"], dt)
+    state["tan_alpha"] = _relax(state["tan_alpha"], -v_lat, av, state["sigma_y_m"], dt)
+    kin["px_m"], kin["py_m"], kin["pz_m"] = px, py, pz
+    kin["heading_x"], kin["heading_y"] = hx, hy
+    kin["omega_radps"] = om
+    kin["v_long_mps"], kin["v_lat_mps"] = v_long, v_lat
+    kin["v_slip_mps"], kin["speed_mps"] = vsx, av
+    kin["fz_n"] = fz
+    kin["slip"] = state["slip"]
+    kin["tan_alpha"] = state["tan_alpha"]
+    kin["alpha_rad"] = math.atan(state["tan_alpha"])
+
+
+@jit(inline=True)
+def _clip(value: float, limit: float) -> float:
+    return limit if value > limit else (-limit if value < -limit else value)
+
+
+@jit(inline=True)
+def _anchored_blend(params, wheel, state, kin, fx: float, fy: float, f_max: float):
+    """The anchored carcass spring, and below slide speed its force blended into the slip
+    force (cosine weights; all of it below stick speed). Returns ``(fx, fy)``."""
+    ckx, cky = wheel["carcass_x_npm"], wheel["carcass_y_npm"]
+    dt = params["dt_s"]
+    vsx, v_lat, av = kin["v_slip_mps"], kin["v_lat_mps"], kin["speed_mps"]
+    u = _clip(state["u_x_m"] + vsx * dt, f_max / ckx)
+    state["u_x_m"] = u
+    u2 = _clip(state["u_y_m"] + v_lat * dt, f_max / cky)
+    state["u_y_m"] = u2
+    v_stick, v_slide = params["stick_speed_mps"], params["slide_speed_mps"]
+    if av < v_slide:
+        c_stick = params["stick_damping_nspm"]
+        sxf = -(ckx * u + c_stick * vsx)
+        syf = -(cky * u2 + c_stick * v_lat)
+        n2 = math.hypot(sxf, syf)
+        if n2 > f_max:
+            sxf *= f_max / n2
+            syf *= f_max / n2
+        if av <= v_stick:
+            fx, fy = sxf, syf
+        else:
+            w_s = 0.5 * (1.0 + math.cos(math.pi * (av - v_stick) / (v_slide - v_stick)))
+            fx += w_s * (sxf - fx)
+            fy += w_s * (syf - fy)
+    return fx, fy
+
+
+@jit(inline=True)
+def wheel_patch(params, wheel, state, kin, fx_n, fy_n, peak_mu, xfrc, out_row) -> float:
+    """Phase 3: relaxation lengths, anchored spring and blend, the patch force into ``xfrc``
+    and the :data:`~brakesim.core.records.CONTACT_OUT` row ``out_row``; the slip work of the
+    step [J], ``-(fx v_sx + fy v_lat) dt``.
+
+    ``fx_n``, ``fy_n`` are the tyre's steady-state forces at ``kin`` (brakesim's signs; not
+    read when ``kin["fz_n"] == 0``), ``peak_mu`` the peak friction of the surface. If fx, fy
+    or v_long are not finite, sets ``kin["finite"] = 0`` and writes nothing (returns 0).
+    """
+    fz = kin["fz_n"]
+    fx, fy = fx_n, fy_n
+    if fz > 0.0:
+        li, ti = kin["slip"], kin["tan_alpha"]
+        sig_min = params["min_relaxation_m"]
+        # secant relaxation lengths for the next step
+        if li > 1e-7 or li < -1e-7:
+            s_new = abs(fx / li) / wheel["carcass_x_npm"]
+            state["sigma_x_m"] = s_new if s_new > sig_min else sig_min
+        if ti > 1e-7 or ti < -1e-7:
+            s_new = abs(fy / ti) / wheel["carcass_y_npm"]
+            state["sigma_y_m"] = s_new if s_new > sig_min else sig_min
+        fx, fy = _anchored_blend(params, wheel, state, kin, fx, fy, peak_mu * fz)
+    else:
+        fx = 0.0
+        fy = 0.0
+        state["u_x_m"] = 0.0
+        state["u_y_m"] = 0.0
+    v_long = kin["v_long_mps"]
+    if not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(v_long)):
+        kin["finite"] = 0
+        return 0.0
+    kin["finite"] = 1
+    # world force at the patch (r below the centre) and its moment about the centre
+    r = params["rolling_radius_m"]
+    hx, hy = kin["heading_x"], kin["heading_y"]
+    fwx = fx * hx - fy * hy
+    fwy = fx * hy + fy * hx
+    b = wheel["xfrc_adr"]
+    xfrc[b] = fwx
+    xfrc[b + 1] = fwy
+    xfrc[b + 2] = fz
+    xfrc[b + 3] = r * fwy
+    xfrc[b + 4] = -r * fwx
+    vsx, v_lat, av = kin["v_slip_mps"], kin["v_lat_mps"], kin["speed_mps"]
+    v_floor = params["slip_speed_floor_mps"]
+    out_row["omega_radps"] = kin["omega_radps"]
+    out_row["v_long_mps"] = v_long
+    out_row["slip"] = vsx / (av if av > v_floor else v_floor)
+    out_row["alpha_rad"] = kin["alpha_rad"]
+    out_row["fx_n"] = fx
+    out_row["fy_n"] = fy
+    out_row["fz_n"] = fz
+    out_row["surface"] = kin["surface"]
+    out_row["px_m"] = kin["px_m"]
+    out_row["py_m"] = kin["py_m"]
+    out_row["pz_m"] = kin["pz_m"]
+    out_row["v_slip_mps"] = vsx
+    out_row["v_lat_mps"] = v_lat
+    return -(fx * vsx + fy * v_lat) * params["dt_s"]
+
+
+@jit
+def contact_step(sd, params, wheels, states, kin, road, patches, tyres, peak_mu, xfrc, out):
+    """The contact of every wheel with compiled tyres: ``(bad_wheel, e_tyre_J)``.
+
+    ``sd`` sensordata, ``params`` a :data:`CONTACT_PARAMS` record, ``wheels`` /
+    ``states`` / ``out`` arrays of :data:`WHEEL_CONTACT` / :data:`CONTACT_STATE` /
+    ``CONTACT_OUT`` (one per wheel), ``kin`` a :data:`CONTACT_KINEMATICS` record,
+    ``road`` / ``patches`` the road's records (:mod:`brakesim.road`), ``tyres`` a
+    :data:`brakesim.tyre.table.TYRE` array and ``peak_mu`` a float array (one per surface),
+    ``xfrc`` flat ``xfrc_applied``. ``bad_wheel`` is the first wheel whose force or speed is
+    not finite (-1 if none; the wheels after it are not computed); ``e_tyre_J`` the slip
+    work of the wheels computed.
+    """
     e_tyre = 0.0
-    for i in range(len(idx)):
-        pa, va, aa, oa, b = idx[i]
-        st = state[i]
-        ckx, cky = carcass[i]
-        px, py, pz = sd[pa], sd[pa + 1], sd[pa + 2]
-        vx, vy, vz = sd[va], sd[va + 1], sd[va + 2]
-        ax_, ay_ = sd[aa], sd[aa + 1]
-        om = sd[oa]
-        hn = math.hypot(ax_, ay_)
-        hx, hy = ay_ / hn, -ax_ / hn  # heading = spin axis x up
-        v_long = vx * hx + vy * hy
-        v_lat = vy * hx - vx * hy  # lateral axis = up x heading = (-hy, hx)
-        defl = r0 - pz
-        fz = kz * defl - cz_damp * vz if defl > 0.0 else 0.0
-        if fz < 0.0:
-            fz = 0.0
-        vsx = v_long - om * r
-        av = abs(v_long)
-        # transient slip states, exact for sigma and slip velocity held over the step
-        sx = st[2]
-        a = av / sx
-        if a * dt > 1e-9:
-            g = -math.expm1(-a * dt)
-            st[0] = st[0] * (1.0 - g) + vsx * g / av
-        else:
-            st[0] += vsx * dt / sx
-        sy = st[3]
-        a = av / sy
-        if a * dt > 1e-9:
-            g = -math.expm1(-a * dt)
-            st[1] = st[1] * (1.0 - g) - v_lat * g / av
-        else:
-            st[1] -= v_lat * dt / sy
-        si = surface_of(px, py)
-        li = st[0]
-        ti = st[1]
-        alpha = math.atan(ti)
+    for i in range(wheels.shape[0]):
+        state = states[i]
+        wheel_slip(sd, params, wheels[i], state, kin)
+        si = road_surface_index(road, patches, kin["px_m"], kin["py_m"])
+        kin["surface"] = si
+        fx = 0.0
+        fy = 0.0
+        if kin["fz_n"] > 0.0:
+            fx, fy = tyre_forces(tyres[si], kin["slip"], kin["alpha_rad"], kin["fz_n"])
+        de = wheel_patch(params, wheels[i], state, kin, fx, fy, peak_mu[si], xfrc, out[i])
+        if kin["finite"] == 0:
+            return i, e_tyre
+        e_tyre += de
+    return -1, e_tyre
+
+
+def contact_step_python_tyres(sd, params, wheels, states, kin, road, patches, tyres,
+                              peak_mu, xfrc, out) -> tuple[int, float]:
+    """:func:`contact_step` with any tyre model: ``tyres[s].forces(kappa, alpha, fz)`` (ISO-W:
+    ``kappa = -lambda'``, ``alpha = -alpha'``) between the same two compiled phases.
+
+    The arguments are those of :func:`contact_step`, except ``tyres`` (a sequence of
+    :class:`~brakesim.tyre.TyreModel`, one per surface) and ``peak_mu`` (floats).
+    """
+    e_tyre = 0.0
+    for i in range(len(wheels)):
+        state = states[i]
+        wheel_slip(sd, params, wheels[i], state, kin)
+        si = int(road_surface_index(road, patches, kin["px_m"], kin["py_m"]))
+        kin["surface"] = si
+        fx = fy = 0.0
+        fz = float(kin["fz_n"])
         if fz > 0.0:
-            fx, fy = forces[si](-li, alpha, fz)
-            # secant relaxation lengths for the next step
-            if li > 1e-7 or li < -1e-7:
-                s_new = abs(fx / li) / ckx
-                st[2] = s_new if s_new > sig_min else sig_min
-            if ti > 1e-7 or ti < -1e-7:
-                s_new = abs(fy / ti) / cky
-                st[3] = s_new if s_new > sig_min else sig_min
-            # anchored carcass spring (elasto-plastic), always integrated
-            f_max = pmu[si] * fz
-            u = st[4] + vsx * dt
-            lim = f_max / ckx
-            u = lim if u > lim else (-lim if u < -lim else u)
-            st[4] = u
-            u2 = st[5] + v_lat * dt
-            lim = f_max / cky
-            u2 = lim if u2 > lim else (-lim if u2 < -lim else u2)
-            st[5] = u2
-            if av < v_slide:
-                sxf = -(ckx * u + c_stick * vsx)
-                syf = -(cky * u2 + c_stick * v_lat)
-                n2 = math.hypot(sxf, syf)
-                if n2 > f_max:
-                    sxf *= f_max / n2
-                    syf *= f_max / n2
-                if av <= v_stick:
-                    fx, fy = sxf, syf
-                else:
-                    w_s = 0.5 * (1.0 + math.cos(math.pi * (av - v_stick) / (v_slide - v_stick)))
-                    fx += w_s * (sxf - fx)
-                    fy += w_s * (syf - fy)
-        else:
-            fx = fy = 0.0
-            st[4] = st[5] = 0.0
-        if not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(v_long)):
-            return e_tyre, i
-        # world force at the patch (r below the centre) and its moment about the centre
-        fwx = fx * hx - fy * hy
-        fwy = fx * hy + fy * hx
-        xfrc[b] = fwx
-        xfrc[b + 1] = fwy
-        xfrc[b + 2] = fz
-        xfrc[b + 3] = r * fwy
-        xfrc[b + 4] = -r * fwx
-        e_tyre -= (fx * vsx + fy * v_lat) * dt
-        o = out[i]
-        o[0] = om
-        o[1] = v_long
-        o[2] = vsx / (av if av > v_floor else v_floor)
-        o[3] = alpha
-        o[4] = fx
-        o[5] = fy
-        o[6] = fz
-        o[7] = si
-        o[8] = px
-        o[9] = py
-        o[10] = pz
-        o[11] = vsx
-        o[12] = v_lat
-    return e_tyre, -1
+            fx, fy = tyres[si].forces(-float(kin["slip"]), -float(kin["alpha_rad"]), fz)
+        de = wheel_patch(params, wheels[i], state, kin, float(fx), float(fy),
+                         float(peak_mu[si]), xfrc, out[i])
+        if kin["finite"] == 0:
+            return i, e_tyre
+        e_tyre += de
+    return -1, e_tyre
+
+
+@dataclass(frozen=True)
+class TyreContactParams:
+    """Transient-slip and low-speed parameters of the tyre contact."""
+
+    stick_speed_mps: float = 0.5  # below it the force is the anchored carcass spring [m/s]
+    slide_speed_mps: float = 1.5  # above it the force is the slip model's [m/s]
+    stick_damping_nspm: float = 8000.0  # carcass damper of the anchored contact [N s/m]
+    min_relaxation_m: float = 0.002  # floor of the secant relaxation length [m]
+    slip_speed_floor_mps: float = 0.1  # denominator floor of the logged kinematic slip [m/s]
+
+
+@dataclass
+class ContactSetup:
+    """The records of a run's contact (see :func:`build_contact`); arrays are updated in
+    place by :func:`contact_step` / :func:`contact_step_python_tyres`."""
+
+    params: np.void  # CONTACT_PARAMS record
+    wheels: np.ndarray  # WHEEL_CONTACT, one per wheel (vehicle.wheels order)
+    states: np.ndarray  # CONTACT_STATE, one per wheel
+    kinematics: np.void  # CONTACT_KINEMATICS scratch record
+    out: np.ndarray  # CONTACT_OUT, one per wheel
+    road: np.void  # brakesim.road.ROAD record
+    patches: np.ndarray  # brakesim.road.ROAD_PATCH array
+    tyres: list  # the tyre on each road surface (road.surfaces order)
+    tyre_table: np.ndarray | None  # brakesim.tyre.table.TYRE rows, None for Python tyres
+    peak_mu: np.ndarray  # the tyres' peak friction per surface at the mean static load
+    fz0_n: list[float]  # static load per wheel
+
+
+def contact_params(vehicle, params: TyreContactParams) -> np.void:
+    """The :data:`CONTACT_PARAMS` record of ``vehicle`` (a :class:`brakesim.Vehicle`)."""
+    if not 0 <= params.stick_speed_mps < params.slide_speed_mps:
+        raise ValueError("contact: need 0 <= stick_speed_mps < slide_speed_mps")
+    return np.array([(
+        vehicle.rolling_radius_m, vehicle.unloaded_radius_m, vehicle.tyre_stiffness_npm,
+        vehicle.tyre_damping_nspm, vehicle.dt_s, params.stick_speed_mps,
+        params.slide_speed_mps, params.stick_damping_nspm, params.min_relaxation_m,
+        params.slip_speed_floor_mps,
+    )], dtype=CONTACT_PARAMS)[0]
+
+
+def build_contact(vehicle, data, tyre, road, params: TyreContactParams) -> ContactSetup:
+    """The contact records of a run of ``vehicle`` on ``road`` with ``tyre``.
+
+    Calls ``mujoco.mj_forward(vehicle.model, data)`` for the static loads: the weight split
+    by :meth:`~brakesim.Vehicle.static_load_split` evenly over the front and the rear
+    wheels. The carcass stiffnesses are the tyre's on dry asphalt (the carcass is the
+    tyre's, not the road's) at the static load: ``cx = slip_stiffness / sigma_x``,
+    ``cy = cornering_stiffness / sigma_y`` (secants over 1e-4 of slip and slip angle), and
+    the states start at ``sigma_x``, ``sigma_y``. ``peak_mu[s]`` is ``peak_mu_x`` of the
+    tyre on surface ``s`` at the mean static load.
+    """
+    import mujoco
+
+    m = vehicle.model
+    wheels = vehicle.wheels
+    nw = len(wheels)
+    record = contact_params(vehicle, params)
+    mujoco.mj_forward(m, data)
+    weight = vehicle.mass_kg * -m.opt.gravity[2]
+    front_share = vehicle.static_load_split(data)
+    n_front = sum(1 for w in wheels if w.is_front)
+    fz0 = [
+        weight * (front_share / n_front if w.is_front else (1 - front_share) / (nw - n_front))
+        for w in wheels
+    ]
+    t0 = tyre.on_surface("dry_asphalt")
+    rows, states = [], []
+    for i, w in enumerate(wheels):
+        ck = -t0.forces(-1e-4, 0.0, fz0[i])[0] / 1e-4
+        ca = t0.forces(0.0, -1e-4, fz0[i])[1] / 1e-4  # brakesim's alpha = 1e-4
+        sx = t0.relaxation_length_x(fz0[i])
+        sy = t0.relaxation_length_y(fz0[i])
+        rows.append((w.pos_adr, w.vel_adr, w.axis_adr, w.omega_adr, 6 * w.body,
+                     ck / sx, ca / sy))
+        states.append((0.0, 0.0, sx, sy, 0.0, 0.0))
+    tyres = [tyre.on_surface(s) for s in road.surfaces]
+    compiled = all(compiled_tyre(t) for t in tyres)
+    return ContactSetup(
+        params=record,
+        wheels=np.array(rows, dtype=WHEEL_CONTACT),
+        states=np.array(states, dtype=CONTACT_STATE),
+        kinematics=np.zeros(1, dtype=CONTACT_KINEMATICS)[0],
+        out=np.zeros(nw, dtype=CONTACT_OUT),
+        road=road.record,
+        patches=road.patch_records,
+        tyres=tyres,
+        tyre_table=tyre_table(tyres) if compiled else None,
+        peak_mu=np.array([t.peak_mu_x(sum(fz0) / nw) for t in tyres]),
+        fz0_n=fz0,
+    )
 
 
 def numba_available() -> bool:
-    try:
-        import numba  # noqa: F401
-    except ImportError:
-        return False
+    """Always true: numba is a dependency (kept for the loop's imports)."""
     return True
 
 
-_KERNEL = None
+def _old_layout(idx, carcass, consts, state):
+    """Records from the loop's old list layout (``idx`` rows ``(pos, vel, axis, omega,
+    6 body)``, ``carcass`` rows ``(cx, cy)``, ``consts`` in CONTACT_PARAMS order)."""
+    n = len(idx)
+    params = np.array([tuple(float(c) for c in consts)], dtype=CONTACT_PARAMS)[0]
+    wheels = np.array([(*(int(a) for a in idx[i]), *(float(c) for c in carcass[i]))
+                       for i in range(n)], dtype=WHEEL_CONTACT)
+    states = np.array([tuple(float(v) for v in s) for s in state], dtype=CONTACT_STATE)
+    return params, wheels, states
 
 
-def _compile():
-    """The compiled kernel (numba caches it on disk next to ``_contact_numba.py``)."""
-    global _KERNEL
-    if _KERNEL is None:
-        from brakesim._contact_numba import kernel
-
-        _KERNEL = kernel
-    return _KERNEL
+def contact_python(sd, idx, carcass, consts, state, surface_of, forces, pmu, xfrc, out):
+    """The loop's old list-based entry: :func:`contact_step_python_tyres` with
+    ``surface_of(x, y)`` for the road and ``forces[s]`` a tyre's ISO-W ``forces``; updates
+    the lists ``state`` and ``out`` and returns ``(e_tyre_J, bad_wheel)``."""
+    params, wheels, states = _old_layout(idx, carcass, consts, state)
+    kin = np.zeros(1, dtype=CONTACT_KINEMATICS)[0]
+    rows = np.zeros(len(idx), dtype=CONTACT_OUT)
+    sd = np.asarray(sd, dtype=np.float64)
+    xfrc_array = np.asarray(xfrc, dtype=np.float64)  # a view of a memoryview or array
+    e_tyre, bad = 0.0, -1
+    for i in range(len(idx)):
+        wheel_slip(sd, params, wheels[i], states[i], kin)
+        si = int(surface_of(float(kin["px_m"]), float(kin["py_m"])))
+        kin["surface"] = si
+        fx = fy = 0.0
+        fz = float(kin["fz_n"])
+        if fz > 0.0:
+            fx, fy = forces[si](-float(kin["slip"]), -float(kin["alpha_rad"]), fz)
+        de = wheel_patch(params, wheels[i], states[i], kin, float(fx), float(fy),
+                         float(pmu[si]), xfrc_array, rows[i])
+        if kin["finite"] == 0:
+            bad = i
+            break
+        e_tyre += de
+    for i in range(len(idx)):
+        state[i][:] = states[i].tolist()
+        if bad < 0 or i < bad:
+            out[i][:] = rows[i].tolist()
+    if isinstance(xfrc, list):
+        xfrc[:] = xfrc_array.tolist()
+    return e_tyre, bad
 
 
 class ContactKernel:
-    """The compiled contact step for Burckhardt or Magic Formula tyres on a
-    :class:`~brakesim.road.Road`.
+    """:func:`contact_step` behind the loop's old interface.
 
-    ``step(sensordata, xfrc_flat)`` does what :func:`contact_python` does and returns
-    ``(e_tyre_J, bad)``; the state and output rows live in numpy arrays
-    (``self.state``, ``self.out``; ``out[:n]`` are the wheels' rows).
+    ``step(sensordata, xfrc_flat)`` returns ``(e_tyre_J, bad)``. ``state`` ``(n, 6)`` and
+    ``out`` ``(n + 1, 13)`` are float arrays sharing memory with the records ``states``
+    and ``rows``; ``idx``, ``carcass``, ``consts``, ``road_f``, ``road_i``, ``patches``,
+    ``coef``, ``pmu`` keep the layout of ``brakesim._contact_numba.kernel``.
     """
 
     def __init__(self, idx, carcass, consts, state, road, tyres, pmu) -> None:
         from brakesim._contact_numba import coef_row
 
         coef = [coef_row(t) for t in tyres]  # TypeError for another tyre model
-        self._kernel = _compile()
+        self.table = tyre_table(tyres)
         n = len(idx)
+        self.params, self.wheels, states = _old_layout(idx, carcass, consts, state)
         self.idx = np.asarray(idx, dtype=np.int64).reshape(n, 5)
         self.carcass = np.asarray(carcass, dtype=float).reshape(n, 2)
         self.consts = np.asarray(consts, dtype=float)
-        self.state = np.asarray(state, dtype=float).reshape(n, 6).copy()
+        self.state = states.view(np.float64).reshape(n, 6)
+        self.states = self.state.reshape(-1).view(CONTACT_STATE)
+        self.road = road.record
+        self.road_patches = road.patch_records
         self.road_f = np.array([road.split_y_m])
         self.road_i = np.array([road.surfaces.index(road.left),
                                 road.surfaces.index(road.right)], dtype=np.int64)
@@ -188,9 +481,12 @@ class ContactKernel:
         self.coef = np.array(coef, dtype=float)
         self.pmu = np.asarray(pmu, dtype=float)
         self.out = np.zeros((n + 1, N_OUT))
+        self.rows = self.out[:n].reshape(-1).view(CONTACT_OUT)
+        self.kin = np.zeros(1, dtype=CONTACT_KINEMATICS)[0]
 
     def step(self, sensordata: np.ndarray, xfrc: np.ndarray) -> tuple[float, int]:
-        bad = self._kernel(sensordata, self.idx, self.carcass, self.consts, self.state,
-                           self.road_f, self.road_i, self.patches, self.coef, self.pmu, xfrc,
-                           self.out)
-        return float(self.out[len(self.idx), 0]), int(bad)
+        bad, e_tyre = contact_step(sensordata, self.params, self.wheels, self.states,
+                                   self.kin, self.road, self.road_patches, self.table,
+                                   self.pmu, xfrc, self.rows)
+        self.out[len(self.wheels), 0] = e_tyre
+        return float(e_tyre), int(bad)

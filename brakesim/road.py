@@ -3,7 +3,11 @@
 A road answers one question per wheel and step: which named surface is under the contact
 point ``(x, y)`` (world frame, x along the road, y to the left). Surfaces are the names of
 :data:`brakesim.tyre.SURFACES`. ``surface_index(x, y)`` returns an index into
-``road.surfaces`` (the fast path of the stepping loop); ``surface_at`` returns the name.
+``road.surfaces``; ``surface_at`` returns the name.
+
+The lookup is written once, :func:`road_surface_index`, compiled over a :data:`ROAD` record
+and a :data:`ROAD_PATCH` array (``Road.record``, ``Road.patch_records``), which the stepping
+loop passes on and ``Road.surface_index`` calls.
 """
 
 from __future__ import annotations
@@ -11,7 +15,43 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numpy as np
+
+from brakesim.core.jit import jit
 from brakesim.tyre import SURFACES, peak_mu
+
+#: the base of a road: its split line and the surfaces either side of it
+ROAD = np.dtype([
+    ("split_y_m", np.float64),  # lateral position of the split line
+    ("left_surface", np.int64),  # index into Road.surfaces for y >= split_y_m
+    ("right_surface", np.int64),  # ... and for y < split_y_m
+])
+#: codes of ``ROAD_PATCH.side``
+SIDE_BOTH, SIDE_LEFT, SIDE_RIGHT = 0, 1, 2
+#: one patch, in lookup order (the last patch given first: later patches win)
+ROAD_PATCH = np.dtype([
+    ("x_start_m", np.float64),
+    ("x_end_m", np.float64),  # the patch covers x_start_m <= x < x_end_m
+    ("side", np.int64),  # SIDE_BOTH, SIDE_LEFT (y >= split_y_m) or SIDE_RIGHT
+    ("surface", np.int64),  # index into Road.surfaces
+])
+_SIDE_CODE = {"both": SIDE_BOTH, "left": SIDE_LEFT, "right": SIDE_RIGHT}
+
+
+@jit(inline=True)
+def road_surface_index(road, patches, x_m: float, y_m: float) -> int:
+    """Index of the surface under ``(x_m, y_m)``: the first patch of ``patches`` (a
+    :data:`ROAD_PATCH` array) with ``x_start_m <= x < x_end_m`` on the point's side,
+    otherwise the base surface of its side of the :data:`ROAD` record ``road``."""
+    left = y_m >= road["split_y_m"]
+    for k in range(patches.shape[0]):
+        patch = patches[k]
+        side = patch["side"]
+        if patch["x_start_m"] <= x_m < patch["x_end_m"] and (
+            side == SIDE_BOTH or (side == SIDE_LEFT) == left
+        ):
+            return patch["surface"]
+    return road["left_surface"] if left else road["right_surface"]
 
 
 def _check_surface(name: str, where: str) -> str:
@@ -92,7 +132,12 @@ class Road:
         self._right_i = names.index(self.right)
         self._patches = [
             (p.x_start_m, p.x_end_m, p.side, names.index(p.surface)) for p in reversed(self.patches)
-        ]
+        ]  # read by brakesim.contact.ContactKernel
+        self.record = np.array([(self.split_y_m, self._left_i, self._right_i)], dtype=ROAD)[0]
+        self.patch_records = np.array(
+            [(x0, x1, _SIDE_CODE[side], i) for x0, x1, side, i in self._patches],
+            dtype=ROAD_PATCH,
+        )
 
     @classmethod
     def uniform(cls, surface: str) -> Road:
@@ -104,12 +149,7 @@ class Road:
 
     def surface_index(self, x_m: float, y_m: float) -> int:
         """Index into :attr:`surfaces` of the surface under ``(x, y)``."""
-        for x0, x1, side, i in self._patches:
-            if x0 <= x_m < x1 and (
-                side == "both" or (side == "left") == (y_m >= self.split_y_m)
-            ):
-                return i
-        return self._left_i if y_m >= self.split_y_m else self._right_i
+        return int(road_surface_index(self.record, self.patch_records, float(x_m), float(y_m)))
 
     def surface_at(self, x_m: float, y_m: float) -> str:
         """Name of the surface under ``(x, y)``."""

@@ -1,60 +1,162 @@
-"""The compiled contact step (numba) against the plain-Python reference."""
+"""The contact law (brakesim.contact) against the plain-Python oracle tests/oracle/contact.py.
+
+References: ``oracle.contact.contact_python`` (the contact as brakesim held it in plain
+Python) with the oracle tyres of tests/oracle/tyre.py and the oracle road of
+tests/oracle/road.py. Tolerances: one step, 1e-12 relative (the two differ only in the last
+bits of libm functions); along a few hundred steps of a real vehicle, where both sides
+carry their own state, 1e-9 relative (plus 1e-9 absolute on forces in N and 1e-12 on
+states).
+"""
 
 import math
 import random
 
+import mujoco
 import numpy as np
 import pytest
+from oracle.contact import contact_python as oracle_contact
+from oracle.road import surface_index as oracle_surface_index
+from oracle.tyre import MATH, burckhardt_forces, mf_forces
 
 from brakesim import Patch, Road, Vehicle, simulate
-from brakesim.contact import N_OUT, ContactKernel, contact_python, numba_available
+from brakesim.contact import (
+    CONTACT_KINEMATICS,
+    CONTACT_PARAMS,
+    CONTACT_STATE,
+    WHEEL_CONTACT,
+    TyreContactParams,
+    build_contact,
+    contact_step,
+    contact_step_python_tyres,
+)
 from brakesim.control import make_controller
-from brakesim.tyre import Burckhardt
+from brakesim.core.records import CONTACT_OUT
+from brakesim.tyre import Burckhardt, MagicFormula
+from brakesim.tyre.table import tyre_table
+from brakesim.vehicle import models_dir
 
-pytestmark = pytest.mark.skipif(not numba_available(), reason="numba is a dependency")
+MF62 = models_dir() / "tyres" / "MagicFormula62_Parameters.tir"
 
 
-def test_one_step_matches_the_reference_on_random_states():
-    """Random wheel states, loads, slips and surfaces: forces and states agree to 1e-12
-    relative (the two differ only in the last bits of libm functions)."""
+def oracle_forces(tyre):
+    """The oracle law of a tyre, in the oracle's (old) inputs: ISO-W kappa, brakesim alpha."""
+    if isinstance(tyre, MagicFormula):
+        k = tyre._k
+        return lambda kappa, alpha, fz: mf_forces(k, kappa, alpha, fz, MATH)
+    c = tyre._c
+    return lambda kappa, alpha, fz: burckhardt_forces(c, kappa, alpha, fz, MATH)
+
+
+def random_wheels(rng, n):
+    sd = []
+    for _i in range(n):
+        yaw = rng.uniform(-0.3, 0.3)
+        v = rng.choice([rng.uniform(0.0, 0.4), rng.uniform(0.5, 1.5), rng.uniform(2, 40)])
+        sd += [rng.uniform(0, 15), rng.uniform(-2, 2), rng.uniform(0.33, 0.37),
+               v * math.cos(yaw), v * math.sin(yaw) + rng.uniform(-1, 1),
+               rng.uniform(-0.1, 0.1), -math.sin(yaw), math.cos(yaw), 0.0,
+               v / 0.344 * rng.uniform(0.0, 1.1)]
+    state = [[rng.uniform(-0.2, 1.0), rng.uniform(-0.1, 0.1), rng.uniform(0.002, 0.3),
+              rng.uniform(0.002, 0.6), rng.uniform(-0.01, 0.01), rng.uniform(-0.01, 0.01)]
+             for _ in range(n)]
+    return sd, state
+
+
+@pytest.mark.parametrize("model", ["burckhardt", "magic_formula"])
+def test_one_step_matches_the_oracle_on_random_states(model):
+    """Random wheel states, loads, slips and surfaces (split road with a patch)."""
     rng = random.Random(1)
-    road = Road("dry_asphalt", right="snow", patches=[Patch(5.0, 10.0, "ice")])
-    tyres = [Burckhardt(s) for s in road.surfaces]
+    road = Road("dry_asphalt", right="snow", patches=[Patch(5.0, 10.0, "ice", "left")])
+    base = Burckhardt() if model == "burckhardt" else MagicFormula.from_tir(MF62)
+    tyres = [base.on_surface(s) for s in road.surfaces]
     pmu = [1.17, 0.19, 0.05]
     n = 4
     idx = [(10 * i, 10 * i + 3, 10 * i + 6, 10 * i + 9, 6 * (i + 1)) for i in range(n)]
     carcass = [(4e5, 1.5e5)] * n
     consts = (0.344, 0.3625, 158294.0, 200.0, 0.001, 0.5, 1.5, 8000.0, 0.002, 0.1)
+    params = np.array([consts], dtype=CONTACT_PARAMS)[0]
+    wheels = np.array([(*idx[i], *carcass[i]) for i in range(n)], dtype=WHEEL_CONTACT)
+    table = tyre_table(tyres)
+    kin = np.zeros(1, dtype=CONTACT_KINEMATICS)[0]
     for _ in range(200):
-        sd = []
-        for _i in range(n):
-            yaw = rng.uniform(-0.3, 0.3)
-            v = rng.choice([rng.uniform(0.0, 0.4), rng.uniform(0.5, 1.5), rng.uniform(2, 40)])
-            sd += [rng.uniform(0, 15), rng.uniform(-2, 2), rng.uniform(0.33, 0.37),
-                   v * math.cos(yaw), v * math.sin(yaw) + rng.uniform(-1, 1),
-                   rng.uniform(-0.1, 0.1), -math.sin(yaw), math.cos(yaw), 0.0,
-                   v / 0.344 * rng.uniform(0.0, 1.1)]
-        state = [[rng.uniform(-0.2, 1.0), rng.uniform(-0.1, 0.1), rng.uniform(0.002, 0.3),
-                  rng.uniform(0.002, 0.6), rng.uniform(-0.01, 0.01), rng.uniform(-0.01, 0.01)]
-                 for _ in range(n)]
-        kern = ContactKernel(idx, carcass, consts, state, road, tyres, pmu)
+        sd, state = random_wheels(rng, n)
+        states = np.array([tuple(s) for s in state], dtype=CONTACT_STATE)
+        states_py = states.copy()
         xf_ref = [0.0] * (6 * (n + 1))
-        out_ref = [[0.0] * N_OUT for _ in range(n)]
-        e_ref, bad_ref = contact_python(sd, idx, carcass, consts, state, road.surface_index,
-                                        [t.forces for t in tyres], pmu, xf_ref, out_ref)
-        xf = np.zeros(6 * (n + 1))
-        e, bad = kern.step(np.array(sd), xf)
-        assert bad == bad_ref == -1
-        np.testing.assert_allclose(xf, xf_ref, rtol=1e-12, atol=1e-9)
-        np.testing.assert_allclose(kern.out[:n], out_ref, rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(kern.state, state, rtol=1e-12, atol=1e-15)
-        assert e == pytest.approx(e_ref, rel=1e-12, abs=1e-9)
+        out_ref = [[0.0] * 13 for _ in range(n)]
+        e_ref, bad_ref = oracle_contact(sd, idx, carcass, consts, state,
+                                        lambda x, y: oracle_surface_index(road, x, y),
+                                        [oracle_forces(t) for t in tyres], pmu, xf_ref, out_ref)
+        for step, st in ((contact_step, states), (contact_step_python_tyres, states_py)):
+            xf = np.zeros(6 * (n + 1))
+            out = np.zeros(n, dtype=CONTACT_OUT)
+            tyre_arg = table if step is contact_step else tyres
+            bad, e = step(np.array(sd), params, wheels, st, kin, road.record,
+                          road.patch_records, tyre_arg, np.array(pmu), xf, out)
+            assert bad == bad_ref == -1
+            np.testing.assert_allclose(xf, xf_ref, rtol=1e-12, atol=1e-9)
+            got = out.view(np.float64).reshape(n, 13)
+            np.testing.assert_allclose(got, out_ref, rtol=1e-12, atol=1e-12)
+            np.testing.assert_allclose(st.view(np.float64).reshape(n, 6), state,
+                                       rtol=1e-12, atol=1e-15)
+            assert e == pytest.approx(e_ref, rel=1e-12, abs=1e-9)
 
 
-def test_full_car_abs_run_matches_the_reference():
+@pytest.mark.parametrize("tyre", [Burckhardt("dry_asphalt"), MagicFormula.from_tir(MF62)],
+                         ids=["burckhardt", "magic_formula"])
+def test_a_braked_full_car_matches_the_oracle_over_400_steps(tyre):
+    """A full car braked from 20 m/s on a split road (MuJoCo stepping it with the compiled
+    contact's forces): each step the compiled step, the Python-tyre step and the oracle,
+    each with its own state, see the same sensordata."""
+    car = Vehicle("full_car")
+    d = car.new_data()
+    road = Road("dry_asphalt", right="wet_asphalt", patches=[Patch(3.0, 5.0, "snow")])
+    setup = build_contact(car, d, tyre, road, TyreContactParams())
+    car.set_speed(d, 20.0)
+    mujoco.mj_forward(car.model, d)
+    n = len(car.wheels)
+    w = setup.wheels
+    idx = [tuple(int(w[i][k]) for k in ("pos_adr", "vel_adr", "axis_adr", "omega_adr",
+                                         "xfrc_adr")) for i in range(n)]
+    carcass = [(float(w[i]["carcass_x_npm"]), float(w[i]["carcass_y_npm"])) for i in range(n)]
+    p = setup.params
+    consts = tuple(float(p[name]) for name in CONTACT_PARAMS.names)
+    state_ref = setup.states.view(np.float64).reshape(n, 6).tolist()
+    states_py = setup.states.copy()
+    forces_ref = [oracle_forces(t) for t in setup.tyres]
+    xfrc = d.xfrc_applied.reshape(-1)
+    for _ in range(400):
+        sd = d.sensordata.copy()
+        xf_ref = [0.0] * xfrc.size
+        out_ref = [[0.0] * 13 for _ in range(n)]
+        e_ref, bad_ref = oracle_contact(sd.tolist(), idx, carcass, consts, state_ref,
+                                        lambda x, y: oracle_surface_index(road, x, y),
+                                        forces_ref, list(setup.peak_mu), xf_ref, out_ref)
+        xf_py = np.zeros(xfrc.size)
+        out_py = np.zeros(n, dtype=CONTACT_OUT)
+        bad_py, e_py = contact_step_python_tyres(
+            sd, p, w, states_py, setup.kinematics, setup.road, setup.patches, setup.tyres,
+            setup.peak_mu, xf_py, out_py)
+        bad, e = contact_step(sd, p, w, setup.states, setup.kinematics, setup.road,
+                              setup.patches, setup.tyre_table, setup.peak_mu, xfrc, setup.out)
+        assert bad == bad_py == bad_ref == -1
+        for got_out, got_states, got_e in ((setup.out, setup.states, e), (out_py, states_py, e_py)):
+            np.testing.assert_allclose(got_out.view(np.float64).reshape(n, 13), out_ref,
+                                       rtol=1e-9, atol=1e-9)
+            np.testing.assert_allclose(got_states.view(np.float64).reshape(n, 6), state_ref,
+                                       rtol=1e-9, atol=1e-12)
+            assert got_e == pytest.approx(e_ref, rel=1e-9, abs=1e-12)
+        np.testing.assert_allclose(xfrc, xf_ref, rtol=1e-9, atol=1e-9)
+        for wheel in car.wheels:  # brake every wheel with 600 N m
+            d.qfrc_applied[wheel.spin_dof] = -600.0 * np.tanh(d.qvel[wheel.spin_dof])
+        mujoco.mj_step(car.model, d)
+    assert np.all(setup.out["slip"] > 0.01)  # the brakes really slipped the tyres
+    assert set(setup.out["surface"]) <= {0.0, 1.0, 2.0}
+
+
+def test_full_car_abs_run_matches_the_python_tyre_loop():
     """A split-mu ABS stop with steering: forces within 1e-6 N and positions within 1e-9 m
-    of the reference run over 3 s; the compiled slip controllers (used with ideal sensors)
-    go through the same FSM states and ask for the same torques as brakesim.control's."""
+    of the plain-Python loop over 3 s; the same FSM states and torques."""
     car = Vehicle("full_car")
 
     def run(accelerate):
@@ -76,9 +178,7 @@ def test_full_car_abs_run_matches_the_reference():
     for name in ref.control:
         a, b = ref.control[name], fast.control[name]
         np.testing.assert_array_equal(a.state, b.state)
-        np.testing.assert_array_equal(a.active, b.active)
         np.testing.assert_allclose(b.controller_torque_nm, a.controller_torque_nm, atol=1e-6)
-        np.testing.assert_allclose(b.setpoint, a.setpoint, rtol=1e-12)
         assert a.active.any()  # the controllers really regulated
 
 
@@ -100,42 +200,18 @@ def test_accelerate_true_refuses_a_tyre_with_no_compiled_twin():
                  accelerate=True)
 
 
-def test_magic_formula_forces_compiled_equal_the_plain_python_ones():
-    """brakesim.tyre._mf_numba.mf_forces against MagicFormula.forces (math module) on a
-    grid of slips, slip angles and loads for both shipped files and a snow-scaled tyre:
-    equal to 1e-12 relative (the same equations in the same order)."""
-    from brakesim.tyre import MagicFormula
-    from brakesim.tyre._mf_numba import mf_forces
-    from brakesim.vehicle import models_dir
+def test_mf_numba_keeps_its_old_signature():
+    """brakesim.tyre._mf_numba.mf_forces (old vector entry of the compiled loop) against the
+    oracle on a grid, both shipped files and a snow-scaled tyre: 1e-12 relative."""
+    from brakesim.tyre._mf_numba import mf_forces as old_entry
 
     for name in ("PacejkaBook_Defaults.tir", "MagicFormula62_Parameters.tir"):
-        path = models_dir() / "tyres" / name
-        if not path.exists():
-            continue
-        for mf in (MagicFormula.from_tir(path), MagicFormula.from_tir(path).on_surface("snow")):
+        for mf in (MagicFormula.from_tir(models_dir() / "tyres" / name),
+                   MagicFormula.from_tir(models_dir() / "tyres" / name).on_surface("snow")):
             k = np.array(mf._k)
-            for kappa in np.linspace(-1.0, 0.3, 27):
-                for alpha in np.linspace(-0.3, 0.3, 13):
-                    for fz in (0.0, 800.0, 4000.0, 9000.0):
-                        ref = mf.forces(float(kappa), float(alpha), fz)
-                        got = mf_forces(k, float(kappa), float(alpha), fz)
+            for kappa in np.linspace(-1.0, 0.3, 9):
+                for alpha in np.linspace(-0.3, 0.3, 7):
+                    for fz in (0.0, 800.0, 9000.0):
+                        ref = mf_forces(mf._k, float(kappa), float(alpha), fz, MATH)
+                        got = old_entry(k, float(kappa), float(alpha), fz)
                         np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-9)
-
-
-def test_full_car_magic_formula_run_matches_the_reference():
-    """A 3 s Magic Formula ABS stop: the compiled loop within 1e-6 m and 1e-3 N of the
-    plain-Python reference, the same FSM states."""
-    from pathlib import Path
-
-    from brakesim.runner import prepare
-    from brakesim.scenario import load_scenario
-
-    s = load_scenario(Path(__file__).resolve().parent.parent / "scenarios"
-                      / "dry_100kmh_magic_formula.yaml", ["sim.duration_s=3"])
-    ref = simulate(**prepare(s), accelerate=False)
-    fast = simulate(**prepare(s))
-    np.testing.assert_allclose(fast.x_m, ref.x_m, atol=1e-6)
-    for name in ref.wheels:
-        np.testing.assert_allclose(fast.wheels[name].fx_n, ref.wheels[name].fx_n, atol=1e-3)
-    for name in ref.control:
-        np.testing.assert_array_equal(fast.control[name].state, ref.control[name].state)

@@ -90,8 +90,9 @@ def test_combined_slip_magnitude_and_direction(surface):
     kappa = rng.uniform(-1.0, 0.0, 500)
     alpha = rng.uniform(-0.3, 0.3, 500)
     fz = rng.uniform(500.0, 8000.0, 500)
-    fx, fy = tyre.steady_state_forces(kappa, alpha, fz)
-    # documented rule: slip vector (lambda cos(alpha), sin(alpha)), force magnitude mu(s) fz
+    fx, fy = tyre.steady_state_forces(kappa, -alpha, fz)  # ISO-W slip angle -alpha
+    # documented rule: slip vector (lambda cos(alpha), sin(alpha)) in brakesim's alpha,
+    # force magnitude mu(s) fz
     s = np.hypot(-kappa * np.cos(alpha), np.sin(alpha))
     np.testing.assert_allclose(np.hypot(fx, fy), mu_ref(surface, s) * fz, rtol=1e-12)
     np.testing.assert_allclose(
@@ -115,7 +116,7 @@ def test_zero_slip_angle_is_pure_slip():
 def test_locked_wheel_force_opposes_sliding_velocity():
     tyre = Burckhardt("dry_asphalt")
     alpha = 0.2
-    fx, fy = tyre.forces(-1.0, alpha, 5000.0)
+    fx, fy = tyre.forces(-1.0, -alpha, 5000.0)  # ISO-W slip angle -alpha
     # wheel-centre velocity in the wheel frame: v_x = cos(alpha), v_y = -sin(alpha)
     c1, c2, c3 = TABLE["dry_asphalt"]
     mu1 = c1 * (1.0 - math.exp(-c2)) - c3
@@ -181,3 +182,39 @@ def test_interface_and_parameters():
     assert ice.relaxation_length_x(1.0) == 0.3 and ice.relaxation_length_y(1.0) == 0.6
     with pytest.raises(ValueError, match="positive"):
         Burckhardt("snow", relaxation_length_x_m=0.0)
+
+
+def test_iso_w_slip_angle():
+    """ISO-W at the public API (as MFeval): tan(alpha) = v_y / |v_x|, so a positive slip angle
+    (the wheel sliding to the left) gives a force to the right, fy < 0."""
+    tyre = Burckhardt("dry_asphalt")
+    fx, fy = tyre.forces(-0.05, 0.05, 4000.0)
+    assert fx < 0.0 and fy < 0.0
+    assert tyre.forces(0.0, -0.05, 4000.0)[1] == -tyre.forces(0.0, 0.05, 4000.0)[1]
+
+
+@pytest.mark.parametrize("surface", ["dry_asphalt", "snow", "ice"])
+def test_kernel_matches_the_oracle(surface):
+    """burckhardt_forces (internal signs), the tyre table's tyre_forces and the public ISO-W
+    methods against the plain-Python oracle tests/oracle/tyre.py on a grid: 1e-12 relative."""
+    from oracle.tyre import NUMPY
+    from oracle.tyre import burckhardt_forces as oracle
+
+    from brakesim.tyre.burckhardt import burckhardt_forces
+    from brakesim.tyre.table import tyre_forces, tyre_table
+
+    tyre = Burckhardt(surface)
+    row = tyre_table([tyre])[0]
+    kappa = np.linspace(-1.2, 0.5, 35)[:, None, None]
+    alpha = np.linspace(-0.5, 0.5, 21)[None, :, None]
+    fz = np.array([-10.0, 0.0, 900.0, 6000.0])[None, None, :]
+    fx_ref, fy_ref = oracle(tyre._c, *np.broadcast_arrays(kappa, -alpha, fz), NUMPY)
+    fx, fy = tyre.steady_state_forces(kappa, alpha, fz)
+    np.testing.assert_allclose(fx, fx_ref, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(fy, fy_ref, rtol=1e-12, atol=1e-9)
+    for k, a, f in [(-0.1, 0.05, 4000.0), (-1.0, -0.3, 9000.0), (0.0, 0.0, 800.0)]:
+        ref = oracle(tyre._c, k, -a, f, NUMPY)
+        np.testing.assert_allclose(tyre.forces(k, a, f), ref, rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(burckhardt_forces(tyre.record, -k, -a, f), ref,
+                                   rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(tyre_forces(row, -k, -a, f), ref, rtol=1e-12, atol=1e-9)

@@ -61,13 +61,13 @@ def ref_fx0(p: dict, kappa, fz, pressure_pa):
 def ref_combined(p: dict, kappa, alpha, fz, pressure_pa):
     """Combined-slip (fx, fy) at zero camber: (4.E19)-(4.E30), (4.E50)-(4.E67).
 
-    Scaling factors 1; ``alpha`` is brakesim's, the file's slip angle is ``-alpha``.
+    Scaling factors 1; ``kappa``, ``alpha`` ISO-W, as the file's coefficients and MFeval.
     """
     kappa, alpha = np.broadcast_arrays(np.asarray(kappa, float), np.asarray(alpha, float))
     fz0 = p["FNOMIN"]
     dfz = (fz - fz0) / fz0
     dpi = (pressure_pa - p["NOMPRES"]) / p["NOMPRES"]
-    a = np.tan(-alpha)
+    a = np.tan(alpha)
     # pure lateral
     kya = (
         p["PKY1"]
@@ -173,12 +173,12 @@ def test_pure_lateral_is_d_sin_c_atan_b_alpha(book, fz):
     kya = p["PKY1"] * fz0 * math.sin(p["PKY4"] * math.atan(fz / (p["PKY2"] * fz0)))
     b = kya / (c * d)
     alpha = np.array([-0.3, -0.1, -0.02, 0.0, 0.01, 0.05, 0.2, 0.5])
-    # the file's ISO-W slip angle is -alpha; MF uses alpha* = tan(alpha_iso) (4.E3)
-    a_iso = np.tan(-alpha)
+    # ISO-W slip angle, as the file's coefficients; MF uses alpha* = tan(alpha) (4.E3)
+    a_iso = np.tan(alpha)
     expected = d * np.sin(c * np.arctan(b * a_iso))
     fx, fy = book.steady_state_forces(0.0, alpha, fz)
     np.testing.assert_allclose(fy, expected, rtol=1e-9, atol=1e-9 * d)
-    assert np.all(np.sign(fy) == np.sign(alpha))  # positive alpha gives positive fy
+    assert np.all(np.sign(fy) == -np.sign(alpha))  # ISO-W: PKY1 < 0, positive alpha, fy < 0
     np.testing.assert_array_equal(fx, 0.0)
 
 
@@ -187,7 +187,7 @@ def test_combined_slip_weights_match_book_formulas(book):
     fz = 4000.0
     kappa = np.linspace(-1.0, 0.2, 25)[:, None]
     alpha = np.linspace(-0.4, 0.4, 17)[None, :]
-    a_iso = np.tan(-alpha)
+    a_iso = np.tan(alpha)
     # Gxa (4.E51) and Gyk (4.E59) with the file's zero shifts and curvatures
     gxa = np.cos(p["RCX1"] * np.arctan(p["RBX1"] * np.cos(np.arctan(p["RBX2"] * kappa)) * a_iso))
     byk = p["RBY1"] * np.cos(np.arctan(p["RBY2"] * (a_iso - p["RBY3"])))
@@ -261,9 +261,9 @@ def test_mf62_is_finite_and_signed(mf62):
     fx, _ = mf62.steady_state_forces(driving, 0.0, 6752.0)
     assert np.all(fx > 0.0)
     _, fy = mf62.steady_state_forces(0.0, np.linspace(0.02, 0.5, 25), 6752.0)
-    assert np.all(fy > 0.0)
+    assert np.all(fy < 0.0)  # ISO-W, as MFeval: positive alpha, negative fy
     _, fy = mf62.steady_state_forces(0.0, np.linspace(-0.5, -0.02, 25), 6752.0)
-    assert np.all(fy < 0.0)
+    assert np.all(fy > 0.0)
 
 
 def test_mf62_pressure_dependence(mf62, tmp_path):
@@ -387,3 +387,70 @@ def test_interface_attributes(book, mf62):
     assert (book.fittyp, mf62.fittyp) == (61, 62)
     with pytest.raises(ValueError, match="positive load"):
         book.peak_mu_x(0.0)
+
+
+def kya_4e25(p: dict, fz: float, pressure_pa: float) -> float:
+    """Cornering stiffness dFy/dalpha at zero slip, (4.E25) with zero camber and scaling 1,
+    the quantity MFeval reports as ``Kya`` (output column 26), ISO-W."""
+    fz0 = p["FNOMIN"]
+    dpi = (pressure_pa - p["NOMPRES"]) / p["NOMPRES"]
+    return (p["PKY1"] * fz0 * (1 + p["PPY1"] * dpi)
+            * math.sin(p["PKY4"] * math.atan(fz / (p["PKY2"] * fz0 * (1 + p["PPY2"] * dpi)))))
+
+
+@pytest.mark.parametrize("path", [BOOK, MF62])
+def test_iso_w_slip_angle_as_mfeval(path):
+    """ISO-W at the public API, as MFeval: the slope dFy/dalpha at alpha = 0 is Kya of
+    (4.E25) (negative: PKY1 < 0 in both files), so a positive ISO-W slip angle gives a
+    negative fy; and fy(alpha = 0.05 rad) follows the book's equations.
+
+    Reference: (4.E25) evaluated here from the file's raw numbers (MFeval's ``Kya``), a
+    central difference over +-1e-6 rad (1e-6 relative), and ``ref_combined`` (1e-9)."""
+    p = raw_numbers(path)
+    tyre = MagicFormula.from_tir(path)
+    pressure = p.get("INFLPRES", p.get("NOMPRES", 1.0))
+    if "NOMPRES" not in p:
+        p["NOMPRES"] = pressure
+    for fz in (2000.0, p["FNOMIN"], 7000.0):
+        fy_plus = tyre.forces(0.0, 1e-6, fz)[1]
+        fy_minus = tyre.forces(0.0, -1e-6, fz)[1]
+        slope = (fy_plus - fy_minus) / 2e-6
+        kya = kya_4e25(p, fz, pressure)
+        assert kya < 0.0
+        # Gyk(kappa = 0) = 1. The book file has no shifts (the slope is Kya to 1e-6); the
+        # 6.2 file's SHy moves the curve's origin off alpha = 0 (within 2e-3 there)
+        assert slope == pytest.approx(kya, rel=1e-6 if path == BOOK else 2e-3)
+        fx, fy = tyre.forces(-0.05, 0.05, fz)
+        fx_ref, fy_ref = ref_combined(p, -0.05, 0.05, fz, pressure)
+        assert fy < 0.0 and fx < 0.0
+        assert fy == pytest.approx(float(fy_ref), rel=1e-9, abs=1e-6)
+        assert fx == pytest.approx(float(fx_ref), rel=1e-9, abs=1e-6)
+
+
+@pytest.mark.parametrize("path", [BOOK, MF62])
+@pytest.mark.parametrize("surface", ["dry_asphalt", "snow"])
+def test_kernels_match_the_oracle(path, surface):
+    """The compiled law (public ISO-W methods, the internal-sign magic_formula_forces and the
+    tyre table's tyre_forces) against the plain-Python oracle tests/oracle/tyre.py on a grid
+    of slips, slip angles and loads: 1e-12 relative, 1e-9 N absolute."""
+    from oracle.tyre import MATH, NUMPY, mf_forces
+
+    from brakesim.tyre.magic_formula import magic_formula_forces
+    from brakesim.tyre.table import tyre_forces, tyre_table
+
+    tyre = MagicFormula.from_tir(path).on_surface(surface)
+    row = tyre_table([tyre])[0]
+    kappa = np.linspace(-1.0, 0.3, 27)[:, None, None]
+    alpha = np.linspace(-0.4, 0.4, 17)[None, :, None]
+    fz = np.array([0.0, 800.0, 4000.0, 9000.0])[None, None, :]
+    # oracle inputs: ISO-W kappa, brakesim's alpha = -alpha_iso
+    fx_ref, fy_ref = mf_forces(tyre._k, *np.broadcast_arrays(kappa, -alpha, fz), NUMPY)
+    fx, fy = tyre.steady_state_forces(kappa, alpha, fz)
+    np.testing.assert_allclose(fx, fx_ref, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(fy, fy_ref, rtol=1e-12, atol=1e-9)
+    for k, a, f in [(-0.1, 0.05, 4000.0), (-1.0, -0.3, 9000.0), (0.2, 0.1, 800.0)]:
+        ref = mf_forces(tyre._k, k, -a, f, MATH)
+        np.testing.assert_allclose(tyre.forces(k, a, f), ref, rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(magic_formula_forces(tyre.record, -k, -a, f), ref,
+                                   rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(tyre_forces(row, -k, -a, f), ref, rtol=1e-12, atol=1e-9)

@@ -9,19 +9,35 @@ Control Systems*, 2nd ed., Springer 2005)::
 with ``lambda = (v - omega r) / v`` the braking slip (1 when locked). In brakesim's ISO-W
 inputs ``lambda = -kappa``. Negative (driving) slip is treated antisymmetrically:
 ``mu(-lambda) = -mu(lambda)``.
+
+The law is written once, :func:`burckhardt_forces`, compiled over a
+:data:`BURCKHARDT_PARAMS` record in brakesim's internal signs (braking slip ``lambda``,
+brakesim's slip angle); the :class:`Burckhardt` methods take and return ISO-W and call it.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from types import MappingProxyType, SimpleNamespace
+from types import MappingProxyType
 
 import numpy as np
 
-from brakesim.tyre._backend import MATH, NUMPY, as_arrays, unwrap
+from brakesim.core.jit import jit
+from brakesim.tyre._backend import as_arrays, unwrap
 
-__all__ = ["SURFACES", "Burckhardt", "SurfaceCoefficients", "peak_mu", "peak_slip"]
+__all__ = [
+    "BURCKHARDT_PARAMS",
+    "SURFACES",
+    "Burckhardt",
+    "SurfaceCoefficients",
+    "burckhardt_forces",
+    "peak_mu",
+    "peak_slip",
+]
+
+#: the coefficients of one surface's friction curve ``mu = c1 (1 - exp(-c2 s)) - c3 s``
+BURCKHARDT_PARAMS = np.dtype([("c1", np.float64), ("c2", np.float64), ("c3", np.float64)])
 
 # Below this resultant slip the ratio mu(s)/s is taken at s = _S_MIN (its s -> 0 limit
 # c1 c2 - c3 to within c2 * _S_MIN / 2 relative), so no 0/0 occurs at zero slip.
@@ -89,35 +105,52 @@ def peak_mu(surface: str) -> float:
     return surface_coefficients(surface).mu(peak_slip(surface))
 
 
-def _combined(c: tuple[float, float, float], kappa, alpha, fz, xp: SimpleNamespace):
-    """Combined-slip forces (fx, fy) in N for ISO-W ``kappa``, ``alpha`` (rad), ``fz`` (N).
+@jit(inline=True)
+def burckhardt_forces(params, slip: float, alpha_rad: float, fz_n: float) -> tuple[float, float]:
+    """Combined-slip ``(fx_n, fy_n)`` of a :data:`BURCKHARDT_PARAMS` record, brakesim's signs.
 
-    Written once for both backends (``xp`` = ``MATH`` or ``NUMPY``); see ``Burckhardt``.
+    ``slip`` is the braking slip ``lambda`` (positive braking, 1 locked), ``alpha_rad``
+    brakesim's slip angle (``tan(alpha) = -v_y / |v_x|``, positive gives ``fy > 0``), ``fz_n``
+    the load (clipped at 0). The resultant-slip rule of :class:`Burckhardt`::
+
+        s_x = lambda cos(alpha),  s_y = sin(alpha),  s = max(hypot(s_x, s_y), 1e-12),
+        fx = -mu(min(s, 1)) fz s_x / s,   fy = mu(min(s, 1)) fz s_y / s.
     """
-    c1, c2, c3 = c
-    fz = xp.maximum(fz, 0.0)
-    sx = -kappa * xp.cos(alpha)  # lambda cos(alpha): longitudinal slip speed / wheel speed
-    sy = xp.sin(alpha)  # lateral slip speed / wheel speed
-    s = xp.maximum(xp.hypot(sx, sy), _S_MIN)
-    sm = xp.minimum(s, 1.0)
-    g = fz * (c1 * -xp.expm1(-c2 * sm) - c3 * sm) / s  # mu(s) fz / s
-    return -g * sx, g * sy
+    c1, c2, c3 = params["c1"], params["c2"], params["c3"]
+    fz_n = max(fz_n, 0.0)
+    slip_x = slip * math.cos(alpha_rad)  # longitudinal slip speed / wheel speed
+    slip_y = math.sin(alpha_rad)  # lateral slip speed / wheel speed
+    s = max(math.hypot(slip_x, slip_y), _S_MIN)
+    s_clipped = min(s, 1.0)
+    gain = fz_n * (c1 * -math.expm1(-c2 * s_clipped) - c3 * s_clipped) / s  # mu(s) fz / s
+    return -gain * slip_x, gain * slip_y
+
+
+@jit
+def _burckhardt_forces_iso_w(params, kappa, alpha_rad, fz_n, fx_n, fy_n):
+    """:func:`burckhardt_forces` element-wise on flat arrays, ISO-W in and out."""
+    for i in range(kappa.shape[0]):
+        fx_n[i], fy = burckhardt_forces(params, -kappa[i], -alpha_rad[i], fz_n[i])
+        fy_n[i] = fy
 
 
 class Burckhardt:
     """Burckhardt friction curve of a named surface as a combined-slip tyre.
 
-    Inputs use ISO-W (see docs/architecture.md): ``kappa`` is the longitudinal slip,
-    negative when braking (``kappa = -lambda``, -1 when locked); ``alpha`` is the slip angle
-    in rad with ``tan(alpha) = -v_y / |v_x|``; ``fz`` the vertical load in N (clipped at 0).
-    Outputs ``fx`` (N, positive forward: braking gives ``fx < 0``) and ``fy`` (N, positive to
-    the left: positive ``alpha`` gives ``fy > 0``).
+    Inputs and outputs of ``forces`` and ``steady_state_forces`` are ISO-W (TYDEX W, as
+    MFeval): ``kappa`` is the longitudinal slip, negative when braking (``kappa = -lambda``,
+    -1 when locked); ``alpha`` is the slip angle in rad with ``tan(alpha) = v_y / |v_x|``
+    (y to the left); ``fz`` the vertical load in N (clipped at 0). Outputs ``fx`` (N,
+    positive forward: braking gives ``fx < 0``) and ``fy`` (N, positive to the left: a
+    positive ``alpha`` gives ``fy < 0``). The equations below are written with brakesim's
+    slip angle ``alpha_b = -alpha`` (the contact step's), which gives ``fy > 0`` for
+    ``alpha_b > 0``.
 
     Combined slip (resultant-slip rule of Burckhardt 1993 and Kiencke & Nielsen 2005, ch. 7,
     braking case): the slip velocity of the contact patch divided by the wheel-centre speed
     ``v`` is the slip vector::
 
-        s_x = lambda cos(alpha) = -kappa cos(alpha),   s_y = sin(alpha),
+        s_x = lambda cos(alpha_b) = -kappa cos(alpha_b),   s_y = sin(alpha_b),
         s   = hypot(s_x, s_y),   mu_res = mu(min(s, 1)),
         fx  = -mu_res fz s_x / s,   fy = mu_res fz s_y / s.
 
@@ -153,7 +186,8 @@ class Burckhardt:
         self.relaxation_length_y_m = float(relaxation_length_y_m)
         self.name = f"burckhardt[{surface}]"
         c = self.coefficients
-        self._c = (c.c1, c.c2, c.c3)
+        self._c = (c.c1, c.c2, c.c3)  # read by brakesim._contact_numba.coef_row
+        self.record = np.array([self._c], dtype=BURCKHARDT_PARAMS)[0]
 
     def __repr__(self) -> str:
         return (
@@ -174,15 +208,31 @@ class Burckhardt:
     def steady_state_forces(
         self, kappa: float | np.ndarray, alpha: float | np.ndarray, fz: float | np.ndarray
     ) -> tuple[float | np.ndarray, float | np.ndarray]:
-        """(fx, fy) in N for ISO-W slip ``kappa`` (-), slip angle ``alpha`` (rad), load ``fz``
-        (N). Floats or numpy arrays (broadcast); floats in, floats out."""
+        """ISO-W (fx, fy) in N for ISO-W slip ``kappa`` (-), slip angle ``alpha`` (rad), load
+        ``fz`` (N). Floats or numpy arrays (broadcast); floats in, floats out."""
         k, a, f = as_arrays(kappa, alpha, fz)
-        fx, fy = _combined(self._c, k, a, f, NUMPY)
-        return unwrap(fx), unwrap(fy)
+        fx = np.empty(k.size)
+        fy = np.empty(k.size)
+        _burckhardt_forces_iso_w(self.record, k.ravel(), a.ravel(), f.ravel(), fx, fy)
+        return unwrap(fx.reshape(k.shape)), unwrap(fy.reshape(k.shape))
 
     def forces(self, kappa: float, alpha: float, fz: float) -> tuple[float, float]:
-        """Scalar fast path of ``steady_state_forces`` (Python floats, ``math`` module)."""
-        return _combined(self._c, kappa, alpha, fz, MATH)
+        """ISO-W (fx, fy) in N for one wheel (ISO-W ``kappa``, ``alpha`` in rad, ``fz`` in N)."""
+        fx, fy = burckhardt_forces(self.record, -float(kappa), -float(alpha), float(fz))
+        return float(fx), float(fy)
+
+    def slip_stiffness_n(self, fz: float) -> float:
+        """Slip stiffness [N] as the contact's carcass uses it: ``-fx(kappa = -1e-4) / 1e-4``
+        at zero slip angle (the secant from the origin, so it includes a force offset the
+        tyre has at zero slip)."""
+        return -self.forces(-1e-4, 0.0, fz)[0] / 1e-4
+
+    def cornering_stiffness_npr(self, fz: float) -> float:
+        """Cornering stiffness [N/rad] as the contact's carcass uses it, in brakesim's slip
+        angle ``alpha_b = -alpha`` (ISO-W): ``fy(alpha_b = 1e-4) / 1e-4`` at zero slip, the
+        secant from the origin. It includes a lateral force offset at zero slip: for
+        MagicFormula62_Parameters.tir (``fy(0) = -76 N`` at 4 kN) it is negative."""
+        return self.forces(0.0, -1e-4, fz)[1] / 1e-4
 
     def on_surface(self, surface: str) -> Burckhardt:
         """The same tyre (same relaxation lengths) on another named surface."""

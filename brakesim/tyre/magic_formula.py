@@ -6,14 +6,17 @@ camber, zero turn slip, no speed-dependent friction (``LMUV = 0``) and the digre
 friction factor ``A_mu = 1`` (so ``LMUX' = LMUX``), at the file's inflation pressure
 ``INFLPRES`` (or one given to ``from_tir``). Numbered comments refer to the book's equations.
 
-Sign conventions. brakesim's inputs (docs/architecture.md): ``kappa`` negative when braking
-(-1 locked), ``alpha`` in rad with ``tan(alpha) = -v_y / |v_x|`` (y to the left), ``fz`` in N;
-outputs ``fx`` (N, positive forward) and ``fy`` (N, positive to the left). The coefficients of
-a TNO file are fitted in the TNO ISO-W axis system, whose slip angle is
-``tan(alpha_iso) = v_y / |v_x|`` and whose usual cornering stiffness is negative (positive
-``alpha_iso`` gives negative ``Fy``). The model therefore evaluates the formulas at
-``alpha_iso = -alpha`` and returns the ISO-W forces unchanged, so that a positive brakesim
-``alpha`` gives a positive ``fy`` for every physically sensible file.
+Sign conventions. ``forces`` and ``steady_state_forces`` take and return ISO-W (TYDEX W
+contact-patch axes, x forward, y left, z up), exactly as MFeval and the coefficients of a
+TNO file: ``kappa`` negative when braking (-1 locked), ``alpha`` in rad with
+``tan(alpha) = v_y / |v_x|``, ``fz`` in N; ``fx`` (N, positive forward) and ``fy`` (N,
+positive to the left). A physical file has a negative cornering stiffness: a positive
+``alpha`` gives a negative ``fy``. Inside the contact step brakesim uses the braking slip
+``lambda = -kappa`` and its own slip angle ``alpha_b = -alpha`` (positive ``alpha_b``, positive
+``fy``): :func:`magic_formula_forces` takes those, the forces are the same in both.
+
+The law is written once over a :data:`MAGIC_FORMULA_PARAMS` record (compiled with
+:func:`brakesim.core.jit.jit`); :class:`MagicFormula` fills the record and calls it.
 
 FITTYP 61 and 62 share the force equations (pressure terms PPX1-4, PPY1-5, ``Fz0' = LFZO
 FNOMIN``); MF 6.2 differs from 6.1 in the vertical stiffness, loaded radius and contact
@@ -30,15 +33,22 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 
-from brakesim.tyre._backend import MATH, NUMPY, as_arrays, unwrap
+from brakesim.core.jit import jit
+from brakesim.tyre._backend import as_arrays, unwrap
 from brakesim.tyre.burckhardt import peak_mu
 from brakesim.tyre.tir import TirError, TirFile, read_tir
 
-__all__ = ["MagicFormula", "SUPPORTED_FITTYP"]
+__all__ = [
+    "MAGIC_FORMULA_PARAMS",
+    "MF_COEFFICIENTS",
+    "MagicFormula",
+    "SUPPORTED_FITTYP",
+    "magic_formula_forces",
+    "magic_formula_iso_w",
+]
 
 SUPPORTED_FITTYP = (61, 62)
 """FITTYP values accepted: 61 (MF 6.1) and 62 (MF 6.2)."""
@@ -87,67 +97,120 @@ _SCALING = (
 )
 
 
-def _mf_forces(k: tuple, kappa, alpha, fz, xp: SimpleNamespace):
-    """Combined-slip (fx, fy) in N; ``k`` is ``MagicFormula._k``, ``xp`` a backend.
+#: The coefficients of the force equations, in the order ``MagicFormula._constants`` folds
+#: them: each field (the lower-case .tir name) holds the coefficient as the equations use
+#: it, multiplied by its scaling factors, pressure terms and road friction. Three differ
+#: from the file's number: ``fnomin`` holds ``Fz0' = LFZO FNOMIN`` (4.E1), ``pky1`` holds
+#: ``PKY1 Fz0' (1 + PPY1 dpi) LKY`` and ``pky2`` holds ``1 / (Fz0' PKY2 (1 + PPY2 dpi))``
+#: (4.E25).
+MF_COEFFICIENTS = (
+    "FNOMIN", "PCX1", "PDX1", "PDX2", "PKX1", "PKX2", "PKX3", "PHX1", "PHX2", "PVX1", "PVX2",
+    "PEX1", "PEX2", "PEX3", "PEX4", "LEX", "PKY1", "PKY2", "PKY4", "PHY1", "PHY2", "PVY1",
+    "PVY2", "PCY1", "PDY1", "PDY2", "PEY1", "PEY2", "PEY3", "LEY", "RBX1", "RBX2", "RCX1",
+    "REX1", "REX2", "RHX1", "RVY1", "RVY2", "RVY4", "RVY5", "RVY6", "RBY1", "RBY2", "RBY3",
+    "RCY1", "REY1", "REY2", "RHY1", "RHY2", "LVYKA",
+)  # fmt: skip
+MAGIC_FORMULA_PARAMS = np.dtype([(name.lower(), np.float64) for name in MF_COEFFICIENTS])
 
-    Written once for floats (``MATH``) and arrays (``NUMPY``). ``alpha`` is brakesim's slip
-    angle; the formulas use ``alpha_iso = -alpha``.
-    """
-    # fmt: off
-    (fz0, cx, mux_a, mux_b, kx_a, kx_b, pkx3, shx_a, shx_b, svx_a, svx_b, ex_a, ex_b, ex_c,
-     pex4, lex, ky_a, ky_b, pky4, shy_a, shy_b, svy_a, svy_b, cy, muy_a, muy_b, ey_a, ey_b,
-     pey3, ley, rbx1, rbx2, rcx1, exa_a, exa_b, rhx1, vyk_a, vyk_b, rvy4, rvy5, rvy6,
-     rby1, rby2, rby3, rcy1, eyk_a, eyk_b, shyk_a, shyk_b, lvyka) = k
-    # fmt: on
-    sin, atan = xp.sin, xp.atan
-    fz = xp.maximum(fz, 0.0)
-    dfz = (fz - fz0) / fz0  # (4.E2a)
-    a_star = -xp.tan(alpha)  # alpha* = tan(alpha_iso) (4.E3)
 
-    # Pure longitudinal slip (4.E9)-(4.E18), zero camber
-    dx = (mux_a + mux_b * dfz) * fz  # (4.E12), (4.E13)
-    kxk = fz * (kx_a + kx_b * dfz) * xp.exp(pkx3 * dfz)  # (4.E15)
+@jit(inline=True)
+def _pure_longitudinal(p, kappa: float, fz: float, dfz: float) -> float:
+    """Fx0 (4.E9)-(4.E18), zero camber; ``kappa`` ISO-W."""
+    cx = p["pcx1"]
+    dx = (p["pdx1"] + p["pdx2"] * dfz) * fz  # (4.E12), (4.E13)
+    kxk = fz * (p["pkx1"] + p["pkx2"] * dfz) * math.exp(p["pkx3"] * dfz)  # (4.E15)
     cdx = cx * dx
-    bx = kxk / (cdx + xp.copysign(_EPS, cdx))  # (4.E16)
-    kx = kappa + (shx_a + shx_b * dfz)  # (4.E10), (4.E17)
-    ex = (ex_a + ex_b * dfz + ex_c * dfz * dfz) * (1.0 - pex4 * xp.copysign(1.0, kx)) * lex
-    ex = xp.minimum(ex, 1.0)  # (4.E14), E <= 1
+    bx = kxk / (cdx + math.copysign(_EPS, cdx))  # (4.E16)
+    kx = kappa + (p["phx1"] + p["phx2"] * dfz)  # (4.E10), (4.E17)
+    ex = ((p["pex1"] + p["pex2"] * dfz + p["pex3"] * dfz * dfz)
+          * (1.0 - p["pex4"] * math.copysign(1.0, kx)) * p["lex"])
+    ex = min(ex, 1.0)  # (4.E14), E <= 1
     bkx = bx * kx
-    fx0 = dx * sin(cx * atan(bkx - ex * (bkx - atan(bkx)))) + fz * (svx_a + svx_b * dfz)
+    return (dx * math.sin(cx * math.atan(bkx - ex * (bkx - math.atan(bkx))))
+            + fz * (p["pvx1"] + p["pvx2"] * dfz))
 
-    # Pure lateral slip (4.E19)-(4.E30), zero camber
-    kya = ky_a * sin(pky4 * atan(fz * ky_b))  # (4.E25)
-    ay = a_star + (shy_a + shy_b * dfz)  # (4.E20), (4.E27)
-    muy = muy_a + muy_b * dfz  # (4.E23)
+
+@jit(inline=True)
+def _pure_lateral(p, alpha_star: float, fz: float, dfz: float) -> tuple[float, float]:
+    """(Fy0, Dy) (4.E19)-(4.E30), zero camber; ``alpha_star = tan(alpha)`` ISO-W."""
+    kya = p["pky1"] * math.sin(p["pky4"] * math.atan(fz * p["pky2"]))  # (4.E25)
+    ay = alpha_star + (p["phy1"] + p["phy2"] * dfz)  # (4.E20), (4.E27)
+    muy = p["pdy1"] + p["pdy2"] * dfz  # (4.E23)
     dy = muy * fz  # (4.E22)
-    ey = (ey_a + ey_b * dfz) * (1.0 - pey3 * xp.copysign(1.0, ay)) * ley
-    ey = xp.minimum(ey, 1.0)  # (4.E24), E <= 1
+    ey = (p["pey1"] + p["pey2"] * dfz) * (1.0 - p["pey3"] * math.copysign(1.0, ay)) * p["ley"]
+    ey = min(ey, 1.0)  # (4.E24), E <= 1
+    cy = p["pcy1"]
     cdy = cy * dy
-    by = kya / (cdy + xp.copysign(_EPS, cdy))  # (4.E26)
+    by = kya / (cdy + math.copysign(_EPS, cdy))  # (4.E26)
     bay = by * ay
-    fy0 = dy * sin(cy * atan(bay - ey * (bay - atan(bay)))) + fz * (svy_a + svy_b * dfz)
+    fy0 = (dy * math.sin(cy * math.atan(bay - ey * (bay - math.atan(bay))))
+           + fz * (p["pvy1"] + p["pvy2"] * dfz))
+    return fy0, dy
 
-    # Combined slip, longitudinal (4.E50)-(4.E57)
-    bxa = rbx1 * xp.cos(atan(rbx2 * kappa))  # (4.E54), LXAL folded into rbx1
-    exa = xp.minimum(exa_a + exa_b * dfz, 1.0)  # (4.E56)
-    bs = bxa * (a_star + rhx1)  # (4.E53)
+
+@jit(inline=True)
+def _weight_x(p, kappa: float, alpha_star: float, dfz: float) -> float:
+    """G_xa (4.E51)-(4.E57); LXAL is folded into ``rbx1``."""
+    bxa = p["rbx1"] * math.cos(math.atan(p["rbx2"] * kappa))  # (4.E54)
+    exa = min(p["rex1"] + p["rex2"] * dfz, 1.0)  # (4.E56)
+    rhx1 = p["rhx1"]
+    rcx1 = p["rcx1"]
+    bs = bxa * (alpha_star + rhx1)  # (4.E53)
     b0 = bxa * rhx1
-    gxa = xp.cos(rcx1 * atan(bs - exa * (bs - atan(bs)))) / xp.cos(
-        rcx1 * atan(b0 - exa * (b0 - atan(b0)))
+    return math.cos(rcx1 * math.atan(bs - exa * (bs - math.atan(bs)))) / math.cos(
+        rcx1 * math.atan(b0 - exa * (b0 - math.atan(b0)))
     )  # (4.E51), (4.E52)
 
-    # Combined slip, lateral (4.E58)-(4.E67)
-    shyk = shyk_a + shyk_b * dfz  # (4.E65)
-    eyk = xp.minimum(eyk_a + eyk_b * dfz, 1.0)  # (4.E64)
-    byk = rby1 * xp.cos(atan(rby2 * (a_star - rby3)))  # (4.E62), LYKA folded into rby1
+
+@jit(inline=True)
+def _weight_y(p, kappa: float, alpha_star: float, dfz: float) -> float:
+    """G_yk (4.E59)-(4.E65); LYKA is folded into ``rby1``."""
+    shyk = p["rhy1"] + p["rhy2"] * dfz  # (4.E65)
+    eyk = min(p["rey1"] + p["rey2"] * dfz, 1.0)  # (4.E64)
+    byk = p["rby1"] * math.cos(math.atan(p["rby2"] * (alpha_star - p["rby3"])))  # (4.E62)
+    rcy1 = p["rcy1"]
     bk = byk * (kappa + shyk)  # (4.E61)
     b0 = byk * shyk
-    gyk = xp.cos(rcy1 * atan(bk - eyk * (bk - atan(bk)))) / xp.cos(
-        rcy1 * atan(b0 - eyk * (b0 - atan(b0)))
+    return math.cos(rcy1 * math.atan(bk - eyk * (bk - math.atan(bk)))) / math.cos(
+        rcy1 * math.atan(b0 - eyk * (b0 - math.atan(b0)))
     )  # (4.E59), (4.E60)
-    dvyk = dy * (vyk_a + vyk_b * dfz) * xp.cos(atan(rvy4 * a_star))  # (4.E67)
-    svyk = dvyk * sin(rvy5 * atan(rvy6 * kappa)) * lvyka  # (4.E66)
+
+
+@jit(inline=True)
+def magic_formula_iso_w(p, kappa: float, alpha_star: float, fz_n: float) -> tuple[float, float]:
+    """Combined-slip ISO-W ``(fx_n, fy_n)`` of a :data:`MAGIC_FORMULA_PARAMS` record.
+
+    ``kappa`` ISO-W (negative braking), ``alpha_star = tan(alpha)`` of the ISO-W slip angle,
+    ``fz_n`` the load (clipped at 0): ``fx = G_xa Fx0`` (4.E50), ``fy = G_yk Fy0 + S_Vyk``
+    (4.E58).
+    """
+    fz_n = max(fz_n, 0.0)
+    fz0 = p["fnomin"]
+    dfz = (fz_n - fz0) / fz0  # (4.E2a)
+    fx0 = _pure_longitudinal(p, kappa, fz_n, dfz)
+    fy0, dy = _pure_lateral(p, alpha_star, fz_n, dfz)
+    gxa = _weight_x(p, kappa, alpha_star, dfz)
+    gyk = _weight_y(p, kappa, alpha_star, dfz)
+    dvyk = (dy * (p["rvy1"] + p["rvy2"] * dfz)
+            * math.cos(math.atan(p["rvy4"] * alpha_star)))  # (4.E67)
+    svyk = dvyk * math.sin(p["rvy5"] * math.atan(p["rvy6"] * kappa)) * p["lvyka"]  # (4.E66)
     return gxa * fx0, gyk * fy0 + svyk  # (4.E50), (4.E58)
+
+
+@jit(inline=True)
+def magic_formula_forces(p, slip: float, alpha_rad: float, fz_n: float) -> tuple[float, float]:
+    """:func:`magic_formula_iso_w` in brakesim's signs: braking slip ``slip = -kappa``,
+    brakesim's slip angle ``alpha_rad = -alpha_iso`` (positive gives ``fy > 0``); fx, fy are
+    the same forces in both (x forward, y left)."""
+    return magic_formula_iso_w(p, -slip, -math.tan(alpha_rad), fz_n)
+
+
+@jit
+def _magic_formula_iso_w_arrays(p, kappa, alpha_rad, fz_n, fx_n, fy_n):
+    """:func:`magic_formula_iso_w` element-wise on flat arrays (ISO-W ``alpha_rad``)."""
+    for i in range(kappa.shape[0]):
+        fx_n[i], fy = magic_formula_iso_w(p, kappa[i], math.tan(alpha_rad[i]), fz_n[i])
+        fy_n[i] = fy
 
 
 class MagicFormula:
@@ -212,7 +275,10 @@ class MagicFormula:
                 raise TirError(source, "parameter NOMPRES must be positive", key="NOMPRES")
             self._dpi = (inflation_pressure_pa - nompres) / nompres  # (4.E2b)
         self._friction_scale = peak_mu(surface) / peak_mu("dry_asphalt")
-        self._k = self._constants()
+        self._k = self._constants()  # read by brakesim._contact_numba.coef_row
+        if len(self._k) != len(MF_COEFFICIENTS):
+            raise AssertionError("MagicFormula._constants and MF_COEFFICIENTS disagree")
+        self.record = np.array([self._k], dtype=MAGIC_FORMULA_PARAMS)[0]
 
     @classmethod
     def from_tir(
@@ -287,17 +353,35 @@ class MagicFormula:
     def steady_state_forces(
         self, kappa: float | np.ndarray, alpha: float | np.ndarray, fz: float | np.ndarray
     ) -> tuple[float | np.ndarray, float | np.ndarray]:
-        """Combined-slip (fx, fy) in N for ISO-W ``kappa`` (-), ``alpha`` (rad), ``fz`` (N).
+        """Combined-slip ISO-W (fx, fy) in N for ISO-W ``kappa`` (-), ``alpha`` (rad), ``fz``
+        (N), as MFeval: a positive ``alpha`` gives the sign of PKY1 (negative for every
+        physical file).
 
         Floats or numpy arrays, broadcast together; floats in, floats out.
         """
         k, a, f = as_arrays(kappa, alpha, fz)
-        fx, fy = _mf_forces(self._k, k, a, f, NUMPY)
-        return unwrap(fx), unwrap(fy)
+        fx = np.empty(k.size)
+        fy = np.empty(k.size)
+        _magic_formula_iso_w_arrays(self.record, k.ravel(), a.ravel(), f.ravel(), fx, fy)
+        return unwrap(fx.reshape(k.shape)), unwrap(fy.reshape(k.shape))
 
     def forces(self, kappa: float, alpha: float, fz: float) -> tuple[float, float]:
-        """Scalar fast path of ``steady_state_forces`` (Python floats, ``math`` module)."""
-        return _mf_forces(self._k, kappa, alpha, fz, MATH)
+        """ISO-W (fx, fy) in N for one wheel (ISO-W ``kappa``, ``alpha`` in rad, ``fz`` in N)."""
+        fx, fy = magic_formula_iso_w(self.record, float(kappa), math.tan(alpha), float(fz))
+        return float(fx), float(fy)
+
+    def slip_stiffness_n(self, fz: float) -> float:
+        """Slip stiffness [N] as the contact's carcass uses it: ``-fx(kappa = -1e-4) / 1e-4``
+        at zero slip angle (the secant from the origin, so it includes a force offset the
+        tyre has at zero slip)."""
+        return -float(magic_formula_forces(self.record, 1e-4, 0.0, float(fz))[0]) / 1e-4
+
+    def cornering_stiffness_npr(self, fz: float) -> float:
+        """Cornering stiffness [N/rad] as the contact's carcass uses it, in brakesim's slip
+        angle ``alpha_b = -alpha`` (ISO-W): ``fy(alpha_b = 1e-4) / 1e-4`` at zero slip, the
+        secant from the origin. It includes a lateral force offset at zero slip: for
+        MagicFormula62_Parameters.tir (``fy(0) = -76 N`` at 4 kN) it is negative."""
+        return float(magic_formula_forces(self.record, 0.0, 1e-4, float(fz))[1]) / 1e-4
 
     def on_surface(self, surface: str) -> MagicFormula:
         """The same tyre on a named road surface.
@@ -395,12 +479,12 @@ class MagicFormula:
         if not fz > 0.0:
             raise ValueError(f"peak_mu_x needs a positive load, got fz = {fz} N")
         grid = np.linspace(-1.0, 0.0, 401)
-        fx, _ = _mf_forces(self._k, grid, np.zeros_like(grid), np.full_like(grid, fz), NUMPY)
+        fx, _ = self.steady_state_forces(grid, 0.0, fz)
         i = int(np.argmax(np.abs(fx)))
         lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
 
         def f(kappa: float) -> float:
-            return abs(_mf_forces(self._k, kappa, 0.0, fz, MATH)[0])
+            return abs(self.forces(kappa, 0.0, fz)[0])
 
         invphi = (math.sqrt(5.0) - 1.0) / 2.0
         a, b = float(lo), float(hi)
