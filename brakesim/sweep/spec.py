@@ -28,6 +28,7 @@ runs: an error starts with the sweep file and the line of the key at fault
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -228,6 +229,8 @@ def validate_point(spec: SweepSpec, point: SweepPoint) -> None:
     for key, kind, params, front in controllers:
         if kind == "relative_slip" and front:
             front = False  # checked against a rear wheel; front wheels are checked at run time
+        if dataclasses.is_dataclass(params):  # typed parameters: the mapping runner builds
+            params = dataclasses.asdict(params)
         try:
             make_controller(kind, params, wheel="?", is_front=front,
                             sample_time_s=s.control.sample_time_s)
