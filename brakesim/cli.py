@@ -15,23 +15,15 @@ from brakesim.scenario import ScenarioError, load_scenario
 
 
 def _scenario_dirs() -> list[Path]:
-    from importlib import resources
+    from brakesim.scenario import scenario_dirs
 
-    here = Path(__file__).resolve().parent.parent / "scenarios"
-    packaged = Path(str(resources.files("brakesim"))) / "scenarios"
-    return [p for p in (packaged, here) if p.is_dir()]
+    return scenario_dirs()
 
 
 def _find(name: str) -> Path:
-    p = Path(name)
-    if p.exists():
-        return p
-    for d in _scenario_dirs():
-        for folder in (d, d / "designs", d / "sweeps"):
-            for candidate in (folder / name, folder / f"{name}.yaml"):
-                if candidate.is_file():
-                    return candidate
-    return p
+    from brakesim.scenario import find_scenario
+
+    return find_scenario(name)
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -44,8 +36,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         out = Path(args.out) if args.out else Path("runs") / s.name
         if args.out and len(args.scenario) > 1:
             out = Path(args.out) / s.name
-        summary = run_scenario(s, out, progress=not args.quiet, outputs=True)
+        run = run_scenario(s, out, progress=not args.quiet, outputs=True)
+        summary = run.summary
         print(format_summary(summary))
+        if summary.get("engine") == "python":
+            print(f"  ran in the Python loop: {summary.get('engine_reason') or 'no reason given'}")
         print(f"  outputs in {out}/")
         if summary["status"] == "interrupted":
             return 130
@@ -88,7 +83,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
 def cmd_list(args: argparse.Namespace) -> int:
     import yaml
 
-    from brakesim.control import KINDS
+    from brakesim.scenario import controller_kinds
     from brakesim.tyre import SURFACES, peak_mu
     from brakesim.vehicle import MODEL_NAMES, models_dir
 
@@ -110,7 +105,7 @@ def cmd_list(args: argparse.Namespace) -> int:
     print("surfaces (Burckhardt peak mu):")
     for s in SURFACES:
         print(f"  {s:<32} {peak_mu(s):.3f}")
-    print("controllers:", ", ".join(KINDS))
+    print("controllers:", ", ".join(controller_kinds()))
     print("tyres: burckhardt, magic_formula (.tir:",
           ", ".join(p.name for p in sorted((models_dir() / "tyres").glob("*.tir"))) + ")")
     return 0

@@ -32,10 +32,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from brakesim.control import KINDS
 from brakesim.metrics import summarize
 from brakesim.runner import prepare
-from brakesim.scenario import Scenario, load_scenario
+from brakesim.scenario import Scenario, controller_kinds, load_scenario
 from brakesim.sim import simulate
 
 __all__ = ["compare", "controller_overrides", "format_table"]
@@ -61,8 +60,9 @@ def controller_overrides(base: Scenario, kind: str) -> list[str]:
 
     Parameters are kept only where ``kind`` is the kind they were written for.
     """
-    if kind not in KINDS:
-        raise ValueError(f"unknown controller kind {kind!r}; allowed: {', '.join(KINDS)}")
+    kinds = controller_kinds()
+    if kind not in kinds:
+        raise ValueError(f"unknown controller kind {kind!r}; allowed: {', '.join(kinds)}")
     if kind == "relative_slip":
         out = ["control.rear.kind=relative_slip", "control.per_wheel={}"]
         if base.control.rear is None or base.control.rear.kind != "relative_slip":
@@ -110,6 +110,7 @@ def _run_one(path: Path, kind: str, overrides: Sequence[str]) -> tuple[dict, Any
         row[key] = value
         row[f"{key}_wheel"] = wheel
     row["controllers"] = {w: c.kind for w, c in kwargs["controllers"].items()}
+    row["engine"] = getattr(result, "engine", None)  # the loop that ran it, when it says
     row["wheels"] = summary["wheels"]
     return row, result
 
@@ -197,7 +198,7 @@ def compare(
 ) -> str:
     """Run every scenario with every controller kind; write the outputs; return the table.
 
-    ``kinds`` are names of :data:`brakesim.control.KINDS`; ``overrides`` are ``--set``
+    ``kinds`` are names of :func:`brakesim.scenario.controller_kinds`; ``overrides`` are ``--set``
     ``key.path=value`` strings applied to every scenario before the controller is chosen.
     Raises :class:`~brakesim.scenario.ScenarioError` for a bad scenario or override and
     ``ValueError`` for an unknown controller kind, before anything runs.
@@ -206,11 +207,11 @@ def compare(
         raise ValueError("compare: give at least one scenario")
     if not kinds:
         raise ValueError(f"compare: give at least one controller kind; allowed: "
-                         f"{', '.join(KINDS)}")
-    unknown = [k for k in kinds if k not in KINDS]
+                         f"{', '.join(controller_kinds())}")
+    unknown = [k for k in kinds if k not in controller_kinds()]
     if unknown:
         raise ValueError(f"compare: unknown controller kind {unknown[0]!r}; allowed: "
-                         f"{', '.join(KINDS)}")
+                         f"{', '.join(controller_kinds())}")
     paths = [Path(p) for p in scenario_paths]
     # load (and check) everything before the first run
     bases = [load_scenario(p, overrides) for p in paths]

@@ -1,112 +1,64 @@
 """Turn a :class:`~brakesim.scenario.Scenario` into a run: build, simulate, record.
 
 ``prepare(scenario)`` builds everything :func:`brakesim.sim.simulate` needs (a pure
-function of the scenario); ``run_scenario(scenario, out_dir)`` runs it and writes
-``summary.json``, ``run.mcap`` (streamed, so an interrupted or diverged run still leaves a
-finished file), ``run.rrd`` and the plots.
+function of the scenario: the vehicle, tyre, road, the driver's
+:class:`~brakesim.driver.DriverBrake` and steering, the controllers and sensors);
+``run_scenario(scenario, out)`` runs it, writes ``summary.json``, ``run.mcap`` (streamed,
+so an interrupted or diverged run still leaves a finished file), ``run.rrd`` and the
+plots, and returns a :class:`RunResult`.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
-import math
 import sys
 import time
-from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from brakesim.actuator import EmbParams
 from brakesim.control import make_controller
+from brakesim.driver import DriverBrake, Pedal, Steering, YawHoldDriver
 from brakesim.result import Result
 from brakesim.road import Patch, Road
-from brakesim.scenario import Scenario, ScenarioError, resolve_tir
-from brakesim.sensors import SensorParams, Sensors
-from brakesim.sim import YawHoldDriver, simulate, straight
+from brakesim.scenario import ControllerSpec, Scenario, ScenarioError, resolve_tir
+from brakesim.sensors import Sensors
+from brakesim.sim import simulate
 from brakesim.tyre import Burckhardt, MagicFormula
 from brakesim.vehicle import Vehicle, VehicleOverrides
 
 
-def pedal_profile(p) -> Callable[[float], float]:
-    """Pedal level 0..1 as a function of time for a :class:`~brakesim.scenario.BrakeProfile`.
-
-    The function carries ``row``: the same profile as the numbers of the compiled twin
-    (:func:`brakesim._fused_numba.pedal_level`), which the compiled stepping loop uses.
-    """
-    level, start, ramp = p.level, p.start_s, max(p.ramp_s, 1e-9)
-    release = p.release_s
-    row = [0.0 if p.profile == "none" else (2.0 if p.profile == "pulses" else 1.0),
-           float(level), float(start), float(ramp),
-           math.nan if release is None else float(release), float(p.period_s),
-           float(p.on_s), float(p.count)]
-    if p.profile == "none":
-        def pedal(t: float) -> float:
-            return 0.0
-    elif p.profile in ("step", "ramp"):
-        def pedal(t: float) -> float:
-            if t < start:
-                return 0.0
-            x = level * min((t - start) / ramp, 1.0)
-            if release is not None and t >= release:
-                x = min(x, level * max(1.0 - (t - release) / ramp, 0.0))
-            return x
-    else:
-        period, on, count = p.period_s, p.on_s, p.count
-
-        def pedal(t: float) -> float:
-            if t < start:
-                return 0.0
-            k = int((t - start) // period)
-            if k >= count:
-                return 0.0
-            tau = t - start - k * period
-            if tau < on:
-                return level * min(tau / ramp, 1.0)
-            return level * max(1.0 - (tau - on) / ramp, 0.0)
-
-    pedal.row = row
-    return pedal
+def pedal_profile(p) -> Pedal:
+    """The :class:`~brakesim.driver.Pedal` of a :class:`~brakesim.scenario.BrakeProfile`
+    (``Pedal.from_profile``; its ``row`` is what the compiled loop of brakesim.sim reads)."""
+    return Pedal.from_profile(p)
 
 
-def steer_profile(p) -> Callable[..., float]:
-    """Road-wheel angle [rad] over time for a :class:`~brakesim.scenario.SteerProfile`."""
-    a = math.radians(p.angle_deg)
+def steering(p) -> Steering | YawHoldDriver:
+    """The driver's steering of a :class:`~brakesim.scenario.SteerProfile`: a
+    :class:`~brakesim.driver.YawHoldDriver` for ``yaw_hold``, else a
+    :class:`~brakesim.driver.Steering`."""
     if p.profile == "yaw_hold":
-        return YawHoldDriver(lambda t: a, k_yaw=p.yaw_gain, k_rate=p.yaw_rate_gain_s,
-                             max_angle_rad=math.radians(p.max_angle_deg))
-    if a == 0.0 and p.profile in ("constant", "ramp", "sine"):
-        return straight
-    if p.profile == "constant":
-        return lambda t: a
-    if p.profile == "ramp":
-        start, ramp = p.start_s, max(p.ramp_s, 1e-9)
-        return lambda t: 0.0 if t < start else a * min((t - start) / ramp, 1.0)
-    w = 2 * math.pi * p.frequency_hz
-    start = p.start_s
-    return lambda t: 0.0 if t < start else a * math.sin(w * (t - start))
+        return YawHoldDriver.from_profile(p)
+    return Steering.from_profile(p)
+
+
+def driver_brake(s: Scenario, vehicle: Vehicle) -> DriverBrake:
+    """The driver's brake of a scenario: its pedal times the full-pedal torque of each
+    wheel of ``vehicle`` (front or rear)."""
+    b = s.driver.brake
+    return DriverBrake(Pedal.from_profile(b), [b.front_torque_nm if w.is_front
+                                               else b.rear_torque_nm for w in vehicle.wheels])
 
 
 def _actuators(s: Scenario, wheels) -> dict[str, EmbParams]:
-    base = {f.name: getattr(s.actuator, f.name) for f in dataclasses.fields(EmbParams)}
-    out = {}
-    for w in wheels:
-        changes = dict(s.actuator.per_wheel.get(w, {}))
-        unknown = set(changes) - set(base)
-        if unknown:
-            raise ScenarioError(
-                f"{s.source}: actuator.per_wheel.{w}: unknown keys {sorted(unknown)}; allowed: "
-                f"{', '.join(base)}"
-            )
-        try:
-            out[w] = EmbParams(**{**base, **changes})
-        except (TypeError, ValueError) as exc:
-            raise ScenarioError(f"{s.source}: actuator.per_wheel.{w}: {exc}") from None
-    for w in s.actuator.per_wheel:
+    for w in s.actuator_per_wheel:
         if w not in wheels:
             raise ScenarioError(f"{s.source}: actuator.per_wheel: no wheel {w!r} on this model; "
                                 f"wheels are {', '.join(wheels)}")
-    return out
+    return {w: s.actuator_per_wheel.get(w, s.actuator) for w in wheels}
 
 
 def _tyre(s: Scenario):
@@ -133,22 +85,35 @@ def _model_path(s: Scenario) -> str | Path:
     return s.model
 
 
-def controller_specs(s: Scenario, vehicle: Vehicle) -> dict[str, tuple[str, dict]]:
-    """wheel -> (kind, params) after per-wheel and rear overrides."""
+def controller_specs(s: Scenario, vehicle: Vehicle) -> dict[str, ControllerSpec]:
+    """wheel -> its controller after the rear and per-wheel overrides."""
     out = {}
     for w in vehicle.wheels:
-        spec = (s.control.kind, dict(s.control.params))
+        spec = s.control.spec
         if not w.is_front and s.control.rear is not None:
-            spec = (s.control.rear.kind, dict(s.control.rear.params))
-        if w.name in s.control.per_wheel:
-            c = s.control.per_wheel[w.name]
-            spec = (c.kind, dict(c.params))
-        out[w.name] = spec
+            spec = s.control.rear
+        out[w.name] = s.control.per_wheel.get(w.name, spec)
     for w in s.control.per_wheel:
         if w not in vehicle.wheel_names:
             raise ScenarioError(f"{s.source}: control.per_wheel: no wheel {w!r} on this model; "
                                 f"wheels are {', '.join(vehicle.wheel_names)}")
     return out
+
+
+def _controller_mapping(spec: ControllerSpec, emb: EmbParams) -> dict[str, Any]:
+    """The parameter mapping of ``make_controller`` for one wheel: the spec's params, with
+    the activation's rate limits following the wheel's EMB where the file set none."""
+    if spec.params is None:
+        return {}
+    params = dataclasses.asdict(spec.params)
+    act = params.get("activation")
+    if isinstance(act, dict) and spec.kind != "rule_based":
+        if "activation.tb_rate_max" not in spec.explicit_keys:
+            act["tb_rate_max"] = emb.rate_limit_nmps  # the FSM's Tdot_bMax is the EMB's
+        if (emb.release_rate_limit_nmps is not None
+                and "activation.tb_release_rate_max" not in spec.explicit_keys):
+            act["tb_release_rate_max"] = emb.release_rate_limit_nmps
+    return params
 
 
 def build_vehicle(s: Scenario) -> Vehicle:
@@ -167,59 +132,29 @@ def prepare(s: Scenario, *, vehicle: Vehicle | None = None) -> dict[str, Any]:
     """
     if vehicle is None:
         vehicle = build_vehicle(s)
-    pedal = pedal_profile(s.driver.brake)
-    full = [s.driver.brake.front_torque_nm if w.is_front else s.driver.brake.rear_torque_nm
-            for w in vehicle.wheels]
-
-    last = [None, [0.0] * len(full)]  # the pedal level and torques of the last call
-
-    def brake(t: float) -> list[float]:
-        x = pedal(t)
-        if x != last[0]:  # a new list only when the pedal moves (the loop only reads it)
-            last[0], last[1] = x, [x * q for q in full]
-        return last[1]
-
-    # what the compiled loop needs to evaluate the same torques (brakesim.sim)
-    brake.pedal_row = getattr(pedal, "row", None)
-    brake.full_nm = list(full)
-    brake.pedal_of = brake if brake.pedal_row is not None else None  # not a wrapper's
-
     controllers = {}
-    for wheel, (kind, params) in controller_specs(s, vehicle).items():
-        if kind == "none":
+    for wheel, spec in controller_specs(s, vehicle).items():
+        if spec.kind == "none":
             continue
         is_front = next(w.is_front for w in vehicle.wheels if w.name == wheel)
-        if kind != "rule_based" and kind != "none":
-            # the FSM's Tdot_bMax is the EMB's rate limit unless the file sets it
-            act = dict(params.get("activation") or {})
-            emb = vehicle.actuator_params[wheel]
-            act.setdefault("tb_rate_max", emb.rate_limit_nmps)
-            if emb.release_rate_limit_nmps is not None:
-                act.setdefault("tb_release_rate_max", emb.release_rate_limit_nmps)
-            params = {**params, "activation": act}
+        params = _controller_mapping(spec, vehicle.actuator_params[wheel])
         try:
-            controllers[wheel] = make_controller(kind, params, wheel=wheel, is_front=is_front,
+            controllers[wheel] = make_controller(spec.kind, params, wheel=wheel,
+                                                 is_front=is_front,
                                                  sample_time_s=s.control.sample_time_s)
         except ValueError as exc:
-            raise ScenarioError(f"{s.source}: control ({wheel}, {kind}): {exc}") from None
+            raise ScenarioError(f"{s.source}: control ({wheel}, {spec.kind}): {exc}") from None
     sensors = None
     if controllers:
-        sp = s.sensors
-        sensors = Sensors(
-            SensorParams(omega_noise_std_radps=sp.omega_noise_radps,
-                         encoder_teeth=sp.encoder_teeth, encoder_window_s=sp.encoder_window_s,
-                         speed_source=sp.speed_source,
-                         seed=sp.seed),
-            sample_time_s=s.control.sample_time_s,
-        )
+        sensors = Sensors(s.sensors, sample_time_s=s.control.sample_time_s)
     return {
         "vehicle": vehicle,
         "tyre": _tyre(s),
         "road": _road(s),
         "v0_mps": s.initial_speed_mps,
         "duration_s": s.sim.duration_s,
-        "brake": brake,
-        "steer": steer_profile(s.driver.steer),
+        "brake": driver_brake(s, vehicle),
+        "steer": steering(s.driver.steer),
         "controllers": controllers,
         "sensors": sensors,
         "settle_s": s.sim.settle_s,
@@ -256,15 +191,32 @@ class _Progress:
             sys.stderr.write("\n")
 
 
-def run_scenario(s: Scenario, out_dir: str | Path | None = None, *, progress: bool = True,
-                 outputs: bool = True) -> dict:
-    """Run a scenario, write its outputs into ``out_dir``, return the summary dict."""
+@dataclass(frozen=True)
+class RunResult:
+    """What :func:`run_scenario` gives back."""
+
+    result: Result  # the simulated stop
+    summary: dict[str, Any]  # KPIs and run facts, as written to summary.json
+    paths: dict[str, Path]  # output name (summary, mcap, rrd, plots, forces) -> file written
+
+
+def run_scenario(scenario: Scenario, out: str | Path | None = None, *, progress: bool = True,
+                 outputs: bool = True) -> RunResult:
+    """Run a scenario and write its outputs into ``out`` (default ``runs/<name>/``).
+
+    The outputs are those ``scenario.outputs`` enables (``summary.json``, ``run.mcap``
+    streamed as the run goes, ``run.rrd``, the plots); ``outputs=False`` writes nothing.
+    The summary is :func:`brakesim.metrics.summarize` of the result with the scenario's
+    name, file, model and controllers, and the loop that ran it (``engine``,
+    ``engine_reason``) when the result says.
+    """
     from brakesim.metrics import summarize
 
-    out = Path(out_dir) if out_dir is not None else Path("runs") / s.name
+    s = scenario
+    out = Path(out) if out is not None else Path("runs") / s.name
     kwargs = prepare(s)
     o = s.outputs
-    written: dict[str, str] = {}
+    paths: dict[str, Path] = {}
     bar = _Progress(s.name, s.sim.duration_s, progress)
     stream = None
     if outputs and o.mcap:
@@ -279,7 +231,7 @@ def run_scenario(s: Scenario, out_dir: str | Path | None = None, *, progress: bo
         except BaseException:
             stream.close("error: could not open the recording")
             raise
-        written["mcap"] = str(out / "run.mcap")
+        paths["mcap"] = out / "run.mcap"
 
     def on_chunk(chunk: Result) -> None:
         if stream is not None:
@@ -300,24 +252,32 @@ def run_scenario(s: Scenario, out_dir: str | Path | None = None, *, progress: bo
     summary = summarize(result)
     summary = {"scenario": s.name, "scenario_file": s.source, "model": s.model, **summary}
     summary["controllers"] = {w: c.kind for w, c in kwargs["controllers"].items()}
+    engine = getattr(result, "engine", None)
+    if engine is not None:
+        summary["engine"] = engine
+        summary["engine_reason"] = getattr(result, "engine_reason", None)
     if outputs:
         out.mkdir(parents=True, exist_ok=True)
         if o.rrd:
             from brakesim.record import write_rrd
 
             write_rrd(result, out / "run.rrd", scenario_name=s.name)
-            written["rrd"] = str(out / "run.rrd")
+            paths["rrd"] = out / "run.rrd"
         if o.plots:
             from brakesim.record import write_plots
 
-            written["plots"] = ", ".join(str(p) for p in write_plots(result, out,
-                                                                     scenario_name=s.name))
-        summary["outputs"] = written
+            for p in write_plots(result, out, scenario_name=s.name):
+                paths[Path(p).stem] = Path(p)
+        summary["outputs"] = {name: str(p) for name, p in paths.items()
+                              if name in ("mcap", "rrd")}
+        plots = [str(p) for name, p in paths.items() if name not in ("mcap", "rrd")]
+        if plots:
+            summary["outputs"]["plots"] = ", ".join(plots)
         summary["run_wall_time_s"] = time.perf_counter() - t0
         if o.summary:
             (out / "summary.json").write_text(json.dumps(summary, indent=2, default=_json))
-    summary["_result"] = result
-    return summary
+            paths["summary"] = out / "summary.json"
+    return RunResult(result=result, summary=summary, paths=paths)
 
 
 def _json(x):

@@ -24,6 +24,8 @@ from typing import Any, Literal
 
 import yaml
 
+from brakesim.actuator import EmbParams
+from brakesim.sensors import SensorParams
 from brakesim.tyre import SURFACES
 
 
@@ -119,27 +121,19 @@ class DriverSection:
 
 
 @dataclass(frozen=True)
-class ActuatorParams:
-    """EMB of one wheel (see brakesim.actuator)."""
-
-    bandwidth_radps: float = 70.0  # first-order lag pole [rad/s]
-    delay_s: float = 0.010  # pure delay [s], a whole number of timesteps
-    rate_limit_nmps: float = 5000.0  # torque rate limit [N m/s]
-    max_torque_nm: float = 5000.0  # saturation [N m]
-    release_rate_limit_nmps: float | None = None  # falling-torque limit [N m/s] (null: as rising)
-
-
-@dataclass(frozen=True)
-class ActuatorSection(ActuatorParams):
-    """EMB of every wheel, with per-wheel changes."""
-
-    per_wheel: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)  # wheel -> changes
-
-
-@dataclass(frozen=True)
 class ControllerSpec:
-    kind: str = "none"  # none, slip_pid, relative_slip, deceleration, rule_based
-    params: Mapping[str, Any] = field(default_factory=dict)  # the kind's parameters
+    """A controller: its kind and that kind's own parameters (a tagged union on ``kind``).
+
+    In YAML ``{kind: slip_pid, params: {setpoint: 0.1, pid: seed_3_17}}``; ``params`` is
+    loaded into the kind's dataclass (``brakesim.control.params_class(kind)``, ``None``
+    for ``none``) with the loader's file:line errors.
+    """
+
+    kind: str = "none"  # none, slip_pid, relative_slip, deceleration, rule_based, ...
+    params: object | None = None  # the kind's params dataclass (None for none)
+    # the params keys the file set, dotted (e.g. "activation.tb_rate_max"): the activation
+    # rate limits the file does not set follow the wheel's EMB (set by the loader)
+    explicit_keys: tuple[str, ...] = field(default=(), metadata={"loader": False})
 
 
 @dataclass(frozen=True)
@@ -147,22 +141,17 @@ class ControlSection:
     """The controller of every wheel, with per-wheel changes."""
 
     kind: str = "none"  # controller of all wheels (see `brakesim list`)
-    params: Mapping[str, Any] = field(default_factory=dict)  # its parameters
+    params: object | None = None  # its params dataclass (see ControllerSpec)
     sample_time_s: float = 0.001  # controller period [s], a whole number of timesteps
     per_wheel: Mapping[str, ControllerSpec] = field(default_factory=dict)  # wheel -> spec
     rear: ControllerSpec | None = None  # controller of the rear wheels (overrides kind)
     select_low_rear: bool = False  # both rear wheels get the lower of their two demands
+    explicit_keys: tuple[str, ...] = field(default=(), metadata={"loader": False})
 
-
-@dataclass(frozen=True)
-class SensorSection:
-    """What the controllers measure."""
-
-    omega_noise_radps: float = 0.0  # white noise std on wheel speed [rad/s]
-    encoder_teeth: int = 0  # wheel-encoder teeth for quantisation (0 = ideal)
-    encoder_window_s: float = 0.0  # edge-counting window [s] (0 = one controller period)
-    speed_source: Literal["true", "estimated"] = "true"  # vehicle speed seen by controllers
-    seed: int = 0  # noise seed
+    @property
+    def spec(self) -> ControllerSpec:
+        """The controller of all wheels as a :class:`ControllerSpec`."""
+        return ControllerSpec(self.kind, self.params, self.explicit_keys)
 
 
 @dataclass(frozen=True)
@@ -197,9 +186,13 @@ class Scenario:
     v0_kmh: float | None = None  # initial speed [km/h] (or give v0_mps)
     v0_mps: float | None = None  # initial speed [m/s]
     driver: DriverSection = field(default_factory=DriverSection)
-    actuator: ActuatorSection = field(default_factory=ActuatorSection)
+    actuator: EmbParams = field(default_factory=EmbParams)  # EMB of every wheel
+    # wheel -> its EMB: the file's ``actuator.per_wheel`` changes applied to ``actuator``
+    # (set by the loader)
+    actuator_per_wheel: Mapping[str, EmbParams] = field(default_factory=dict,
+                                                        metadata={"loader": False})
     control: ControlSection = field(default_factory=ControlSection)
-    sensors: SensorSection = field(default_factory=SensorSection)
+    sensors: SensorParams = field(default_factory=SensorParams)  # what controllers measure
     sim: SimSection = field(default_factory=SimSection)
     outputs: OutputSection = field(default_factory=OutputSection)
     design: Mapping[str, Any] | None = None  # a `brakesim analyze` design (read by analyze)
@@ -313,6 +306,9 @@ def _build(tp: Any, value: Any, path: str, lines: _Lines) -> Any:
         args = typing.get_args(tp)
         if value is None and type(None) in args:
             return None
+        others = [a for a in args if a is not type(None)]
+        if len(others) == 1:  # an optional value: its own error says more
+            return _build(others[0], value, path, lines)
         errors = []
         for a in args:
             if a is type(None):
@@ -328,30 +324,9 @@ def _build(tp: Any, value: Any, path: str, lines: _Lines) -> Any:
             raise fail(f"expected one of {', '.join(repr(a) for a in allowed)}, got {value!r}")
         return value
     if dataclasses.is_dataclass(tp):
-        if value is None:
-            value = {}
-        if not isinstance(value, dict):
-            raise fail(f"expected a mapping of {', '.join(f.name for f in _fields(tp))}, "
-                       f"got {value!r}")
-        hints = _hints(tp)
-        names = {f.name for f in _fields(tp)} - {"source"}
-        for key in value:
-            if key not in names:
-                sub = f"{path}.{key}" if path else key
-                raise ScenarioError(
-                    f"{lines.where(sub)}: {sub}: unknown key; allowed keys are "
-                    f"{', '.join(sorted(names))}"
-                )
-        kwargs = {}
-        for key, v in value.items():
-            sub = f"{path}.{key}" if path else key
-            kwargs[key] = _build(hints[key], v, sub, lines)
-        try:
-            return tp(**kwargs)
-        except (TypeError, ValueError) as exc:
-            raise fail(str(exc)) from None
+        return _build_dataclass(tp, value, path, lines)
     if origin in (tuple, list) or origin is Sequence:
-        if not isinstance(value, list):
+        if not isinstance(value, (list, tuple)):
             raise fail(f"expected a list, got {value!r}")
         (item,) = typing.get_args(tp)[:1]
         return tuple(_build(item, v, f"{path}[{i}]", lines) for i, v in enumerate(value))
@@ -387,6 +362,156 @@ def _build(tp: Any, value: Any, path: str, lines: _Lines) -> Any:
 
 def _fields(tp) -> tuple[dataclasses.Field, ...]:
     return dataclasses.fields(tp)
+
+
+def _keys(tp) -> list[str]:
+    """The keys a file may give for a dataclass: its fields but those the loader sets."""
+    return [f.name for f in _fields(tp) if f.name != "source" and f.metadata.get("loader", True)]
+
+
+#: old key -> key of a section's dataclass, still read from files
+_ALIASES: dict[type, dict[str, str]] = {
+    SensorParams: {"omega_noise_radps": "omega_noise_std_radps"},
+}
+
+
+def _build_dataclass(tp: Any, value: Any, path: str, lines: _Lines, base: Any = None) -> Any:
+    """A dataclass from a mapping: every key checked and typed; with ``base``, the keys
+    given change that instance instead of the class defaults."""
+
+    def sub_of(key: str) -> str:
+        return f"{path}.{key}" if path else key
+
+    if value is None:
+        value = {}
+    if not isinstance(value, dict):
+        raise ScenarioError(f"{lines.where(path)}: {path}: expected a mapping of "
+                            f"{', '.join(_keys(tp))}, got {value!r}")
+    value = dict(value)
+    for old, new in _ALIASES.get(tp, {}).items():
+        if old in value:
+            if new in value:
+                raise ScenarioError(f"{lines.where(sub_of(old))}: {sub_of(old)}: give {new} "
+                                    f"or its old name {old}, not both")
+            value[new] = value.pop(old)
+            lines.lines.setdefault(sub_of(new), lines.lines.get(sub_of(old), path))
+    per_wheel = None
+    if tp is Scenario and isinstance(value.get("actuator"), dict):
+        actuator = dict(value["actuator"])
+        per_wheel = actuator.pop("per_wheel", None)
+        value["actuator"] = actuator
+    names = _keys(tp)
+    for key in value:
+        if key not in names:
+            raise ScenarioError(f"{lines.where(sub_of(key))}: {sub_of(key)}: unknown key; "
+                                f"allowed keys are {', '.join(sorted(names))}")
+    hints = _hints(tp)
+    kwargs = {}
+    for key, v in value.items():
+        if key == "params" and tp in (ControllerSpec, ControlSection):
+            kind = kwargs.get("kind", value.get("kind", "none"))
+            kwargs["params"], kwargs["explicit_keys"] = _controller_params(
+                kind, v, sub_of(key), lines)
+        else:
+            kwargs[key] = _build(hints[key], v, sub_of(key), lines)
+            if key == "kind" and tp in (ControllerSpec, ControlSection):
+                _check_kind(kwargs[key], sub_of(key), lines)
+    if tp in (ControllerSpec, ControlSection) and "params" not in kwargs:
+        kind = kwargs.get("kind", "none")
+        kwargs["params"], kwargs["explicit_keys"] = _controller_params(
+            kind, None, sub_of("params"), lines)
+    if tp is Scenario:
+        emb = kwargs.get("actuator", EmbParams())
+        kwargs["actuator_per_wheel"] = _per_wheel_emb(emb, per_wheel,
+                                                      sub_of("actuator.per_wheel"), lines)
+    try:
+        return dataclasses.replace(base, **kwargs) if base is not None else tp(**kwargs)
+    except (TypeError, ValueError) as exc:
+        key = next((k for k in kwargs if str(exc).startswith((f"{k}:", f"{k} "))), None)
+        at = sub_of(key) if key is not None else path
+        raise ScenarioError(f"{lines.where(at)}: {at}: {exc}") from None
+
+
+def _per_wheel_emb(base: EmbParams, changes: Any, path: str,
+                   lines: _Lines) -> dict[str, EmbParams]:
+    """wheel -> ``base`` with that wheel's changes (``actuator.per_wheel``)."""
+    if changes is None:
+        return {}
+    if not isinstance(changes, dict):
+        raise ScenarioError(f"{lines.where(path)}: {path}: expected a mapping of wheel names, "
+                            f"got {changes!r}")
+    return {w: _build_dataclass(EmbParams, c, f"{path}.{w}", lines, base=base)
+            for w, c in changes.items()}
+
+
+def controller_kinds() -> tuple[str, ...]:
+    """The controller kinds a scenario may name: ``none`` and the kinds of
+    :data:`brakesim.control.registry.KINDS`."""
+    try:
+        from brakesim.control.registry import KINDS
+    except ModuleNotFoundError:  # a brakesim without the registry
+        from brakesim.control import KINDS
+    return tuple(dict.fromkeys(("none", *KINDS)))
+
+
+def _check_kind(kind: str, path: str, lines: _Lines) -> None:
+    kinds = controller_kinds()
+    if kind not in kinds:
+        raise ScenarioError(f"{lines.where(path)}: {path}: unknown controller {kind!r}; "
+                            f"allowed: {', '.join(kinds)}")
+
+
+def _controller_params(kind: str, value: Any, path: str,
+                       lines: _Lines) -> tuple[object | None, tuple[str, ...]]:
+    """The params dataclass of controller ``kind`` from a mapping, and the dotted keys
+    given. ``pid`` is a tuning name of ``brakesim.control.PID_TUNINGS`` or a mapping of
+    changes to the kind's default tuning."""
+    from brakesim.control import PID_TUNINGS, PidParams, params_class
+
+    cls = params_class(kind)
+    if value is None:
+        value = {}
+    if not isinstance(value, dict):
+        raise ScenarioError(f"{lines.where(path)}: {path}: expected a mapping of the "
+                            f"parameters of {kind!r}, got {value!r}")
+    if cls is None:
+        if value:
+            key = next(iter(value))
+            raise ScenarioError(f"{lines.where(f'{path}.{key}')}: {path}.{key}: unknown key; "
+                                f"controller kind {kind!r} takes no parameters")
+        return None, ()
+    allowed = _keys(cls)
+    given: list[str] = []
+    for key in value:
+        sub = f"{path}.{key}"
+        if key not in allowed:
+            raise ScenarioError(f"{lines.where(sub)}: {sub}: unknown key; allowed keys of "
+                                f"{kind!r} are {', '.join(sorted(allowed))}")
+    hints = _hints(cls)
+    for key, v in value.items():
+        given.append(key)
+        if isinstance(v, dict) and hints[key] is not PidParams:  # e.g. activation.tb_rate_max
+            given += [f"{key}.{k}" for k in v]
+    default = cls()
+    kwargs = {}
+    for key, v in value.items():
+        sub = f"{path}.{key}"
+        if hints[key] is PidParams and isinstance(v, str):
+            if v not in PID_TUNINGS:
+                raise ScenarioError(f"{lines.where(sub)}: {sub}: unknown tuning {v!r}; "
+                                    f"allowed: {', '.join(PID_TUNINGS)}, or a mapping of "
+                                    f"{', '.join(_keys(PidParams))}")
+            kwargs[key] = PID_TUNINGS[v]
+        elif hints[key] is PidParams:  # changes to the kind's own default tuning
+            kwargs[key] = _build_dataclass(PidParams, v, sub, lines, base=getattr(default, key))
+        else:
+            kwargs[key] = _build(hints[key], v, sub, lines)
+    try:
+        return cls(**kwargs), tuple(sorted(given))
+    except (TypeError, ValueError) as exc:
+        key = next((k for k in kwargs if str(exc).startswith((f"{k}:", f"{k} "))), None)
+        at = f"{path}.{key}" if key is not None else path
+        raise ScenarioError(f"{lines.where(at)}: {at}: {exc}") from None
 
 
 def _set_path(data: dict, path: str, value: Any) -> None:
@@ -425,9 +550,36 @@ def scenario_from_dict(
     return scenario
 
 
+def scenario_dirs() -> list[Path]:
+    """The folders of the shipped scenarios: the installed package's, the source tree's."""
+    from importlib import resources
+
+    here = Path(__file__).resolve().parent.parent / "scenarios"
+    packaged = Path(str(resources.files("brakesim"))) / "scenarios"
+    return [p for p in dict.fromkeys((packaged, here)) if p.is_dir()]
+
+
+def find_scenario(name: str | Path) -> Path:
+    """A scenario file: ``name`` if it exists, else the shipped file of that name (with or
+    without ``.yaml``; designs and sweeps included), else ``name`` unchanged."""
+    p = Path(name)
+    if p.exists():
+        return p
+    for d in scenario_dirs():
+        for folder in (d, d / "designs", d / "sweeps"):
+            for candidate in (folder / str(name), folder / f"{name}.yaml"):
+                if candidate.is_file():
+                    return candidate
+    return p
+
+
 def load_scenario(path: str | Path, overrides: Sequence[str] = ()) -> Scenario:
-    """Read a scenario file (safe YAML), apply ``key.path=value`` overrides, check it."""
-    path = Path(path)
+    """Read a scenario file (safe YAML), apply ``key.path=value`` overrides, check it.
+
+    ``path`` is a file or the name of a shipped scenario (``"dry_100kmh"``, see
+    :func:`find_scenario`).
+    """
+    path = find_scenario(path)
     if not path.is_file():
         raise ScenarioError(f"{path}: no such scenario file")
     text = path.read_text()
@@ -487,13 +639,9 @@ def _check(s: Scenario, lines: _Lines) -> None:
     for path, value in (("sim.stop_speed_mps", s.sim.stop_speed_mps),
                         ("sim.stop_hold_s", s.sim.stop_hold_s),
                         ("driver.brake.front_torque_nm", b.front_torque_nm),
-                        ("driver.brake.rear_torque_nm", b.rear_torque_nm),
-                        ("sensors.omega_noise_radps", s.sensors.omega_noise_radps),
-                        ("sensors.encoder_window_s", s.sensors.encoder_window_s)):
+                        ("driver.brake.rear_torque_nm", b.rear_torque_nm)):
         if not value >= 0:
             raise fail(path, f"must be >= 0, got {value}")
-    if s.sensors.encoder_teeth < 0:
-        raise fail("sensors.encoder_teeth", "must be >= 0 (0 = ideal)")
     dt = s.sim.dt_s
 
     def whole_steps(path: str, value: float, what: str) -> None:
@@ -506,19 +654,8 @@ def _check(s: Scenario, lines: _Lines) -> None:
     if round(s.control.sample_time_s / dt) < 1:
         raise fail("control.sample_time_s", f"must be at least one timestep ({dt} s)")
     whole_steps("actuator.delay_s", s.actuator.delay_s, "the EMB delay")
-    for w, changes in s.actuator.per_wheel.items():
-        if "delay_s" in changes:
-            whole_steps(f"actuator.per_wheel.{w}.delay_s", float(changes["delay_s"]),
-                        "the EMB delay")
-    from brakesim.control import KINDS  # the controller kinds brakesim knows
-
-    specs = [("control.kind", s.control.kind)]
-    if s.control.rear is not None:
-        specs.append(("control.rear.kind", s.control.rear.kind))
-    specs += [(f"control.per_wheel.{w}.kind", c.kind) for w, c in s.control.per_wheel.items()]
-    for path, kind in specs:
-        if kind not in KINDS:
-            raise fail(path, f"unknown controller {kind!r}; allowed: {', '.join(KINDS)}")
+    for w, emb in s.actuator_per_wheel.items():
+        whole_steps(f"actuator.per_wheel.{w}.delay_s", emb.delay_s, "the EMB delay")
 
 
 def _flatten(obj: Any, prefix: str = "") -> dict[str, Any]:
@@ -543,5 +680,32 @@ def resolve_tir(name: str, base_dir: Path) -> Path | None:
 
 
 def scenario_to_dict(s: Scenario) -> dict[str, Any]:
-    """Plain data of a scenario (for summaries and sweeps)."""
-    return dataclasses.asdict(s)
+    """Plain data of a scenario (for summaries and sweeps), in the shape of a file:
+    :func:`scenario_from_dict` of it (without ``source``) is ``s`` again. Controller params
+    hold the keys the file gave (the others are the kind's defaults); ``actuator.per_wheel``
+    the fields where a wheel differs from ``actuator``."""
+    data = dataclasses.asdict(s)
+    base = data["actuator"]
+    data["actuator"] = {**base, "per_wheel": {
+        w: {k: v for k, v in dataclasses.asdict(emb).items() if v != base[k]}
+        for w, emb in s.actuator_per_wheel.items()}}
+    del data["actuator_per_wheel"]
+    control = data["control"]
+    control.update(_spec_data(s.control.spec))
+    del control["explicit_keys"]
+    if s.control.rear is not None:
+        control["rear"] = _spec_data(s.control.rear)
+    control["per_wheel"] = {w: _spec_data(c) for w, c in s.control.per_wheel.items()}
+    return data
+
+
+def _spec_data(spec: ControllerSpec) -> dict[str, Any]:
+    """``{kind, params}`` of a controller with the params keys it was given."""
+    if spec.params is None:
+        return {"kind": spec.kind, "params": None}
+    full = dataclasses.asdict(spec.params)
+    params = {k: v for k, v in full.items() if k in spec.explicit_keys}
+    for k, v in params.items():
+        if isinstance(v, dict) and any(e.startswith(f"{k}.") for e in spec.explicit_keys):
+            params[k] = {sub: x for sub, x in v.items() if f"{k}.{sub}" in spec.explicit_keys}
+    return {"kind": spec.kind, "params": params}

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from brakesim.control import KINDS
+from brakesim.scenario import controller_kinds
 
 ROOT = Path(__file__).resolve().parent.parent
 NO_ABS = ROOT / "scenarios" / "dry_100kmh_no_abs.yaml"
@@ -120,7 +120,7 @@ def test_list_shows_shipped_scenarios_and_models():
     models_part = proc.stdout.split("models:")[1].split("surfaces")[0]
     for path in (ROOT / "models").glob("*.xml"):
         assert f"  {path.stem} " in models_part, path.stem
-    assert "controllers: " + ", ".join(KINDS) in proc.stdout
+    assert "controllers: " + ", ".join(controller_kinds()) in proc.stdout
 
 
 def test_compare_prints_a_table_and_writes_json_and_png(run_out, tmp_path):
@@ -166,9 +166,32 @@ def test_compare_unknown_controller_exits_2(tmp_path):
                     str(tmp_path / "c"))
     assert proc.returncode == 2
     assert "unknown controller kind 'fuzzy'" in proc.stderr
-    for kind in KINDS:
+    for kind in controller_kinds():
         assert kind in proc.stderr
     assert not (tmp_path / "c").exists()
+
+
+def test_run_says_why_it_ran_in_the_python_loop(tmp_path, monkeypatch, capsys):
+    """When the summary names the Python loop (``engine``), ``run`` prints its reason."""
+    import dataclasses
+
+    from brakesim import cli, runner
+
+    real = runner.run_scenario
+
+    def python_loop(*args, **kwargs):
+        run = real(*args, **kwargs)
+        return dataclasses.replace(run, summary={**run.summary, "engine": "python",
+                                                 "engine_reason": "a tyre of the user's own"})
+
+    monkeypatch.setattr(runner, "run_scenario", python_loop)
+    code = cli.main(["run", "quarter_car_dry_100kmh_no_abs", "--quiet", "--out", str(tmp_path),
+                     "--set", "v0_kmh=10", "--set", "sim.duration_s=0.2",
+                     "--set", "outputs.mcap=false", "--set", "outputs.rrd=false",
+                     "--set", "outputs.plots=false"])
+    out = capsys.readouterr().out
+    assert code == 0, out
+    assert "  ran in the Python loop: a tyre of the user's own" in out
 
 
 def test_missing_scenario_file_exits_2(tmp_path):

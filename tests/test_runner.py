@@ -100,20 +100,47 @@ def check_recording(path: Path, result, rate_hz: float, control: tuple[str, ...]
 def short_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("run")
     s = load_scenario(NO_ABS, SHORT)
-    summary = run_scenario(s, out, progress=False)
-    return s, out, summary
+    run = run_scenario(s, out, progress=False)
+    return s, out, run
 
 
 def test_run_writes_every_output(short_run):
-    _, out, summary = short_run
+    _, out, run = short_run
     for name in ("summary.json", "run.mcap", "run.rrd", "plots.png", "forces.png"):
         assert (out / name).stat().st_size > 0, name
-    assert summary["status"] == "ok", summary["message"]
+    assert run.summary["status"] == "ok", run.summary["message"]
+    assert run.paths == {"summary": out / "summary.json", "mcap": out / "run.mcap",
+                         "rrd": out / "run.rrd", "plots": out / "plots.png",
+                         "forces": out / "forces.png"}
+    assert isinstance(run, runner.RunResult) and "_result" not in run.summary
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        run.result = None
+
+
+def test_summary_names_the_engine_when_the_result_does(short_run):
+    _, out, run = short_run
+    data = json.loads((out / "summary.json").read_text())
+    engine = getattr(run.result, "engine", None)
+    if engine is None:
+        assert "engine" not in data
+    else:
+        assert data["engine"] == engine
+        assert data["engine_reason"] == getattr(run.result, "engine_reason", None)
+
+
+def test_prepare_gives_the_driver_objects():
+    from brakesim.driver import DriverBrake, Steering, YawHoldDriver
+
+    kw = runner.prepare(load_scenario(NO_ABS))
+    assert isinstance(kw["brake"], DriverBrake) and isinstance(kw["steer"], Steering)
+    assert kw["brake"].full_torque_nm == (2500.0, 2500.0, 1200.0, 1200.0)
+    kw = runner.prepare(load_scenario(ROOT / "scenarios" / "split_mu.yaml"))
+    assert isinstance(kw["steer"], YawHoldDriver)
 
 
 def test_mcap_reads_back_with_counts_from_the_time_base(short_run):
-    s, out, summary = short_run
-    result = summary["_result"]
+    s, out, run = short_run
+    result = run.result
     assert s.outputs.rate_hz == 200.0
     metadata = check_recording(out / "run.mcap", result, s.outputs.rate_hz, WHEELS)
     assert metadata["brakesim"]["scenario_name"] == s.name
@@ -132,13 +159,14 @@ def test_rrd_passes_rerun_verify(short_run):
 
 
 def test_summary_json_has_every_key(short_run):
-    _, out, summary = short_run
+    _, out, run = short_run
+    summary = run.summary
     data = json.loads((out / "summary.json").read_text())
     assert SUMMARY_KEYS <= set(data)
     assert set(data["wheels"]) == set(WHEELS)
     for w in WHEELS:
         assert WHEEL_KEYS <= set(data["wheels"][w])
-    result = summary["_result"]
+    result = run.result
     assert data["status"] == "ok"
     assert data["scenario"] == "dry_100kmh_no_abs" and data["model"] == "full_car"
     assert data["steps"] == len(result.time_s)  # one logged sample per step
@@ -153,16 +181,16 @@ def test_summary_json_has_every_key(short_run):
 def test_no_controller_means_no_control_topics(tmp_path):
     s = load_scenario(NO_ABS, ["v0_kmh=20", "sim.duration_s=0.3", "outputs.rrd=false",
                                "outputs.plots=false", "outputs.rate_hz=100"])
-    summary = run_scenario(s, tmp_path, progress=False)
-    check_recording(tmp_path / "run.mcap", summary["_result"], 100.0, ())
+    run = run_scenario(s, tmp_path, progress=False)
+    check_recording(tmp_path / "run.mcap", run.result, 100.0, ())
     assert not (tmp_path / "run.rrd").exists() and not (tmp_path / "plots.png").exists()
 
 
 def test_outputs_false_writes_nothing(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     s = load_scenario(NO_ABS, ["v0_kmh=20", "sim.duration_s=0.3"])
-    summary = run_scenario(s, tmp_path / "out", progress=False, outputs=False)
-    assert summary["status"] == "ok"
+    run = run_scenario(s, tmp_path / "out", progress=False, outputs=False)
+    assert run.summary["status"] == "ok" and run.paths == {}
     assert list(tmp_path.iterdir()) == []
 
 
@@ -195,15 +223,15 @@ def diverged_run(tmp_path_factory):
     mp.setattr(runner, "_tyre", lambda s: _NanAboveSlip(tyre_of(s)))
     try:
         s = load_scenario(NO_ABS, ["v0_kmh=40", "sim.duration_s=2", "outputs.plots=false"])
-        summary = run_scenario(s, out, progress=False)
+        run = run_scenario(s, out, progress=False)
     finally:
         mp.undo()
-    return s, out, summary
+    return s, out, run
 
 
 def test_diverged_run_stops_with_status_time_and_state(diverged_run):
-    s, out, summary = diverged_run
-    result = summary["_result"]
+    s, out, run = diverged_run
+    summary, result = run.summary, run.result
     assert summary["status"] == "diverged"
     message = summary["message"]
     match = re.match(r"t = (\d+\.\d+) s: .*non-finite.* wheel (\w+)", message)
@@ -224,31 +252,32 @@ def test_diverged_run_stops_with_status_time_and_state(diverged_run):
 def interrupted_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("interrupted")
     mp = pytest.MonkeyPatch()
-    profile_of = runner.pedal_profile
+    prepare = runner.prepare
 
-    def interrupting(p):
-        pedal = profile_of(p)
+    def interrupting(s):
+        kwargs = prepare(s)
+        brake = kwargs["brake"]
 
         def wrapped(t):
             if t >= 0.5:
                 raise KeyboardInterrupt
-            return pedal(t)
+            return brake(t)
 
-        return wrapped
+        return {**kwargs, "brake": wrapped}
 
-    mp.setattr(runner, "pedal_profile", interrupting)
+    mp.setattr(runner, "prepare", interrupting)
     try:
         s = load_scenario(NO_ABS, ["sim.duration_s=3", "outputs.plots=false",
                                    "control.kind=slip_pid"])
-        summary = run_scenario(s, out, progress=False)
+        run = run_scenario(s, out, progress=False)
     finally:
         mp.undo()
-    return s, out, summary
+    return s, out, run
 
 
 def test_interrupted_run_leaves_a_finished_recording(interrupted_run):
-    s, out, summary = interrupted_run
-    result = summary["_result"]
+    s, out, run = interrupted_run
+    summary, result = run.summary, run.result
     assert summary["status"] == "interrupted"
     assert summary["message"] == "interrupted at t = 0.5000 s"
     # every step before t = 0.5 s was simulated and logged, none after
@@ -264,7 +293,8 @@ def test_interrupted_run_leaves_a_finished_recording(interrupted_run):
 @pytest.mark.parametrize("which", ["diverged_run", "interrupted_run"])
 def test_mcap_metadata_records_the_run_status(which, request):
     """The recording says how the run ended: ``"<status>: <message>"``."""
-    _, out, summary = request.getfixturevalue(which)
+    _, out, run = request.getfixturevalue(which)
+    summary = run.summary
     _, metadata = read_mcap(out / "run.mcap")
     assert metadata["brakesim"]["status"] == f"{summary['status']}: {summary['message']}"
 

@@ -7,13 +7,24 @@ References: the field defaults documented in ``brakesim/scenario.py`` and
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import pytest
 
-from brakesim.control import KINDS
+from brakesim.actuator import EmbParams
+from brakesim.control import SlipPidParams, params_class
 from brakesim.runner import prepare
-from brakesim.scenario import Scenario, ScenarioError, load_scenario, parse_override
+from brakesim.scenario import (
+    Scenario,
+    ScenarioError,
+    controller_kinds,
+    load_scenario,
+    parse_override,
+    scenario_from_dict,
+    scenario_to_dict,
+)
+from brakesim.sensors import SensorParams
 from brakesim.tyre import SURFACES
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -41,7 +52,9 @@ def test_defaults_are_the_documented_ones():
         "burckhardt", "dry_asphalt", None, ())
     assert (s.actuator.bandwidth_radps, s.actuator.delay_s, s.actuator.rate_limit_nmps) == (
         70.0, 0.010, 5000.0)
-    assert (s.control.kind, dict(s.control.params), s.control.rear) == ("none", {}, None)
+    assert (s.control.kind, s.control.params, s.control.rear) == ("none", None, None)
+    assert s.actuator == EmbParams() and s.actuator_per_wheel == {}
+    assert s.sensors == SensorParams()
     assert s.control.sample_time_s == 0.001
     assert (s.sim.dt_s, s.sim.settle_s, s.sim.stop_speed_mps) == (0.001, 0.5, 0.01)
     assert (s.driver.brake.profile, s.driver.brake.level) == ("step", 1.0)
@@ -94,10 +107,9 @@ def test_set_overrides_are_typed():
     assert s.sim.dt_s == 0.0005 and isinstance(s.sim.dt_s, float)
     assert s.sim.duration_s == 2.0 and isinstance(s.sim.duration_s, float)  # int -> float
     assert s.road.surface == "snow" and s.road.right == "ice"
-    assert s.control.params["setpoint"] == 0.1
+    assert isinstance(s.control.params, SlipPidParams) and s.control.params.setpoint == 0.1
     # the file's other parameters and untouched keys keep the file's values
-    assert {k: v for k, v in s.control.params.items() if k != "setpoint"} == {
-        k: v for k, v in base.control.params.items() if k != "setpoint"}
+    assert s.control.params == dataclasses.replace(base.control.params, setpoint=0.1)
     assert s.outputs.mcap is False and base.outputs.mcap is True
     assert s.control.kind == base.control.kind and s.driver == base.driver
 
@@ -182,7 +194,7 @@ def test_unknown_controller_kind_lists_the_kinds(tmp_path):
     path = write(tmp_path, "name: t\ncontrol:\n  kind: fuzzy\n")
     msg = error_of(path)
     assert msg.startswith(f"{path}:3: control.kind: unknown controller 'fuzzy'; allowed: ")
-    for kind in KINDS:
+    for kind in controller_kinds():
         assert kind in msg
     path = write(tmp_path, "control:\n  kind: none\n  rear: {kind: fuzzy}\n")
     assert error_of(path).startswith(f"{path}:3: control.rear.kind: unknown controller 'fuzzy'")
@@ -265,3 +277,102 @@ def test_timing_errors_are_caught_before_running(tmp_path):
                     "    period_s: 2\n")
     with pytest.raises(ScenarioError, match=r"timing.yaml:5: driver.brake.on_s: must be"):
         load_scenario(path)
+
+
+# --------------------------------------------------------------------------- components
+@pytest.mark.parametrize("name", [p.stem for p in SHIPPED])
+def test_shipped_names_load_as_the_cli_finds_them(name, monkeypatch, tmp_path):
+    """``load_scenario("dry_100kmh")`` is the shipped file, from any working folder."""
+    monkeypatch.chdir(tmp_path)
+    s = load_scenario(name)
+    assert s.name == name and Path(s.source).resolve() == (ROOT / "scenarios" /
+                                                            f"{name}.yaml").resolve()
+
+
+def test_sections_are_the_components_own_configs(tmp_path):
+    path = write(tmp_path, "actuator:\n  delay_s: 0.02\n  per_wheel:\n"
+                           "    RL: {max_torque_nm: 900}\n"
+                           "sensors:\n  encoder_teeth: 48\n  accel_filter_s: 0.004\n"
+                           "control:\n  kind: slip_pid\n  params:\n    pid: {gain: 9000}\n")
+    s = load_scenario(path)
+    assert s.actuator == EmbParams(delay_s=0.02)
+    assert s.actuator_per_wheel == {"RL": EmbParams(delay_s=0.02, max_torque_nm=900.0)}
+    assert s.sensors == SensorParams(encoder_teeth=48, accel_filter_s=0.004)
+    # pid changes start from the kind's own default tuning
+    default = SlipPidParams()
+    assert s.control.params == dataclasses.replace(
+        default, pid=dataclasses.replace(default.pid, gain=9000.0))
+    assert s.control.explicit_keys == ("pid",)
+
+
+def test_every_kind_loads_its_own_params_class(tmp_path):
+    for kind in controller_kinds():
+        s = load_scenario(write(tmp_path, f"control:\n  kind: {kind}\n"))
+        cls = params_class(kind)
+        assert s.control.params == (None if cls is None else cls())
+
+
+def test_old_sensor_noise_key_is_read(tmp_path):
+    """``sensors.omega_noise_radps`` of older files is ``omega_noise_std_radps``."""
+    old = load_scenario(write(tmp_path, "sensors:\n  omega_noise_radps: 0.3\n  seed: 2\n"))
+    new = load_scenario(write(tmp_path, "sensors:\n  omega_noise_std_radps: 0.3\n  seed: 2\n"))
+    assert old.sensors == new.sensors == SensorParams(omega_noise_std_radps=0.3, seed=2)
+    over = load_scenario(write(tmp_path, "name: t\n"), ["sensors.omega_noise_radps=0.5"])
+    assert over.sensors.omega_noise_std_radps == 0.5
+    path = write(tmp_path, "sensors:\n  omega_noise_radps: 0.3\n  omega_noise_std_radps: 0.3\n")
+    assert error_of(path).startswith(f"{path}:2: sensors.omega_noise_radps: give "
+                                     "omega_noise_std_radps or its old name")
+    path = write(tmp_path, "sensors:\n  seed: 1\n  omega_noise_radps: -1\n")
+    assert error_of(path).startswith(f"{path}:3: sensors.omega_noise_std_radps: ")
+
+
+def test_unknown_controller_param_names_the_kinds_keys(tmp_path):
+    path = write(tmp_path, "control:\n  kind: slip_pid\n  params:\n    setpoint: 0.1\n"
+                           "    setpiont: 0.2\n")
+    msg = error_of(path)
+    assert msg.startswith(f"{path}:5: control.params.setpiont: unknown key; allowed keys of "
+                          "'slip_pid' are ")
+    for f in dataclasses.fields(SlipPidParams):
+        assert f.name in msg
+    path = write(tmp_path, "control:\n  kind: none\n  rear:\n    kind: relative_slip\n"
+                           "    params:\n      activation: {v_on: 3}\n")
+    msg = error_of(path)
+    assert msg.startswith(f"{path}:6: control.rear.params.activation.v_on: unknown key")
+    assert "v_on_mps" in msg
+    path = write(tmp_path, "control:\n  kind: none\n  params: {setpoint: 0.1}\n")
+    assert error_of(path).startswith(f"{path}:3: control.params.setpoint: unknown key; "
+                                     "controller kind 'none' takes no parameters")
+    path = write(tmp_path, "control:\n  kind: slip_pid\n  params:\n    pid: fast\n")
+    assert error_of(path).startswith(f"{path}:4: control.params.pid: unknown tuning 'fast'")
+    path = write(tmp_path, "control:\n  kind: slip_pid\n  params:\n    setpoint: 1.5\n")
+    assert error_of(path).startswith(f"{path}:4: control.params.setpoint: ")
+
+
+def test_per_wheel_actuator_errors_are_located(tmp_path):
+    path = write(tmp_path, "actuator:\n  per_wheel:\n    FL:\n      bandwidth: 3\n")
+    msg = error_of(path)
+    assert msg.startswith(f"{path}:4: actuator.per_wheel.FL.bandwidth: unknown key")
+    assert "bandwidth_radps" in msg
+    path = write(tmp_path, "actuator:\n  per_wheel:\n    FL: {delay_s: 0.0105}\n")
+    assert "actuator.per_wheel.FL.delay_s: the EMB delay" in error_of(path)
+
+
+def test_activation_rate_limits_follow_the_emb_unless_set(tmp_path):
+    path = write(tmp_path, "model: quarter_car\nactuator:\n  rate_limit_nmps: 8000\n"
+                           "  release_rate_limit_nmps: 20000\ncontrol:\n  kind: slip_pid\n")
+    (c,) = prepare(load_scenario(path))["controllers"].values()
+    assert c.params.activation.tb_rate_max == 8000.0
+    assert c.params.activation.tb_release_rate_max == 20000.0
+    s = load_scenario(path, ["control.params.activation.tb_rate_max=3000"])
+    (c,) = prepare(s)["controllers"].values()
+    assert c.params.activation.tb_rate_max == 3000.0
+
+
+@pytest.mark.parametrize("path", SHIPPED, ids=[p.stem for p in SHIPPED])
+def test_plain_data_of_a_scenario_loads_back_to_it(path):
+    """``scenario_from_dict(scenario_to_dict(s))`` is ``s`` (sweeps build points so)."""
+    s = load_scenario(path, ["actuator.per_wheel={RL: {max_torque_nm: 700}}",
+                             "control.rear={kind: slip_pid, params: {activation: {rho: 0.9}}}"])
+    data = scenario_to_dict(s)
+    source = data.pop("source")
+    assert scenario_from_dict(data, source=source) == s
