@@ -22,14 +22,12 @@ condition a2 a1 > T a0 depends on the speed; ``pid_routh_bound`` solves it for K
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from brakesim.analysis._friction import surface_names
 from brakesim.analysis.loop import Controller
-from brakesim.analysis.plant import open_loop_pole
+from brakesim.analysis.plant import worst_case_point
 
 
 @dataclass(frozen=True)
@@ -56,17 +54,15 @@ def kappa_worst_case(
     surfaces: list[str] | None = None,
     n_slip: int = 4001,
 ) -> Kappa:
-    """max over surfaces and slips in [0, 1] of -mu1 Fz J/(m r) ((1 - lambda) + m r^2/J)."""
-    lam = np.linspace(0.0, 1.0, n_slip)
-    best = Kappa(-math.inf, None, None, "vehicle, worst case over surfaces and slip")
-    for name in surfaces or surface_names():
-        # -gamma/rho = (v s_p) * J / r with Fz = N m g
-        k = open_loop_pole(lam, name, load_factor=load_factor, m_kg=m_kg, j_kgm2=j_kgm2,
-                           r_m=r_m, clip=False) * j_kgm2 / r_m
-        i = int(np.argmax(k))
-        if k[i] > best.value_nm:
-            best = Kappa(float(k[i]), name, float(lam[i]), best.source)
-    return best
+    """max over surfaces and slips in [0, 1] of -mu1 Fz J/(m r) ((1 - lambda) + m r^2/J).
+
+    -gamma/rho = (v s_p) J / r with Fz = N m g, so the worst case is the fastest unstable
+    pole of ``worst_case_point`` on a grid of ``n_slip`` slips, scaled by J / r.
+    """
+    wc = worst_case_point(load_factor=load_factor, m_kg=m_kg, j_kgm2=j_kgm2, r_m=r_m,
+                          surfaces=surfaces, n_slip=n_slip)
+    return Kappa(wc.pole_v * j_kgm2 / r_m, wc.surface, wc.slip,
+                 "vehicle, worst case over surfaces and slip")
 
 
 def pid_routh_bound(

@@ -24,6 +24,15 @@ def _save(fig, path: Path) -> Path:
     return path
 
 
+def _label(ax, xlabel: str, ylabel: str, title: str) -> None:
+    """Axis labels, a small title, a grid and the legend of a one-panel figure."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=9)
+    ax.grid(True)
+    ax.legend(fontsize=8)
+
+
 def pole_map(path: Path, *, load_factor: float, m_kg: float, j_kgm2: float, r_m: float,
              surfaces: list[str] | None = None) -> Path:
     """Figure 3.5: v s_p (rad/s times m/s) against slip, stable points clipped to 0."""
@@ -32,12 +41,9 @@ def pole_map(path: Path, *, load_factor: float, m_kg: float, j_kgm2: float, r_m:
     for name in surfaces or surface_names():
         ax.plot(lam, open_loop_pole(lam, name, load_factor=load_factor, m_kg=m_kg,
                                     j_kgm2=j_kgm2, r_m=r_m), label=name)
-    ax.set_xlabel("slip lambda [-]")
-    ax.set_ylabel("v * s_p [m/s^2]  (unstable pole, clipped at 0)")
-    ax.set_title(f"Open-loop pole (3.3) times speed, N = {load_factor}, m = {m_kg} kg, "
-                 f"J = {j_kgm2} kg m^2, r = {r_m} m", fontsize=9)
-    ax.grid(True)
-    ax.legend(fontsize=8)
+    _label(ax, "slip lambda [-]", "v * s_p [m/s^2]  (unstable pole, clipped at 0)",
+           f"Open-loop pole (3.3) times speed, N = {load_factor}, m = {m_kg} kg, "
+           f"J = {j_kgm2} kg m^2, r = {r_m} m")
     return _save(fig, path)
 
 
@@ -52,11 +58,7 @@ def nyquist(path: Path, loops: list[tuple[str, Loop]], *, title: str) -> Path:
     ax.plot([-1], [0], "r+", ms=12, mew=2)
     ax.set_xlim(-4, 2)
     ax.set_ylim(-4, 4)
-    ax.set_xlabel("Re L(jw)")
-    ax.set_ylabel("Im L(jw)")
-    ax.set_title(title, fontsize=9)
-    ax.grid(True)
-    ax.legend(fontsize=8)
+    _label(ax, "Re L(jw)", "Im L(jw)", title)
     return _save(fig, path)
 
 

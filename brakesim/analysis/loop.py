@@ -64,9 +64,6 @@ class Controller:
             return ct.tf(num, [self.t_s, 1.0, 0.0])
         raise ValueError(f"controller type must be P, PI or PID, got {self.kind!r}")
 
-    def with_gain(self, k: float) -> Controller:
-        return Controller(self.kind, k, self.tau1_s, self.tau2_s, self.t_s)
-
 
 def seed_3_17() -> Controller:
     """The design chapter's PID (3.17): R = 12000 (1 + s/20)^2 / (s (1 + s/500))."""

@@ -1,4 +1,4 @@
-"""Helpers shared by the recorders: slicing a Result, decimation, road colours."""
+"""What the recorders share: slicing a Result, decimation, road colours, the car's shapes."""
 
 from __future__ import annotations
 
@@ -108,3 +108,28 @@ def colour_for_mu(mu: float) -> tuple[float, float, float]:
     dry = np.array([0.25, 0.25, 0.25])
     rgb = ice + (wet - ice) * (s / 0.5) if s < 0.5 else wet + (dry - wet) * ((s - 0.5) / 0.5)
     return tuple(float(c) for c in rgb)
+
+
+# rotation of a cylinder's axis (z) onto the wheel's axle (y): 90 degrees about x
+AXLE_QUAT_XYZW = (math.sin(math.pi / 4), 0.0, 0.0, math.cos(math.pi / 4))
+
+
+@dataclasses.dataclass(frozen=True)
+class CarShape:
+    """The shapes a 3-D view draws: the chassis box and the wheels' radius and width (m)."""
+
+    chassis_size_m: tuple[float, float, float]
+    wheel_radius_m: float
+    wheel_width_m: float
+
+
+def car_shape(result: Any) -> CarShape:
+    """The car's shapes from ``result.geometry``, with defaults for what it does not give
+    (a 4 x 1.8 x 0.6 m chassis, wheels of 0.3 m radius and 0.2 m width)."""
+    geometry = dict(getattr(result, "geometry", {}) or {})
+    lx, ly, lz = (float(v) for v in geometry.get("chassis_size_m", (4.0, 1.8, 0.6)))
+    return CarShape(
+        chassis_size_m=(lx, ly, lz),
+        wheel_radius_m=float(geometry.get("wheel_radius_m", 0.3)),
+        wheel_width_m=float(geometry.get("wheel_width_m", 0.2)),
+    )

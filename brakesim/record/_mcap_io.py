@@ -37,7 +37,6 @@ from mcap.records import (
 
 MCAP_MAGIC = bytes((137, 77, 67, 65, 80, 48, 13, 10))
 _MESSAGE_HEADER = struct.Struct("<BQHIQQ")  # opcode, record length, channel, seq, log, publish
-_MESSAGE_FIXED_LEN = 2 + 4 + 8 + 8
 _INDEX_HEADER = struct.Struct("<BQHI")  # opcode, record length, channel id, records byte length
 
 
@@ -146,7 +145,7 @@ class BulkMcapWriter:
             seq[mask] = np.arange(self._counts[cid], self._counts[cid] + count)
             self._counts[cid] += count
         seq &= 0xFFFFFFFF
-        lengths = np.fromiter(map(len, payloads), dtype=np.int64, count=n) + (9 + 22)
+        lengths = np.fromiter(map(len, payloads), dtype=np.int64, count=n) + _MESSAGE_HEADER.size
         pack = _MESSAGE_HEADER.pack
         self._headers.extend(
             pack(5, size - 9, c, s, t, t)

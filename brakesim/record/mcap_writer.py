@@ -44,7 +44,9 @@ from typing import Any
 import numpy as np
 
 from brakesim.record._common import (
+    AXLE_QUAT_XYZW,
     brakesim_version,
+    car_shape,
     colour_for_mu,
     decimation_mask,
     region_fields,
@@ -278,13 +280,13 @@ def _pose(position: Sequence[float], quat_xyzw: Sequence[float] = (0, 0, 0, 1)) 
 
 def _scene_update(result: Any, t_ns: int, wheel_names: Sequence[str]) -> bytes:
     """A foxglove.SceneUpdate with the car attached to the /tf frames and the road."""
-    geometry = dict(getattr(result, "geometry", {}) or {})
+    shape = car_shape(result)
     sec, nsec = divmod(int(t_ns), 1_000_000_000)
     stamp = {"sec": sec, "nsec": nsec}
     forever = {"sec": 0, "nsec": 0}
-    lx, ly, lz = (float(v) for v in geometry.get("chassis_size_m", (4.0, 1.8, 0.6)))
-    radius = float(geometry.get("wheel_radius_m", 0.3))
-    width = float(geometry.get("wheel_width_m", 0.2))
+    lx, ly, lz = shape.chassis_size_m
+    radius = shape.wheel_radius_m
+    width = shape.wheel_width_m
 
     def entity(frame: str, ident: str, **primitives: list) -> dict:
         base = {
@@ -319,7 +321,6 @@ def _scene_update(result: Any, t_ns: int, wheel_names: Sequence[str]) -> bytes:
             ],
         )
     ]
-    axle = (math.sin(math.pi / 4), 0.0, 0.0, math.cos(math.pi / 4))  # cylinder z -> wheel y
     for name in wheel_names:
         entities.append(
             entity(
@@ -327,7 +328,7 @@ def _scene_update(result: Any, t_ns: int, wheel_names: Sequence[str]) -> bytes:
                 f"wheel_{name}",
                 cylinders=[
                     {
-                        "pose": _pose((0, 0, 0), axle),
+                        "pose": _pose((0, 0, 0), AXLE_QUAT_XYZW),
                         "size": {"x": 2 * radius, "y": 2 * radius, "z": width},
                         "bottom_scale": 1.0,
                         "top_scale": 1.0,

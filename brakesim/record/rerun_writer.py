@@ -35,7 +35,14 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from brakesim.record._common import colour_for_mu, decimate_indices, region_fields
+from brakesim.record._common import (
+    AXLE_QUAT_XYZW,
+    CarShape,
+    car_shape,
+    colour_for_mu,
+    decimate_indices,
+    region_fields,
+)
 
 __all__ = ["write_rrd", "slip_setpoint_is_slip"]
 
@@ -145,7 +152,7 @@ def write_rrd(
 
 @dataclass(frozen=True)
 class _Frame:
-    """What every entity of one recording shares: wheels, colours, timelines, geometry."""
+    """What every entity of one recording shares: wheels, colours, timelines, the car."""
 
     wheels: tuple[str, ...]
     colours: list[tuple[int, int, int]]
@@ -153,14 +160,11 @@ class _Frame:
     t: rr.TimeColumn  # every sample
     idx_3d: np.ndarray  # samples kept for the 3-D view
     t_3d: rr.TimeColumn
-    radius_m: float
-    width_m: float
-    geometry: dict
+    shape: CarShape
 
 
 def _frame(result: Any, wheels: tuple[str, ...], rate_3d_hz: float | None) -> _Frame:
-    """The shared timelines (all samples, and decimated to ``rate_3d_hz``) and geometry."""
-    geometry = dict(getattr(result, "geometry", {}) or {})
+    """The shared timelines (all samples, and decimated to ``rate_3d_hz``) and the car."""
     t_s = np.asarray(result.time_s, dtype=float)
     idx = decimate_indices(t_s, rate_3d_hz)
     return _Frame(
@@ -170,9 +174,7 @@ def _frame(result: Any, wheels: tuple[str, ...], rate_3d_hz: float | None) -> _F
         t=rr.TimeColumn("sim_time", duration=t_s),
         idx_3d=idx,
         t_3d=rr.TimeColumn("sim_time", duration=t_s[idx]),
-        radius_m=float(geometry.get("wheel_radius_m", 0.3)),
-        width_m=float(geometry.get("wheel_width_m", 0.2)),
-        geometry=geometry,
+        shape=car_shape(result),
     )
 
 
@@ -219,7 +221,8 @@ def _log_vehicle_series(rec: rr.RecordingStream, result: Any, fr: _Frame) -> Non
     """Speeds (vehicle and omega r per wheel), tyre forces and mu per wheel, and ax."""
     wheels = fr.wheels
     speed = np.hypot(np.asarray(result.vx_mps), np.asarray(result.vy_mps))
-    wheel_speeds = [np.asarray(result.wheels[w].omega_radps) * fr.radius_m for w in wheels]
+    radius = fr.shape.wheel_radius_m
+    wheel_speeds = [np.asarray(result.wheels[w].omega_radps) * radius for w in wheels]
     _series(
         rec,
         "plots/speed_mps",
@@ -293,7 +296,7 @@ def _log_road(rec: rr.RecordingStream, regions: Any) -> None:
 def _log_chassis(rec: rr.RecordingStream, result: Any, fr: _Frame) -> None:
     """The chassis box (static) and its pose over the 3-D timeline."""
     idx = fr.idx_3d
-    size = np.asarray(fr.geometry.get("chassis_size_m", (4.0, 1.8, 0.6)), dtype=float)
+    size = np.asarray(fr.shape.chassis_size_m, dtype=float)
     rec.log(
         "world/chassis/body",
         rr.Boxes3D(half_sizes=[size / 2], colors=[(50, 115, 205, 128)], fill_mode="solid"),
@@ -317,12 +320,13 @@ def _log_chassis(rec: rr.RecordingStream, result: Any, fr: _Frame) -> None:
 
 def _log_wheel_body(rec: rr.RecordingStream, ws: Any, w: str, fr: _Frame) -> None:
     """A wheel's tyre cylinder and spoke (static children) and its pose over time."""
-    axle = rr.Quaternion(xyzw=[np.sin(np.pi / 4), 0.0, 0.0, np.cos(np.pi / 4)])  # z -> y
+    radius, width = fr.shape.wheel_radius_m, fr.shape.wheel_width_m
+    axle = rr.Quaternion(xyzw=list(AXLE_QUAT_XYZW))  # cylinder z -> wheel y
     rec.log(
         f"world/wheel_{w}/tyre",
         rr.Cylinders3D(
-            lengths=[fr.width_m],
-            radii=[fr.radius_m],
+            lengths=[width],
+            radii=[radius],
             quaternions=[axle],
             colors=[(30, 30, 30)],
             fill_mode="solid",
@@ -332,7 +336,7 @@ def _log_wheel_body(rec: rr.RecordingStream, ws: Any, w: str, fr: _Frame) -> Non
     rec.log(
         f"world/wheel_{w}/spoke",
         rr.Boxes3D(
-            half_sizes=[(0.9 * fr.radius_m, 0.53 * fr.width_m, 0.02)],
+            half_sizes=[(0.9 * radius, 0.53 * width, 0.02)],
             colors=[(240, 190, 25)],
             fill_mode="solid",
         ),
