@@ -1,10 +1,11 @@
 """The compiled controllers: parameter and state layout.
 
-:func:`brakesim._batch_numba.feedback_update` is :meth:`brakesim.control._feedback.
-FeedbackController.update` (the PID (3.11) inside the activation FSM of Figure 3.10,
-re-arming included) written out for one wheel on rows of float arrays, with the same
-floating-point operations in the same order, so that it reproduces the scalar controllers
-bit for bit: :class:`~brakesim.control.slip.SlipPidController` (``slip_pid``),
+:func:`brakesim._batch_numba.feedback_update` is
+:func:`brakesim.control._feedback.feedback_step` (the PID (3.11) inside the activation FSM
+of Figure 3.10, re-arming included) written out for one wheel on rows of float arrays, with
+the same floating-point operations in the same order, so that it reproduces the record
+kernels of the controllers bit for bit:
+:class:`~brakesim.control.slip.SlipPidController` (``slip_pid``),
 :class:`~brakesim.control.relative_slip.RelativeSlipController` (``relative_slip``) and
 :class:`~brakesim.control.deceleration.DecelerationController` (``deceleration``), which
 differ only in their regulated variable. :func:`brakesim._batch_numba.sense` is
@@ -59,47 +60,52 @@ def check(controller) -> None:
 
 def pack(c) -> list[float]:
     """The ``cpar`` row of one wheel's controller (zeros with ``has = 0`` for none; the
-    sensor's constants are in :func:`sensor_row`)."""
+    sensor's constants are in :func:`sensor_row`), read from its PARAMS record
+    (``c.params_array``, see :mod:`brakesim.control.registry`)."""
     if c is None:
         return [0.0] * N_PARAMS
     check(c)
     kind = KINDS[type(c)]
+    rec = c.params_array[0]
+    row = dict.fromkeys(PARAMS, 0.0)
     if kind == KIND_RULE:
-        rp = c.params
-        row = dict.fromkeys(PARAMS, 0.0)
         row.update({
-            "has": 1.0, "kind": kind, "h": c.sample_time_s,
-            "rb_a_dec": c._a_dec, "rb_a_acc": c._a_acc,
-            "rb_a_high": c._a_high, "rb_slip": rp.slip_threshold, "rb_dump": c._dump_step,
-            "rb_build": c._build_step, "rb_stage": rp.stage_step_nm,
-            "rb_stage_s": rp.stage_period_s, "rb_timeout_s": rp.reaccel_timeout_s,
-            "rb_v_min": rp.v_min_mps})
+            "has": 1.0, "kind": kind, "h": rec["sample_time_s"],
+            "rb_a_dec": rec["accel_low_g"], "rb_a_acc": rec["accel_threshold_g"],
+            "rb_a_high": rec["accel_high_g"], "rb_slip": rec["slip_threshold"],
+            "rb_dump": rec["dump_step_nm"], "rb_build": rec["build_step_nm"],
+            "rb_stage": rec["stage_step_nm"], "rb_stage_s": rec["stage_period_s"],
+            "rb_timeout_s": rec["reaccel_timeout_s"], "rb_v_min": rec["v_min_mps"]})
         return [float(row[k]) for k in PARAMS]
-    p = c.fsm.params
-    row = {
-        "has": 1.0, "sp": getattr(c, "_sp", 0.0), "k": getattr(c, "_k", 0.0),
-        "floor": getattr(c, "_floor", 0.0), "d": c.pid._d, "b": c.pid._b,
-        "ki_h": c.pid._ki_h, "a": c.pid._a, "beta": c.pid._beta,
-        "track": 1.0 if c._track_measured else 0.0, "du": c._rate_step_nm,
-        "h": c.fsm.sample_time_s, "alpha_rate": c.fsm._alpha_rate,
-        "alpha_lpf": c.fsm._alpha_lpf, "rho_off": p.rho_off, "rho_on": p.rho_on, "rho": p.rho,
-        "l1": p.lambda1_th, "l2": p.lambda2_th, "tb_rate_max": p.tb_rate_max,
-        "v_on": p.v_on_mps, "v_stop": p.v_stop_mps, "h_v": p.h_v_mps,
-        "du_down": c._release_step_nm, "kind": kind,
-    }
-    row.update({k: 0.0 for k in PARAMS if k.startswith("rb_")})
+    pid, fsm = rec["pid"], rec["fsm"]
+    names = rec.dtype.names
+    row.update({
+        "has": 1.0, "sp": rec["setpoint"] if "setpoint" in names else 0.0,
+        "k": rec["curve_gain_per_rad"] if "curve_gain_per_rad" in names else 0.0,
+        "floor": rec["curve_floor"] if "curve_floor" in names else 0.0,
+        "d": pid["direct_gain"], "b": pid["filter_gain"], "ki_h": pid["integral_step"],
+        "a": pid["filter_pole"], "beta": pid["tracking_step"],
+        "track": 1.0 if pid["track_measured"] else 0.0, "du": rec["rise_step_nm"],
+        "h": fsm["sample_time_s"], "alpha_rate": fsm["rate_alpha"],
+        "alpha_lpf": fsm["lpf_alpha"], "rho_off": fsm["rho_off"], "rho_on": fsm["rho_on"],
+        "rho": fsm["rho"], "l1": fsm["lambda1_th"], "l2": fsm["lambda2_th"],
+        "tb_rate_max": fsm["tb_rate_max_nmps"], "v_on": fsm["v_on_mps"],
+        "v_stop": fsm["v_stop_mps"], "h_v": fsm["h_v_mps"],
+        "du_down": rec["release_step_nm"], "kind": kind,
+    })
     return [float(row[k]) for k in PARAMS]
 
 
 def reset_state(c) -> list[float]:
-    """The ``cst`` row of a controller just reset (``FeedbackController.reset``)."""
+    """The ``cst`` row of a controller just reset (from ``c.initial_state()`` and
+    ``c.initial_telemetry()``)."""
     row = dict.fromkeys(STATE, 0.0)
     row["ffresh"] = row["armed"] = row["fresh"] = row["s_first"] = 1.0
     if isinstance(c, RuleBasedController):
         row["fsm"] = float(RULE_BASE)  # phase "off"
-        row["setpoint"] = c.params.slip_threshold
+        row["setpoint"] = float(c.initial_telemetry()[2])
     elif c is not None:
-        row["thr"] = c.fsm.params.lambda1_th
+        row["thr"] = float(c.initial_state()[0]["fsm"]["slip_threshold"])
     return [row[k] for k in STATE]
 
 

@@ -20,6 +20,7 @@ pytest.importorskip("numba")
 from brakesim import _batch_control as bc  # noqa: E402
 from brakesim import _batch_numba as bn  # noqa: E402
 from brakesim.control import make_controller  # noqa: E402
+from brakesim.control.rule_based import PHASES  # noqa: E402
 from brakesim.sensors import SensorParams, Sensors  # noqa: E402
 
 R = 0.3
@@ -118,3 +119,72 @@ def test_compiled_sensor_and_controllers_follow_the_python_ones_bit_for_bit(kind
     assert all("active" in seen for seen in states.values())
     if sensor == "ideal":
         assert set().union(*states.values()) == set(bc.STATE_NAMES)
+
+
+# --- the record kernels of brakesim.control against the plain-Python oracle -------------
+
+def _measurements(n: int, accel_g_amp: float = 0.0):
+    """One wheel's measurements through a stop (the truth of :func:`_inputs`, wheel 0 and
+    the rear wheel 2 with wheel 0 as its front), with steering; ``accel_g_amp`` replaces
+    the wheel acceleration by a 6 Hz oscillation of that amplitude in g (so that the
+    rule-based phases that need a strong re-acceleration are reached)."""
+    from brakesim.sensors import WheelMeasurement
+
+    prev = None
+    for k, (t_s, omega, v, driver, applied) in enumerate(_inputs(n)):
+        accel = 0.0 if prev is None else (omega[0] - prev) * R / H
+        if accel_g_amp:
+            accel = accel_g_amp * 9.80665 * math.sin(2 * math.pi * 6.0 * k * H) - 3.0
+        prev = omega[0]
+        steer = 0.1 * math.sin(3.0 * t_s)
+        slip = (v[0] - omega[0] * R) / max(v[0], 0.1)
+        yield WheelMeasurement(t_s, omega[0], omega[0] * R, v[0], slip, accel, driver[0],
+                               applied[0], steer, omega[1], slip)
+
+
+ORACLE_CASES = {
+    "slip_pid": ("slip_pid", {"setpoint": 0.17, "pid": "car_24k"}, 0.0),
+    "slip_pid_curve": ("slip_pid", {"setpoint": 0.12, "curve_gain_per_rad": 5.0,
+                                    "curve_floor": 0.6,
+                                    "pid": {"track_measured_torque": True}}, 0.0),
+    "slip_pid_release_rate": ("slip_pid", {"activation": {"tb_release_rate_max": 9000.0,
+                                                          "tb_rate_filter_s": 0.0}}, 0.0),
+    "relative_slip": ("relative_slip", None, 0.0),
+    "deceleration": ("deceleration", None, 0.0),
+    "rule_based": ("rule_based", None, 0.0),
+    "rule_based_fast": ("rule_based", {"reaccel_timeout_s": 0.2}, 14.0),
+}
+
+
+@pytest.mark.parametrize("case", sorted(ORACLE_CASES))
+def test_kernel_controllers_follow_the_oracle(case):
+    """brakesim.control's controllers (one record kernel each) against tests/oracle/control.py
+    (the plain-Python implementation), sample by sample on the same measurements.
+    Tolerances: torques, set-point, measured value and T_bContr within 1e-12 N m (or 1e-12
+    of the regulated variable) absolute; mode sequences identical. Every FSM state (and
+    every rule phase over the two rule_based cases) must be visited."""
+    from oracle.control import make_oracle
+
+    kind, params, accel_amp = ORACLE_CASES[case]
+    ctrl = make_controller(kind, params, wheel="RL", is_front=False, sample_time_s=H)
+    ref = make_oracle(ctrl)
+    seen = []
+    for m in _measurements(4000, accel_amp):
+        u = ctrl.update(m)
+        u_ref = ref.update(m)
+        assert abs(u - u_ref) <= 1e-12, (m.t_s, u, u_ref)
+        assert ctrl.state == ref.state, m.t_s
+        assert ctrl.active == ref.active, m.t_s
+        for name in ("setpoint", "measured", "driver_torque_nm", "controller_torque_nm"):
+            assert abs(getattr(ctrl, name) - getattr(ref, name)) <= 1e-12, (name, m.t_s)
+        seen.append(ctrl.state)
+    visited = set(seen)
+    if kind == "rule_based":
+        assert {"off", "hold", "dump", "hold_reaccel", "build_staged"} <= visited, visited
+        if case == "rule_based_fast":
+            assert set(PHASES) == visited, visited
+    else:
+        assert set(ctrl.MODES) == visited, visited
+    ctrl.reset()
+    ref.reset()
+    assert (ctrl.state, ctrl.setpoint, ctrl.measured) == (ref.state, ref.setpoint, ref.measured)

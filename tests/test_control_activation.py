@@ -29,6 +29,16 @@ def slip_ctrl(**params):
     return make_controller("slip_pid", params, wheel="FL", is_front=True, sample_time_s=H)
 
 
+def fsm_state(c):
+    """The controller's activation-FSM state record (brakesim.control.activation.FSM_STATE)."""
+    return c.state_array[0]["fsm"]
+
+
+def pid_state(c):
+    """The controller's PID state record (brakesim.control.pid.PID_STATE)."""
+    return c.state_array[0]["pid"]
+
+
 def warm(c, n: int = 500, **kw) -> float:
     out = 0.0
     for _ in range(n):
@@ -95,7 +105,7 @@ def test_threshold_falls_to_lambda2_under_hard_braking() -> None:
     for _ in range(200):
         c.update(meas(slip=0.05, t_dr=t))
         t += 5000.0 * H
-    assert c.fsm.slip_threshold == pytest.approx(0.1, abs=1e-6)
+    assert fsm_state(c)["slip_threshold"] == pytest.approx(0.1, abs=1e-6)
     assert c.state == "off"
     c.update(meas(slip=0.15, t_dr=t))
     assert c.state == "active"
@@ -107,7 +117,7 @@ def test_half_rate_gives_interpolated_threshold() -> None:
     for _ in range(300):
         c.update(meas(slip=0.05, t_dr=t))
         t += 2500.0 * H
-    assert c.fsm.slip_threshold == pytest.approx(0.15, abs=1e-6)  # linear interpolation
+    assert fsm_state(c)["slip_threshold"] == pytest.approx(0.15, abs=1e-6)  # linear interpolation
 
 
 def _activate(c) -> None:
@@ -124,7 +134,7 @@ def test_release_deactivates_and_resets() -> None:
     out = c.update(meas(slip=0.12, t_dr=0.0))
     assert c.state == "off" and out == 0.0
     # reset: integral state = driver torque (0), filter empty
-    assert c.pid.integral_state == 0.0 and c.pid.filter_state == 0.0
+    assert pid_state(c)["integral_nm"] == 0.0 and pid_state(c)["filter_state"] == 0.0
 
 
 def test_partial_release_below_rho_off_deactivates() -> None:
@@ -138,7 +148,7 @@ def test_partial_release_below_rho_off_deactivates() -> None:
     t_dr = 0.85 * c.controller_torque_nm
     out = c.update(meas(slip=0.12, t_dr=t_dr))
     assert c.state == "off" and out == t_dr
-    assert c.pid.integral_state == t_dr  # reset to track the driver
+    assert pid_state(c)["integral_nm"] == t_dr  # reset to track the driver
 
 
 def test_low_speed_hold_applies_rho_times_filtered_torque() -> None:
@@ -171,7 +181,7 @@ def test_stop_ends_low_speed_hold() -> None:
     assert c.state == "low_speed_hold"
     out = c.update(meas(slip=0.3, v=0.04))
     assert c.state == "off_low_speed" and out == T_DR
-    assert c.pid.integral_state == T_DR  # reset to track the driver
+    assert pid_state(c)["integral_nm"] == T_DR  # reset to track the driver
 
 
 def test_release_ends_low_speed_hold() -> None:
@@ -180,7 +190,7 @@ def test_release_ends_low_speed_hold() -> None:
     ramp(c, 0.25, 0.1, 100)
     warm(c, n=100, slip=0.1, v=2.0)
     assert c.state == "low_speed_hold"
-    lpf = c.fsm.torque_lpf_nm
+    lpf = fsm_state(c)["torque_lpf_nm"]
     c.update(meas(slip=0.1, v=2.0, t_dr=0.91 * lpf))
     assert c.state == "low_speed_hold"
     c.update(meas(slip=0.1, v=2.0, t_dr=0.89 * lpf))

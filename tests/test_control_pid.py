@@ -160,7 +160,7 @@ def test_set_output_is_bumpless_and_has_no_derivative_kick() -> None:
     pid.advance(1000.0)
     pid.output(-0.1)
     pid.set_output(1200.0)
-    u0 = pid._u
+    u0 = pid.output_nm
     assert u0 == 1200.0
     pid.advance(1200.0)
     # With a constant error the next outputs move by the integral only: Ki h e per step.

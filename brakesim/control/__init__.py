@@ -25,15 +25,20 @@ Parameters come as a mapping (read from YAML by the scenario loader), e.g. for
 fields overriding the kind's default tuning; ``activation`` a mapping of
 :class:`ActivationParams` fields. Any unknown or invalid entry raises ``ValueError``
 naming it, what was expected and what is allowed.
+
+The compiled kinds are listed in :mod:`brakesim.control.registry` (its docstring states
+the protocol a kind's module follows, and how to write a controller of your own).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from typing import Any, Protocol, runtime_checkable
 
+from brakesim.control import registry
 from brakesim.control._params import from_mapping
-from brakesim.control.activation import STATES, ActivationFsm, ActivationParams
+from brakesim.control.activation import STATES, ActivationParams
 from brakesim.control.deceleration import DecelerationController, DecelerationParams
 from brakesim.control.pid import PID_TUNINGS, Pid, PidParams
 from brakesim.control.relative_slip import RelativeSlipController, RelativeSlipParams
@@ -46,7 +51,6 @@ __all__ = [
     "PHASES",
     "PID_TUNINGS",
     "STATES",
-    "ActivationFsm",
     "ActivationParams",
     "DecelerationController",
     "DecelerationParams",
@@ -112,31 +116,18 @@ class PassThrough:
         return t
 
 
-class _NoParams:
-    """Empty parameter record of ``none``."""
-
-
-_PARAMS: dict[str, type] = {
-    "none": _NoParams,
-    "slip_pid": SlipPidParams,
-    "relative_slip": RelativeSlipParams,
-    "deceleration": DecelerationParams,
-    "rule_based": RuleBasedParams,
-}
-
-#: Controller kinds accepted by :func:`make_controller`.
-KINDS: tuple[str, ...] = tuple(_PARAMS)
+#: Controller kinds accepted by :func:`make_controller`: ``none`` and the registry's.
+KINDS: tuple[str, ...] = ("none", *registry.KINDS)
 
 
 def params_class(kind: str) -> type | None:
     """The parameter dataclass of ``kind`` (``None`` for ``none``), for listing fields."""
     _check_kind(kind)
-    cls = _PARAMS[kind]
-    return None if cls is _NoParams else cls
+    return None if kind == "none" else registry.KINDS[kind].PARAMS_CLASS
 
 
 def _check_kind(kind: str) -> None:
-    if kind not in _PARAMS:
+    if kind not in KINDS:
         raise ValueError(f"kind: unknown controller kind {kind!r}; allowed: " + ", ".join(KINDS))
 
 
@@ -185,21 +176,20 @@ def make_controller(
                 "'none' takes no parameters"
             )
         return PassThrough(wheel=wheel, sample_time_s=sample_time_s)
-    if kind == "rule_based":
-        p = from_mapping(RuleBasedParams, params, "")
-        return RuleBasedController(p, wheel=wheel, sample_time_s=sample_time_s)
-    cls = _PARAMS[kind]
-    default = cls()
-    nested = {"pid": _pid_parser(default.pid), "activation": _activation_parser}
-    p = from_mapping(cls, params, "", nested=nested)
-    if kind == "slip_pid":
-        return SlipPidController(p, wheel=wheel, sample_time_s=sample_time_s)
-    if kind == "deceleration":
-        return DecelerationController(p, wheel=wheel, sample_time_s=sample_time_s)
-    if is_front:
-        raise ValueError(
-            f"kind: 'relative_slip' regulates a rear wheel against the front "
-            f"one; wheel {wheel!r} is a front wheel (allowed there: "
-            "none, slip_pid, deceleration, rule_based)"
-        )
-    return RelativeSlipController(p, wheel=wheel, sample_time_s=sample_time_s)
+    mod = registry.KINDS[kind]
+    check = getattr(mod, "check_wheel", None)
+    if check is not None:
+        try:
+            check(wheel, is_front)
+        except ValueError as exc:
+            allowed = [k for k in KINDS if k == "none"
+                       or getattr(registry.KINDS[k], "check_wheel", None) is None]
+            raise ValueError(f"{exc} (allowed there: {', '.join(allowed)})") from None
+    fields = {f.name: f for f in dataclasses.fields(mod.PARAMS_CLASS)}
+    nested = {}
+    if "pid" in fields:
+        nested["pid"] = _pid_parser(mod.PARAMS_CLASS().pid)
+    if "activation" in fields:
+        nested["activation"] = _activation_parser
+    p = from_mapping(mod.PARAMS_CLASS, params, "", nested=nested)
+    return mod.CONTROLLER(p, wheel=wheel, sample_time_s=sample_time_s)

@@ -24,119 +24,166 @@ Per sample ``k`` the controller
 5. on a de-activation, resets the PID to the state of a controller that has tracked the
    applied torque with zero error (``x_i = T_applied``, ``x_f = 0``) so the next stop starts
    clean.
+
+:func:`feedback_step` is that law once, over records: a controller's PARAMS holds the
+fields of :data:`FEEDBACK_PARAMS_FIELDS` (``pid``, ``fsm``, the rate steps) next to its own,
+its STATE is :data:`FEEDBACK_STATE`; the kind's ``update`` computes ``(set-point,
+measured)`` and calls it.
 """
 
 from __future__ import annotations
 
+import numpy as np
+
+from brakesim.control._base import RecordController
 from brakesim.control.activation import (
-    ACTIVE,
-    LOW_SPEED_HOLD,
-    ActivationFsm,
+    FSM_PARAMS,
+    FSM_STATE,
+    MODE_ACTIVE,
+    MODE_LOW_SPEED_HOLD,
+    STATES,
     ActivationParams,
+    fsm_initial_state,
+    fsm_observe,
+    fsm_record,
+    fsm_step,
 )
-from brakesim.control.pid import Pid, PidParams
-from brakesim.sensors import WheelMeasurement
+from brakesim.control.pid import (
+    PID_PARAMS,
+    PID_STATE,
+    PidParams,
+    pid_advance,
+    pid_output,
+    pid_record,
+    pid_reset,
+    pid_set_output,
+)
+from brakesim.core.jit import jit
+
+#: the fields every FSM + PID controller's PARAMS starts with
+FEEDBACK_PARAMS_FIELDS = [
+    ("pid", PID_PARAMS),  # the regulator (3.11)
+    ("fsm", FSM_PARAMS),  # the activation logic (Figure 3.10)
+    ("rise_step_nm", np.float64),  # tb_rate_max h: largest rise of the output per sample, N m
+    ("release_step_nm", np.float64),  # tb_release_rate h: largest fall per sample, N m
+]
+
+#: the state of every FSM + PID controller
+FEEDBACK_STATE = np.dtype([
+    ("pid", PID_STATE),
+    ("fsm", FSM_STATE),
+    ("fresh", np.int64),  # 1 until the first sample after a reset
+    ("output_nm", np.float64),  # the previous output (the applied torque in manual), N m
+])
 
 
-class FeedbackController:
+@jit(inline=True)
+def limited(u, prev, rise_nm, release_nm, t_dr):
+    """``u`` moved from ``prev`` by at most ``rise_nm`` up / ``release_nm`` down, within
+    ``[0, t_dr]``."""
+    if u > prev + rise_nm:
+        u = prev + rise_nm
+    elif u < prev - release_nm:
+        u = prev - release_nm
+    if u > t_dr:
+        u = t_dr
+    return u if u > 0.0 else 0.0
+
+
+@jit(inline=True)
+def feedback_step(p, s, setpoint, measured, m, c, tel):
+    """One sample of the FSM + PID law of the module docstring for the regulated variable
+    ``measured`` and its ``setpoint``; writes ``tel``, returns the torque demand, N m."""
+    t_dr = c["driver_torque_nm"]
+    if t_dr < 0.0:
+        t_dr = 0.0
+    applied = c["applied_torque_nm"]
+    pid_p = p["pid"]
+    pid_s = s["pid"]
+    if s["fresh"] != 0:
+        # first sample after reset: start as if the driver had been tracked forever
+        pid_reset(pid_s, applied)
+        s["output_nm"] = applied
+        s["fresh"] = 0
+    u_c = pid_output(pid_p, pid_s, setpoint - measured)
+    fsm_s = s["fsm"]
+    state = fsm_step(p["fsm"], fsm_s, m["slip"], m["vehicle_speed_mps"], t_dr, u_c, applied)
+    prev = s["output_nm"]
+    rise = p["rise_step_nm"]
+    release = p["release_step_nm"]
+    if state == MODE_ACTIVE:
+        if fsm_s["activated"] != 0:  # bumpless transfer
+            pid_set_output(pid_p, pid_s, prev)
+            u_c = prev
+        u = u_c if u_c > 0.0 else 0.0
+        u = limited(u, prev, rise, release, t_dr)
+        appl = u
+    elif state == MODE_LOW_SPEED_HOLD:
+        u = limited(fsm_s["hold_torque_nm"], prev, rise, release, t_dr)
+        appl = u
+    else:
+        # manual: the driver's torque goes to the EMB; the regulator tracks the torque the
+        # EMB really applies, so that an activation continues from it without a step
+        u = t_dr
+        appl = applied
+    if fsm_s["deactivated"] != 0:
+        # start the next stop clean: a regulator that has tracked the applied torque
+        pid_reset(pid_s, applied)
+    else:
+        pid_advance(pid_p, pid_s, applied if pid_p["track_measured"] != 0 else appl)
+    fsm_observe(p["fsm"], fsm_s, u, t_dr)
+    s["output_nm"] = u if (state == MODE_ACTIVE or state == MODE_LOW_SPEED_HOLD) else appl
+    tel["mode"] = state
+    tel["active"] = 1 if state == MODE_ACTIVE else 0
+    tel["setpoint"] = setpoint
+    tel["measured"] = measured
+    tel["driver_torque_nm"] = t_dr
+    tel["controller_torque_nm"] = u_c
+    return u
+
+
+def fill_feedback_params(rec: np.ndarray, pid: PidParams, activation: ActivationParams,
+                         sample_time_s: float) -> None:
+    """Fill the :data:`FEEDBACK_PARAMS_FIELDS` of the 1-element record ``rec``."""
+    rec[0]["pid"] = pid_record(pid, sample_time_s)[0]
+    rec[0]["fsm"] = fsm_record(activation, sample_time_s)[0]
+    rec[0]["rise_step_nm"] = activation.tb_rate_max * sample_time_s
+    rec[0]["release_step_nm"] = activation.tb_release_rate * sample_time_s
+
+
+def feedback_initial_state(activation: ActivationParams) -> np.ndarray:
+    """:data:`FEEDBACK_STATE` after a reset (shape (1,)): PID at zero, FSM ``off``."""
+    rec = np.zeros(1, FEEDBACK_STATE)
+    rec[0]["fsm"] = fsm_initial_state(activation)[0]
+    rec[0]["fresh"] = 1
+    return rec
+
+
+class FeedbackController(RecordController):
     """Base class: FSM (Figure 3.10) around a PID (3.11) on one regulated variable.
 
-    Subclasses implement :meth:`regulated` returning ``(set-point, measured)``.
-    Telemetry after :meth:`update`: ``state`` (FSM state name), ``active`` (the closed
-    loop is in authority, i.e. ``state == "active"``; in ``low_speed_hold`` the torque is
-    set open-loop), ``setpoint``, ``measured``, ``driver_torque_nm`` and
-    ``controller_torque_nm`` (``T_bContr``, computed in every state).
+    Subclasses set ``kind``, ``_kernel`` and ``PARAMS`` and fill their own PARAMS fields in
+    :meth:`params_record`. Telemetry after :meth:`update`: ``state`` (FSM state name),
+    ``active`` (the closed loop is in authority, i.e. ``state == "active"``; in
+    ``low_speed_hold`` the torque is set open-loop), ``setpoint``, ``measured``,
+    ``driver_torque_nm`` and ``controller_torque_nm`` (``T_bContr``, computed in every
+    state).
     """
 
-    kind = "feedback"
+    MODES = STATES
+    PARAMS: np.dtype = np.dtype(FEEDBACK_PARAMS_FIELDS)
 
-    def __init__(
-        self, pid: PidParams, activation: ActivationParams, *, wheel: str, sample_time_s: float
-    ) -> None:
-        self.wheel = wheel
-        self.sample_time_s = sample_time_s
-        self.pid_params = pid
-        self.activation_params = activation
-        self.pid = Pid(pid, sample_time_s)
-        self.fsm = ActivationFsm(activation, sample_time_s)
-        self._rate_step_nm = activation.tb_rate_max * sample_time_s
-        self._release_step_nm = activation.tb_release_rate * sample_time_s
-        self._track_measured = pid.track_measured_torque
-        self.reset()
+    def __init__(self, params, *, wheel: str, sample_time_s: float) -> None:
+        self.pid_params = params.pid
+        self.activation_params = params.activation
+        super().__init__(params, wheel=wheel, sample_time_s=sample_time_s)
 
-    def reset(self) -> None:
-        """Back to manual mode with no history."""
-        self.pid.reset(0.0)
-        self.fsm.reset()
-        self._fresh = True
-        self._out_nm = 0.0
-        self.state = self.fsm.state
-        self.active = False
-        self.setpoint = 0.0
-        self.measured = 0.0
-        self.driver_torque_nm = 0.0
-        self.controller_torque_nm = 0.0
+    def params_record(self) -> np.ndarray:
+        """The PARAMS record (shape (1,)) of ``self.params``: the FSM + PID fields."""
+        rec = np.zeros(1, self.PARAMS)
+        fill_feedback_params(rec, self.pid_params, self.activation_params, self.sample_time_s)
+        return rec
 
-    def regulated(self, m: WheelMeasurement) -> tuple[float, float]:
-        """``(set-point, measured value)`` of the regulated variable."""
-        raise NotImplementedError
-
-    def _limited(self, u: float, prev: float, t_dr: float) -> float:
-        """``u`` moved from ``prev`` by at most the rate step, within ``[0, T_bDr]``."""
-        du = self._rate_step_nm
-        dd = self._release_step_nm
-        if u > prev + du:
-            u = prev + du
-        elif u < prev - dd:
-            u = prev - dd
-        if u > t_dr:
-            u = t_dr
-        return u if u > 0.0 else 0.0
-
-    def update(self, m: WheelMeasurement) -> float:
-        """Brake torque demand for this sample, N m (>= 0, <= the driver's demand)."""
-        t_dr = m.driver_torque_nm
-        if t_dr < 0.0:
-            t_dr = 0.0
-        sp, y = self.regulated(m)
-        pid = self.pid
-        if self._fresh:
-            # First sample after reset: start as if the driver had been tracked forever.
-            pid.reset(m.applied_torque_nm)
-            self._out_nm = m.applied_torque_nm
-            self._fresh = False
-        u_c = pid.output(sp - y)
-        fsm = self.fsm
-        state = fsm.step(m.slip, m.vehicle_speed_mps, t_dr, u_c, m.applied_torque_nm)
-        prev = self._out_nm
-        if state == ACTIVE:
-            if fsm.activated:
-                pid.set_output(prev)
-                u_c = prev
-            u = self._limited(u_c if u_c > 0.0 else 0.0, prev, t_dr)
-            applied = u
-        elif state == LOW_SPEED_HOLD:
-            u = self._limited(fsm.hold_torque_nm, prev, t_dr)
-            applied = u
-        else:
-            # manual: the driver's torque goes to the EMB; the regulator tracks the torque the
-            # EMB really applies (rate limit, delay, lag), so that an activation continues
-            # from it without a step
-            u = t_dr
-            applied = m.applied_torque_nm
-        if fsm.deactivated:
-            # start the next stop clean: a regulator that has tracked the applied torque
-            # with zero error (right after a release the EMB still applies more than the
-            # driver asks, so T_bContr > T_bDr and (3.19) cannot re-activate at once)
-            pid.reset(m.applied_torque_nm)
-        else:
-            pid.advance(m.applied_torque_nm if self._track_measured else applied)
-        fsm.observe(u, t_dr)
-        self._out_nm = u if state == ACTIVE or state == LOW_SPEED_HOLD else applied
-        self.state = state
-        self.active = state == ACTIVE
-        self.setpoint = sp
-        self.measured = y
-        self.driver_torque_nm = t_dr
-        self.controller_torque_nm = u_c
-        return u
+    def initial_state(self) -> np.ndarray:
+        """:data:`FEEDBACK_STATE` as after :meth:`reset`, shape (1,)."""
+        return feedback_initial_state(self.activation_params)

@@ -1,6 +1,6 @@
 r"""Activation and de-activation logic of a wheel controller (the FSM of Figure 3.10).
 
-States (``ActivationFsm.state``):
+States (``FSM_STATE["mode"]`` indexes :data:`STATES`):
 
 ``"off"``
     Manual mode, ``v > v_on``: the driver torque passes through. The controller runs in
@@ -54,7 +54,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from brakesim.control._params import require
+from brakesim.core.jit import jit
 
 OFF = "off"
 OFF_LOW_SPEED = "off_low_speed"
@@ -63,6 +66,8 @@ LOW_SPEED_HOLD = "low_speed_hold"
 
 #: All FSM state names, in the order of Figure 3.10.
 STATES: tuple[str, ...] = (OFF, OFF_LOW_SPEED, ACTIVE, LOW_SPEED_HOLD)
+#: their indices (``FSM_STATE["mode"]``)
+MODE_OFF, MODE_OFF_LOW_SPEED, MODE_ACTIVE, MODE_LOW_SPEED_HOLD = range(4)
 
 
 @dataclass(frozen=True, slots=True)
@@ -130,124 +135,124 @@ class ActivationParams:
         )
 
 
-class ActivationFsm:
-    """The FSM of Figure 3.10 for one wheel. Call :meth:`step`, then :meth:`observe`.
+#: the FSM's constants, from :class:`ActivationParams` and the sample period ``h``
+FSM_PARAMS = np.dtype([
+    ("sample_time_s", np.float64),  # h, s
+    ("rate_alpha", np.float64),  # 1 - exp(-h / tb_rate_filter_s) (1 without the filter)
+    ("lpf_alpha", np.float64),  # 1 - exp(-h / torque_lpf_s)
+    ("rho_off", np.float64),  # release when T_bDr < rho_off T_bContr
+    ("rho_on", np.float64),  # activate when T_bDr > rho_on T_bContr
+    ("rho", np.float64),  # low-speed hold torque rho T_bLPF
+    ("lambda1_th", np.float64),  # slip threshold at constant brake torque
+    ("lambda2_th", np.float64),  # slip threshold at Tdot_b = tb_rate_max
+    ("tb_rate_max_nmps", np.float64),  # Tdot_bMax, N m/s
+    ("v_on_mps", np.float64),  # m/s
+    ("v_stop_mps", np.float64),  # m/s
+    ("h_v_mps", np.float64),  # hysteresis on v_on, m/s
+])
 
-    ``step`` decides the state for this sample from the measurement and the controller
-    torque; ``observe`` feeds the torque finally commanded, to update ``T_bLPF``.
-    """
+#: the FSM's state
+FSM_STATE = np.dtype([
+    ("mode", np.int64),  # index into STATES
+    ("deactivated", np.int64),  # 1 on the sample of a de-activation
+    ("activated", np.int64),  # 1 on the sample of an activation
+    ("torque_lpf_nm", np.float64),  # T_bLPF, N m
+    ("hold_torque_nm", np.float64),  # rho T_bLPF frozen at entry of low_speed_hold, N m
+    ("brake_rate_nmps", np.float64),  # filtered Tdot_b, N m/s
+    ("brake_prev_nm", np.float64),  # brake torque of the previous sample, N m
+    ("fresh", np.int64),  # 1 until the first sample after a reset
+    ("slip_threshold", np.float64),  # current threshold of (3.19)
+    ("armed", np.int64),  # 1: activation allowed (re-armed once the slip recovers)
+])
 
-    __slots__ = (
-        "params",
-        "sample_time_s",
-        "state",
-        "deactivated",
-        "activated",
-        "torque_lpf_nm",
-        "hold_torque_nm",
-        "driver_rate_nmps",
-        "slip_threshold",
-        "_alpha_rate",
-        "_alpha_lpf",
-        "_t_dr_prev",
-        "_fresh",
-        "armed",
+
+def fsm_record(params: ActivationParams, sample_time_s: float) -> np.ndarray:
+    """The :data:`FSM_PARAMS` record (shape ``(1,)``) of ``params`` at period ``h``."""
+    rec = np.zeros(1, FSM_PARAMS)
+    tr = params.tb_rate_filter_s
+    rec[0] = (
+        sample_time_s,
+        -math.expm1(-sample_time_s / tr) if tr > 0.0 else 1.0,
+        -math.expm1(-sample_time_s / params.torque_lpf_s),
+        params.rho_off, params.rho_on, params.rho,
+        params.lambda1_th, params.lambda2_th, params.tb_rate_max,
+        params.v_on_mps, params.v_stop_mps, params.h_v_mps,
     )
+    return rec
 
-    def __init__(self, params: ActivationParams, sample_time_s: float) -> None:
-        self.params = params
-        self.sample_time_s = sample_time_s
-        tr = params.tb_rate_filter_s
-        self._alpha_rate = -math.expm1(-sample_time_s / tr) if tr > 0.0 else 1.0
-        self._alpha_lpf = -math.expm1(-sample_time_s / params.torque_lpf_s)
-        self.reset()
 
-    def reset(self) -> None:
-        """Back to ``"off"`` with empty filters."""
-        self.state = OFF
-        self.deactivated = False  # True on the sample of a de-activation
-        self.activated = False  # True on the sample of an activation
-        self.torque_lpf_nm = 0.0  # T_bLPF, N m
-        self.hold_torque_nm = 0.0  # rho T_bLPF frozen at entry of low_speed_hold, N m
-        self.driver_rate_nmps = 0.0  # filtered Tdot_bDr, N m/s
-        self.slip_threshold = self.params.lambda1_th  # current threshold of (3.19)
-        self._t_dr_prev = 0.0
-        self._fresh = True
-        self.armed = True  # activation allowed (re-armed once the slip recovers)
+def fsm_initial_state(params: ActivationParams) -> np.ndarray:
+    """The :data:`FSM_STATE` record (shape ``(1,)``) after a reset: ``off``, empty filters,
+    armed, threshold ``lambda1_th``."""
+    rec = np.zeros(1, FSM_STATE)
+    rec[0]["mode"] = MODE_OFF
+    rec[0]["fresh"] = 1
+    rec[0]["armed"] = 1
+    rec[0]["slip_threshold"] = params.lambda1_th
+    return rec
 
-    def step(
-        self,
-        slip: float,
-        v_mps: float,
-        driver_nm: float,
-        controller_nm: float,
-        brake_torque_nm: float | None = None,
-    ) -> str:
-        """Advance the FSM by one sample and return the new state name.
 
-        ``brake_torque_nm`` is the brake torque whose rate ``Tdot_b`` modulates the slip
-        threshold of (3.19): the EMB's applied torque, which rises at ``Tdot_bMax`` during
-        a panic application (the driver's pedal moves in a few ms and then stops, so its
-        own rate says little about the braking intensity). Without it the driver torque
-        is used.
-        """
-        p = self.params
-        tb = driver_nm if brake_torque_nm is None else brake_torque_nm
-        if self._fresh:
-            self._t_dr_prev = tb
-            self.torque_lpf_nm = driver_nm
-            self._fresh = False
-        rate = (tb - self._t_dr_prev) / self.sample_time_s
-        self._t_dr_prev = tb
-        self.driver_rate_nmps += self._alpha_rate * (rate - self.driver_rate_nmps)
-        self.deactivated = False
-        self.activated = False
-        state = self.state
-        if not self.armed and slip < p.lambda2_th:
-            self.armed = True
-        if state == OFF:
-            if v_mps <= p.v_on_mps:
-                state = OFF_LOW_SPEED
-            else:
-                r = self.driver_rate_nmps / p.tb_rate_max
-                r = 0.0 if r < 0.0 else (1.0 if r > 1.0 else r)
-                thr = p.lambda1_th - (p.lambda1_th - p.lambda2_th) * r
-                self.slip_threshold = thr
-                if self.armed and slip > thr and driver_nm > p.rho_on * controller_nm:
-                    state = ACTIVE
-                    self.activated = True
-        elif state == ACTIVE:
-            if driver_nm <= 0.0 or driver_nm < p.rho_off * controller_nm:
-                state = OFF if v_mps > p.v_on_mps else OFF_LOW_SPEED
-                self.deactivated = True
-                self.armed = False
-            elif v_mps <= p.v_on_mps:
-                state = LOW_SPEED_HOLD
-                self.hold_torque_nm = p.rho * self.torque_lpf_nm
-        elif state == OFF_LOW_SPEED:
-            if v_mps > p.v_on_mps + p.h_v_mps:
-                state = OFF
-        elif state == LOW_SPEED_HOLD:
-            if (
-                v_mps < p.v_stop_mps
-                or driver_nm <= 0.0
-                or driver_nm < p.rho_off * self.torque_lpf_nm
-            ):
-                state = OFF_LOW_SPEED
-                self.deactivated = True
-                self.armed = False
-        self.state = state
-        return state
+@jit(inline=True)
+def fsm_step(p, s, slip, v_mps, driver_nm, controller_nm, brake_nm):
+    """Advance the FSM by one sample; returns the new mode (index into :data:`STATES`).
 
-    def observe(self, commanded_nm: float, driver_nm: float) -> None:
-        """Update ``T_bLPF`` with the torque commanded this sample.
+    ``brake_nm`` is the brake torque whose rate ``Tdot_b`` modulates the slip threshold of
+    (3.19) (the EMB's applied torque); ``controller_nm`` is ``T_bContr``. The transitions
+    are those of the module docstring, in its order.
+    """
+    if s["fresh"] != 0:
+        s["brake_prev_nm"] = brake_nm
+        s["torque_lpf_nm"] = driver_nm
+        s["fresh"] = 0
+    rate = (brake_nm - s["brake_prev_nm"]) / p["sample_time_s"]
+    s["brake_prev_nm"] = brake_nm
+    s["brake_rate_nmps"] += p["rate_alpha"] * (rate - s["brake_rate_nmps"])
+    deactivated = False
+    activated = False
+    state = s["mode"]
+    if s["armed"] == 0 and slip < p["lambda2_th"]:
+        s["armed"] = 1
+    v_on = p["v_on_mps"]
+    if state == MODE_OFF:
+        if v_mps <= v_on:
+            state = MODE_OFF_LOW_SPEED
+        else:
+            r = s["brake_rate_nmps"] / p["tb_rate_max_nmps"]
+            r = 0.0 if r < 0.0 else (1.0 if r > 1.0 else r)
+            thr = p["lambda1_th"] - (p["lambda1_th"] - p["lambda2_th"]) * r
+            s["slip_threshold"] = thr
+            if s["armed"] != 0 and slip > thr and driver_nm > p["rho_on"] * controller_nm:
+                state = MODE_ACTIVE
+                activated = True
+    elif state == MODE_ACTIVE:
+        if driver_nm <= 0.0 or driver_nm < p["rho_off"] * controller_nm:
+            state = MODE_OFF if v_mps > v_on else MODE_OFF_LOW_SPEED
+            deactivated = True
+            s["armed"] = 0
+        elif v_mps <= v_on:
+            state = MODE_LOW_SPEED_HOLD
+            s["hold_torque_nm"] = p["rho"] * s["torque_lpf_nm"]
+    elif state == MODE_OFF_LOW_SPEED:
+        if v_mps > v_on + p["h_v_mps"]:
+            state = MODE_OFF
+    elif state == MODE_LOW_SPEED_HOLD:
+        if (v_mps < p["v_stop_mps"] or driver_nm <= 0.0
+                or driver_nm < p["rho_off"] * s["torque_lpf_nm"]):
+            state = MODE_OFF_LOW_SPEED
+            deactivated = True
+            s["armed"] = 0
+    s["mode"] = state
+    s["deactivated"] = 1 if deactivated else 0
+    s["activated"] = 1 if activated else 0
+    return state
 
-        Active: first-order filter (exact discretisation) of the commanded torque. Manual:
-        ``T_bLPF`` follows the driver torque, so a new activation starts from it. Held:
-        frozen.
-        """
-        state = self.state
-        if state == ACTIVE:
-            self.torque_lpf_nm += self._alpha_lpf * (commanded_nm - self.torque_lpf_nm)
-        elif state != LOW_SPEED_HOLD:
-            self.torque_lpf_nm = driver_nm
+
+@jit(inline=True)
+def fsm_observe(p, s, commanded_nm, driver_nm):
+    """Update ``T_bLPF`` with the torque commanded this sample: active, a first-order
+    filter ``T_bLPF += alpha (T_b - T_bLPF)``; held, frozen; manual, ``T_bLPF = T_bDr``."""
+    state = s["mode"]
+    if state == MODE_ACTIVE:
+        s["torque_lpf_nm"] += p["lpf_alpha"] * (commanded_nm - s["torque_lpf_nm"])
+    elif state != MODE_LOW_SPEED_HOLD:
+        s["torque_lpf_nm"] = driver_nm

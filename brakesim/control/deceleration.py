@@ -21,11 +21,22 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from brakesim.control._feedback import FeedbackController
+import numpy as np
+
+from brakesim.control._feedback import (
+    FEEDBACK_PARAMS_FIELDS,
+    FEEDBACK_STATE,
+    FeedbackController,
+    feedback_step,
+)
 from brakesim.control._params import require
-from brakesim.control.activation import ActivationParams
+from brakesim.control.activation import STATES, ActivationParams
 from brakesim.control.pid import PID_TUNINGS, PidParams
-from brakesim.sensors import WheelMeasurement
+from brakesim.core.jit import drop_if_changed, jit
+
+drop_if_changed(__file__, ("_feedback.py", "pid.py", "activation.py"))
+
+KIND = "deceleration"
 
 G_MPS2 = 9.80665  # standard gravity, m/s^2
 
@@ -49,16 +60,43 @@ class DecelerationParams:
         )
 
 
+#: the ``deceleration`` constants: the FSM + PID ones and the set-point
+PARAMS = np.dtype(FEEDBACK_PARAMS_FIELDS + [
+    ("setpoint", np.float64),  # eta_set, units of g
+])
+STATE = FEEDBACK_STATE
+MODES: tuple[str, ...] = STATES
+
+
+@jit
+def update(p, s, m, c, tel) -> float:
+    """One sample of ``deceleration``: regulated variable
+    ``eta = -m["wheel_accel_mps2"] / g``, set-point ``eta_set``; the FSM + PID law of
+    :func:`brakesim.control._feedback.feedback_step`. Returns the torque demand, N m."""
+    return feedback_step(p, s, p["setpoint"], -m["wheel_accel_mps2"] / G_MPS2, m, c, tel)
+
+
+@jit
+def _update_first(p, s, m, c, tel) -> float:
+    return update(p[0], s[0], m[0], c[0], tel[0])
+
+
 class DecelerationController(FeedbackController):
     """PI on ``eta = -wheel_accel / g`` inside the Figure 3.10 logic."""
 
-    kind = "deceleration"
+    kind = KIND
+    PARAMS = PARAMS
+    _kernel = staticmethod(_update_first)
 
     def __init__(self, params: DecelerationParams, *, wheel: str, sample_time_s: float) -> None:
-        self.params = params
-        self._sp = params.setpoint
-        super().__init__(params.pid, params.activation, wheel=wheel, sample_time_s=sample_time_s)
+        super().__init__(params, wheel=wheel, sample_time_s=sample_time_s)
 
-    def regulated(self, m: WheelMeasurement) -> tuple[float, float]:
-        """``(eta_set, eta)``, both in units of g."""
-        return self._sp, -m.wheel_accel_mps2 / G_MPS2
+    def params_record(self) -> np.ndarray:
+        """:data:`PARAMS` of ``self.params`` (shape (1,))."""
+        rec = super().params_record()
+        rec[0]["setpoint"] = self.params.setpoint
+        return rec
+
+
+PARAMS_CLASS = DecelerationParams
+CONTROLLER = DecelerationController

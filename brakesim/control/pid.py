@@ -64,7 +64,7 @@ applied torque is the driver's, so the integral tracks it and, for a constant er
 controller torque settles at ``T_bDr + Ki T_t e``: above the driver torque when the slip is
 below its set-point, below it when the slip is too high. This is the ``T_bContr`` that
 the activation logic (3.19) compares with ``T_bDr``. The exact bumpless switch itself is
-done by :meth:`Pid.set_output` at the activation sample: the filter state is set to the
+done by :func:`pid_set_output` at the activation sample: the filter state is set to the
 current error and the integral state so that the output equals the torque being applied.
 
 Setting ``tracking_s = 0`` disables the back-calculation (a plain PID that winds up); it
@@ -76,7 +76,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from brakesim.control._params import require
+from brakesim.core.jit import jit
 
 
 @dataclass(frozen=True, slots=True)
@@ -177,87 +180,150 @@ PID_TUNINGS: dict[str, PidParams] = {
 }
 
 
+#: the PID's constants, from :meth:`PidParams` and the sample period ``h``
+PID_PARAMS = np.dtype([
+    ("direct_gain", np.float64),  # D, N m per unit error
+    ("filter_gain", np.float64),  # B, N m per unit of the filter state
+    ("integral_step", np.float64),  # Ki h, N m per unit error per sample
+    ("filter_pole", np.float64),  # a = exp(-h / T) (0 when T = 0)
+    ("tracking_step", np.float64),  # beta = 1 - exp(-h / T_t) (0 when T_t = 0)
+    ("track_measured", np.int64),  # 1: back-calculate with the EMB's measured torque
+])
+
+#: the PID's state at sample k
+PID_STATE = np.dtype([
+    ("integral_nm", np.float64),  # x_i, integral (or bias) state, N m
+    ("filter_state", np.float64),  # x_f, derivative-filter state, units of the error
+    ("error", np.float64),  # e[k] of the last output, units of the regulated variable
+    ("output_nm", np.float64),  # u[k], the last controller torque, N m
+])
+
+
+def pid_record(params: PidParams, sample_time_s: float) -> np.ndarray:
+    """The :data:`PID_PARAMS` record (shape ``(1,)``) of ``params`` at period ``h``."""
+    require(
+        sample_time_s > 0.0 and math.isfinite(sample_time_s),
+        "sample_time_s",
+        "a finite number > 0 (s)",
+        sample_time_s,
+    )
+    rec = np.zeros(1, PID_PARAMS)
+    d, b, ki = params.parallel_form()
+    tt = params.tracking_s
+    rec[0] = (
+        d,
+        b,
+        ki * sample_time_s,
+        math.exp(-sample_time_s / params.filter_s) if params.filter_s > 0 else 0.0,
+        -math.expm1(-sample_time_s / tt) if tt > 0.0 else 0.0,
+        1 if params.track_measured_torque else 0,
+    )
+    return rec
+
+
+@jit(inline=True)
+def pid_reset(s, bias_nm: float) -> None:
+    """Forget the past: ``x_i = u = bias_nm``, ``x_f = e = 0`` (zero error history)."""
+    s["integral_nm"] = bias_nm
+    s["filter_state"] = 0.0
+    s["error"] = 0.0
+    s["output_nm"] = bias_nm
+
+
+@jit(inline=True)
+def pid_output(p, s, e: float) -> float:
+    """Controller torque ``u[k] = D e[k] + x_i[k] + B x_f[k]`` for the error ``e[k]``."""
+    s["error"] = e
+    u = p["direct_gain"] * e + s["integral_nm"] + p["filter_gain"] * s["filter_state"]
+    s["output_nm"] = u
+    return u
+
+
+@jit(inline=True)
+def pid_set_output(p, s, u_nm: float) -> None:
+    """Bumpless transfer: ``x_f = e[k]``, ``x_i = u_nm - (D + B) e[k]``, so that the output
+    is ``u_nm`` now and no derivative transient follows (as if the error had always been
+    ``e[k]``)."""
+    e = s["error"]
+    s["filter_state"] = e
+    s["integral_nm"] = u_nm - (p["direct_gain"] + p["filter_gain"]) * e
+    s["output_nm"] = u_nm
+
+
+@jit(inline=True)
+def pid_advance(p, s, applied_nm: float) -> None:
+    """State update to ``k + 1`` given the torque ``u_a[k]`` actually applied, N m:
+    ``x_i += Ki h e + beta (u_a - u)``, ``x_f = a x_f + (1 - a) e``."""
+    e = s["error"]
+    s["integral_nm"] += p["integral_step"] * e + p["tracking_step"] * (
+        applied_nm - s["output_nm"])
+    s["filter_state"] = p["filter_pole"] * s["filter_state"] + (1.0 - p["filter_pole"]) * e
+
+
+@jit
+def _output_first(p, s, e: float) -> float:
+    return pid_output(p[0], s[0], e)
+
+
+@jit
+def _set_output_first(p, s, u_nm: float) -> None:
+    pid_set_output(p[0], s[0], u_nm)
+
+
+@jit
+def _advance_first(p, s, applied_nm: float) -> None:
+    pid_advance(p[0], s[0], applied_nm)
+
+
+@jit
+def _reset_first(s, bias_nm: float) -> None:
+    pid_reset(s[0], bias_nm)
+
+
 class Pid:
-    """Discrete PID (3.11) with back-calculation anti-windup; plain scalar arithmetic.
+    """One discrete PID (3.11) with back-calculation anti-windup, for analysis and tests.
 
     Use per sample: ``u = pid.output(e)``, decide the applied torque ``u_a``, then
-    ``pid.advance(u_a)``. See the module docstring for the difference equations.
+    ``pid.advance(u_a)``. It runs the kernels :func:`pid_output`, :func:`pid_advance`,
+    :func:`pid_set_output`, :func:`pid_reset` on its records ``params_array``
+    (:data:`PID_PARAMS`) and ``state_array`` (:data:`PID_STATE`), both of shape ``(1,)``.
     """
 
-    __slots__ = (
-        "params",
-        "sample_time_s",
-        "_d",
-        "_b",
-        "_ki_h",
-        "_a",
-        "_beta",
-        "_xi",
-        "_xf",
-        "_e",
-        "_u",
-    )
+    __slots__ = ("params", "sample_time_s", "params_array", "state_array")
 
     def __init__(self, params: PidParams, sample_time_s: float) -> None:
-        require(
-            sample_time_s > 0.0 and math.isfinite(sample_time_s),
-            "sample_time_s",
-            "a finite number > 0 (s)",
-            sample_time_s,
-        )
         self.params = params
         self.sample_time_s = sample_time_s
-        d, b, ki = params.parallel_form()
-        self._d = d
-        self._b = b
-        self._ki_h = ki * sample_time_s
-        self._a = math.exp(-sample_time_s / params.filter_s) if params.filter_s > 0 else 0.0
-        tt = params.tracking_s
-        self._beta = -math.expm1(-sample_time_s / tt) if tt > 0.0 else 0.0
-        self._xi = 0.0
-        self._xf = 0.0
-        self._e = 0.0
-        self._u = 0.0
+        self.params_array = pid_record(params, sample_time_s)
+        self.state_array = np.zeros(1, PID_STATE)
 
     @property
     def integral_state(self) -> float:
         """``x_i``: integral (or bias) state, N m."""
-        return self._xi
+        return float(self.state_array[0]["integral_nm"])
 
     @property
     def filter_state(self) -> float:
         """``x_f``: derivative-filter state, in units of the error."""
-        return self._xf
+        return float(self.state_array[0]["filter_state"])
+
+    @property
+    def output_nm(self) -> float:
+        """``u[k]``: the last controller torque, N m."""
+        return float(self.state_array[0]["output_nm"])
 
     def reset(self, bias_nm: float = 0.0) -> None:
         """Forget the past: ``x_i = bias_nm``, ``x_f = 0`` (zero error history)."""
-        self._xi = bias_nm
-        self._xf = 0.0
-        self._e = 0.0
-        self._u = bias_nm
+        _reset_first(self.state_array, float(bias_nm))
 
     def output(self, e: float) -> float:
         """Controller torque ``u[k] = D e[k] + x_i[k] + B x_f[k]`` for the error ``e[k]``."""
-        self._e = e
-        u = self._d * e + self._xi + self._b * self._xf
-        self._u = u
-        return u
+        return float(_output_first(self.params_array, self.state_array, float(e)))
 
     def set_output(self, u_nm: float) -> None:
-        """Bumpless transfer: shift ``x_i`` so that the current output equals ``u_nm``.
-
-        The derivative filter is put at its steady state for the current error,
-        ``x_f = e[k]``, and ``x_i = u_nm - (D + B) e[k]``: the controller continues as if
-        the error had always been ``e[k]``, so the switch is followed by no derivative
-        transient either.
-        """
-        e = self._e
-        self._xf = e
-        self._xi = u_nm - (self._d + self._b) * e
-        self._u = u_nm
+        """Bumpless transfer: the current output becomes ``u_nm`` (:func:`pid_set_output`)."""
+        _set_output_first(self.params_array, self.state_array, float(u_nm))
 
     def advance(self, applied_nm: float) -> None:
         """State update to ``k + 1`` given the torque ``u_a[k]`` actually applied, N m."""
-        e = self._e
-        self._xi += self._ki_h * e + self._beta * (applied_nm - self._u)
-        self._xf = self._a * self._xf + (1.0 - self._a) * e
+        _advance_first(self.params_array, self.state_array, float(applied_nm))

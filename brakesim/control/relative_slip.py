@@ -24,10 +24,21 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from brakesim.control._feedback import FeedbackController
-from brakesim.control.activation import ActivationParams
+import numpy as np
+
+from brakesim.control._feedback import (
+    FEEDBACK_PARAMS_FIELDS,
+    FEEDBACK_STATE,
+    FeedbackController,
+    feedback_step,
+)
+from brakesim.control.activation import STATES, ActivationParams
 from brakesim.control.pid import PID_TUNINGS, PidParams
-from brakesim.sensors import WheelMeasurement
+from brakesim.core.jit import drop_if_changed, jit
+
+drop_if_changed(__file__, ("_feedback.py", "pid.py", "activation.py"))
+
+KIND = "relative_slip"
 
 
 @dataclass(frozen=True, slots=True)
@@ -40,15 +51,44 @@ class RelativeSlipParams:
     activation: ActivationParams = field(default_factory=ActivationParams)  # Table 3.1
 
 
+#: the ``relative_slip`` constants: the FSM + PID ones (the set-point is 0 rad/s)
+PARAMS = np.dtype(FEEDBACK_PARAMS_FIELDS)
+STATE = FEEDBACK_STATE
+MODES: tuple[str, ...] = STATES
+
+
+@jit
+def update(p, s, m, c, tel) -> float:
+    """One sample of ``relative_slip``: regulated variable
+    ``y = c["front_omega_radps"] - m["omega_radps"]`` (rad/s), set-point 0; the FSM + PID
+    law of :func:`brakesim.control._feedback.feedback_step`. Returns the torque demand."""
+    return feedback_step(p, s, 0.0, c["front_omega_radps"] - m["omega_radps"], m, c, tel)
+
+
+@jit
+def _update_first(p, s, m, c, tel) -> float:
+    return update(p[0], s[0], m[0], c[0], tel[0])
+
+
+def check_wheel(wheel: str, is_front: bool) -> None:
+    """Raise ``ValueError`` for a front wheel: the law compares a rear wheel with the front."""
+    if is_front:
+        raise ValueError(
+            f"kind: 'relative_slip' regulates a rear wheel against the front "
+            f"one; wheel {wheel!r} is a front wheel"
+        )
+
+
 class RelativeSlipController(FeedbackController):
     """PID on ``omega_f - omega_r`` (set-point 0 rad/s) inside the Figure 3.10 logic."""
 
-    kind = "relative_slip"
+    kind = KIND
+    PARAMS = PARAMS
+    _kernel = staticmethod(_update_first)
 
     def __init__(self, params: RelativeSlipParams, *, wheel: str, sample_time_s: float) -> None:
-        self.params = params
-        super().__init__(params.pid, params.activation, wheel=wheel, sample_time_s=sample_time_s)
+        super().__init__(params, wheel=wheel, sample_time_s=sample_time_s)
 
-    def regulated(self, m: WheelMeasurement) -> tuple[float, float]:
-        """``(0, omega_f - omega_r)`` in rad/s."""
-        return 0.0, m.front_omega_radps - m.omega_radps
+
+PARAMS_CLASS = RelativeSlipParams
+CONTROLLER = RelativeSlipController

@@ -45,8 +45,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
+from brakesim.control._base import RecordController
 from brakesim.control._params import require
-from brakesim.sensors import WheelMeasurement
+from brakesim.core.jit import jit
+
+KIND = "rule_based"
 
 G_MPS2 = 9.80665  # standard gravity, m/s^2
 
@@ -60,6 +65,10 @@ BUILD_STAGED = "build_staged"
 
 #: Phase names in cycle order.
 PHASES: tuple[str, ...] = (OFF, HOLD, DUMP, HOLD_REACCEL, BUILD_FAST, HOLD_HIGH, BUILD_STAGED)
+MODES: tuple[str, ...] = PHASES
+#: their indices (``STATE["phase"]``, ``TELEMETRY["mode"]``)
+(PHASE_OFF, PHASE_HOLD, PHASE_DUMP, PHASE_HOLD_REACCEL, PHASE_BUILD_FAST, PHASE_HOLD_HIGH,
+ PHASE_BUILD_STAGED) = range(7)
 
 
 @dataclass(frozen=True, slots=True)
@@ -104,105 +113,149 @@ class RuleBasedParams:
         )
 
 
-class RuleBasedController:
+#: the ``rule_based`` constants, from :class:`RuleBasedParams` and the period ``h``
+PARAMS = np.dtype([
+    ("sample_time_s", np.float64),  # h, s
+    ("accel_low_g", np.float64),  # -a = -decel_threshold_g (< 0), g
+    ("accel_threshold_g", np.float64),  # +a, g
+    ("accel_high_g", np.float64),  # +A, g
+    ("slip_threshold", np.float64),  # lambda_1
+    ("dump_step_nm", np.float64),  # dump_rate_nmps h, N m per sample
+    ("build_step_nm", np.float64),  # build_rate_nmps h, N m per sample
+    ("stage_step_nm", np.float64),  # N m
+    ("stage_period_s", np.float64),  # s
+    ("reaccel_timeout_s", np.float64),  # s
+    ("v_min_mps", np.float64),  # m/s
+])
+
+#: the ``rule_based`` state
+STATE = np.dtype([
+    ("phase", np.int64),  # index into PHASES
+    ("torque_nm", np.float64),  # the phase logic's torque (before the driver cap), N m
+    ("timer_s", np.float64),  # time in the phase (since the last stage step), s
+    ("exceeded", np.int64),  # 1 once +a was exceeded in hold_reaccel
+])
+
+
+@jit(inline=True)
+def _next_phase(p, s, phase, a, slip):
+    """The phase after this sample's transition rule (phases other than ``off``)."""
+    new = phase
+    if phase == PHASE_HOLD:
+        if slip > p["slip_threshold"]:
+            new = PHASE_DUMP
+        elif a > p["accel_low_g"]:
+            new = PHASE_BUILD_STAGED
+    elif phase == PHASE_DUMP:
+        if a > p["accel_low_g"]:
+            new = PHASE_HOLD_REACCEL
+    elif phase == PHASE_HOLD_REACCEL:
+        if a > p["accel_high_g"]:
+            new = PHASE_BUILD_FAST
+        elif a > p["accel_threshold_g"]:
+            s["exceeded"] = 1
+        elif a < p["accel_low_g"]:
+            new = PHASE_DUMP
+        elif s["exceeded"] != 0:
+            new = PHASE_BUILD_STAGED
+        elif s["timer_s"] > p["reaccel_timeout_s"]:
+            new = PHASE_DUMP if slip > p["slip_threshold"] else PHASE_BUILD_STAGED
+    elif phase == PHASE_BUILD_FAST:
+        if a < p["accel_high_g"]:
+            new = PHASE_HOLD_HIGH
+    elif phase == PHASE_HOLD_HIGH:
+        if a < p["accel_threshold_g"]:
+            new = PHASE_BUILD_STAGED
+    elif phase == PHASE_BUILD_STAGED:
+        if a < p["accel_low_g"]:
+            new = PHASE_DUMP
+    return new
+
+
+@jit
+def update(p, s, m, c, tel) -> float:
+    """One sample of ``rule_based`` (the phases of the module docstring) with
+    ``a = m["wheel_accel_mps2"] / g``; returns ``min(T_bDr, torque)``, clipped at 0."""
+    t_dr = c["driver_torque_nm"]
+    t_dr = t_dr if t_dr > 0.0 else 0.0
+    a = m["wheel_accel_mps2"] / G_MPS2
+    slip = m["slip"]
+    phase = s["phase"]
+    if t_dr <= 0.0 or m["vehicle_speed_mps"] < p["v_min_mps"]:
+        if phase != PHASE_OFF:
+            s["timer_s"] = 0.0
+            s["exceeded"] = 0
+        phase = PHASE_OFF
+    elif phase == PHASE_OFF:
+        if a < p["accel_low_g"]:
+            phase = PHASE_HOLD
+            s["timer_s"] = 0.0
+            s["exceeded"] = 0
+    else:
+        s["timer_s"] += p["sample_time_s"]
+        new = _next_phase(p, s, phase, a, slip)
+        if new != phase:  # entering a phase restarts its timer
+            phase = new
+            s["timer_s"] = 0.0
+            s["exceeded"] = 0
+    tq = s["torque_nm"]
+    if phase == PHASE_OFF:
+        tq = t_dr
+    elif phase == PHASE_DUMP:
+        tq -= p["dump_step_nm"]
+    elif phase == PHASE_BUILD_FAST:
+        tq += p["build_step_nm"]
+    elif phase == PHASE_BUILD_STAGED and s["timer_s"] >= p["stage_period_s"]:
+        tq += p["stage_step_nm"]
+        s["timer_s"] = 0.0
+    if tq > t_dr:
+        tq = t_dr
+    if tq < 0.0:
+        tq = 0.0
+    s["torque_nm"] = tq
+    s["phase"] = phase
+    tel["mode"] = phase
+    tel["active"] = 0 if phase == PHASE_OFF else 1
+    tel["setpoint"] = p["slip_threshold"]
+    tel["measured"] = slip
+    tel["driver_torque_nm"] = t_dr
+    tel["controller_torque_nm"] = tq
+    return tq
+
+
+@jit
+def _update_first(p, s, m, c, tel) -> float:
+    return update(p[0], s[0], m[0], c[0], tel[0])
+
+
+class RuleBasedController(RecordController):
     """Bosch-type phase ABS; see the module docstring for the phases."""
 
-    kind = "rule_based"
+    kind = KIND
+    MODES = PHASES
+    _kernel = staticmethod(_update_first)
 
     def __init__(self, params: RuleBasedParams, *, wheel: str, sample_time_s: float) -> None:
-        require(sample_time_s > 0.0, "sample_time_s", "a number > 0 (s)", sample_time_s)
-        self.params = params
-        self.wheel = wheel
-        self.sample_time_s = sample_time_s
-        p = params
-        self._a_dec = -p.decel_threshold_g
-        self._a_acc = p.accel_threshold_g
-        self._a_high = p.accel_high_g
-        self._dump_step = p.dump_rate_nmps * sample_time_s
-        self._build_step = p.build_rate_nmps * sample_time_s
-        self.reset()
+        super().__init__(params, wheel=wheel, sample_time_s=sample_time_s)
 
-    def reset(self) -> None:
-        """Back to ``off``."""
-        self.state = OFF
-        self.active = False
-        self.setpoint = self.params.slip_threshold
-        self.measured = 0.0
-        self.driver_torque_nm = 0.0
-        self.controller_torque_nm = 0.0
-        self._tq = 0.0
-        self._timer_s = 0.0
-        self._exceeded = False
-
-    def _enter(self, state: str) -> None:
-        self.state = state
-        self._timer_s = 0.0
-        self._exceeded = False
-
-    def update(self, m: WheelMeasurement) -> float:
-        """Brake torque demand, N m (>= 0, <= the driver's demand)."""
+    def params_record(self) -> np.ndarray:
+        """:data:`PARAMS` of ``self.params`` at ``self.sample_time_s`` (shape (1,))."""
         p = self.params
-        t_dr = m.driver_torque_nm if m.driver_torque_nm > 0.0 else 0.0
-        a = m.wheel_accel_mps2 / G_MPS2
-        slip = m.slip
-        state = self.state
-        if t_dr <= 0.0 or m.vehicle_speed_mps < p.v_min_mps:
-            if state != OFF:
-                self._enter(OFF)
-            state = OFF
-        elif state == OFF:
-            if a < self._a_dec:
-                self._enter(HOLD)
-                state = HOLD
-        else:
-            self._timer_s += self.sample_time_s
-            if state == HOLD:
-                if slip > p.slip_threshold:
-                    self._enter(DUMP)
-                elif a > self._a_dec:
-                    self._enter(BUILD_STAGED)
-            elif state == DUMP:
-                if a > self._a_dec:
-                    self._enter(HOLD_REACCEL)
-            elif state == HOLD_REACCEL:
-                if a > self._a_high:
-                    self._enter(BUILD_FAST)
-                elif a > self._a_acc:
-                    self._exceeded = True
-                elif a < self._a_dec:
-                    self._enter(DUMP)
-                elif self._exceeded:
-                    self._enter(BUILD_STAGED)
-                elif self._timer_s > p.reaccel_timeout_s:
-                    self._enter(DUMP if slip > p.slip_threshold else BUILD_STAGED)
-            elif state == BUILD_FAST:
-                if a < self._a_high:
-                    self._enter(HOLD_HIGH)
-            elif state == HOLD_HIGH:
-                if a < self._a_acc:
-                    self._enter(BUILD_STAGED)
-            elif state == BUILD_STAGED:
-                if a < self._a_dec:
-                    self._enter(DUMP)
-            state = self.state
-        # torque of the phase
-        tq = self._tq
-        if state == OFF:
-            tq = t_dr
-        elif state == DUMP:
-            tq -= self._dump_step
-        elif state == BUILD_FAST:
-            tq += self._build_step
-        elif state == BUILD_STAGED and self._timer_s >= p.stage_period_s:
-            tq += p.stage_step_nm
-            self._timer_s = 0.0
-        if tq > t_dr:
-            tq = t_dr
-        if tq < 0.0:
-            tq = 0.0
-        self._tq = tq
-        self.active = state != OFF
-        self.measured = slip
-        self.driver_torque_nm = t_dr
-        self.controller_torque_nm = tq
-        return tq
+        h = self.sample_time_s
+        rec = np.zeros(1, PARAMS)
+        rec[0] = (h, -p.decel_threshold_g, p.accel_threshold_g, p.accel_high_g,
+                  p.slip_threshold, p.dump_rate_nmps * h, p.build_rate_nmps * h,
+                  p.stage_step_nm, p.stage_period_s, p.reaccel_timeout_s, p.v_min_mps)
+        return rec
+
+    def initial_state(self) -> np.ndarray:
+        """:data:`STATE` after a reset: phase ``off``, no torque (shape (1,))."""
+        return np.zeros(1, STATE)
+
+    def initial_telemetry(self) -> tuple:
+        """Phase ``off``, set-point ``slip_threshold``."""
+        return (PHASE_OFF, 0, self.params.slip_threshold, 0.0, 0.0, 0.0)
+
+
+PARAMS_CLASS = RuleBasedParams
+CONTROLLER = RuleBasedController

@@ -24,11 +24,22 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from brakesim.control._feedback import FeedbackController
+import numpy as np
+
+from brakesim.control._feedback import (
+    FEEDBACK_PARAMS_FIELDS,
+    FEEDBACK_STATE,
+    FeedbackController,
+    feedback_step,
+)
 from brakesim.control._params import require
-from brakesim.control.activation import ActivationParams
+from brakesim.control.activation import STATES, ActivationParams
 from brakesim.control.pid import PID_TUNINGS, PidParams
-from brakesim.sensors import WheelMeasurement
+from brakesim.core.jit import drop_if_changed, jit
+
+drop_if_changed(__file__, ("_feedback.py", "pid.py", "activation.py"))
+
+KIND = "slip_pid"
 
 
 @dataclass(frozen=True, slots=True)
@@ -62,21 +73,54 @@ def curve_setpoint(
     return setpoint * (f if f > floor else floor)
 
 
+#: the ``slip_pid`` constants: the FSM + PID ones and the set-point law
+PARAMS = np.dtype(FEEDBACK_PARAMS_FIELDS + [
+    ("setpoint", np.float64),  # lambda_set on a straight road
+    ("curve_gain_per_rad", np.float64),  # k of the curve adaptation, 1/rad (0 = off)
+    ("curve_floor", np.float64),  # lowest fraction of the set-point kept on curves
+])
+STATE = FEEDBACK_STATE
+MODES: tuple[str, ...] = STATES
+
+
+@jit
+def update(p, s, m, c, tel) -> float:
+    """One sample of ``slip_pid``: regulated variable the measured slip ``m["slip"]``,
+    set-point ``lambda_set(delta)`` with ``delta = c["steer_rad"]``; the FSM + PID law of
+    :func:`brakesim.control._feedback.feedback_step`. Returns the torque demand, N m."""
+    k = p["curve_gain_per_rad"]
+    if k == 0.0:
+        sp = p["setpoint"]
+    else:
+        f = 1.0 - k * abs(c["steer_rad"])
+        sp = p["setpoint"] * (f if f > p["curve_floor"] else p["curve_floor"])
+    return feedback_step(p, s, sp, m["slip"], m, c, tel)
+
+
+@jit
+def _update_first(p, s, m, c, tel) -> float:
+    return update(p[0], s[0], m[0], c[0], tel[0])
+
+
 class SlipPidController(FeedbackController):
     """Slip PID (3.11) with the Figure 3.10 activation logic; see the module docstring."""
 
-    kind = "slip_pid"
+    kind = KIND
+    PARAMS = PARAMS
+    _kernel = staticmethod(_update_first)
 
     def __init__(self, params: SlipPidParams, *, wheel: str, sample_time_s: float) -> None:
-        self.params = params
-        self._sp = params.setpoint
-        self._k = params.curve_gain_per_rad
-        self._floor = params.curve_floor
-        super().__init__(params.pid, params.activation, wheel=wheel, sample_time_s=sample_time_s)
+        super().__init__(params, wheel=wheel, sample_time_s=sample_time_s)
 
-    def regulated(self, m: WheelMeasurement) -> tuple[float, float]:
-        """``(lambda_set(delta), lambda)``."""
-        if self._k == 0.0:
-            return self._sp, m.slip
-        f = 1.0 - self._k * abs(m.steering_rad)
-        return self._sp * (f if f > self._floor else self._floor), m.slip
+    def params_record(self) -> np.ndarray:
+        """:data:`PARAMS` of ``self.params`` (shape (1,))."""
+        rec = super().params_record()
+        p = self.params
+        rec[0]["setpoint"] = p.setpoint
+        rec[0]["curve_gain_per_rad"] = p.curve_gain_per_rad
+        rec[0]["curve_floor"] = p.curve_floor
+        return rec
+
+
+PARAMS_CLASS = SlipPidParams
+CONTROLLER = SlipPidController
