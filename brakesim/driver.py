@@ -112,6 +112,13 @@ def _record(dtype: np.dtype, **values: Any) -> np.void:
     return row[0]
 
 
+def _row_copy(rec: np.void) -> np.ndarray:
+    """A one-row array holding a copy of ``rec``."""
+    row = np.zeros(1, dtype=rec.dtype)
+    row[0] = rec
+    return row
+
+
 class Pedal:
     """The driver's brake pedal 0..1 over time: :func:`pedal_level` on a :data:`PEDAL`
     record. ``Pedal.from_profile(p)`` reads a :class:`brakesim.scenario.BrakeProfile`."""
@@ -135,9 +142,9 @@ class Pedal:
         return cls(p.profile, level=p.level, start_s=p.start_s, ramp_s=p.ramp_s,
                    release_s=p.release_s, period_s=p.period_s, on_s=p.on_s, count=p.count)
 
-    def record(self) -> np.void:
-        """A copy of the :data:`PEDAL` record."""
-        return _record(PEDAL, **{name: self._rec[name] for name in PEDAL.names})
+    def record(self) -> np.ndarray:
+        """A copy of the :data:`PEDAL` record, as a one-row array (shape ``(1,)``)."""
+        return _row_copy(self._rec)
 
     def __call__(self, t: float) -> float:
         """Pedal level 0..1 at ``t`` [s] (:func:`pedal_level`)."""
@@ -244,9 +251,9 @@ class Steering:
         """Whether the angle is 0 at every time."""
         return self.profile == "straight"
 
-    def record(self) -> np.void:
-        """A copy of the :data:`STEER` record."""
-        return _record(STEER, **{name: self._rec[name] for name in STEER.names})
+    def record(self) -> np.ndarray:
+        """A copy of the :data:`STEER` record, as a one-row array (shape ``(1,)``)."""
+        return _row_copy(self._rec)
 
     def __call__(self, t: float) -> float:
         """Road-wheel angle [rad] at ``t`` [s] (:func:`steer_angle`)."""
@@ -355,9 +362,9 @@ class YawHoldDriver:
     def max_angle_rad(self) -> float:
         return float(self._params["max_angle_rad"])
 
-    def record(self) -> np.void:
-        """A copy of the :data:`YAW_HOLD` record."""
-        return _record(YAW_HOLD, **{name: self._params[name] for name in YAW_HOLD.names})
+    def record(self) -> np.ndarray:
+        """A copy of the :data:`YAW_HOLD` record, as a one-row array (shape ``(1,)``)."""
+        return _row_copy(self._params)
 
     def reset(self) -> None:
         """Forget the reference heading (``simulate`` calls this at the start of a run)."""

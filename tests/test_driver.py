@@ -96,8 +96,9 @@ def test_pedal_row_is_the_compiled_twin_of_the_old_loop(profile):
 
 def test_pedal_record_holds_the_profile():
     p = drv.Pedal.from_profile(BrakeProfile(profile="pulses", ramp_s=0.0, count=4))
-    rec = p.record()
-    assert rec.dtype == drv.PEDAL
+    row = p.record()
+    assert row.dtype == drv.PEDAL and row.shape == (1,)
+    rec = row[0]
     assert rec["profile"] == drv.PEDAL_PULSES and rec["count"] == 4
     assert rec["ramp_s"] == 1e-9 and math.isnan(rec["release_s"])
     rec["level"] = 0.0  # a copy: the pedal keeps its level
@@ -115,7 +116,10 @@ def test_straight():
     assert drv.STRAIGHT.is_straight and drv.STRAIGHT(3.0) == 0.0
     assert drv.Steering.from_profile(SteerProfile(profile="sine", angle_deg=0.0)).is_straight
     assert not drv.Steering("constant", angle_rad=0.1).is_straight
-    assert drv.STRAIGHT.record()["profile"] == drv.STEER_STRAIGHT
+    assert drv.STRAIGHT.record()[0]["profile"] == drv.STEER_STRAIGHT
+    y = drv.YawHoldDriver(k_yaw=1.0, k_rate=0.5, max_angle_rad=0.2).record()
+    assert y.dtype == drv.YAW_HOLD and y.shape == (1,)
+    assert (y[0]["k_yaw"], y[0]["k_rate_s"], y[0]["max_angle_rad"]) == (1.0, 0.5, 0.2)
 
 
 def random_quaternions(n: int, seed: int) -> np.ndarray:
