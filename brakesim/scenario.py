@@ -191,6 +191,9 @@ class Scenario:
     # (set by the loader)
     actuator_per_wheel: Mapping[str, EmbParams] = field(default_factory=dict,
                                                         metadata={"loader": False})
+    # wheel -> the keys its ``actuator.per_wheel`` changes named, sorted (set by the loader)
+    actuator_per_wheel_keys: Mapping[str, tuple[str, ...]] = field(
+        default_factory=dict, metadata={"loader": False})
     control: ControlSection = field(default_factory=ControlSection)
     sensors: SensorParams = field(default_factory=SensorParams)  # what controllers measure
     sim: SimSection = field(default_factory=SimSection)
@@ -424,6 +427,8 @@ def _build_dataclass(tp: Any, value: Any, path: str, lines: _Lines, base: Any = 
         emb = kwargs.get("actuator", EmbParams())
         kwargs["actuator_per_wheel"] = _per_wheel_emb(emb, per_wheel,
                                                       sub_of("actuator.per_wheel"), lines)
+        kwargs["actuator_per_wheel_keys"] = {w: tuple(sorted(c or {}))
+                                             for w, c in (per_wheel or {}).items()}
     try:
         return dataclasses.replace(base, **kwargs) if base is not None else tp(**kwargs)
     except (TypeError, ValueError) as exc:
@@ -682,14 +687,14 @@ def resolve_tir(name: str, base_dir: Path) -> Path | None:
 def scenario_to_dict(s: Scenario) -> dict[str, Any]:
     """Plain data of a scenario (for summaries and sweeps), in the shape of a file:
     :func:`scenario_from_dict` of it (without ``source``) is ``s`` again. Controller params
-    hold the keys the file gave (the others are the kind's defaults); ``actuator.per_wheel``
-    the fields where a wheel differs from ``actuator``."""
+    and ``actuator.per_wheel`` hold the keys the file gave (the others are defaults), so
+    that overrides applied to this data act as on the file."""
     data = dataclasses.asdict(s)
     base = data["actuator"]
     data["actuator"] = {**base, "per_wheel": {
-        w: {k: v for k, v in dataclasses.asdict(emb).items() if v != base[k]}
+        w: {k: getattr(emb, k) for k in s.actuator_per_wheel_keys.get(w, ())}
         for w, emb in s.actuator_per_wheel.items()}}
-    del data["actuator_per_wheel"]
+    del data["actuator_per_wheel"], data["actuator_per_wheel_keys"]
     control = data["control"]
     control.update(_spec_data(s.control.spec))
     del control["explicit_keys"]

@@ -376,3 +376,20 @@ def test_plain_data_of_a_scenario_loads_back_to_it(path):
     data = scenario_to_dict(s)
     source = data.pop("source")
     assert scenario_from_dict(data, source=source) == s
+    # overrides act on the data as on the file (a per-wheel value equal to the base's stays)
+    over = ["actuator.delay_s=0.02", "actuator.rate_limit_nmps=8000"]
+    s = load_scenario(path, ["actuator.per_wheel={RL: {delay_s: 0.01}}", *over])
+    data = scenario_to_dict(load_scenario(path, ["actuator.per_wheel={RL: {delay_s: 0.01}}"]))
+    data["actuator"].update(delay_s=0.02, rate_limit_nmps=8000.0)
+    assert s.actuator_per_wheel["RL"].delay_s == 0.01
+    assert scenario_from_dict(data, source=data.pop("source")) == s
+
+
+def test_per_wheel_emb_reaches_the_vehicle(tmp_path):
+    s = load_scenario(write(tmp_path, "actuator:\n  per_wheel:\n    RL: {max_torque_nm: 900}\n"))
+    vehicle = prepare(s)["vehicle"]
+    assert vehicle.actuator_params["RL"] == EmbParams(max_torque_nm=900.0)
+    assert vehicle.actuator_params["FL"] == s.actuator == EmbParams()
+    bad = load_scenario(write(tmp_path, "actuator:\n  per_wheel:\n    XX: {delay_s: 0.02}\n"))
+    with pytest.raises(ScenarioError, match="actuator.per_wheel: no wheel 'XX' on this model"):
+        prepare(bad)
