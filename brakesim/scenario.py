@@ -459,6 +459,23 @@ def controller_kinds() -> tuple[str, ...]:
     return tuple(dict.fromkeys(("none", *KINDS)))
 
 
+def controller_params_class(kind: str) -> type | None:
+    """The params dataclass of controller ``kind`` (``None`` for ``none``): the registry's
+    ``PARAMS_CLASS``, else :func:`brakesim.control.params_class`."""
+    if kind == "none":
+        return None
+    try:
+        from brakesim.control.registry import KINDS
+    except ModuleNotFoundError:  # a brakesim without the registry
+        KINDS = {}
+    module = KINDS.get(kind)
+    if module is not None and hasattr(module, "PARAMS_CLASS"):
+        return module.PARAMS_CLASS
+    from brakesim.control import params_class
+
+    return params_class(kind)
+
+
 def _check_kind(kind: str, path: str, lines: _Lines) -> None:
     kinds = controller_kinds()
     if kind not in kinds:
@@ -471,9 +488,9 @@ def _controller_params(kind: str, value: Any, path: str,
     """The params dataclass of controller ``kind`` from a mapping, and the dotted keys
     given. ``pid`` is a tuning name of ``brakesim.control.PID_TUNINGS`` or a mapping of
     changes to the kind's default tuning."""
-    from brakesim.control import PID_TUNINGS, PidParams, params_class
+    from brakesim.control import PID_TUNINGS, PidParams
 
-    cls = params_class(kind)
+    cls = controller_params_class(kind)
     if value is None:
         value = {}
     if not isinstance(value, dict):

@@ -19,6 +19,7 @@ from brakesim.scenario import (
     Scenario,
     ScenarioError,
     controller_kinds,
+    controller_params_class,
     load_scenario,
     parse_override,
     scenario_from_dict,
@@ -308,8 +309,9 @@ def test_sections_are_the_components_own_configs(tmp_path):
 def test_every_kind_loads_its_own_params_class(tmp_path):
     for kind in controller_kinds():
         s = load_scenario(write(tmp_path, f"control:\n  kind: {kind}\n"))
-        cls = params_class(kind)
+        cls = controller_params_class(kind)
         assert s.control.params == (None if cls is None else cls())
+        assert kind not in ("slip_pid", "rule_based") or cls is params_class(kind)
 
 
 def test_old_sensor_noise_key_is_read(tmp_path):
