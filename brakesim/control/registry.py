@@ -1,7 +1,8 @@
 """The registry of brakesim's compiled controller kinds, and the dispatch over them.
 
-A built-in controller kind is one module of :mod:`brakesim.control` plus one entry of
-:data:`KINDS`. The module exposes:
+A built-in controller kind is one module of :mod:`brakesim.control` plus its name in
+``_MODULES`` below (nothing else: the simulator, runner, sweeps and scenario files find it
+here). The module exposes:
 
 - ``KIND``: its name (e.g. ``"slip_pid"``);
 - ``PARAMS_CLASS``: the frozen parameter dataclass read from YAML (e.g. ``SlipPidParams``);
@@ -44,22 +45,26 @@ from __future__ import annotations
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
+from importlib import import_module
 from types import ModuleType
 
 import numpy as np
 from numba import literal_unroll
 from numba.core.errors import NumbaExperimentalFeatureWarning
 
-from brakesim.control import deceleration, relative_slip, rule_based, slip
 from brakesim.core.jit import drop_if_changed, jit
+
+#: the modules of the built-in compiled kinds (in brakesim.control), in code order
+_MODULES = (
+    "slip",
+    "relative_slip",
+    "deceleration",
+    "rule_based",
+)
 
 #: the built-in compiled kinds, in code order (``none`` is no kind here: code -1)
 KINDS: dict[str, ModuleType] = {
-    slip.KIND: slip,
-    relative_slip.KIND: relative_slip,
-    deceleration.KIND: deceleration,
-    rule_based.KIND: rule_based,
-}
+    mod.KIND: mod for mod in (import_module(f"brakesim.control.{name}") for name in _MODULES)}
 
 #: kind name -> code (index in :data:`KINDS`)
 CODES: dict[str, int] = {kind: j for j, kind in enumerate(KINDS)}
@@ -69,8 +74,7 @@ CONTROLLER_PARAMS = np.dtype([(kind, mod.PARAMS) for kind, mod in KINDS.items()]
 #: one wheel's state, any kind
 CONTROLLER_STATE = np.dtype([(kind, mod.STATE) for kind, mod in KINDS.items()])
 
-drop_if_changed(__file__, tuple(f"{mod.__name__.rsplit('.', 1)[1]}.py"
-                                for mod in KINDS.values())
+drop_if_changed(__file__, tuple(f"{name}.py" for name in _MODULES)
                 + ("_feedback.py", "pid.py", "activation.py"))
 
 _UPDATES = tuple(mod.update for mod in KINDS.values())
