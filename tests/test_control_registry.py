@@ -25,8 +25,9 @@ H = 0.001
 
 
 def _all_kinds():
-    return [make_controller(k, None, wheel=w, is_front=w.startswith("F"), sample_time_s=H)
-            for k, w in zip(registry.KINDS, ("FL", "RL", "FR", "RR"), strict=True)]
+    """One controller of every registered kind (a rear wheel for each: relative_slip)."""
+    return [make_controller(k, None, wheel=f"R{i}", is_front=False, sample_time_s=H)
+            for i, k in enumerate(registry.KINDS)]
 
 
 def test_kinds_codes_and_union_records():
@@ -47,7 +48,7 @@ def test_bank_dispatch_equals_each_controllers_own_update():
     ctrls = _all_kinds()
     own = _all_kinds()
     bank, why = registry.compile_bank(ctrls)
-    assert why == "" and bank.codes.tolist() == [0, 1, 2, 3]
+    assert why == "" and bank.codes.tolist() == list(range(len(registry.KINDS)))
     m = np.zeros(1, MEASUREMENT)
     c = np.zeros(1, CONTROL_INPUT)
     tel = np.zeros(1, TELEMETRY)
@@ -120,10 +121,10 @@ def test_plain_python_mode_runs_the_same_law():
 import numpy as np, numba
 assert numba.config.DISABLE_JIT
 import test_compiled_control as t
-from oracle.control import make_oracle
+from oracle.control import ORACLES, make_oracle
 from brakesim.control import make_controller, registry
 from brakesim.core.records import CONTROL_INPUT, MEASUREMENT, TELEMETRY
-for kind in registry.KINDS:
+for kind in ORACLES:
     ctrl = make_controller(kind, None, wheel="RL", is_front=False, sample_time_s=t.H)
     ref = make_oracle(ctrl)
     bank, why = registry.compile_bank([ctrl])

@@ -504,7 +504,7 @@ class RuleBasedController:
         return tq
 
 
-_ORACLES = {
+ORACLES = {
     "slip_pid": SlipPidController,
     "relative_slip": RelativeSlipController,
     "deceleration": DecelerationController,
@@ -514,6 +514,6 @@ _ORACLES = {
 
 def make_oracle(controller):
     """The oracle of a brakesim controller: same kind, parameters, wheel and period."""
-    cls = _ORACLES[controller.kind]
+    cls = ORACLES[controller.kind]
     return cls(controller.params, wheel=controller.wheel,
                sample_time_s=controller.sample_time_s)
