@@ -60,6 +60,7 @@ _MODULES = (
     "relative_slip",
     "deceleration",
     "rule_based",
+    "bang_bang",
 )
 
 #: the built-in compiled kinds, in code order (``none`` is no kind here: code -1)
