@@ -88,6 +88,8 @@ class Result:
     steps: int = 0  # physics steps taken
     wall_time_s: float = 0.0
     energy: dict = field(default_factory=dict)  # kinetic, brake and tyre dissipation [J]
+    engine: str = "compiled"  # the loop that ran: "compiled", or "python" (see engine_reason)
+    engine_reason: str = ""  # why the run needed the Python host loop ("" when compiled)
 
     @property
     def wheel_names(self) -> tuple[str, ...]:

@@ -77,8 +77,8 @@ def test_gentle_braking_never_activates_the_controller():
 
 def test_panic_braking_activates_within_the_thresholds_of_3_19():
     s, result, _ = cached("dry_100kmh")
-    act = s.control.params.get("activation", {})
-    lam1, lam2 = act.get("lambda1_th", 0.2), act.get("lambda2_th", 0.1)
+    act = s.control.params.activation
+    lam1, lam2 = act.lambda1_th, act.lambda2_th
     for name, c in result.control.items():
         k = int(np.argmax(c.active))
         assert c.active[k]
@@ -169,8 +169,8 @@ def test_braking_in_turn_lowers_the_set_point_with_steering():
     s, result, k = run("braking_in_turn")
     c = result.control["FL"]
     steer = np.abs(result.driver_steer_rad)
-    base = s.control.params["setpoint"]
-    gain, floor = s.control.params["curve_gain_per_rad"], s.control.params["curve_floor"]
+    base = s.control.params.setpoint
+    gain, floor = s.control.params.curve_gain_per_rad, s.control.params.curve_floor
     expected = base * np.maximum(floor, 1 - gain * steer)
     np.testing.assert_allclose(c.setpoint, expected, rtol=1e-9)
     for wheel, w in k["wheels"].items():

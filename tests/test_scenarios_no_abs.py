@@ -76,9 +76,8 @@ def mu_peak(surface: str) -> float:
 def run(path: Path, overrides: tuple[str, ...] = ()) -> dict:
     s = load_scenario(path, ("outputs.mcap=false", "outputs.rrd=false", "outputs.plots=false",
                              "outputs.summary=false", *overrides))
-    summary = run_scenario(s, None, progress=False, outputs=False)
-    summary["_scenario"] = s
-    return summary
+    run = run_scenario(s, None, progress=False, outputs=False)
+    return {**run.summary, "_scenario": s, "_result": run.result}
 
 
 def uniform(s: Scenario) -> bool:

@@ -1,0 +1,325 @@
+"""The two ways a prepared run is stepped, and what they hand back.
+
+:func:`run_compiled` calls :func:`brakesim.core.loop.run_steps` (every phase compiled,
+MuJoCo's C step called from it) and comes back to Python only to settle, to refill the
+driver's tables and the sensor's noise draws, to hand a full log buffer over and to end.
+:func:`run_host` is the same phases called one by one from Python, with the user's own
+Python parts (tyre, controller, sensor model, feedback driver) in their place.
+Both return an :class:`Outcome`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import mujoco
+
+from brakesim.core import loop
+from brakesim.core.setup import PreparedRun
+from brakesim.sensors import WheelMeasurement
+
+
+@dataclass
+class Outcome:
+    """How a run ended and the log rows it produced."""
+
+    status: str = "ok"  # "ok", "diverged" or "interrupted"
+    message: str = ""
+    parts: list = field(default_factory=list)  # LogArrays slices, in order
+    wall_time_s: float = 0.0
+
+
+class _Tables:
+    """The driver's Python profiles evaluated ahead at the loop's own times, and the
+    sensor's noise draws, a table at a time. A profile's exception is raised when the
+    loop reaches its step."""
+
+    def __init__(self, p: PreparedRun) -> None:
+        self.p = p
+        self.pending: list[BaseException] = []
+
+    def fill_driver(self) -> None:
+        if self.pending:
+            raise self.pending[0]
+        p = self.p
+        r = p.run[0]
+        nw = len(p.wheels)
+        t, dt = float(r["t_s"]), float(r["dt_s"])
+        t_start, duration = float(r["t_start_s"]), float(r["duration_s"])
+        r["table_first_step"] = r["steps"]
+        base = p.steer.base if r["yaw_hold"] else p.steer
+        if r["steering"] or getattr(base, "feedback", False):
+            base = None  # the steering law runs in the loop, or the host asks the driver
+        j = 0
+        rows = p.driver.steer_table_rad.shape[0]
+        while j < rows:
+            t_rel = t - t_start
+            if t_rel >= duration - 0.5 * dt:  # the loop ends before this step
+                break
+            try:
+                if p.brake is not None and not r["pedal"]:
+                    v = p.brake(t_rel)
+                    if len(v) != nw:
+                        raise ValueError(f"brake({t_rel:.6g}) gave {len(v)} torques for "
+                                         f"{nw} wheels")
+                    p.driver.torque_table_nm[j] = v
+                if base is not None:
+                    p.driver.steer_table_rad[j] = base(t_rel)
+            except (Exception, KeyboardInterrupt) as exc:  # raised at its own step
+                self.pending.append(exc)
+                break
+            t += dt  # as MuJoCo advances d.time
+            j += 1
+        r["table_rows"] = j
+
+    def fill_noise(self) -> None:
+        r = self.p.run[0]
+        r["noise_first_sample"] = r["steps"] // r["control_every"]
+        self.p.noise.fill(self.p.control.noise_radps)
+        r["noise_rows"] = len(self.p.control.noise_radps)
+
+
+def _settle(p: PreparedRun) -> None:
+    """The end of settling: the car moves to x = 0 and the logged run starts now."""
+    r = p.run[0]
+    r["settled"] = 1
+    p.vehicle.shift_x(p.data, -p.vehicle.chassis_x(p.data))
+    r["t_start_s"] = r["t_s"]
+
+
+def _end_message(p: PreparedRun) -> tuple[str, str]:
+    r = p.run[0]
+    t = f"t = {r['t_s'] - r['t_start_s']:.4f} s"
+    if r["end"] == loop.END_BAD_ACCELERATION:
+        return "diverged", (f"{t}: MuJoCo reports a bad acceleration (mjWARN_BADQACC): the "
+                            "state is unstable at this timestep")
+    if r["end"] == loop.END_RUNAWAY_SPEED:
+        return "diverged", (f"{t}: speed {r['speed_mps']:.3g} m/s exceeds 2 v0 + 10 m/s: "
+                            "energy is being created")
+    return "ok", ""
+
+
+def _tyre_message(p: PreparedRun) -> str:
+    r = p.run[0]
+    when = "while settling on the springs, " if not r["settled"] else ""
+    name = p.vehicle.wheel_names[int(r["fail_wheel"])]
+    return (f"{when}t = {r['t_s'] - r['t_start_s']:.4f} s: non-finite tyre state at wheel "
+            f"{name} (omega = {r['fail_omega_radps']:.6g} rad/s)")
+
+
+class _Stepper:
+    """The codes a stepping loop returns, acted on the same way by both engines."""
+
+    def __init__(self, p: PreparedRun, on_chunk: Callable | None) -> None:
+        self.p, self.on_chunk = p, on_chunk
+        self.tables = _Tables(p)
+        self.out = Outcome()
+
+    def emit(self, *, final: bool) -> None:
+        """Hand the filled log rows over (to ``on_chunk`` too)."""
+        r = self.p.run[0]
+        n = int(r["n_logged"])
+        log = self.p.log
+        part = loop.LogArrays(*(a[:n].copy() for a in log))
+        r["n_logged"] = 0
+        self.out.parts.append(part)
+        if self.on_chunk is not None and (n or not final):
+            self.on_chunk(part, self.out if final else None)
+
+    def act(self, code: int) -> bool:
+        """Act on a code; True when the run is over."""
+        if code == loop.SETTLE:
+            _settle(self.p)
+            if self.p.run[0]["driver_tables"]:
+                self.tables.fill_driver()
+        elif code == loop.TABLE_END:
+            self.tables.fill_driver()
+        elif code == loop.NOISE_END:
+            self.tables.fill_noise()
+        elif code == loop.BUFFER_FULL:
+            self.emit(final=False)
+        elif code == loop.TYRE_FAIL:
+            self.out.status, self.out.message = "diverged", _tyre_message(self.p)
+            return True
+        elif code == loop.ENDED:
+            self.out.status, self.out.message = _end_message(self.p)
+            return True
+        elif code == loop.DURATION:
+            return True
+        return False
+
+    def start(self) -> None:
+        if self.p.run[0]["settled"] and self.p.run[0]["driver_tables"]:
+            self.tables.fill_driver()
+
+    def finish(self, wall0: float) -> Outcome:
+        p, out = self.p, self.out
+        if out.status == "ok" and any(isinstance(e, KeyboardInterrupt)
+                                      for e in self.tables.pending):
+            # Ctrl-C while a table was filled, for a step the run did not reach
+            out.status = "interrupted"
+            out.message = f"interrupted at t = {p.run[0]['t_s'] - p.run[0]['t_start_s']:.4f} s"
+        out.wall_time_s = time.perf_counter() - wall0
+        self.emit(final=True)
+        return out
+
+
+def _stepped(p: PreparedRun, on_chunk, body) -> Outcome:
+    stepper = _Stepper(p, on_chunk)
+    wall0 = time.perf_counter()
+    r = p.run[0]
+    try:
+        stepper.start()
+        while not stepper.act(body()):
+            pass
+    except KeyboardInterrupt:
+        stepper.out.status = "interrupted"
+        stepper.out.message = f"interrupted at t = {r['t_s'] - r['t_start_s']:.4f} s"
+    if r["t_s"] != p.data.time:
+        raise RuntimeError(f"the loop's time {r['t_s']!r} s is not MuJoCo's "
+                           f"{p.data.time!r} s")
+    return stepper.finish(wall0)
+
+
+def run_compiled(p: PreparedRun, on_chunk=None) -> Outcome:
+    """Step ``p`` with :func:`brakesim.core.loop.run_steps`."""
+    m_addr, d_addr = p.vehicle.model._address, p.data._address
+    args = (p.run, p.wheels, p.mj, p.contact.arrays, p.driver, p.control, p.log)
+
+    def body() -> int:
+        return loop.run_steps(m_addr, d_addr, 1 << 14, *args)
+
+    return _stepped(p, on_chunk, body)
+
+
+def run_host(p: PreparedRun, on_chunk=None) -> Outcome:
+    """Step ``p`` in Python, phase by phase, with the user's Python parts in place."""
+    m, d = p.vehicle.model, p.data
+    run, wheels, mj, driver, control, log = p.run, p.wheels, p.mj, p.driver, p.control, p.log
+    contact = p.contact.arrays
+    r = run[0]
+    yaw = _YawRate(p) if getattr(p.steer, "feedback", False) and not r["yaw_hold"] else None
+    python_control = bool(p.python_controllers) or p.python_sensors
+
+    def tyres() -> bool:
+        if not p.contact.python_tyres:
+            return loop.tyre_forces(run, mj, contact)
+        bad, work = p.contact.step_python_tyres(mj.sensordata, mj.xfrc_applied)
+        if bad >= 0:
+            r["fail_wheel"] = bad
+            r["fail_omega_radps"] = mj.sensordata[contact.wheels[bad]["omega_adr"]]
+            return False
+        r["tyre_work_j"] += work
+        return True
+
+    def body() -> int:
+        while True:
+            code = loop.begin_step(run)
+            if code >= 0:
+                return code
+            mujoco.mj_step1(m, d)
+            loop.driver_demand(run, wheels, driver, mj.sensordata)
+            if yaw is not None and r["settled"]:
+                r["steer_rad"] = yaw.steer(float(r["t_s"] - r["t_start_s"]))
+            if not tyres():
+                return loop.TYRE_FAIL
+            if python_control:
+                _control_sample_python(p)
+            else:
+                loop.control_sample(run, wheels, control, mj, contact.out)
+            loop.emb_input(run, wheels, mj)
+            room = loop.log_row(run, wheels, mj, contact.out, control.telemetry, log)
+            mujoco.mj_step2(m, d)
+            r["t_s"] += r["dt_s"]
+            loop.brake_mode(run, wheels, mj)
+            if loop.end_tests(run, mj):
+                return loop.ENDED
+            if not room:
+                return loop.BUFFER_FULL
+
+    return _stepped(p, on_chunk, body)
+
+
+class _YawRate:
+    """A user's feedback driver, called as ``steer(t, yaw_rad, yaw_rate_radps)`` with the
+    heading and its rate (the wrapped difference over the step, 0 on the first step)."""
+
+    def __init__(self, p: PreparedRun) -> None:
+        self.p = p
+        self.prev: float | None = None
+
+    def steer(self, t_rel: float) -> float:
+        p = self.p
+        q = int(p.run[0]["quat_adr"])
+        w, x, y, z = (float(v) for v in p.mj.sensordata[q:q + 4])
+        yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+        dt = float(p.run[0]["dt_s"])
+        rate = 0.0 if self.prev is None else (
+            (yaw - self.prev + math.pi) % (2 * math.pi) - math.pi) / dt
+        self.prev = yaw
+        return float(p.steer(t_rel, yaw, rate))
+
+
+def _control_sample_python(p: PreparedRun) -> None:
+    """:func:`brakesim.core.loop.control_sample` with Python parts: the sensors measure
+    (compiled, or the user's model), the built-in controllers run compiled, the user's
+    own controllers are called with a :class:`~brakesim.sensors.WheelMeasurement`."""
+    r = p.run[0]
+    wheels, control = p.wheels, p.control
+    if not r["settled"] or not r["has_control"]:
+        wheels["demand_nm"] = wheels["driver_nm"]
+        return
+    if r["steps"] % r["control_every"] != 0:
+        loop.hold_demands(wheels)
+        return
+    if p.python_sensors:
+        _measure_python(p)
+    else:
+        loop.sense(p.run, wheels, control, p.mj, p.contact.arrays.out)
+    meas, inputs, tel = control.measurements, control.inputs, control.telemetry
+    for i, c in enumerate(p.controllers):
+        if c is None:
+            wheels[i]["demand_nm"] = wheels[i]["driver_nm"]
+        elif i not in p.python_controllers:
+            loop.control_wheel(wheels, control, i)
+        else:
+            m, u = meas[i], inputs[i]
+            wm = WheelMeasurement(
+                float(u["t_s"]), float(m["omega_radps"]), float(m["wheel_speed_mps"]),
+                float(m["vehicle_speed_mps"]), float(m["slip"]), float(m["wheel_accel_mps2"]),
+                float(u["driver_torque_nm"]), float(u["applied_torque_nm"]),
+                float(u["steer_rad"]), float(u["front_omega_radps"]), float(u["front_slip"]))
+            wheels[i]["demand_nm"] = float(c.update(wm))
+            t = tel[i]
+            t["mode"] = p.mode_index(i, str(c.state))
+            t["active"] = 1 if c.active else 0
+            t["setpoint"], t["measured"] = float(c.setpoint), float(c.measured)
+            t["driver_torque_nm"] = float(c.driver_torque_nm)
+            t["controller_torque_nm"] = float(c.controller_torque_nm)
+
+
+def _measure_python(p: PreparedRun) -> None:
+    """A user's sensor model: its ``measure`` into the measurement and input records."""
+    r = p.run[0]
+    wheels, control, mj = p.wheels, p.control, p.mj
+    out = p.contact.arrays.out
+    nw = len(wheels)
+    radius = p.vehicle.rolling_radius_m
+    angles = [float(mj.qpos[w["spin_qpos"]]) for w in wheels]
+    meas = p.sensors.measure(
+        float(r["t_s"]), [float(o["omega_radps"]) for o in out], [radius] * nw,
+        [float(o["v_long_mps"]) for o in out], [float(w["driver_nm"]) for w in wheels],
+        [float(mj.act[w["act_adr"]]) for w in wheels],
+        [float(r["steer_rad"]) if w["steer_actuator"] >= 0 else 0.0 for w in wheels],
+        angles, [int(w["front"]) for w in wheels])
+    for i, wm in enumerate(meas):
+        m, u = control.measurements[i], control.inputs[i]
+        m["omega_radps"], m["wheel_speed_mps"] = wm.omega_radps, wm.wheel_speed_mps
+        m["vehicle_speed_mps"], m["slip"] = wm.vehicle_speed_mps, wm.slip
+        m["wheel_accel_mps2"] = wm.wheel_accel_mps2
+        u["t_s"], u["driver_torque_nm"] = wm.t_s, wm.driver_torque_nm
+        u["applied_torque_nm"], u["steer_rad"] = wm.applied_torque_nm, wm.steering_rad
+        u["front_omega_radps"], u["front_slip"] = wm.front_omega_radps, wm.front_slip

@@ -1,0 +1,501 @@
+"""The stepping loop of one stop, in named phases, compiled.
+
+One physics step of ``dt`` is, in this order (each phase one function below):
+
+1. :func:`begin_step`: the run's clock: end of settling, of the duration, of the driver's
+   tables or of the sensor's noise draws (the caller refills them);
+2. ``mj_step1``: positions and velocities, fresh sensors;
+3. :func:`driver_demand`: the driver's torque per wheel and the road-wheel angle;
+4. :func:`tyre_forces`: the tyre-road contact of every wheel into ``xfrc_applied``
+   (:func:`brakesim.contact.contact_step`);
+5. :func:`control_sample`: at the controller period the sensors measure
+   (:func:`brakesim.sensors.measure`) and each wheel's controller
+   (:func:`brakesim.control.registry.update`) returns its demand; between samples the
+   demand is held, never above the driver's;
+6. :func:`emb_input`: select-low groups, then saturation and rate limit of the EMB input
+   into ``ctrl`` (MuJoCo adds the EMB's delay and lag as actuator dynamics);
+7. :func:`log_row`: every ``log_every``-th settled step, one row of the log;
+8. ``mj_step2``: actuation, acceleration, integration;
+9. :func:`brake_mode`: the brake work of the step, then the EMB's torque into the brake
+   for the next step: against the spin in ``qfrc_applied`` while the wheel spins too fast
+   to stop within a few steps (where MuJoCo's saturated friction constraint would
+   transmit exactly that torque), as the joint's ``frictionloss`` nearer rest (so a locked
+   wheel stays locked);
+10. :func:`end_tests`: the step count and the end of the run (stopped, bad acceleration,
+    runaway speed).
+
+:func:`run_steps` is that order, compiled whole, calling MuJoCo's C step
+(:mod:`brakesim.core.mujoco_c`). The host loop of :mod:`brakesim.sim` calls the same
+phases from Python when a part of the run is a user's Python object (a tyre, a
+controller, a sensor model or a feedback driver of their own).
+
+The arrays of a run travel in named tuples: :class:`MjArrays` (MuJoCo's), ``contact``
+(:class:`brakesim.contact.ContactArrays`), :class:`DriverArrays`, :class:`ControlArrays`
+and :class:`LogArrays`; the run's scalars in one :data:`RUN` record and the per-wheel
+constants and EMB state in :data:`WHEEL` records.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from brakesim.core.jit import drop_if_changed, jit
+
+drop_if_changed(__file__, (
+    "brakesim/contact.py", "brakesim/road.py", "brakesim/sensors.py", "brakesim/driver.py",
+    "brakesim/tyre/burckhardt.py", "brakesim/tyre/magic_formula.py", "brakesim/tyre/table.py",
+    "brakesim/control/registry.py", "brakesim/control/pid.py",
+    "brakesim/control/activation.py", "brakesim/control/_feedback.py",
+    "brakesim/control/slip.py", "brakesim/control/relative_slip.py",
+    "brakesim/control/deceleration.py", "brakesim/control/rule_based.py",
+    "brakesim/control/bang_bang.py", "brakesim/core/mujoco_c.py",
+))
+
+from brakesim.contact import contact_step  # noqa: E402
+from brakesim.control.registry import update as controller_update  # noqa: E402
+from brakesim.core.mujoco_c import mj_step1, mj_step2  # noqa: E402
+from brakesim.core.records import CONTACT_OUT, TELEMETRY  # noqa: E402
+from brakesim.driver import heading_rad, pedal_level, steer_angle, yaw_hold_step  # noqa: E402
+from brakesim.sensors import measure  # noqa: E402
+
+f8, i8 = np.float64, np.int64
+
+# what run_steps returns: why it came back to its caller
+MAX_STEPS, SETTLE, DURATION, BUFFER_FULL, TYRE_FAIL, ENDED, TABLE_END, NOISE_END = range(8)
+# why a run ended (RUN["end"])
+END_NONE, END_STOPPED, END_BAD_ACCELERATION, END_RUNAWAY_SPEED = 0, 1, 2, 3
+
+#: the scalars of one run
+RUN = np.dtype([
+    ("t_s", f8),  # MuJoCo's time: advanced by dt after each mj_step2, as MuJoCo does
+    ("t_start_s", f8),  # the time the logged run starts (the end of settling)
+    ("dt_s", f8),  # physics timestep
+    ("duration_s", f8),  # simulated time after settling
+    ("settled", i8),  # 1 once settling is over (the driver and the log act)
+    ("steps", i8),  # settled steps taken
+    ("control_every", i8),  # physics steps per controller sample
+    ("log_every", i8),  # physics steps per logged row
+    ("has_control", i8),  # 1 when some wheel has a controller
+    ("n_groups", i8),  # select-low groups (WHEEL["group"] names a wheel's)
+    ("driver_tables", i8),  # 1: the driver's torques and base angle come from tables
+    ("pedal", i8),  # 1: the driver's torques are the pedal law times the full torques
+    ("steering", i8),  # 1: the base road-wheel angle is the steering law (else 0 or table)
+    ("yaw_hold", i8),  # 1: the driver steers to hold the heading on top of the base angle
+    ("table_first_step", i8), ("table_rows", i8),  # settled step of table row 0, rows valid
+    ("noise_first_sample", i8), ("noise_rows", i8),  # sample of noise row 0, rows valid
+    ("noise", i8),  # 1: the sensors add noise draws
+    ("n_logged", i8),  # rows in the log buffer
+    ("steer_rad", f8),  # road-wheel angle of the steered wheels now, positive left
+    ("speed_mps", f8),  # horizontal chassis speed after mj_step1
+    ("v_limit_mps", f8),  # above it the run diverged (energy is being created)
+    ("stop_speed_mps", f8), ("stop_hold_s", f8),  # the run ends below this speed, this long
+    ("still_since_s", f8),  # since when the speed is below stop_speed_mps (nan: it is not)
+    ("brake_work_j", f8), ("tyre_work_j", f8),  # energy dissipated so far
+    ("end", i8),  # END_* code
+    ("fail_wheel", i8), ("fail_omega_radps", f8),  # the wheel whose tyre state went non-finite
+    ("pos_adr", i8), ("quat_adr", i8), ("vel_adr", i8),  # chassis entries of sensordata
+    ("slide_min_radps", f8),  # the brake is an applied torque above max(this, k |qacc|)
+    ("bad_acceleration", i8),  # index of mjWARN_BADQACC in MuJoCo's warnings
+])
+
+#: one wheel's constants, and its driver, demand and EMB input now
+WHEEL = np.dtype([
+    ("actuator", i8),  # the EMB actuator
+    ("act_adr", i8),  # its state (the applied torque) in d.act
+    ("steer_actuator", i8),  # the steering actuator, -1 for none
+    ("dof", i8), ("spin_qpos", i8),  # the spin joint
+    ("front", i8),  # index of the same-side front wheel (itself if front)
+    ("group", i8),  # select-low group, -1 for none
+    ("has_control", i8),  # 1: a controller sets the demand
+    ("controller", i8),  # the controller's code in brakesim.control.registry
+    ("max_torque_nm", f8),  # EMB saturation
+    ("rate_up_nm", f8), ("rate_down_nm", f8),  # EMB rate limits per step
+    ("slide_k_s", f8),  # brake outside the solver while |omega| > slide_k |qacc|
+    ("driver_nm", f8),  # the driver's torque now
+    ("demand_nm", f8),  # the torque asked of the EMB (driver or controller)
+    ("emb_input_nm", f8),  # the saturated, rate-limited EMB input
+])
+
+#: one logged row of the chassis
+CHASSIS_LOG = np.dtype([
+    ("t_s", f8), ("x_m", f8), ("y_m", f8), ("z_m", f8),
+    ("qw", f8), ("qx", f8), ("qy", f8), ("qz", f8),  # chassis orientation
+    ("vx_world_mps", f8), ("vy_world_mps", f8),
+    ("driver_brake_nm", f8),  # the largest driver torque of any wheel
+    ("steer_rad", f8),
+])
+
+#: one logged row of a wheel besides its contact (CONTACT_OUT) and controller (TELEMETRY)
+WHEEL_LOG = np.dtype([
+    ("emb_input_nm", f8),  # demand reaching the EMB after saturation and rate limit
+    ("applied_nm", f8),  # the EMB's torque (its actuator state)
+    ("driver_nm", f8),
+    ("spin_rad", f8),  # wheel angle about its axle
+])
+
+
+class MjArrays(NamedTuple):
+    """MuJoCo's arrays the loop reads and writes (views of one MjModel/MjData)."""
+
+    sensordata: np.ndarray
+    xfrc_applied: np.ndarray  # flat (6 nbody)
+    ctrl: np.ndarray
+    act: np.ndarray
+    qpos: np.ndarray
+    qvel: np.ndarray
+    qacc: np.ndarray
+    qfrc_applied: np.ndarray
+    qfrc_constraint: np.ndarray
+    dof_frictionloss: np.ndarray  # the model's: the brake near rest
+    warnings: np.ndarray  # (nwarning, 2): last info, count
+
+
+class ContactArrays(NamedTuple):
+    """The tyre-road contact of a run (:func:`brakesim.contact.build_contact`)."""
+
+    params: np.ndarray  # (1,) brakesim.contact.CONTACT_PARAMS
+    wheels: np.ndarray  # (wheels,) brakesim.contact.WHEEL_CONTACT
+    states: np.ndarray  # (wheels,) brakesim.contact.CONTACT_STATE
+    kinematics: np.ndarray  # (1,) brakesim.contact.CONTACT_KINEMATICS scratch
+    road: np.ndarray  # (1,) brakesim.road.ROAD
+    patches: np.ndarray  # brakesim.road.ROAD_PATCH
+    tyres: np.ndarray  # (surfaces,) brakesim.tyre.table.TYRE
+    peak_mu: np.ndarray  # (surfaces,) the tyres' peak friction
+    out: np.ndarray  # (wheels,) brakesim.core.records.CONTACT_OUT
+
+
+class DriverArrays(NamedTuple):
+    """The driver: the pedal and steering laws' records, or tables evaluated ahead."""
+
+    pedal: np.ndarray  # (1,) brakesim.driver.PEDAL
+    full_torque_nm: np.ndarray  # (wheels,) torque at full pedal
+    steering: np.ndarray  # (1,) brakesim.driver.STEER
+    yaw_params: np.ndarray  # (1,) brakesim.driver.YAW_HOLD
+    yaw_state: np.ndarray  # (1,) brakesim.driver.YAW_HOLD_STATE
+    torque_table_nm: np.ndarray  # (rows, wheels)
+    steer_table_rad: np.ndarray  # (rows,)
+
+
+class ControlArrays(NamedTuple):
+    """The sensors and the controllers of a run."""
+
+    sensor_params: np.ndarray  # (1,) brakesim.sensors.SENSOR_PARAMS
+    sensor_state: np.ndarray  # (1,) brakesim.sensors.SENSOR_STATE
+    sensor_wheels: np.ndarray  # (wheels,) brakesim.sensors.SENSOR_WHEEL_STATE
+    encoder_ring: np.ndarray  # (wheels, window + 1, 2)
+    noise_radps: np.ndarray  # (rows, wheels) the sensor's draws, sample by sample
+    spin_angles_rad: np.ndarray  # (wheels,) scratch
+    radius_m: np.ndarray  # (wheels,) rolling radius
+    measurements: np.ndarray  # (wheels,) brakesim.core.records.MEASUREMENT
+    params: np.ndarray  # (wheels,) brakesim.control.registry.CONTROLLER_PARAMS
+    state: np.ndarray  # (wheels,) brakesim.control.registry.CONTROLLER_STATE
+    inputs: np.ndarray  # (wheels,) brakesim.core.records.CONTROL_INPUT
+    telemetry: np.ndarray  # (wheels,) brakesim.core.records.TELEMETRY
+
+
+class LogArrays(NamedTuple):
+    """The log buffer: one row per logged step."""
+
+    chassis: np.ndarray  # (rows,) CHASSIS_LOG
+    wheels: np.ndarray  # (rows, wheels) WHEEL_LOG
+    contact: np.ndarray  # (rows, wheels) CONTACT_OUT
+    control: np.ndarray  # (rows, wheels) TELEMETRY
+
+
+def new_log(rows: int, n_wheels: int) -> LogArrays:
+    """An empty log buffer (pages are touched only as rows are written)."""
+    return LogArrays(np.empty(rows, CHASSIS_LOG), np.empty((rows, n_wheels), WHEEL_LOG),
+                     np.empty((rows, n_wheels), CONTACT_OUT),
+                     np.zeros((rows, n_wheels), TELEMETRY))
+
+
+@jit
+def begin_step(run):
+    """The run's clock before a step: ``SETTLE``, ``DURATION``, ``TABLE_END`` or
+    ``NOISE_END`` when the caller must act first, else -1."""
+    r = run[0]
+    dt = r["dt_s"]
+    if r["settled"] == 0:
+        return SETTLE if r["t_s"] >= r["t_start_s"] - 0.5 * dt else -1
+    if r["t_s"] - r["t_start_s"] >= r["duration_s"] - 0.5 * dt:
+        return DURATION
+    if r["driver_tables"] != 0 and r["steps"] - r["table_first_step"] >= r["table_rows"]:
+        return TABLE_END
+    n = r["control_every"]
+    if (r["noise"] != 0 and r["has_control"] != 0 and r["steps"] % n == 0
+            and r["steps"] // n - r["noise_first_sample"] >= r["noise_rows"]):
+        return NOISE_END
+    return -1
+
+
+@jit
+def driver_demand(run, wheels, driver, sensordata):
+    """The driver's torque per wheel (``WHEEL["driver_nm"]``; 0 while settling) and the
+    road-wheel angle ``RUN["steer_rad"]``: the pedal law or the tables row of this step,
+    the steering law or table, and the heading-holding driver on top."""
+    r = run[0]
+    nw = wheels.shape[0]
+    if r["settled"] == 0:
+        for i in range(nw):
+            wheels[i]["driver_nm"] = 0.0
+        return
+    t_rel = r["t_s"] - r["t_start_s"]
+    row = r["steps"] - r["table_first_step"]
+    if r["pedal"] != 0:
+        x = pedal_level(driver.pedal[0], t_rel)
+        for i in range(nw):
+            wheels[i]["driver_nm"] = x * driver.full_torque_nm[i]
+    elif r["driver_tables"] != 0:
+        for i in range(nw):
+            wheels[i]["driver_nm"] = driver.torque_table_nm[row, i]
+    else:
+        for i in range(nw):
+            wheels[i]["driver_nm"] = 0.0
+    if r["steering"] != 0:
+        base = steer_angle(driver.steering[0], t_rel)
+    elif r["driver_tables"] != 0:
+        base = driver.steer_table_rad[row]
+    else:
+        base = 0.0
+    if r["yaw_hold"] != 0:
+        q = r["quat_adr"]
+        yaw = heading_rad(sensordata[q], sensordata[q + 1], sensordata[q + 2],
+                          sensordata[q + 3])
+        base = yaw_hold_step(driver.yaw_params[0], driver.yaw_state[0], base, yaw, r["dt_s"])
+    r["steer_rad"] = base
+
+
+@jit
+def tyre_forces(run, mj, contact):
+    """The contact of every wheel (compiled tyres) into ``xfrc_applied``; False when a
+    wheel's tyre state became non-finite (``RUN["fail_wheel"]`` says which)."""
+    r = run[0]
+    c = contact
+    bad, work = contact_step(mj.sensordata, c.params[0], c.wheels, c.states, c.kinematics[0],
+                             c.road[0], c.patches, c.tyres, c.peak_mu, mj.xfrc_applied, c.out)
+    if bad >= 0:
+        r["fail_wheel"] = bad
+        r["fail_omega_radps"] = mj.sensordata[c.wheels[bad]["omega_adr"]]
+        return False
+    r["tyre_work_j"] += work
+    return True
+
+
+@jit
+def sense(run, wheels, control, mj, truth):
+    """The sensors' measurement of every wheel at this sample, and each controller's
+    inputs (:data:`brakesim.core.records.CONTROL_INPUT`)."""
+    r = run[0]
+    nw = wheels.shape[0]
+    for i in range(nw):
+        control.spin_angles_rad[i] = mj.qpos[wheels[i]["spin_qpos"]]
+    row = 0
+    if r["noise"] != 0:
+        row = r["steps"] // r["control_every"] - r["noise_first_sample"]
+    measure(control.sensor_params[0], control.sensor_state[0], control.sensor_wheels,
+            control.encoder_ring, r["t_s"], truth, control.spin_angles_rad,
+            control.noise_radps[row], control.radius_m, control.measurements)
+    meas = control.measurements
+    for i in range(nw):
+        c = control.inputs[i]
+        w = wheels[i]
+        c["t_s"] = r["t_s"]
+        c["driver_torque_nm"] = w["driver_nm"]
+        c["applied_torque_nm"] = mj.act[w["act_adr"]]
+        c["steer_rad"] = r["steer_rad"] if w["steer_actuator"] >= 0 else 0.0
+        c["front_omega_radps"] = meas[w["front"]]["omega_radps"]
+        c["front_slip"] = meas[w["front"]]["slip"]
+
+
+@jit
+def hold_demands(wheels):
+    """Between samples: a controlled wheel keeps its demand, never above the driver's."""
+    for i in range(wheels.shape[0]):
+        w = wheels[i]
+        if w["has_control"] == 0:
+            w["demand_nm"] = w["driver_nm"]
+        elif w["driver_nm"] < w["demand_nm"]:
+            w["demand_nm"] = w["driver_nm"]
+
+
+@jit
+def control_wheel(wheels, control, i):
+    """Wheel ``i``'s demand at a sample: its built-in controller's, or the driver's."""
+    w = wheels[i]
+    if w["has_control"] == 0:
+        w["demand_nm"] = w["driver_nm"]
+    else:
+        w["demand_nm"] = controller_update(w["controller"], control.params[i],
+                                           control.state[i], control.measurements[i],
+                                           control.inputs[i], control.telemetry[i])
+
+
+@jit
+def control_sample(run, wheels, control, mj, truth):
+    """The demand of every wheel: the driver's; for a controlled wheel at a sample its
+    controller's, between samples the held demand, never above the driver's."""
+    r = run[0]
+    if r["settled"] == 0 or r["has_control"] == 0:
+        for i in range(wheels.shape[0]):
+            wheels[i]["demand_nm"] = wheels[i]["driver_nm"]
+    elif r["steps"] % r["control_every"] != 0:
+        hold_demands(wheels)
+    else:
+        sense(run, wheels, control, mj, truth)
+        for i in range(wheels.shape[0]):
+            control_wheel(wheels, control, i)
+
+
+@jit
+def emb_input(run, wheels, mj):
+    """Select-low (each group brakes with its lowest demand), then the EMB input:
+    ``u = clip(demand, 0, T_max)`` moved at most ``rate_up`` up / ``rate_down`` down from
+    the last input, into ``ctrl``; the steering actuators get ``RUN["steer_rad"]``."""
+    r = run[0]
+    nw = wheels.shape[0]
+    for g in range(r["n_groups"]):
+        low = math.inf
+        for i in range(nw):
+            if wheels[i]["group"] == g and wheels[i]["demand_nm"] < low:
+                low = wheels[i]["demand_nm"]
+        for i in range(nw):
+            if wheels[i]["group"] == g:
+                wheels[i]["demand_nm"] = low
+    for i in range(nw):
+        w = wheels[i]
+        u = w["demand_nm"]
+        t_max = w["max_torque_nm"]
+        u = 0.0 if u < 0.0 else (t_max if u > t_max else u)
+        prev = w["emb_input_nm"]
+        up = w["rate_up_nm"]
+        down = w["rate_down_nm"]
+        u = prev + up if u > prev + up else (prev - down if u < prev - down else u)
+        w["emb_input_nm"] = u
+        mj.ctrl[w["actuator"]] = u
+        if w["steer_actuator"] >= 0:
+            mj.ctrl[w["steer_actuator"]] = r["steer_rad"]
+    v = r["vel_adr"]
+    r["speed_mps"] = math.hypot(mj.sensordata[v], mj.sensordata[v + 1])
+
+
+@jit
+def log_row(run, wheels, mj, contact_out, telemetry, log):
+    """Every ``log_every``-th settled step, one row of ``log``; False when the buffer is
+    full after it."""
+    r = run[0]
+    if r["settled"] == 0 or r["steps"] % r["log_every"] != 0:
+        return True
+    k = r["n_logged"]
+    r["n_logged"] = k + 1
+    sd = mj.sensordata
+    p, q, v = r["pos_adr"], r["quat_adr"], r["vel_adr"]
+    row = log.chassis[k]
+    row["t_s"] = r["t_s"] - r["t_start_s"]
+    row["x_m"], row["y_m"], row["z_m"] = sd[p], sd[p + 1], sd[p + 2]
+    row["qw"], row["qx"], row["qy"], row["qz"] = sd[q], sd[q + 1], sd[q + 2], sd[q + 3]
+    row["vx_world_mps"], row["vy_world_mps"] = sd[v], sd[v + 1]
+    top = wheels[0]["driver_nm"]
+    for i in range(1, wheels.shape[0]):
+        if wheels[i]["driver_nm"] > top:
+            top = wheels[i]["driver_nm"]
+    row["driver_brake_nm"] = top
+    row["steer_rad"] = r["steer_rad"]
+    for i in range(wheels.shape[0]):
+        w = wheels[i]
+        wl = log.wheels[k, i]
+        wl["emb_input_nm"] = w["emb_input_nm"]
+        wl["applied_nm"] = mj.act[w["act_adr"]]
+        wl["driver_nm"] = w["driver_nm"]
+        wl["spin_rad"] = mj.qpos[w["spin_qpos"]]
+        log.contact[k, i] = contact_out[i]
+        if r["has_control"] != 0:
+            log.control[k, i] = telemetry[i]
+    return r["n_logged"] < log.chassis.shape[0]
+
+
+@jit
+def brake_mode(run, wheels, mj):
+    """After ``mj_step2``: the brake work of the step, then the brake for the next one:
+    ``qfrc_applied = -T sign(omega)`` while ``|omega| > max(slide_min, slide_k |qacc|)``,
+    else the joint's ``frictionloss = T`` (``T`` the EMB's applied torque)."""
+    r = run[0]
+    dt = r["dt_s"]
+    for i in range(wheels.shape[0]):
+        q = wheels[i]["dof"]
+        om = mj.qvel[q]
+        r["brake_work_j"] -= (mj.qfrc_constraint[q] + mj.qfrc_applied[q]) * om * dt
+    for i in range(wheels.shape[0]):
+        w = wheels[i]
+        q = w["dof"]
+        om = mj.qvel[q]
+        tb = mj.act[w["act_adr"]]
+        lim = w["slide_k_s"] * abs(mj.qacc[q])
+        if lim < r["slide_min_radps"]:
+            lim = r["slide_min_radps"]
+        if om > lim:
+            mj.dof_frictionloss[q] = 0.0
+            mj.qfrc_applied[q] = -tb
+        elif om < -lim:
+            mj.dof_frictionloss[q] = 0.0
+            mj.qfrc_applied[q] = tb
+        else:
+            mj.dof_frictionloss[q] = tb
+            mj.qfrc_applied[q] = 0.0
+
+
+@jit
+def end_tests(run, mj):
+    """The settled step count and the end of the run: True when it ended
+    (``RUN["end"]``: stopped for ``stop_hold_s``, MuJoCo's bad-acceleration warning, or a
+    speed above ``v_limit`` that only created energy could give)."""
+    r = run[0]
+    if r["settled"] == 0:
+        return False
+    r["steps"] += 1
+    if r["steps"] & 255 == 0 and mj.warnings[r["bad_acceleration"], 1] != 0:
+        r["end"] = END_BAD_ACCELERATION
+        return True
+    if not r["speed_mps"] < r["v_limit_mps"]:
+        r["end"] = END_RUNAWAY_SPEED
+        return True
+    if r["speed_mps"] < r["stop_speed_mps"]:
+        if math.isnan(r["still_since_s"]):
+            r["still_since_s"] = r["t_s"]
+        elif r["t_s"] - r["still_since_s"] >= r["stop_hold_s"]:
+            r["end"] = END_STOPPED
+            return True
+    else:
+        r["still_since_s"] = np.nan
+    return False
+
+
+@jit
+def run_steps(model_address, data_address, max_steps, run, wheels, mj, contact, driver,
+              control, log):
+    """Up to ``max_steps`` physics steps, every phase compiled; returns why it stopped
+    (``SETTLE``, ``DURATION``, ``TABLE_END``, ``NOISE_END``: the caller acts and calls
+    again; ``BUFFER_FULL``: the caller empties the log; ``TYRE_FAIL``, ``ENDED``: the run
+    is over; ``MAX_STEPS``)."""
+    r = run[0]
+    for _ in range(max_steps):
+        code = begin_step(run)
+        if code >= 0:
+            return code
+        mj_step1(model_address, data_address)
+        driver_demand(run, wheels, driver, mj.sensordata)
+        if not tyre_forces(run, mj, contact):
+            return TYRE_FAIL
+        control_sample(run, wheels, control, mj, contact.out)
+        emb_input(run, wheels, mj)
+        room = log_row(run, wheels, mj, contact.out, control.telemetry, log)
+        mj_step2(model_address, data_address)
+        r["t_s"] += r["dt_s"]
+        brake_mode(run, wheels, mj)
+        if end_tests(run, mj):
+            return ENDED
+        if not room:
+            return BUFFER_FULL
+    return MAX_STEPS

@@ -1,0 +1,276 @@
+"""A run's records, built from the domain objects a user passes to ``simulate``.
+
+:func:`prepare_run` gathers everything :mod:`brakesim.core.loop` needs (fresh state, so
+nothing of a previous run and nothing of the caller's objects is reused) and says which
+engine can run it: ``"compiled"``, or ``"python"`` with the reason (a part of the run is
+a user's Python object, or the model must not be stepped from compiled code).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from brakesim import driver as drv
+from brakesim.contact import build_contact
+from brakesim.control import registry
+from brakesim.core import loop
+from brakesim.core.records import CONTROL_INPUT, MEASUREMENT, TELEMETRY
+from brakesim.sensors import NoiseDraws, SensorParams, Sensors, sensor_records
+
+#: the brake is an applied torque, not MuJoCo joint friction, while the wheel spins faster
+#: than ``max(SLIDE_MIN_RADPS, SLIDE_MARGIN * |wheel acceleration| * horizon)`` (see
+#: :func:`brake_horizon_s`): the saturated friction constraint transmits exactly the brake's
+#: torque there (measured), at twice the cost of a step without constraints
+SLIDE_MIN_RADPS = 0.5
+SLIDE_MARGIN = 4.0
+#: rows of the driver's tables and of the sensor's noise draws filled at a time
+TABLE_ROWS = 512
+
+
+def brake_horizon_s(model: mujoco.MjModel, dof: int) -> float:
+    """The time [s] in which a wheel's friction constraint stops its spin: the larger of
+    the timestep and ``1 / b``, ``b = 2 / (dmax timeconst)`` its reference damping (from the
+    joint's ``solreffriction`` / ``solimpfriction``). Beyond ``|omega| > |a| * horizon`` the
+    constraint cannot stop the wheel within a step and transmits its full torque."""
+    dt = float(model.opt.timestep)
+    ref = model.dof_solref[dof]
+    if ref[0] <= 0.0:  # direct (stiffness, damping) form
+        b = -float(ref[1])
+    else:
+        b = 2.0 / (float(model.dof_solimp[dof][1]) * max(float(ref[0]), 2.0 * dt))
+    return max(dt, 1.0 / b) if b > 0.0 else dt
+
+
+@dataclass
+class PreparedRun:
+    """Everything one run needs, and the engine that can run it."""
+
+    vehicle: object
+    data: mujoco.MjData
+    run: np.ndarray  # (1,) loop.RUN
+    wheels: np.ndarray  # (n,) loop.WHEEL
+    mj: loop.MjArrays
+    contact: object  # brakesim.contact.ContactSetup
+    driver: loop.DriverArrays
+    control: loop.ControlArrays
+    brake: object  # the driver's torques: DriverBrake, a Python callable or None
+    steer: object  # the steering: Steering, YawHoldDriver, a Python callable
+    controllers: list  # per wheel: the caller's controller object or None
+    sensors: object  # the Sensors of the run (None without controllers)
+    python_controllers: list = field(default_factory=list)  # wheel indices (host loop)
+    python_sensors: bool = False  # the sensor model is a user's Python class
+    engine: str = "compiled"
+    reason: str = ""  # why the engine is "python"
+    noise: object = None  # NoiseDraws
+    log: loop.LogArrays | None = None  # the log buffer (set by the caller)
+    user_modes: dict = field(default_factory=dict)  # wheel -> mode names of a user controller
+
+    def mode_index(self, wheel: int, name: str) -> int:
+        """The telemetry code of a user controller's state ``name`` on ``wheel``."""
+        names = self.user_modes.setdefault(wheel, [])
+        if name not in names:
+            names.append(name)
+        return names.index(name)
+
+
+def _wheel_records(vehicle, select_low, controllers, bank) -> np.ndarray:
+    m = vehicle.model
+    names = vehicle.wheel_names
+    w = np.zeros(len(names), loop.WHEEL)
+    for i, wi in enumerate(vehicle.wheels):
+        emb = vehicle.actuator_params[wi.name]
+        rec = w[i]
+        rec["actuator"] = wi.actuator
+        rec["act_adr"] = int(m.actuator_actadr[wi.actuator])
+        rec["steer_actuator"] = wi.steer_actuator
+        rec["dof"] = wi.spin_dof
+        rec["spin_qpos"] = wi.spin_qpos
+        rec["front"] = names.index(vehicle.front_of[wi.name])
+        rec["group"] = -1
+        rec["has_control"] = 1 if controllers[i] is not None else 0
+        rec["controller"] = bank.codes[i] if bank is not None else -1
+        rec["max_torque_nm"] = emb.max_torque_nm
+        rec["rate_up_nm"] = emb.rate_limit_nmps * vehicle.dt_s
+        rec["rate_down_nm"] = emb.release_rate_nmps * vehicle.dt_s
+        rec["slide_k_s"] = SLIDE_MARGIN * brake_horizon_s(m, wi.spin_dof)
+    for g, group in enumerate(select_low):
+        for i in group:
+            w[i]["group"] = g
+    return w
+
+
+def _one(record) -> np.ndarray:
+    """A (1,) array holding a copy of ``record``."""
+    a = np.zeros(1, record.dtype)
+    a[0] = record
+    return a
+
+
+class ContactRun:
+    """A run's contact: the loop's :class:`~brakesim.core.loop.ContactArrays` and, for
+    tyres of the user's own, the host loop's step through their Python ``forces``."""
+
+    def __init__(self, setup) -> None:
+        from brakesim.tyre.table import TYRE
+
+        self.setup = setup
+        tyres = setup.tyre_table if setup.tyre_table is not None else np.zeros(1, TYRE)
+        self.arrays = loop.ContactArrays(
+            _one(setup.params), setup.wheels, setup.states, _one(setup.kinematics),
+            _one(setup.road), setup.patches, tyres, np.asarray(setup.peak_mu, dtype=float),
+            setup.out)
+        self.peak_mu = self.arrays.peak_mu
+        self.python_tyres = "" if setup.tyre_table is not None else (
+            f"the tyre is {type(setup.tyres[0]).__name__}, a Python class")
+
+    def step_python_tyres(self, sensordata, xfrc) -> tuple[int, float]:
+        from brakesim.contact import contact_step_python_tyres
+
+        a = self.arrays
+        return contact_step_python_tyres(
+            sensordata, a.params[0], a.wheels, a.states, a.kinematics[0], a.road[0],
+            a.patches, self.setup.tyres, [float(x) for x in a.peak_mu], xfrc, a.out)
+
+
+def _mj_arrays(m: mujoco.MjModel, d: mujoco.MjData) -> loop.MjArrays:
+    info = d.warning.lastinfo
+    warnings = np.lib.stride_tricks.as_strided(
+        info, shape=(len(info), 2), strides=(info.strides[0], info.itemsize))
+    xfrc = d.xfrc_applied.reshape(-1)
+    if not np.shares_memory(xfrc, d.xfrc_applied):
+        raise RuntimeError("xfrc_applied is not contiguous")
+    act = d.act if m.na else np.zeros(1)
+    return loop.MjArrays(d.sensordata, xfrc, d.ctrl, act, d.qpos, d.qvel, d.qacc,
+                         d.qfrc_applied, d.qfrc_constraint, m.dof_frictionloss, warnings)
+
+
+def _driver_arrays(brake, steer, n_wheels: int) -> loop.DriverArrays:
+    pedal = np.zeros(1, drv.PEDAL)
+    full = np.zeros(n_wheels)
+    if isinstance(brake, drv.DriverBrake):
+        pedal[0] = brake.pedal.record()[0]
+        full[:] = brake.full_torque_nm
+    steering = np.zeros(1, drv.STEER)
+    base = steer.base if isinstance(steer, drv.YawHoldDriver) else steer
+    if isinstance(base, drv.Steering):
+        steering[0] = base.record()[0]
+    yaw = np.zeros(1, drv.YAW_HOLD)
+    if isinstance(steer, drv.YawHoldDriver):
+        yaw[0] = steer.record()[0]
+    return loop.DriverArrays(pedal, full, steering, yaw, np.zeros(1, drv.YAW_HOLD_STATE),
+                             np.zeros((TABLE_ROWS, n_wheels)), np.zeros(TABLE_ROWS))
+
+
+def _control_arrays(sensors, bank, n_wheels: int, sample_time_s: float,
+                    radius_m: float):
+    params = sensors.params if sensors is not None else SensorParams()
+    rec = sensor_records(params, sample_time_s, n_wheels)
+    if bank is None:
+        cp = np.zeros(n_wheels, registry.CONTROLLER_PARAMS)
+        cs = np.zeros(n_wheels, registry.CONTROLLER_STATE)
+    else:
+        cp, cs = bank.params, bank.state
+    rows = TABLE_ROWS if params.omega_noise_std_radps else 1
+    return loop.ControlArrays(
+        rec.params, rec.state, rec.wheels, rec.ring, np.zeros((rows, n_wheels)),
+        np.zeros(n_wheels), np.full(n_wheels, radius_m), np.zeros(n_wheels, MEASUREMENT),
+        cp, cs,
+        np.zeros(n_wheels, CONTROL_INPUT), np.zeros(n_wheels, TELEMETRY))
+
+
+def control_period_steps(controllers, dt: float) -> int:
+    """Physics steps per controller sample (all controllers share one sample time)."""
+    periods = set()
+    for cc in controllers:
+        if cc is None:
+            continue
+        n = cc.sample_time_s / dt
+        if abs(n - round(n)) > 1e-6 or round(n) < 1:
+            raise ValueError(f"controller sample time {cc.sample_time_s} s is not a whole "
+                             f"number of physics steps dt = {dt} s")
+        periods.add(round(n))
+    if len(periods) > 1:
+        raise ValueError("all controllers must share one sample time")
+    return periods.pop() if periods else 1
+
+
+def _python_parts(contact, controllers, bank_reason, sensors, steer, model) -> str:
+    """Why the run needs the host loop ("" if it can run compiled)."""
+    from brakesim.core import mujoco_c
+
+    if contact.python_tyres:
+        return contact.python_tyres
+    if bank_reason:
+        return bank_reason
+    if sensors is not None and type(sensors) is not Sensors:
+        return f"the sensor model is {type(sensors).__name__}, a Python class"
+    if getattr(steer, "feedback", False) and not isinstance(steer, drv.YawHoldDriver):
+        return f"the steering is {type(steer).__name__}, a Python feedback driver"
+    if not mujoco_c.available():
+        return "MuJoCo's C library could not be bound for compiled code"
+    return mujoco_c.safe_to_call(model)
+
+
+def prepare_run(*, vehicle, tyre, road, contact_params, controllers, sensors, brake, steer,
+                select_low, stop) -> PreparedRun:
+    """The records of one run (see :class:`PreparedRun`); ``stop`` holds ``v0_mps``,
+    ``duration_s``, ``settle_s``, ``stop_speed_mps``, ``stop_hold_s``, ``log_every``."""
+    m = vehicle.model
+    d = mujoco.MjData(m)
+    dt = vehicle.dt_s
+    names = vehicle.wheel_names
+    ctrls = [controllers.get(n) for n in names]
+    n_ctrl = control_period_steps(ctrls, dt)
+    has_ctrl = any(c is not None for c in ctrls)
+    if has_ctrl and sensors is None:
+        sensors = Sensors(sample_time_s=n_ctrl * dt)
+    bank, bank_reason = registry.compile_bank(ctrls) if has_ctrl else (None, "")
+    contact = ContactRun(build_contact(vehicle, d, tyre, road, contact_params))
+    wheels = _wheel_records(vehicle, select_low, ctrls, bank)
+    control = _control_arrays(sensors, bank, len(names),
+                              sensors.sample_time_s if sensors is not None else n_ctrl * dt,
+                              vehicle.rolling_radius_m)
+    run = np.zeros(1, loop.RUN)
+    r = run[0]
+    r["dt_s"] = dt
+    r["duration_s"] = stop["duration_s"]
+    r["t_start_s"] = stop["settle_s"]
+    r["settled"] = 1 if stop["settle_s"] <= 0 else 0
+    r["control_every"] = n_ctrl
+    r["log_every"] = stop["log_every"]
+    r["has_control"] = 1 if has_ctrl else 0
+    r["n_groups"] = len(select_low)
+    r["pedal"] = 1 if isinstance(brake, drv.DriverBrake) else 0
+    base = steer.base if isinstance(steer, drv.YawHoldDriver) else steer
+    r["steering"] = 1 if isinstance(base, drv.Steering) else 0
+    r["yaw_hold"] = 1 if isinstance(steer, drv.YawHoldDriver) else 0
+    python_brake = brake is not None and not r["pedal"]
+    user_feedback = getattr(steer, "feedback", False) and not r["yaw_hold"]
+    python_steer = base is not None and not r["steering"] and not user_feedback
+    r["driver_tables"] = 1 if (python_brake or python_steer) else 0
+    r["noise"] = 1 if has_ctrl and control.sensor_params[0]["omega_noise_std_radps"] != 0 else 0
+    r["v_limit_mps"] = 2.0 * stop["v0_mps"] + 10.0
+    r["stop_speed_mps"] = stop["stop_speed_mps"]
+    r["stop_hold_s"] = stop["stop_hold_s"]
+    r["still_since_s"] = np.nan
+    r["fail_wheel"] = -1
+    r["pos_adr"] = vehicle.chassis_pos_adr
+    r["quat_adr"] = vehicle.chassis_quat_adr
+    r["vel_adr"] = vehicle.chassis_vel_adr
+    r["slide_min_radps"] = SLIDE_MIN_RADPS
+    r["bad_acceleration"] = int(mujoco.mjtWarning.mjWARN_BADQACC)
+    prepared = PreparedRun(
+        vehicle=vehicle, data=d, run=run, wheels=wheels, mj=_mj_arrays(m, d), contact=contact,
+        driver=_driver_arrays(brake, steer, len(names)), control=control, brake=brake,
+        steer=steer, controllers=ctrls, sensors=sensors,
+        noise=NoiseDraws(sensors.params, len(names)) if r["noise"] else None)
+    reason = _python_parts(contact, ctrls, bank_reason, sensors, steer, m)
+    prepared.python_sensors = sensors is not None and type(sensors) is not Sensors
+    if reason:
+        prepared.engine, prepared.reason = "python", reason
+        prepared.python_controllers = [i for i, c in enumerate(ctrls)
+                                       if c is not None and (bank is None or bank.codes[i] < 0)]
+    return prepared
