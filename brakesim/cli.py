@@ -55,11 +55,9 @@ def _say_if_compiling(args: argparse.Namespace) -> None:
     """A note on stderr when the compiled stepping loop is not in numba's cache yet."""
     if getattr(args, "quiet", False):
         return
-    try:
-        from brakesim import _fused_numba
-    except ImportError:  # no numba: the plain-Python path
-        return
-    if _fused_numba.available() and not _fused_numba.compiled_on_disk():
+    from brakesim.core import loop, mujoco_c
+
+    if mujoco_c.available() and not loop.compiled_on_disk():
         print("compiling brakesim's stepping loop (once after an install, 10-20 s) ...",
               file=sys.stderr, flush=True)
 

@@ -100,10 +100,6 @@ CONTACT_KINEMATICS = np.dtype([
     ("finite", i8),  # 1 when wheel_patch found fx, fy, v_long finite
 ])
 
-# The old row layout, for the loop until it reads CONTACT_OUT records.
-OUT_COLS = ("omega", "v_long", "slip", "alpha", "fx", "fy", "fz", "surface", "px", "py",
-            "pz", "vsx", "v_lat")
-N_OUT = len(OUT_COLS)
 
 
 @jit(inline=True)
@@ -398,95 +394,3 @@ def build_contact(vehicle, data, tyre, road, params: TyreContactParams) -> Conta
         peak_mu=np.array([t.peak_mu_x(sum(fz0) / nw) for t in tyres]),
         fz0_n=fz0,
     )
-
-
-def numba_available() -> bool:
-    """Always true: numba is a dependency (kept for the loop's imports)."""
-    return True
-
-
-def _old_layout(idx, carcass, consts, state):
-    """Records from the loop's old list layout (``idx`` rows ``(pos, vel, axis, omega,
-    6 body)``, ``carcass`` rows ``(cx, cy)``, ``consts`` in CONTACT_PARAMS order)."""
-    n = len(idx)
-    params = np.array([tuple(float(c) for c in consts)], dtype=CONTACT_PARAMS)[0]
-    wheels = np.array([(*(int(a) for a in idx[i]), *(float(c) for c in carcass[i]))
-                       for i in range(n)], dtype=WHEEL_CONTACT)
-    states = np.array([tuple(float(v) for v in s) for s in state], dtype=CONTACT_STATE)
-    return params, wheels, states
-
-
-def contact_python(sd, idx, carcass, consts, state, surface_of, forces, pmu, xfrc, out):
-    """The loop's old list-based entry: :func:`contact_step_python_tyres` with
-    ``surface_of(x, y)`` for the road and ``forces[s]`` a tyre's ISO-W ``forces``; updates
-    the lists ``state`` and ``out`` and returns ``(e_tyre_J, bad_wheel)``."""
-    params, wheels, states = _old_layout(idx, carcass, consts, state)
-    kin = np.zeros(1, dtype=CONTACT_KINEMATICS)[0]
-    rows = np.zeros(len(idx), dtype=CONTACT_OUT)
-    sd = np.asarray(sd, dtype=np.float64)
-    xfrc_array = np.asarray(xfrc, dtype=np.float64)  # a view of a memoryview or array
-    e_tyre, bad = 0.0, -1
-    for i in range(len(idx)):
-        wheel_slip(sd, params, wheels[i], states[i], kin)
-        si = int(surface_of(float(kin["px_m"]), float(kin["py_m"])))
-        kin["surface"] = si
-        fx = fy = 0.0
-        fz = float(kin["fz_n"])
-        if fz > 0.0:
-            fx, fy = forces[si](-float(kin["slip"]), -float(kin["alpha_rad"]), fz)
-        de = wheel_patch(params, wheels[i], states[i], kin, float(fx), float(fy),
-                         float(pmu[si]), xfrc_array, rows[i])
-        if kin["finite"] == 0:
-            bad = i
-            break
-        e_tyre += de
-    for i in range(len(idx)):
-        state[i][:] = states[i].tolist()
-        if bad < 0 or i < bad:
-            out[i][:] = rows[i].tolist()
-    if isinstance(xfrc, list):
-        xfrc[:] = xfrc_array.tolist()
-    return e_tyre, bad
-
-
-class ContactKernel:
-    """:func:`contact_step` behind the loop's old interface.
-
-    ``step(sensordata, xfrc_flat)`` returns ``(e_tyre_J, bad)``. ``state`` ``(n, 6)`` and
-    ``out`` ``(n + 1, 13)`` are float arrays sharing memory with the records ``states``
-    and ``rows``; ``idx``, ``carcass``, ``consts``, ``road_f``, ``road_i``, ``patches``,
-    ``coef``, ``pmu`` keep the layout of ``brakesim._contact_numba.kernel``.
-    """
-
-    def __init__(self, idx, carcass, consts, state, road, tyres, pmu) -> None:
-        from brakesim._contact_numba import coef_row
-
-        coef = [coef_row(t) for t in tyres]  # TypeError for another tyre model
-        self.table = tyre_table(tyres)
-        n = len(idx)
-        self.params, self.wheels, states = _old_layout(idx, carcass, consts, state)
-        self.idx = np.asarray(idx, dtype=np.int64).reshape(n, 5)
-        self.carcass = np.asarray(carcass, dtype=float).reshape(n, 2)
-        self.consts = np.asarray(consts, dtype=float)
-        self.state = states.view(np.float64).reshape(n, 6)
-        self.states = self.state.reshape(-1).view(CONTACT_STATE)
-        self.road = road.record
-        self.road_patches = road.patch_records
-        self.road_f = np.array([road.split_y_m])
-        self.road_i = np.array([road.surfaces.index(road.left),
-                                road.surfaces.index(road.right)], dtype=np.int64)
-        side = {"both": 0.0, "left": 1.0, "right": 2.0}
-        rows = [(x0, x1, side[s], i) for x0, x1, s, i in road._patches]
-        self.patches = np.array(rows, dtype=float).reshape(-1, 4)
-        self.coef = np.array(coef, dtype=float)
-        self.pmu = np.asarray(pmu, dtype=float)
-        self.out = np.zeros((n + 1, N_OUT))
-        self.rows = self.out[:n].reshape(-1).view(CONTACT_OUT)
-        self.kin = np.zeros(1, dtype=CONTACT_KINEMATICS)[0]
-
-    def step(self, sensordata: np.ndarray, xfrc: np.ndarray) -> tuple[float, int]:
-        bad, e_tyre = contact_step(sensordata, self.params, self.wheels, self.states,
-                                   self.kin, self.road, self.road_patches, self.table,
-                                   self.pmu, xfrc, self.rows)
-        self.out[len(self.wheels), 0] = e_tyre
-        return float(e_tyre), int(bad)

@@ -150,12 +150,6 @@ class Pedal:
         """Pedal level 0..1 at ``t`` [s] (:func:`pedal_level`)."""
         return pedal_level(self._rec, t)
 
-    @property
-    def row(self) -> list[float]:
-        """The record as the 8 numbers of ``brakesim._fused_numba.pedal_level`` (what the
-        compiled loop of ``brakesim.sim`` reads today; goes when it takes the record)."""
-        return [float(self._rec[name]) for name in PEDAL.names]
-
 
 class DriverBrake:
     """The driver's brake torque per wheel [N m]: ``pedal(t) * full_torque_nm[i]``.
@@ -169,11 +163,6 @@ class DriverBrake:
         self.full_torque_nm = tuple(float(q) for q in full_torque_nm)
         self._last_level: float | None = None
         self._last = [0.0] * len(self.full_torque_nm)
-        # the old loop's: what brakesim.sim._run_fused sniffs today to run this brake
-        # compiled; these go once it asks isinstance(brake, DriverBrake)
-        self.pedal_row = pedal.row
-        self.full_nm = list(self.full_torque_nm)
-        self.pedal_of = self
 
     def __call__(self, t: float) -> list[float]:
         x = self.pedal(t)

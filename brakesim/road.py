@@ -132,7 +132,7 @@ class Road:
         self._right_i = names.index(self.right)
         self._patches = [
             (p.x_start_m, p.x_end_m, p.side, names.index(p.surface)) for p in reversed(self.patches)
-        ]  # read by brakesim.contact.ContactKernel
+        ]
         self.record = np.array([(self.split_y_m, self._left_i, self._right_i)], dtype=ROAD)[0]
         self.patch_records = np.array(
             [(x0, x1, _SIDE_CODE[side], i) for x0, x1, side, i in self._patches],

@@ -30,12 +30,6 @@ from brakesim.tyre import Burckhardt, MagicFormula
 from brakesim.vehicle import Vehicle, VehicleOverrides
 
 
-def pedal_profile(p) -> Pedal:
-    """The :class:`~brakesim.driver.Pedal` of a :class:`~brakesim.scenario.BrakeProfile`
-    (``Pedal.from_profile``; its ``row`` is what the compiled loop of brakesim.sim reads)."""
-    return Pedal.from_profile(p)
-
-
 def steering(p) -> Steering | YawHoldDriver:
     """The driver's steering of a :class:`~brakesim.scenario.SteerProfile`: a
     :class:`~brakesim.driver.YawHoldDriver` for ``yaw_hold``, else a

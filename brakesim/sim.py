@@ -36,7 +36,7 @@ from brakesim.vehicle import Vehicle
 BrakeProfile = Callable[[float], Sequence[float]]  # t [s] -> driver torque per wheel [N m]
 SteerProfile = Callable[[float], float]  # t [s] -> road-wheel angle [rad], positive left
 
-__all__ = ["SimulationDiverged", "TyreContactParams", "YawHoldDriver", "simulate"]
+__all__ = ["SimulationDiverged", "TyreContactParams", "YawHoldDriver", "simulate", "warm_up"]
 
 
 class SimulationDiverged(RuntimeError):
@@ -61,7 +61,8 @@ def _own_copies(controllers, sensors, steer):
     them and never depends on what an earlier run left in them)."""
     ctrls = {k: copy.deepcopy(c) for k, c in (controllers or {}).items() if c is not None}
     for c in ctrls.values():
-        c.reset()
+        if hasattr(c, "reset"):
+            c.reset()
     sensors = copy.deepcopy(sensors)
     if sensors is not None:
         sensors.reset()
@@ -164,6 +165,10 @@ def simulate(
     """
     vehicle, road = _check(vehicle, road, v0_mps, duration_s, log_every, accelerate,
                            actuators)
+    unknown = set(controllers or {}) - set(vehicle.wheel_names)
+    if unknown:
+        raise ValueError(f"controllers name unknown wheels {sorted(unknown)}; this model's "
+                         f"wheels are {', '.join(vehicle.wheel_names)}")
     controllers, sensors, steer = _own_copies(controllers, sensors, steer or STRAIGHT)
     stop = {"v0_mps": float(v0_mps), "duration_s": float(duration_s),
             "settle_s": float(settle_s), "stop_speed_mps": float(stop_speed_mps),
@@ -201,3 +206,12 @@ def _result(p: PreparedRun, log, out, road) -> Result:
                             energy={})
     return build_result(p, log, status=out.status, message=out.message,
                         wall_time_s=out.wall_time_s, road=road, energy=energy)
+
+
+def warm_up() -> None:
+    """Compile the stepping loop into numba's cache with a short quarter-car stop (so that
+    processes started afterwards load it instead of each compiling it)."""
+    from brakesim.tyre import Burckhardt
+
+    simulate(vehicle="quarter_car", tyre=Burckhardt(), v0_mps=5.0, duration_s=0.01,
+             settle_s=0.0)

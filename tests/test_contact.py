@@ -195,23 +195,6 @@ def test_accelerate_true_refuses_a_tyre_with_no_compiled_twin():
         def on_surface(self, surface):
             return self
 
-    with pytest.raises(ValueError, match="Burckhardt or Magic Formula"):
+    with pytest.raises(ValueError, match="cannot run compiled: the tyre is Other"):
         simulate(vehicle="quarter_car", tyre=Other(), v0_mps=10.0, duration_s=0.1,
                  accelerate=True)
-
-
-def test_mf_numba_keeps_its_old_signature():
-    """brakesim.tyre._mf_numba.mf_forces (old vector entry of the compiled loop) against the
-    oracle on a grid, both shipped files and a snow-scaled tyre: 1e-12 relative."""
-    from brakesim.tyre._mf_numba import mf_forces as old_entry
-
-    for name in ("PacejkaBook_Defaults.tir", "MagicFormula62_Parameters.tir"):
-        for mf in (MagicFormula.from_tir(models_dir() / "tyres" / name),
-                   MagicFormula.from_tir(models_dir() / "tyres" / name).on_surface("snow")):
-            k = np.array(mf._k)
-            for kappa in np.linspace(-1.0, 0.3, 9):
-                for alpha in np.linspace(-0.3, 0.3, 7):
-                    for fz in (0.0, 800.0, 9000.0):
-                        ref = mf_forces(mf._k, float(kappa), float(alpha), fz, MATH)
-                        got = old_entry(k, float(kappa), float(alpha), fz)
-                        np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-9)

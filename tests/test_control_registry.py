@@ -120,7 +120,7 @@ def test_plain_python_mode_runs_the_same_law():
     code = r'''
 import numpy as np, numba
 assert numba.config.DISABLE_JIT
-import test_compiled_control as t
+import test_control_oracle as t
 from oracle.control import ORACLES, make_oracle
 from brakesim.control import make_controller, registry
 from brakesim.core.records import CONTROL_INPUT, MEASUREMENT, TELEMETRY

@@ -78,20 +78,6 @@ def test_driver_brake_is_pedal_times_full_torque_and_reuses_its_list():
         if last is not None and ref(t) == ref(t - 0.001):
             assert got is last  # the pedal did not move: the same list
         last = got
-    # what the current compiled loop reads (brakesim.sim._run_fused)
-    assert brake.pedal_of is brake and brake.full_nm == list(full)
-    assert brake.pedal_row == brake.pedal.row and len(brake.pedal_row) == 8
-
-
-@pytest.mark.parametrize("profile", PEDALS[:5], ids=lambda p: p.profile)
-def test_pedal_row_is_the_compiled_twin_of_the_old_loop(profile):
-    fn = pytest.importorskip("brakesim._fused_numba")
-    if not hasattr(fn, "pedal_level"):
-        pytest.skip("the old loop's twin is gone")
-    pedal = drv.Pedal.from_profile(profile)
-    row = np.asarray(pedal.row, dtype=float)
-    for t in loop_times():
-        assert fn.pedal_level(t, row) == pedal(t), t
 
 
 def test_pedal_record_holds_the_profile():

@@ -7,7 +7,11 @@ from brakesim.tyre import Burckhardt
 
 
 class Recorder:
-    """A controller that passes the driver through and keeps what it was shown."""
+    """A controller that passes the driver through and keeps what it was shown.
+
+    ``simulate`` runs its own copy of every controller (the caller's object is never
+    changed), so the copy shares ``seen`` with the original: the test reads it there.
+    """
 
     kind = "recorder"
 
@@ -15,6 +19,11 @@ class Recorder:
         self.sample_time_s = sample_time_s
         self.seen = []
         self.reset()
+
+    def __deepcopy__(self, memo):
+        twin = type(self)(self.sample_time_s)
+        twin.seen = self.seen
+        return twin
 
     def reset(self):
         self.state, self.active, self.setpoint, self.measured = "off", False, 0.0, 0.0

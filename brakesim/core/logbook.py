@@ -74,7 +74,7 @@ def _control_series(p, log) -> dict[str, ControlSeries]:
     out = {}
     if not len(log.chassis):
         return out
-    for j, (name, c) in enumerate(zip(p.vehicle.wheel_names, p.controllers)):
+    for j, (name, c) in enumerate(zip(p.vehicle.wheel_names, p.controllers, strict=True)):
         if c is None:
             continue
         tel = log.control[:, j]

@@ -499,3 +499,18 @@ def run_steps(model_address, data_address, max_steps, run, wheels, mj, contact, 
         if not room:
             return BUFFER_FULL
     return MAX_STEPS
+
+
+def compiled_on_disk() -> bool:
+    """Whether numba's cache holds a valid :func:`run_steps` for this source (else the
+    first run compiles it, some 10-20 s once after an install or an update). Asks numba's
+    own index (wherever ``NUMBA_CACHE_DIR`` puts it); a numba without that interface is
+    answered from the package's cache folder."""
+    try:
+        return bool(run_steps._cache._cache_file._load_index())
+    except (AttributeError, OSError, TypeError, ValueError):
+        import glob
+        import os
+
+        cache = os.path.join(os.path.dirname(__file__), "__pycache__")
+        return bool(glob.glob(os.path.join(cache, "loop.run_steps-*.nbi")))

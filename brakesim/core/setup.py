@@ -227,7 +227,7 @@ def prepare_run(*, vehicle, tyre, road, contact_params, controllers, sensors, br
     has_ctrl = any(c is not None for c in ctrls)
     if has_ctrl and sensors is None:
         sensors = Sensors(sample_time_s=n_ctrl * dt)
-    bank, bank_reason = registry.compile_bank(ctrls) if has_ctrl else (None, "")
+    bank, bank_reason = registry.compile_bank(ctrls, names) if has_ctrl else (None, "")
     contact = ContactRun(build_contact(vehicle, d, tyre, road, contact_params))
     wheels = _wheel_records(vehicle, select_low, ctrls, bank)
     control = _control_arrays(sensors, bank, len(names),

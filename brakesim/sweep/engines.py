@@ -56,10 +56,11 @@ def _compile_once_here() -> None:
     """Compile the stepping loop in this process, not once in every worker (a failure
     here is left to the points, which then fail as rows)."""
     try:
-        from brakesim import _fused_numba
+        from brakesim import sim
+        from brakesim.core import loop, mujoco_c
 
-        if _fused_numba.available() and not _fused_numba.compiled_on_disk():
-            _fused_numba.warm_up()
+        if mujoco_c.available() and not loop.compiled_on_disk():
+            sim.warm_up()
     except Exception:  # noqa: BLE001
         pass
 

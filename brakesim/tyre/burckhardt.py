@@ -186,7 +186,7 @@ class Burckhardt:
         self.relaxation_length_y_m = float(relaxation_length_y_m)
         self.name = f"burckhardt[{surface}]"
         c = self.coefficients
-        self._c = (c.c1, c.c2, c.c3)  # read by brakesim._contact_numba.coef_row
+        self._c = (c.c1, c.c2, c.c3)
         self.record = np.array([self._c], dtype=BURCKHARDT_PARAMS)[0]
 
     def __repr__(self) -> str:

@@ -275,7 +275,7 @@ class MagicFormula:
                 raise TirError(source, "parameter NOMPRES must be positive", key="NOMPRES")
             self._dpi = (inflation_pressure_pa - nompres) / nompres  # (4.E2b)
         self._friction_scale = peak_mu(surface) / peak_mu("dry_asphalt")
-        self._k = self._constants()  # read by brakesim._contact_numba.coef_row
+        self._k = self._constants()
         if len(self._k) != len(MF_COEFFICIENTS):
             raise AssertionError("MagicFormula._constants and MF_COEFFICIENTS disagree")
         self.record = np.array([self._k], dtype=MAGIC_FORMULA_PARAMS)[0]
