@@ -26,7 +26,7 @@ from pathlib import Path
 
 import mujoco
 
-from brakesim import _fused_numba
+from brakesim.core import loop as core_loop
 from brakesim.runner import prepare
 from brakesim.scenario import load_scenario
 from brakesim.sim import simulate
@@ -59,7 +59,7 @@ class _LoopTimer:
 
     def __init__(self) -> None:
         self.s = 0.0
-        self.run_steps = _fused_numba.run_steps
+        self.run_steps = core_loop.run_steps
 
     def __call__(self, *args):
         t = time.perf_counter()
@@ -71,13 +71,13 @@ class _LoopTimer:
 def run_us(kwargs) -> tuple[float, float]:
     """(loop alone, whole simulate) in us per step."""
     timer = _LoopTimer()
-    _fused_numba.run_steps = timer
+    core_loop.run_steps = timer
     try:
         t = time.perf_counter()
         r = simulate(**kwargs)
         whole = time.perf_counter() - t
     finally:
-        _fused_numba.run_steps = timer.run_steps
+        core_loop.run_steps = timer.run_steps
     if timer.s == 0.0:
         raise SystemExit("the compiled loop did not run")
     steps = r.steps + round(kwargs["settle_s"] / kwargs["vehicle"].dt_s)

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import mujoco
 
-from brakesim import _fused_numba
+from brakesim.core import loop as core_loop
 from brakesim.runner import prepare
 from brakesim.scenario import load_scenario
 from brakesim.sim import simulate
@@ -49,14 +49,14 @@ def bare_us(kw, n: int = 5000) -> float:
 def run_us(s, **extra) -> tuple[float, float, bool]:
     """(best whole-call us/step, best bare us/step, whether the compiled loop ran)."""
     calls = []
-    inner = _fused_numba.run_steps
+    inner = core_loop.run_steps
 
     def counting(*a):
         calls.append(1)
         return inner(*a)
 
     best, bare = float("inf"), float("inf")
-    _fused_numba.run_steps = counting
+    core_loop.run_steps = counting
     try:
         for _ in range(3):
             kw = prepare(s)
@@ -66,7 +66,7 @@ def run_us(s, **extra) -> tuple[float, float, bool]:
             w = time.perf_counter() - t
             best = min(best, w / (r.steps + round(kw["settle_s"] / r.dt_s)) * 1e6)
     finally:
-        _fused_numba.run_steps = inner
+        core_loop.run_steps = inner
     return best, bare, bool(calls)
 
 

@@ -157,11 +157,13 @@ def simulate(
         accelerate: ``"auto"`` runs compiled when it can; ``False`` always runs the Python
             host loop (the same phases, called from Python); ``True`` requires compiled.
 
-    A run has its own MuJoCo data and copies of the caller's controller, sensor and
-    driver objects: it never changes them, and two runs give the same Result. What it
-    shares: the vehicle's ``MjModel``, whose wheel joints' ``frictionloss`` carries the
-    brake during the run (restored when it ends), so a :class:`Vehicle` runs one stop at
-    a time; two threads with two vehicles are safe.
+    A run starts from the model's initial state (the vehicle's MjData, reset with
+    ``mj_resetData``: nothing of an earlier run carries over) and runs copies of the
+    caller's controller, sensor and driver objects: it never changes them, and two runs
+    give the same Result. What it shares with other runs: the vehicle's ``MjModel``, whose
+    wheel joints' ``frictionloss`` carries the brake during the run (restored when it
+    ends), and that MjData, so a :class:`Vehicle` runs one stop at a time; two threads
+    with two vehicles are safe.
     """
     vehicle, road = _check(vehicle, road, v0_mps, duration_s, log_every, accelerate,
                            actuators)

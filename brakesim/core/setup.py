@@ -219,7 +219,7 @@ def prepare_run(*, vehicle, tyre, road, contact_params, controllers, sensors, br
     """The records of one run (see :class:`PreparedRun`); ``stop`` holds ``v0_mps``,
     ``duration_s``, ``settle_s``, ``stop_speed_mps``, ``stop_hold_s``, ``log_every``."""
     m = vehicle.model
-    d = mujoco.MjData(m)
+    d = vehicle.run_data()  # reset to the model's initial state (reused arena)
     dt = vehicle.dt_s
     names = vehicle.wheel_names
     ctrls = [controllers.get(n) for n in names]
