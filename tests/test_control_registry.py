@@ -42,6 +42,10 @@ def test_kinds_codes_and_union_records():
         assert registry.mode_names(kind) == mod.MODES
         assert params_class(kind) is mod.PARAMS_CLASS
     assert registry.mode_names("none") == ("off",)
+    root = Path(registry.__file__).resolve().parents[2]
+    assert all((root / path).is_file() for path in registry.SOURCES)
+    assert {f"brakesim/control/{m.__name__.rsplit('.', 1)[1]}.py"
+            for m in registry.KINDS.values()} <= set(registry.SOURCES)
 
 
 def test_bank_dispatch_equals_each_controllers_own_update():

@@ -75,8 +75,13 @@ CONTROLLER_PARAMS = np.dtype([(kind, mod.PARAMS) for kind, mod in KINDS.items()]
 #: one wheel's state, any kind
 CONTROLLER_STATE = np.dtype([(kind, mod.STATE) for kind, mod in KINDS.items()])
 
-drop_if_changed(__file__, tuple(f"{name}.py" for name in _MODULES)
-                + ("_feedback.py", "pid.py", "activation.py"))
+#: the source files the compiled dispatch embeds ("brakesim/..." paths): a compiled caller
+#: of :func:`update` passes them to ``brakesim.core.jit.drop_if_changed``
+SOURCES: tuple[str, ...] = tuple(
+    f"brakesim/control/{name}.py"
+    for name in (*_MODULES, "_feedback", "pid", "activation", "registry"))
+
+drop_if_changed(__file__, SOURCES[:-1])
 
 _UPDATES = tuple(mod.update for mod in KINDS.values())
 _NAMES = tuple(KINDS)
