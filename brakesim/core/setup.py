@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from brakesim import driver as drv
+import brakesim.driver as drv
 from brakesim.contact import build_contact
 from brakesim.control import registry
 from brakesim.core import loop
