@@ -57,17 +57,26 @@ def _select_low_groups(names: Sequence[str], select_low) -> list[tuple[int, ...]
 
 
 def _own_copies(controllers, sensors, steer):
-    """The run's own copies of the caller's stateful Python objects (so a run never changes
-    them and never depends on what an earlier run left in them)."""
-    ctrls = {k: copy.deepcopy(c) for k, c in (controllers or {}).items() if c is not None}
-    for c in ctrls.values():
-        if hasattr(c, "reset"):
-            c.reset()
-    sensors = copy.deepcopy(sensors)
-    if sensors is not None:
+    """The run's own copies of the caller's stateful Python objects that the run calls (so
+    a run never changes them and never depends on what an earlier run left in them).
+    brakesim's own controllers, sensors and drivers are read into fresh records instead."""
+    from brakesim.control.registry import kind_of
+    from brakesim.driver import Steering
+    from brakesim.sensors import Sensors
+
+    ctrls = {}
+    for k, c in (controllers or {}).items():
+        if c is not None and kind_of(c) is None:
+            c = copy.deepcopy(c)
+            if hasattr(c, "reset"):
+                c.reset()
+        if c is not None:
+            ctrls[k] = c
+    if sensors is not None and type(sensors) is not Sensors:
+        sensors = copy.deepcopy(sensors)
         sensors.reset()
-    steer = copy.deepcopy(steer)
-    if hasattr(steer, "reset"):
+    if not isinstance(steer, (Steering, YawHoldDriver)) and hasattr(steer, "reset"):
+        steer = copy.deepcopy(steer)
         steer.reset()
     return ctrls, sensors, steer
 

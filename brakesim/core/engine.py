@@ -123,7 +123,10 @@ class _Stepper:
         r = self.p.run[0]
         n = int(r["n_logged"])
         log = self.p.log
-        part = loop.LogArrays(*(a[:n].copy() for a in log))
+        if final and not self.out.parts and self.on_chunk is None:
+            part = loop.LogArrays(*(a[:n] for a in log))  # the whole run: views of the log
+        else:  # the buffer is refilled after this
+            part = loop.LogArrays(*(a[:n].copy() for a in log))
         r["n_logged"] = 0
         self.out.parts.append(part)
         if self.on_chunk is not None and (n or not final):

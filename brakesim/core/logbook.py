@@ -39,8 +39,8 @@ def wheel_quats(chassis, steer, spin, out):
 
 
 def _col(a: np.ndarray, name: str, j: int | None = None) -> np.ndarray:
-    v = a[name] if j is None else a[name][:, j]
-    return np.ascontiguousarray(v, dtype=float)
+    """Field ``name`` of the log (of wheel ``j``) as a float series: a view, no copy."""
+    return a[name] if j is None else a[name][:, j]
 
 
 def _wheel_series(p, log, quat, steers) -> dict[str, WheelSeries]:

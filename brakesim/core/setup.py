@@ -8,6 +8,7 @@ a user's Python object, or the model must not be stepped from compiled code).
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field
 
 import mujoco
@@ -181,6 +182,17 @@ def _control_arrays(sensors, bank, n_wheels: int, sample_time_s: float,
         np.zeros(n_wheels, CONTROL_INPUT), np.zeros(n_wheels, TELEMETRY))
 
 
+def _controller_bank(ctrls, names):
+    """The compiled bank of the run's controllers and why some must run in Python: when a
+    controller is a user's own, brakesim's own controllers of the other wheels still run
+    compiled (their bank entries), the user's in the host loop."""
+    bank, reason = registry.compile_bank(ctrls, names)
+    if bank is None:
+        builtin = [c if registry.kind_of(c) is not None else None for c in ctrls]
+        bank, _ = registry.compile_bank(builtin, names)
+    return bank, reason
+
+
 def control_period_steps(controllers, dt: float) -> int:
     """Physics steps per controller sample (all controllers share one sample time)."""
     periods = set()
@@ -227,7 +239,7 @@ def prepare_run(*, vehicle, tyre, road, contact_params, controllers, sensors, br
     has_ctrl = any(c is not None for c in ctrls)
     if has_ctrl and sensors is None:
         sensors = Sensors(sample_time_s=n_ctrl * dt)
-    bank, bank_reason = registry.compile_bank(ctrls, names) if has_ctrl else (None, "")
+    bank, bank_reason = _controller_bank(ctrls, names) if has_ctrl else (None, "")
     contact = ContactRun(build_contact(vehicle, d, tyre, road, contact_params))
     wheels = _wheel_records(vehicle, select_low, ctrls, bank)
     control = _control_arrays(sensors, bank, len(names),
@@ -273,4 +285,11 @@ def prepare_run(*, vehicle, tyre, road, contact_params, controllers, sensors, br
         prepared.engine, prepared.reason = "python", reason
         prepared.python_controllers = [i for i, c in enumerate(ctrls)
                                        if c is not None and (bank is None or bank.codes[i] < 0)]
+        # the objects the host loop calls are the run's own copies (one deepcopy keeps
+        # an object shared by two wheels shared)
+        own = copy.deepcopy([ctrls[i] for i in prepared.python_controllers])
+        for i, c in zip(prepared.python_controllers, own, strict=True):
+            if hasattr(c, "reset"):
+                c.reset()
+            ctrls[i] = c
     return prepared
