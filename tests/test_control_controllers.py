@@ -123,8 +123,8 @@ def test_relative_slip_needs_a_rear_wheel() -> None:
 def test_nested_pid_mapping_overrides_the_kind_default() -> None:
     c = make("relative_slip", {"pid": {"tau2_s": 0.04}})
     base = PID_TUNINGS["relative_slip_default"]
-    assert c.pid_params.tau2_s == 0.04 and c.pid_params.gain == base.gain
-    assert make("slip_pid", {"pid": "seed_3_17"}).pid_params == PID_TUNINGS["seed_3_17"]
+    assert c.params.pid.tau2_s == 0.04 and c.params.pid.gain == base.gain
+    assert make("slip_pid", {"pid": "seed_3_17"}).params.pid == PID_TUNINGS["seed_3_17"]
 
 
 def test_params_class_lists_fields_with_defaults() -> None:

@@ -19,9 +19,10 @@ from brakesim.sensors import WheelMeasurement
 
 
 class RecordController:
-    """Base of the built-in controllers; subclasses set ``kind``, ``MODES``, ``_kernel``
-    (a compiled ``(p, s, m, c, tel) -> torque`` over 1-element arrays) and implement
-    :meth:`params_record` and :meth:`initial_state`.
+    """Base of the built-in controllers; subclasses set ``kind``, ``MODES``, ``STATE``,
+    ``_kernel`` (a compiled ``(p, s, m, c, tel) -> torque`` over 1-element arrays) and
+    optionally ``SETPOINT_PARAM`` (the PARAMS field shown as ``setpoint`` before the first
+    sample), and implement :meth:`params_record`.
 
     Telemetry after :meth:`update`: ``state`` (mode name), ``active``, ``setpoint``,
     ``measured``, ``driver_torque_nm`` and ``controller_torque_nm``.
@@ -29,6 +30,8 @@ class RecordController:
 
     kind = ""
     MODES: tuple[str, ...] = ("off",)
+    STATE: np.dtype = np.dtype([])
+    SETPOINT_PARAM = ""  # PARAMS field of the set-point telemetry before any sample
     _kernel = None  # staticmethod of the kind's compiled update over 1-element arrays
 
     def __init__(self, params, *, wheel: str, sample_time_s: float) -> None:
@@ -48,12 +51,14 @@ class RecordController:
         raise NotImplementedError
 
     def initial_state(self) -> np.ndarray:
-        """The kind's STATE record as after :meth:`reset`, shape (1,)."""
-        raise NotImplementedError
+        """The kind's STATE record as after :meth:`reset` (zeros), shape (1,)."""
+        return np.zeros(1, self.STATE)
 
     def initial_telemetry(self) -> tuple:
-        """``(mode, active, setpoint, measured, driver, controller)`` before any sample."""
-        return (0, 0, 0.0, 0.0, 0.0, 0.0)
+        """``(mode, active, setpoint, measured, driver, controller)`` before any sample:
+        the first mode, the set-point ``SETPOINT_PARAM`` of the PARAMS record (else 0)."""
+        sp = self.params_array[0][self.SETPOINT_PARAM] if self.SETPOINT_PARAM else 0.0
+        return (0, 0, sp, 0.0, 0.0, 0.0)
 
     def reset(self) -> None:
         """Back to the first mode with no history."""

@@ -42,7 +42,6 @@ from brakesim.control.activation import (
     MODE_ACTIVE,
     MODE_LOW_SPEED_HOLD,
     STATES,
-    ActivationParams,
     fsm_initial_state,
     fsm_observe,
     fsm_record,
@@ -51,7 +50,6 @@ from brakesim.control.activation import (
 from brakesim.control.pid import (
     PID_PARAMS,
     PID_STATE,
-    PidParams,
     pid_advance,
     pid_output,
     pid_record,
@@ -142,23 +140,6 @@ def feedback_step(p, s, setpoint, measured, m, c, tel):
     return u
 
 
-def fill_feedback_params(rec: np.ndarray, pid: PidParams, activation: ActivationParams,
-                         sample_time_s: float) -> None:
-    """Fill the :data:`FEEDBACK_PARAMS_FIELDS` of the 1-element record ``rec``."""
-    rec[0]["pid"] = pid_record(pid, sample_time_s)[0]
-    rec[0]["fsm"] = fsm_record(activation, sample_time_s)[0]
-    rec[0]["rise_step_nm"] = activation.tb_rate_max * sample_time_s
-    rec[0]["release_step_nm"] = activation.tb_release_rate * sample_time_s
-
-
-def feedback_initial_state(activation: ActivationParams) -> np.ndarray:
-    """:data:`FEEDBACK_STATE` after a reset (shape (1,)): PID at zero, FSM ``off``."""
-    rec = np.zeros(1, FEEDBACK_STATE)
-    rec[0]["fsm"] = fsm_initial_state(activation)[0]
-    rec[0]["fresh"] = 1
-    return rec
-
-
 class FeedbackController(RecordController):
     """Base class: FSM (Figure 3.10) around a PID (3.11) on one regulated variable.
 
@@ -173,17 +154,19 @@ class FeedbackController(RecordController):
     MODES = STATES
     PARAMS: np.dtype = np.dtype(FEEDBACK_PARAMS_FIELDS)
 
-    def __init__(self, params, *, wheel: str, sample_time_s: float) -> None:
-        self.pid_params = params.pid
-        self.activation_params = params.activation
-        super().__init__(params, wheel=wheel, sample_time_s=sample_time_s)
-
     def params_record(self) -> np.ndarray:
         """The PARAMS record (shape (1,)) of ``self.params``: the FSM + PID fields."""
+        activation, h = self.params.activation, self.sample_time_s
         rec = np.zeros(1, self.PARAMS)
-        fill_feedback_params(rec, self.pid_params, self.activation_params, self.sample_time_s)
+        rec[0]["pid"] = pid_record(self.params.pid, h)[0]
+        rec[0]["fsm"] = fsm_record(activation, h)[0]
+        rec[0]["rise_step_nm"] = activation.tb_rate_max * h
+        rec[0]["release_step_nm"] = activation.tb_release_rate * h
         return rec
 
     def initial_state(self) -> np.ndarray:
-        """:data:`FEEDBACK_STATE` as after :meth:`reset`, shape (1,)."""
-        return feedback_initial_state(self.activation_params)
+        """:data:`FEEDBACK_STATE` after a reset (shape (1,)): PID at zero, FSM ``off``."""
+        rec = np.zeros(1, FEEDBACK_STATE)
+        rec[0]["fsm"] = fsm_initial_state(self.params.activation)[0]
+        rec[0]["fresh"] = 1
+        return rec

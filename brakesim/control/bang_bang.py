@@ -116,10 +116,9 @@ class BangBangController(RecordController):
 
     kind = KIND
     MODES = MODES
+    STATE = STATE
+    SETPOINT_PARAM = "setpoint"
     _kernel = staticmethod(_update_first)
-
-    def __init__(self, params: BangBangParams, *, wheel: str, sample_time_s: float) -> None:
-        super().__init__(params, wheel=wheel, sample_time_s=sample_time_s)
 
     def params_record(self) -> np.ndarray:
         """:data:`PARAMS` of ``self.params`` at ``self.sample_time_s`` (shape (1,))."""
@@ -127,14 +126,6 @@ class BangBangController(RecordController):
         rec = np.zeros(1, PARAMS)
         rec[0] = (p.setpoint, p.hysteresis, p.rate_nmps * self.sample_time_s)
         return rec
-
-    def initial_state(self) -> np.ndarray:
-        """:data:`STATE` after a reset: ``off``, no torque (shape (1,))."""
-        return np.zeros(1, STATE)
-
-    def initial_telemetry(self) -> tuple:
-        """Mode ``off``, set-point ``lambda_set``."""
-        return (MODE_OFF, 0, self.params.setpoint, 0.0, 0.0, 0.0)
 
 
 PARAMS_CLASS = BangBangParams

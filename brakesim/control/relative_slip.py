@@ -86,9 +86,6 @@ class RelativeSlipController(FeedbackController):
     PARAMS = PARAMS
     _kernel = staticmethod(_update_first)
 
-    def __init__(self, params: RelativeSlipParams, *, wheel: str, sample_time_s: float) -> None:
-        super().__init__(params, wheel=wheel, sample_time_s=sample_time_s)
-
 
 PARAMS_CLASS = RelativeSlipParams
 CONTROLLER = RelativeSlipController

@@ -233,10 +233,9 @@ class RuleBasedController(RecordController):
 
     kind = KIND
     MODES = PHASES
+    STATE = STATE
+    SETPOINT_PARAM = "slip_threshold"
     _kernel = staticmethod(_update_first)
-
-    def __init__(self, params: RuleBasedParams, *, wheel: str, sample_time_s: float) -> None:
-        super().__init__(params, wheel=wheel, sample_time_s=sample_time_s)
 
     def params_record(self) -> np.ndarray:
         """:data:`PARAMS` of ``self.params`` at ``self.sample_time_s`` (shape (1,))."""
@@ -247,14 +246,6 @@ class RuleBasedController(RecordController):
                   p.slip_threshold, p.dump_rate_nmps * h, p.build_rate_nmps * h,
                   p.stage_step_nm, p.stage_period_s, p.reaccel_timeout_s, p.v_min_mps)
         return rec
-
-    def initial_state(self) -> np.ndarray:
-        """:data:`STATE` after a reset: phase ``off``, no torque (shape (1,))."""
-        return np.zeros(1, STATE)
-
-    def initial_telemetry(self) -> tuple:
-        """Phase ``off``, set-point ``slip_threshold``."""
-        return (PHASE_OFF, 0, self.params.slip_threshold, 0.0, 0.0, 0.0)
 
 
 PARAMS_CLASS = RuleBasedParams

@@ -109,9 +109,6 @@ class SlipPidController(FeedbackController):
     PARAMS = PARAMS
     _kernel = staticmethod(_update_first)
 
-    def __init__(self, params: SlipPidParams, *, wheel: str, sample_time_s: float) -> None:
-        super().__init__(params, wheel=wheel, sample_time_s=sample_time_s)
-
     def params_record(self) -> np.ndarray:
         """:data:`PARAMS` of ``self.params`` (shape (1,))."""
         rec = super().params_record()
