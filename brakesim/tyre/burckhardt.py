@@ -24,7 +24,6 @@ from types import MappingProxyType
 import numpy as np
 
 from brakesim.core.jit import jit
-from brakesim.tyre._backend import as_arrays, unwrap
 
 __all__ = [
     "BURCKHARDT_PARAMS",
@@ -134,6 +133,22 @@ def _burckhardt_forces_iso_w(params, kappa, alpha_rad, fz_n, fx_n, fy_n):
         fy_n[i] = fy
 
 
+def _float_if_0d(value: np.ndarray) -> np.ndarray | float:
+    """A 0-d array as a Python float, any other array unchanged."""
+    return float(value) if value.ndim == 0 else value
+
+
+def forces_over_arrays(kernel, record, kappa, alpha, fz) -> tuple:
+    """``kernel(record, kappa, alpha, fz, fx, fy)`` (a compiled ISO-W force loop over flat
+    float64 arrays) on the inputs broadcast to one shape: (fx, fy) in that shape, floats
+    for float inputs."""
+    k, a, f = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (kappa, alpha, fz)))
+    fx = np.empty(k.size)
+    fy = np.empty(k.size)
+    kernel(record, k.ravel(), a.ravel(), f.ravel(), fx, fy)
+    return _float_if_0d(fx.reshape(k.shape)), _float_if_0d(fy.reshape(k.shape))
+
+
 class Burckhardt:
     """Burckhardt friction curve of a named surface as a combined-slip tyre.
 
@@ -203,18 +218,14 @@ class Burckhardt:
         c1, c2, c3 = self._c
         lam = np.asarray(slip, dtype=float)
         a = np.abs(lam)
-        return unwrap(np.sign(lam) * (c1 * -np.expm1(-c2 * a) - c3 * a))
+        return _float_if_0d(np.sign(lam) * (c1 * -np.expm1(-c2 * a) - c3 * a))
 
     def steady_state_forces(
         self, kappa: float | np.ndarray, alpha: float | np.ndarray, fz: float | np.ndarray
     ) -> tuple[float | np.ndarray, float | np.ndarray]:
         """ISO-W (fx, fy) in N for ISO-W slip ``kappa`` (-), slip angle ``alpha`` (rad), load
         ``fz`` (N). Floats or numpy arrays (broadcast); floats in, floats out."""
-        k, a, f = as_arrays(kappa, alpha, fz)
-        fx = np.empty(k.size)
-        fy = np.empty(k.size)
-        _burckhardt_forces_iso_w(self.record, k.ravel(), a.ravel(), f.ravel(), fx, fy)
-        return unwrap(fx.reshape(k.shape)), unwrap(fy.reshape(k.shape))
+        return forces_over_arrays(_burckhardt_forces_iso_w, self.record, kappa, alpha, fz)
 
     def forces(self, kappa: float, alpha: float, fz: float) -> tuple[float, float]:
         """ISO-W (fx, fy) in N for one wheel (ISO-W ``kappa``, ``alpha`` in rad, ``fz`` in N)."""

@@ -37,8 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from brakesim.core.jit import jit
-from brakesim.tyre._backend import as_arrays, unwrap
-from brakesim.tyre.burckhardt import peak_mu
+from brakesim.tyre.burckhardt import forces_over_arrays, peak_mu
 from brakesim.tyre.tir import TirError, TirFile, read_tir
 
 __all__ = [
@@ -359,11 +358,7 @@ class MagicFormula:
 
         Floats or numpy arrays, broadcast together; floats in, floats out.
         """
-        k, a, f = as_arrays(kappa, alpha, fz)
-        fx = np.empty(k.size)
-        fy = np.empty(k.size)
-        _magic_formula_iso_w_arrays(self.record, k.ravel(), a.ravel(), f.ravel(), fx, fy)
-        return unwrap(fx.reshape(k.shape)), unwrap(fy.reshape(k.shape))
+        return forces_over_arrays(_magic_formula_iso_w_arrays, self.record, kappa, alpha, fz)
 
     def forces(self, kappa: float, alpha: float, fz: float) -> tuple[float, float]:
         """ISO-W (fx, fy) in N for one wheel (ISO-W ``kappa``, ``alpha`` in rad, ``fz`` in N)."""
