@@ -80,7 +80,7 @@ def run_us(kwargs) -> tuple[float, float]:
         core_loop.run_steps = timer.run_steps
     if timer.s == 0.0:
         raise SystemExit("the compiled loop did not run")
-    steps = r.steps + round(kwargs["settle_s"] / kwargs["vehicle"].dt_s)
+    steps = r.steps + round(kwargs["options"].settle_s / kwargs["vehicle"].dt_s)
     return timer.s / steps * 1e6, whole / steps * 1e6
 
 

@@ -98,7 +98,7 @@ def main() -> int:
     sm = summarize(r)
     v_end = float(r.speed()[-1])
     clean = r.status == "ok" and math.isfinite(v_end) and v_end < 0.05
-    sim_s = r.steps * r.dt_s + kw["settle_s"]
+    sim_s = r.steps * r.dt_s + kw["options"].settle_s
     print(f"brakesim full car, 1 ms: {wall / sim_s * 1e3:8.1f} ms per simulated s, "
           f"reached t = {r.time_s[-1]:.3f} s, final v = {v_end:.3g} m/s, clean stop: {clean}, "
           f"distance {sm['stopping_distance_m']:.2f} m (the first run in the process, "

@@ -11,6 +11,7 @@ path of the headline stop.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from pathlib import Path
 
@@ -62,9 +63,10 @@ def run_us(s, **extra) -> tuple[float, float, bool]:
             kw = prepare(s)
             bare = min(bare, bare_us(kw))
             t = time.perf_counter()
-            r = simulate(**kw, **extra)
+            opts = dataclasses.replace(kw["options"], **extra)
+            r = simulate(**{**kw, "options": opts})
             w = time.perf_counter() - t
-            best = min(best, w / (r.steps + round(kw["settle_s"] / r.dt_s)) * 1e6)
+            best = min(best, w / (r.steps + round(kw["options"].settle_s / r.dt_s)) * 1e6)
     finally:
         core_loop.run_steps = inner
     return best, bare, bool(calls)
@@ -78,11 +80,11 @@ def main() -> None:
         us, bare, fused = run_us(s)
         label = name[:-5] + (" " + " ".join(over) if over else "")
         print(f"{label:58.58s} {us:8.2f} {bare:6.2f} {us / bare:6.2f}  "
-              f"{'compiled' if fused else 'per step'}")
+              f"{'compiled' if fused else 'host'}")
     s = load_scenario(ROOT / "scenarios" / "dry_100kmh.yaml")
     us, bare, _ = run_us(s, accelerate=False)
-    print(f"{'dry_100kmh, plain-Python reference path':58s} {us:8.2f} {bare:6.2f} "
-          f"{us / bare:6.2f}  per step")
+    print(f"{'dry_100kmh, the host loop (accelerate=False)':58s} {us:8.2f} {bare:6.2f} "
+          f"{us / bare:6.2f}  host")
 
 
 if __name__ == "__main__":

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import mujoco
 
-from brakesim import Vehicle, simulate
+from brakesim import RunOptions, Vehicle, simulate
 from brakesim.tyre import Burckhardt, MagicFormula
 
 TIR = Path(__file__).resolve().parent.parent / "models" / "tyres" / "PacejkaBook_Defaults.tir"
@@ -52,8 +52,8 @@ def brakesim_step_us(vehicle: Vehicle, tyre, steps: int, accelerate, brake_nm=30
     demand = [brake_nm] * nw
     res = simulate(
         vehicle=vehicle, tyre=tyre, road="dry_asphalt", v0_mps=27.8,
-        duration_s=steps * vehicle.dt_s, brake=lambda t: demand, settle_s=0.0,
-        accelerate=accelerate,
+        duration_s=steps * vehicle.dt_s, brake=lambda t: demand,
+        options=RunOptions(settle_s=0.0, accelerate=accelerate),
     )
     return res.wall_time_s / res.steps * 1e6
 

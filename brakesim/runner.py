@@ -25,7 +25,7 @@ from brakesim.result import Result
 from brakesim.road import Patch, Road
 from brakesim.scenario import ControllerSpec, Scenario, ScenarioError, resolve_tir
 from brakesim.sensors import Sensors
-from brakesim.sim import simulate
+from brakesim.sim import RunOptions, simulate
 from brakesim.tyre import Burckhardt, MagicFormula
 from brakesim.vehicle import Vehicle, VehicleOverrides
 
@@ -151,9 +151,8 @@ def prepare(s: Scenario, *, vehicle: Vehicle | None = None) -> dict[str, Any]:
         "steer": steering(s.driver.steer),
         "controllers": controllers,
         "sensors": sensors,
-        "settle_s": s.sim.settle_s,
-        "stop_speed_mps": s.sim.stop_speed_mps,
-        "stop_hold_s": s.sim.stop_hold_s,
+        "options": RunOptions(settle_s=s.sim.settle_s, stop_speed_mps=s.sim.stop_speed_mps,
+                              stop_hold_s=s.sim.stop_hold_s),
         "select_low": [tuple(w.name for w in vehicle.wheels if not w.is_front)]
         if s.control.select_low_rear and sum(not w.is_front for w in vehicle.wheels) > 1 else [],
     }
@@ -235,7 +234,8 @@ def run_scenario(scenario: Scenario, out: str | Path | None = None, *, progress:
     t0 = time.perf_counter()
     result = None
     try:
-        result = simulate(**kwargs, on_chunk=on_chunk, chunk_steps=1000)
+        options = dataclasses.replace(kwargs["options"], on_chunk=on_chunk, chunk_steps=1000)
+        result = simulate(**{**kwargs, "options": options})
     finally:
         if stream is not None:  # the file is finished whatever happened, with the status
             status = result.status if result is not None else "error"

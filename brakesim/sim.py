@@ -20,10 +20,10 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 
 import mujoco
 
-from brakesim.actuator import EmbParams
 from brakesim.contact import TyreContactParams
 from brakesim.core import engine, loop
 from brakesim.core.logbook import build_result, join
@@ -36,7 +36,8 @@ from brakesim.vehicle import Vehicle
 BrakeProfile = Callable[[float], Sequence[float]]  # t [s] -> driver torque per wheel [N m]
 SteerProfile = Callable[[float], float]  # t [s] -> road-wheel angle [rad], positive left
 
-__all__ = ["SimulationDiverged", "TyreContactParams", "YawHoldDriver", "simulate", "warm_up"]
+__all__ = ["RunOptions", "SimulationDiverged", "TyreContactParams", "YawHoldDriver", "simulate",
+           "warm_up"]
 
 
 class SimulationDiverged(RuntimeError):
@@ -81,22 +82,15 @@ def _own_copies(controllers, sensors, steer):
     return ctrls, sensors, steer
 
 
-def _check(vehicle, road, v0_mps, duration_s, log_every, accelerate, actuators):
+def _check(vehicle, road, v0_mps, duration_s):
     if isinstance(vehicle, str):
-        vehicle = Vehicle(vehicle, actuators=actuators)
-    elif actuators is not None:
-        raise ValueError("actuators= applies when vehicle is a model name; a Vehicle "
-                         "carries its own (Vehicle(model, actuators=...))")
+        vehicle = Vehicle(vehicle)
     if isinstance(road, str):
         road = Road(road)
     if not v0_mps >= 0:
         raise ValueError(f"v0_mps must be >= 0, got {v0_mps!r}")
     if not duration_s > 0:
         raise ValueError(f"duration_s must be > 0, got {duration_s!r}")
-    if log_every < 1:
-        raise ValueError(f"log_every must be >= 1, got {log_every!r}")
-    if accelerate not in (True, False, "auto"):
-        raise ValueError(f"accelerate must be True, False or 'auto', got {accelerate!r}")
     return vehicle, road
 
 
@@ -107,6 +101,28 @@ def _start(p: PreparedRun, v0_mps: float) -> None:
     mujoco.mj_forward(m, d)
     for w in p.wheels:
         m.dof_frictionloss[w["dof"]] = p.mj.act[w["act_adr"]]
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """How a stop is run, ended and logged (what is simulated is ``simulate``'s other
+    arguments)."""
+
+    settle_s: float = 0.5  # simulated first, unlogged, unbraked: the car settles at v0 [s]
+    stop_speed_mps: float = 0.01  # the run ends once the speed stayed below this ...
+    stop_hold_s: float = 0.5  # ... for this long [s]
+    log_every: int = 1  # physics steps per logged sample
+    on_chunk: Callable[[Result], None] | None = None  # called with each chunk of samples
+    chunk_steps: int = 2000  # logged samples per chunk for on_chunk
+    accelerate: bool | str = "auto"  # "auto": compiled when it can; False: the host loop;
+    # True: compiled or an error
+
+    def __post_init__(self) -> None:
+        if self.log_every < 1:
+            raise ValueError(f"log_every must be >= 1, got {self.log_every!r}")
+        if self.accelerate not in (True, False, "auto"):
+            raise ValueError(f"accelerate must be True, False or 'auto', got "
+                             f"{self.accelerate!r}")
 
 
 def simulate(
@@ -120,21 +136,15 @@ def simulate(
     steer: SteerProfile | None = None,
     controllers: Mapping[str, object] | None = None,
     sensors=None,
-    actuators: EmbParams | Mapping[str, EmbParams] | None = None,
-    contact: TyreContactParams | None = None,
-    settle_s: float = 0.5,
-    stop_speed_mps: float = 0.01,
-    stop_hold_s: float = 0.5,
-    log_every: int = 1,
     select_low: Sequence[Sequence[str]] = (),
-    on_chunk: Callable[[Result], None] | None = None,
-    chunk_steps: int = 2000,
-    accelerate: bool | str = "auto",
+    contact: TyreContactParams | None = None,
+    options: RunOptions | None = None,
 ) -> Result:
     """Simulate one stop and return its frozen :class:`Result`.
 
     Args:
-        vehicle: a :class:`Vehicle` or a shipped model name.
+        vehicle: a :class:`Vehicle` (it carries its EMB parameters:
+            ``Vehicle(model, actuators=...)``) or a shipped model name.
         tyre: a tyre model of :mod:`brakesim.tyre` (put on each road surface with
             ``tyre.on_surface(name)``), or a user's object with the same methods.
         road: a :class:`Road` or a surface name for a uniform road.
@@ -149,57 +159,49 @@ def simulate(
         controllers: wheel name -> controller (``brakesim.control``, or a user's object
             following its protocol); wheels not named pass the driver torque through.
         sensors: a ``brakesim.sensors.Sensors`` (default ideal) used when controllers run.
-        actuators: EMB parameters, one for all wheels or per wheel (when ``vehicle`` is a
-            model name).
-        contact: transient-slip and low-speed parameters of the tyre contact.
-        settle_s: time simulated first, unlogged, with no braking, so that the car sits on
-            its springs at ``v0``; the logged run starts at t = 0, x = 0 after it.
-        stop_speed_mps, stop_hold_s: the run ends once the speed stayed below
-            ``stop_speed_mps`` for ``stop_hold_s``.
-        log_every: log one sample every this many physics steps.
         select_low: groups of wheels (e.g. ``[("RL", "RR")]``) whose brake demands are
             replaced by the lowest in the group each step ("select-low", the usual
             rear-axle rule of production ABS on split-mu roads).
-        on_chunk: called with each chunk of ``chunk_steps`` logged samples (a partial
-            :class:`Result`) as the run goes, so a recorder can stream; the last comes
-            before return.
-        accelerate: ``"auto"`` runs compiled when it can; ``False`` always runs the Python
-            host loop (the same phases, called from Python); ``True`` requires compiled.
+        contact: transient-slip and low-speed parameters of the tyre contact.
+        options: settling, the end of the run, logging and streaming, the engine
+            (:class:`RunOptions`); ``options.on_chunk`` is called with each chunk of
+            logged samples (a partial :class:`Result`) as the run goes, so a recorder can
+            stream; the last comes before return.
 
     A run starts from the model's initial state (the vehicle's MjData, reset with
     ``mj_resetData``: nothing of an earlier run carries over) and runs copies of the
-    caller's controller, sensor and driver objects: it never changes them, and two runs
-    give the same Result. What it shares with other runs: the vehicle's ``MjModel``, whose
-    wheel joints' ``frictionloss`` carries the brake during the run (restored when it
-    ends), and that MjData, so a :class:`Vehicle` runs one stop at a time; two threads
+    caller's Python controller, sensor and driver objects: it never changes them, and two
+    runs give the same Result. What it shares with other runs: the vehicle's ``MjModel``,
+    whose wheel joints' ``frictionloss`` carries the brake during the run (restored when
+    it ends), and that MjData, so a :class:`Vehicle` runs one stop at a time; two threads
     with two vehicles are safe.
     """
-    vehicle, road = _check(vehicle, road, v0_mps, duration_s, log_every, accelerate,
-                           actuators)
+    o = options or RunOptions()
+    vehicle, road = _check(vehicle, road, v0_mps, duration_s)
     unknown = set(controllers or {}) - set(vehicle.wheel_names)
     if unknown:
         raise ValueError(f"controllers name unknown wheels {sorted(unknown)}; this model's "
                          f"wheels are {', '.join(vehicle.wheel_names)}")
     controllers, sensors, steer = _own_copies(controllers, sensors, steer or STRAIGHT)
     stop = {"v0_mps": float(v0_mps), "duration_s": float(duration_s),
-            "settle_s": float(settle_s), "stop_speed_mps": float(stop_speed_mps),
-            "stop_hold_s": float(stop_hold_s), "log_every": int(log_every)}
+            "settle_s": float(o.settle_s), "stop_speed_mps": float(o.stop_speed_mps),
+            "stop_hold_s": float(o.stop_hold_s), "log_every": int(o.log_every)}
     p = prepare_run(vehicle=vehicle, tyre=tyre, road=road,
                     contact_params=contact or TyreContactParams(), controllers=controllers,
                     sensors=sensors, brake=brake, steer=steer,
                     select_low=_select_low_groups(vehicle.wheel_names, select_low), stop=stop)
-    if accelerate is False:
+    if o.accelerate is False:
         p.engine, p.reason = "python", "accelerate=False"
-    elif accelerate is True and p.engine != "compiled":
+    elif o.accelerate is True and p.engine != "compiled":
         raise ValueError(f"accelerate=True, but this run cannot run compiled: {p.reason}")
-    rows = (max(1, int(chunk_steps)) if on_chunk is not None
-            else min(int(duration_s / vehicle.dt_s / log_every) + 2, 1 << 20))
+    rows = (max(1, int(o.chunk_steps)) if o.on_chunk is not None
+            else min(int(duration_s / vehicle.dt_s / o.log_every) + 2, 1 << 20))
     p.log = loop.new_log(rows, len(p.wheels))
     model_friction = vehicle.model.dof_frictionloss.copy()
     chunk = None
-    if on_chunk is not None:
+    if o.on_chunk is not None:
         def chunk(part, outcome):  # outcome: None while the run goes on
-            on_chunk(_result(p, part, outcome, road))
+            o.on_chunk(_result(p, part, outcome, road))
     try:
         _start(p, float(v0_mps))
         run = engine.run_compiled if p.engine == "compiled" else engine.run_host
@@ -225,4 +227,4 @@ def warm_up() -> None:
     from brakesim.tyre import Burckhardt
 
     simulate(vehicle="quarter_car", tyre=Burckhardt(), v0_mps=5.0, duration_s=0.01,
-             settle_s=0.0)
+             options=RunOptions(settle_s=0.0))

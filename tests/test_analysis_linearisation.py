@@ -75,7 +75,7 @@ from brakesim.actuator import EmbParams
 from brakesim.analysis._friction import mu
 from brakesim.analysis.plant import Linearisation, slip_plant_from_vehicle
 from brakesim.cli import main
-from brakesim.sim import simulate
+from brakesim.sim import RunOptions, simulate
 from brakesim.tyre import Burckhardt
 from brakesim.vehicle import Vehicle, VehicleOverrides
 
@@ -146,7 +146,7 @@ def identify(target_slip: float, v0_mps: float, j_kgm2: float) -> Identified:
         level = t0 * (1.0 + sign * STEP_FRACTION)
         res = simulate(
             vehicle=vehicle, tyre=tyre, road=SURFACE, v0_mps=v0_mps,
-            duration_s=T_STEP_S + WINDOW_S, settle_s=0.05,
+            duration_s=T_STEP_S + WINDOW_S, options=RunOptions(settle_s=0.05),
             brake=lambda t, level=level: [level if t >= T_STEP_S - 1e-9 else t0],
         )
         assert res.status == "ok", res.message

@@ -18,7 +18,7 @@ from oracle.contact import contact_python as oracle_contact
 from oracle.road import surface_index as oracle_surface_index
 from oracle.tyre import MATH, burckhardt_forces, mf_forces
 
-from brakesim import Patch, Road, Vehicle, simulate
+from brakesim import Patch, Road, RunOptions, Vehicle, simulate
 from brakesim.contact import (
     CONTACT_KINEMATICS,
     CONTACT_PARAMS,
@@ -165,7 +165,8 @@ def test_full_car_abs_run_matches_the_python_tyre_loop():
         return simulate(vehicle=car, tyre=Burckhardt("dry_asphalt"),
                         road=Road("dry_asphalt", right="snow", patches=[Patch(20, 30, "ice")]),
                         v0_mps=27.8, duration_s=3.0, brake=lambda t: [2500, 2500, 1200, 1200],
-                        steer=lambda t: 0.01, controllers=ctrl, accelerate=accelerate)
+                        steer=lambda t: 0.01, controllers=ctrl,
+                        options=RunOptions(accelerate=accelerate))
 
     ref, fast = run(False), run(True)
     np.testing.assert_allclose(fast.x_m, ref.x_m, atol=1e-9)
@@ -197,4 +198,4 @@ def test_accelerate_true_refuses_a_tyre_with_no_compiled_twin():
 
     with pytest.raises(ValueError, match="cannot run compiled: the tyre is Other"):
         simulate(vehicle="quarter_car", tyre=Other(), v0_mps=10.0, duration_s=0.1,
-                 accelerate=True)
+                 options=RunOptions(accelerate=True))

@@ -40,6 +40,13 @@ ROOT = Path(__file__).resolve().parent.parent
 SC = ROOT / "scenarios"
 
 
+
+def with_options(kwargs: dict, **changes) -> dict:
+    """``simulate`` keyword arguments with some run options changed."""
+    return {**kwargs, "options": dataclasses.replace(kwargs.get("options") or sim.RunOptions(),
+                                                     **changes)}
+
+
 def _arrays(obj):
     for f in dataclasses.fields(obj):
         v = getattr(obj, f.name)
@@ -82,7 +89,7 @@ def assert_close_result(a, b, atol=1e-9):
 def both(kwargs_of):
     """(compiled, host loop) Results of the same stop; checks which engine ran."""
     fast = sim.simulate(**kwargs_of())
-    host = sim.simulate(**kwargs_of(), accelerate=False)
+    host = sim.simulate(**with_options(kwargs_of(), accelerate=False))
     assert fast.engine == "compiled" and fast.engine_reason == ""
     assert host.engine == "python" and host.engine_reason == "accelerate=False"
     return fast, host
@@ -253,7 +260,7 @@ def test_simulate_leaves_the_callers_objects_and_repeats_itself():
     second = sim.simulate(**kw)  # the same vehicle, controllers and sensors again
     assert_same_result(first, second)
     friction = kw["vehicle"].model.dof_frictionloss.copy()
-    sim.simulate(**kw, accelerate=False)
+    sim.simulate(**with_options(kw, accelerate=False))
     np.testing.assert_array_equal(kw["vehicle"].model.dof_frictionloss, friction)
 
 
@@ -264,8 +271,8 @@ def test_chunks_are_the_whole_runs_rows_on_both_engines():
 
     def run(accelerate):
         chunks = seen.setdefault(accelerate, [])
-        return sim.simulate(**prepare(s), log_every=3, on_chunk=chunks.append,
-                            chunk_steps=97, accelerate=accelerate)
+        return sim.simulate(**with_options(prepare(s), log_every=3, on_chunk=chunks.append,
+                                           chunk_steps=97, accelerate=accelerate))
 
     fast, host = run("auto"), run(False)
     assert_same_result(fast, host)
@@ -322,7 +329,8 @@ class _NanOwnTyre(OwnBurckhardt):
 def test_a_non_finite_tyre_force_is_reported_with_the_wheel(tyre):
     kw = dict(vehicle="full_car", v0_mps=20.0, duration_s=1.0,
               brake=prepare(load_scenario(SC / "dry_100kmh_no_abs.yaml"))["brake"])
-    runs = [sim.simulate(tyre=tyre, **kw), sim.simulate(tyre=tyre, **kw, accelerate=False)]
+    runs = [sim.simulate(tyre=tyre, **kw),
+            sim.simulate(tyre=tyre, **with_options(kw, accelerate=False))]
     for r in runs:
         assert r.status == "diverged" and len(r.time_s) == 0
         assert r.message.startswith("while settling on the springs, t = -0.5000 s: "
@@ -358,7 +366,7 @@ def test_sliding_wheel_brake_is_the_emb_torque_outside_the_solver(monkeypatch):
         step1(m, d)
 
     monkeypatch.setattr(mujoco, "mj_step1", checking)
-    mixed = sim.simulate(**kw, accelerate=False)
+    mixed = sim.simulate(**with_options(kw, accelerate=False))
     monkeypatch.setattr(mujoco, "mj_step1", step1)
     assert seen["applied"] > 100 and seen["friction"] > 100
     assert_same_result(mixed, sim.simulate(**prepare(s)))

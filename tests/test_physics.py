@@ -4,21 +4,23 @@ Every test names its reference and its tolerance. The references are closed-form
 of rigid-body mechanics and the Burckhardt formula evaluated here, not brakesim's output.
 """
 
-import functools
 import math
 
 import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from brakesim import EmbParams, Road, Vehicle, VehicleOverrides
+from brakesim import EmbParams, Road, RunOptions, Vehicle, VehicleOverrides
 from brakesim import simulate as _simulate
 from brakesim.tyre import Burckhardt, MagicFormula
 from brakesim.vehicle import models_dir
 
-# the plain-Python contact step is the reference; tests/test_contact.py checks that the
-# compiled one agrees with it
-simulate = functools.partial(_simulate, accelerate=False)
+
+def simulate(*, settle_s=0.5, stop_speed_mps=0.01, stop_hold_s=0.5, accelerate="auto", **kw):
+    """``brakesim.simulate`` with the run options as keywords."""
+    return _simulate(**kw, options=RunOptions(settle_s=settle_s, stop_speed_mps=stop_speed_mps,
+                                              stop_hold_s=stop_hold_s, accelerate=accelerate))
+
 
 G = 9.81
 C1, C2, C3 = 1.2801, 23.99, 0.52  # Burckhardt dry asphalt, from the published table
@@ -269,8 +271,8 @@ def test_a_model_that_blows_up_stops_with_a_message(tmp_path, accelerate):
         '<joint name="z" type="slide" axis="0 0 1" stiffness="1e9"/>')
     path = tmp_path / "unstable.xml"
     path.write_text(text)
-    res = _simulate(vehicle=Vehicle(path), tyre=Burckhardt(), v0_mps=10.0, duration_s=2.0,
-                    settle_s=0.0, accelerate=accelerate)
+    res = simulate(vehicle=Vehicle(path), tyre=Burckhardt(), v0_mps=10.0, duration_s=2.0,
+                   settle_s=0.0, accelerate=accelerate)
     assert res.status == "diverged"
     assert res.message.startswith("t = ") and ("energy" in res.message or "non-finite"
                                                 in res.message)

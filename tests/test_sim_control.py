@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from brakesim import EmbParams, Vehicle, simulate
+from brakesim import EmbParams, RunOptions, Vehicle, simulate
 from brakesim.tyre import Burckhardt
 
 
@@ -42,7 +42,7 @@ def test_measurements_match_the_logged_wheel_state():
     res = simulate(vehicle=Vehicle("quarter_car", actuators=EmbParams(rate_limit_nmps=2e4)),
                    tyre=Burckhardt("dry_asphalt"), road="dry_asphalt", v0_mps=20.0,
                    duration_s=1.0, brake=lambda t: [min(1500.0, 3000.0 * t)],
-                   controllers={"W": rec}, accelerate=False)
+                   controllers={"W": rec}, options=RunOptions(accelerate=False))
     w = res.wheel("W")
     omega = np.array([m.omega_radps for m in rec.seen])
     np.testing.assert_allclose(omega, w.omega_radps, rtol=1e-12)
@@ -104,7 +104,7 @@ def test_held_demand_never_exceeds_the_driver():
     res = simulate(vehicle=Vehicle("quarter_car", actuators=EmbParams(rate_limit_nmps=1e9)),
                    tyre=Burckhardt("dry_asphalt"), road="dry_asphalt", v0_mps=20.0,
                    duration_s=0.2, brake=lambda t: [500.0 if t < release else 0.0],
-                   controllers={"W": ctrl}, accelerate=False)
+                   controllers={"W": ctrl}, options=RunOptions(accelerate=False))
     w = res.wheel("W")
     before = (res.time_s > 0.05) & (res.time_s < release)
     np.testing.assert_allclose(w.brake_torque_cmd_nm[before], 300.0)  # held between samples

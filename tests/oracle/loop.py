@@ -336,7 +336,9 @@ def run_scenario_stop(scenario) -> OracleStop:
     b = scenario.driver.brake
     full = [b.front_torque_nm if w.is_front else b.rear_torque_nm for w in veh.wheels]
     sensors = kw["sensors"]
-    stop = {k: float(kw[k]) for k in ("settle_s", "stop_speed_mps", "stop_hold_s")}
+    o = kw["options"]
+    stop = {"settle_s": o.settle_s, "stop_speed_mps": o.stop_speed_mps,
+            "stop_hold_s": o.stop_hold_s}
     return OracleLoop(
         vehicle=veh, tyre=kw["tyre"], road=kw["road"], v0_mps=kw["v0_mps"],
         duration_s=kw["duration_s"], brake=(pedal_profile(b), full),
