@@ -235,11 +235,6 @@ class Steering:
         return cls(profile, angle_rad=math.radians(p.angle_deg), start_s=p.start_s,
                    ramp_s=p.ramp_s, frequency_hz=p.frequency_hz)
 
-    @property
-    def is_straight(self) -> bool:
-        """Whether the angle is 0 at every time."""
-        return self.profile == "straight"
-
     def record(self) -> np.ndarray:
         """A copy of the :data:`STEER` record, as a one-row array (shape ``(1,)``)."""
         return _row_copy(self._rec)

@@ -155,9 +155,6 @@ class Road:
         """Name of the surface under ``(x, y)``."""
         return self.surfaces[self.surface_index(x_m, y_m)]
 
-    def peak_mu_at(self, x_m: float, y_m: float) -> float:
-        return peak_mu(self.surface_at(x_m, y_m))
-
     def regions(self, x_min_m: float, x_max_m: float) -> list[Region]:
         """Rectangles covering ``[x_min, x_max]`` for drawing (patches listed after the base)."""
         half = self.width_m / 2

@@ -18,7 +18,6 @@ from brakesim.control import (
     PID_TUNINGS,
     SlipPidParams,
     WheelController,
-    curve_setpoint,
     make_controller,
     params_class,
 )
@@ -179,12 +178,11 @@ def test_deceleration_sign() -> None:
 
 
 def test_curve_setpoint_adaptation() -> None:
-    assert curve_setpoint(0.09, 0.0, 5.0, 0.5) == 0.09
-    assert curve_setpoint(0.09, -0.05, 5.0, 0.5) == pytest.approx(0.09 * 0.75)
-    assert curve_setpoint(0.09, 0.3, 5.0, 0.5) == pytest.approx(0.045)
+    # lambda_set(delta) = setpoint * max(floor, 1 - k |delta|)
     c = make("slip_pid", {"curve_gain_per_rad": 5.0, "curve_floor": 0.5})
-    c.update(meas(steering_rad=0.05))
-    assert c.setpoint == pytest.approx(0.0675)
+    for steer, expected in ((0.0, 0.09), (-0.05, 0.09 * 0.75), (0.05, 0.0675), (0.3, 0.045)):
+        c.update(meas(steering_rad=steer))
+        assert c.setpoint == pytest.approx(expected, rel=1e-15)
     c0 = make("slip_pid")
     c0.update(meas(steering_rad=0.05))
     assert c0.setpoint == 0.09  # adaptation off by default

@@ -14,9 +14,42 @@ import control
 import numpy as np
 import pytest
 
-from brakesim.control.pid import PID_TUNINGS, Pid, PidParams
+from brakesim.control.pid import (
+    PID_STATE,
+    PID_TUNINGS,
+    PidParams,
+    pid_advance,
+    pid_output,
+    pid_record,
+    pid_reset,
+    pid_set_output,
+)
 
 H = 0.001  # 1 kHz
+
+
+class Pid:
+    """The kernels of brakesim.control.pid on one PID_PARAMS / PID_STATE record pair."""
+
+    def __init__(self, params: PidParams, sample_time_s: float) -> None:
+        self._arrays = (pid_record(params, sample_time_s), np.zeros(1, PID_STATE))
+        self.p, self.s = self._arrays[0][0], self._arrays[1][0]  # views: writes land
+
+    def reset(self, bias_nm: float) -> None:
+        pid_reset(self.s, bias_nm)
+
+    def output(self, e: float) -> float:
+        return pid_output(self.p, self.s, e)
+
+    def set_output(self, u_nm: float) -> None:
+        pid_set_output(self.p, self.s, u_nm)
+
+    def advance(self, applied_nm: float) -> None:
+        pid_advance(self.p, self.s, applied_nm)
+
+    @property
+    def output_nm(self) -> float:
+        return float(self.s["output_nm"])
 
 
 def _discrete_step(params: PidParams, n: int) -> np.ndarray:
@@ -75,12 +108,6 @@ def test_step_response_matches_continuous_tf(name: str) -> None:
     cont = _continuous_step(num, den, n)
     scale = float(np.max(np.abs(cont)))
     np.testing.assert_allclose(disc, cont, rtol=0.0, atol=1e-9 * scale)
-
-
-def test_transfer_function_coefficients_match_textbook() -> None:
-    num, den = PID_TUNINGS["seed_3_17"].transfer_function()
-    np.testing.assert_allclose(num, [30.0, 1200.0, 12000.0], rtol=1e-12)
-    np.testing.assert_allclose(den, [0.002, 1.0, 0.0], rtol=1e-12)
 
 
 def test_tustin_would_differ_so_the_step_test_can_fail() -> None:

@@ -99,9 +99,10 @@ def test_steering_kernel_is_the_oracle(profile):
 
 
 def test_straight():
-    assert drv.STRAIGHT.is_straight and drv.STRAIGHT(3.0) == 0.0
-    assert drv.Steering.from_profile(SteerProfile(profile="sine", angle_deg=0.0)).is_straight
-    assert not drv.Steering("constant", angle_rad=0.1).is_straight
+    assert drv.STRAIGHT.profile == "straight" and drv.STRAIGHT(3.0) == 0.0
+    zero_sine = drv.Steering.from_profile(SteerProfile(profile="sine", angle_deg=0.0))
+    assert zero_sine.profile == "straight"
+    assert drv.Steering("constant", angle_rad=0.1).profile == "constant"
     assert drv.STRAIGHT.record()[0]["profile"] == drv.STEER_STRAIGHT
     y = drv.YawHoldDriver(k_yaw=1.0, k_rate=0.5, max_angle_rad=0.2).record()
     assert y.dtype == drv.YAW_HOLD and y.shape == (1,)

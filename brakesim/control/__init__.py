@@ -40,10 +40,10 @@ from brakesim.control import registry
 from brakesim.control._params import from_mapping
 from brakesim.control.activation import STATES, ActivationParams
 from brakesim.control.deceleration import DecelerationController, DecelerationParams
-from brakesim.control.pid import PID_TUNINGS, Pid, PidParams
+from brakesim.control.pid import PID_TUNINGS, PidParams
 from brakesim.control.relative_slip import RelativeSlipController, RelativeSlipParams
 from brakesim.control.rule_based import PHASES, RuleBasedController, RuleBasedParams
-from brakesim.control.slip import SlipPidController, SlipPidParams, curve_setpoint
+from brakesim.control.slip import SlipPidController, SlipPidParams
 from brakesim.sensors import WheelMeasurement
 
 __all__ = [
@@ -55,7 +55,6 @@ __all__ = [
     "DecelerationController",
     "DecelerationParams",
     "PassThrough",
-    "Pid",
     "PidParams",
     "RelativeSlipController",
     "RelativeSlipParams",
@@ -64,7 +63,6 @@ __all__ = [
     "SlipPidController",
     "SlipPidParams",
     "WheelController",
-    "curve_setpoint",
     "make_controller",
     "params_class",
 ]

@@ -141,17 +141,6 @@ class PidParams:
             return k * tau / tf, k * (1.0 - tau / tf), 0.0
         return k, 0.0, 0.0
 
-    def transfer_function(self) -> tuple[list[float], list[float]]:
-        """Numerator and denominator of ``R(s)`` (highest power first), for analysis."""
-        k, t1, t2, tf = self.gain, self.tau1_s, self.tau2_s, self.filter_s
-        num = [k * t1 * t2, k * (t1 + t2), k]
-        den = [tf, 1.0, 0.0] if self.integral else [0.0, tf, 1.0]
-        while len(num) > 1 and num[0] == 0.0:
-            num = num[1:]
-        while len(den) > 1 and den[0] == 0.0:
-            den = den[1:]
-        return num, den
-
 
 #: Shipped tunings, by name. ``seed_3_17`` is (3.17): 12000 (1 + s/20)^2 / (s (1 + s/500)),
 #: designed for slip on the front wheel with a 70 rad/s, 10 ms EMB.
@@ -258,72 +247,3 @@ def pid_advance(p, s, applied_nm: float) -> None:
     s["integral_nm"] += p["integral_step"] * e + p["tracking_step"] * (
         applied_nm - s["output_nm"])
     s["filter_state"] = p["filter_pole"] * s["filter_state"] + (1.0 - p["filter_pole"]) * e
-
-
-@jit
-def _output_first(p, s, e: float) -> float:
-    return pid_output(p[0], s[0], e)
-
-
-@jit
-def _set_output_first(p, s, u_nm: float) -> None:
-    pid_set_output(p[0], s[0], u_nm)
-
-
-@jit
-def _advance_first(p, s, applied_nm: float) -> None:
-    pid_advance(p[0], s[0], applied_nm)
-
-
-@jit
-def _reset_first(s, bias_nm: float) -> None:
-    pid_reset(s[0], bias_nm)
-
-
-class Pid:
-    """One discrete PID (3.11) with back-calculation anti-windup, for analysis and tests.
-
-    Use per sample: ``u = pid.output(e)``, decide the applied torque ``u_a``, then
-    ``pid.advance(u_a)``. It runs the kernels :func:`pid_output`, :func:`pid_advance`,
-    :func:`pid_set_output`, :func:`pid_reset` on its records ``params_array``
-    (:data:`PID_PARAMS`) and ``state_array`` (:data:`PID_STATE`), both of shape ``(1,)``.
-    """
-
-    __slots__ = ("params", "sample_time_s", "params_array", "state_array")
-
-    def __init__(self, params: PidParams, sample_time_s: float) -> None:
-        self.params = params
-        self.sample_time_s = sample_time_s
-        self.params_array = pid_record(params, sample_time_s)
-        self.state_array = np.zeros(1, PID_STATE)
-
-    @property
-    def integral_state(self) -> float:
-        """``x_i``: integral (or bias) state, N m."""
-        return float(self.state_array[0]["integral_nm"])
-
-    @property
-    def filter_state(self) -> float:
-        """``x_f``: derivative-filter state, in units of the error."""
-        return float(self.state_array[0]["filter_state"])
-
-    @property
-    def output_nm(self) -> float:
-        """``u[k]``: the last controller torque, N m."""
-        return float(self.state_array[0]["output_nm"])
-
-    def reset(self, bias_nm: float = 0.0) -> None:
-        """Forget the past: ``x_i = bias_nm``, ``x_f = 0`` (zero error history)."""
-        _reset_first(self.state_array, float(bias_nm))
-
-    def output(self, e: float) -> float:
-        """Controller torque ``u[k] = D e[k] + x_i[k] + B x_f[k]`` for the error ``e[k]``."""
-        return float(_output_first(self.params_array, self.state_array, float(e)))
-
-    def set_output(self, u_nm: float) -> None:
-        """Bumpless transfer: the current output becomes ``u_nm`` (:func:`pid_set_output`)."""
-        _set_output_first(self.params_array, self.state_array, float(u_nm))
-
-    def advance(self, applied_nm: float) -> None:
-        """State update to ``k + 1`` given the torque ``u_a[k]`` actually applied, N m."""
-        _advance_first(self.params_array, self.state_array, float(applied_nm))

@@ -65,14 +65,6 @@ class SlipPidParams:
         )
 
 
-def curve_setpoint(
-    setpoint: float, steering_rad: float, gain_per_rad: float, floor: float
-) -> float:
-    """``setpoint * max(floor, 1 - gain_per_rad * |steering_rad|)`` (Section 3.8.3)."""
-    f = 1.0 - gain_per_rad * abs(steering_rad)
-    return setpoint * (f if f > floor else floor)
-
-
 #: the ``slip_pid`` constants: the FSM + PID ones and the set-point law
 PARAMS = np.dtype(FEEDBACK_PARAMS_FIELDS + [
     ("setpoint", np.float64),  # lambda_set on a straight road
