@@ -2,10 +2,10 @@
 
 Compiled (numba) laws over numpy records; nothing here knows about MuJoCo. Every model
 offers the ``TyreModel`` interface. Conventions (docs/architecture.md): ``kappa`` is the
-ISO-W longitudinal slip, negative when braking (``kappa = -lambda``, -1 when locked); ``alpha`` is the slip angle in
-rad with ``tan(alpha) = -v_y / |v_x|``; ``fz`` is the vertical load in N; ``fx`` (N) is
-positive forward (braking gives ``fx < 0``) and ``fy`` (N) positive to the left (positive
-``alpha`` gives ``fy > 0``).
+ISO-W longitudinal slip, negative when braking (``kappa = -lambda``, -1 when locked);
+``alpha`` is the slip angle in rad with ``tan(alpha) = -v_y / |v_x|``; ``fz`` is the
+vertical load in N; ``fx`` (N) is positive forward (braking gives ``fx < 0``) and ``fy``
+(N) positive to the left (positive ``alpha`` gives ``fy > 0``).
 """
 
 from __future__ import annotations
