@@ -12,7 +12,7 @@ Public surface (everything else is internal):
 from brakesim.actuator import EmbParams
 from brakesim.result import ControlSeries, Result, WheelSeries
 from brakesim.road import Patch, Road
-from brakesim.sim import RunOptions, SimulationDiverged, TyreContactParams, simulate
+from brakesim.sim import RunOptions, TyreContactParams, simulate
 from brakesim.vehicle import Vehicle, VehicleOverrides
 
 __version__ = "0.1.0"
@@ -24,7 +24,6 @@ __all__ = [
     "Result",
     "Road",
     "RunOptions",
-    "SimulationDiverged",
     "TyreContactParams",
     "Vehicle",
     "VehicleOverrides",

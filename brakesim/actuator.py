@@ -21,14 +21,12 @@ buffer of ``nsample = round(tau / dt)`` samples, and ``dyntype="filterexact"``,
 
 A first-order lag of a signal whose slope is bounded by R is bounded by R too (its output
 derivative is a positive-kernel average of the input's), so the applied torque respects
-the rate limit. :class:`EmbLaw` is the same law in plain Python (no MuJoCo), the reference
-the tests and the batched path use.
+the rate limit. The saturation and rate limit are applied in the stepping loop
+(:func:`brakesim.core.loop.emb_input`).
 """
 
 from __future__ import annotations
 
-import math
-from collections import deque
 from dataclasses import dataclass
 
 
@@ -70,42 +68,3 @@ class EmbParams:
                 f"delay_s = {self.delay_s} s is not a whole number of timesteps dt = {dt_s} s"
             )
         return n
-
-
-def rate_limit(previous: float, target: float, max_step: float,
-               max_step_down: float | None = None) -> float:
-    """Move from ``previous`` toward ``target`` by at most ``max_step`` up and
-    ``max_step_down`` (default ``max_step``) down."""
-    down = max_step if max_step_down is None else max_step_down
-    if target > previous + max_step:
-        return previous + max_step
-    if target < previous - down:
-        return previous - down
-    return target
-
-
-class EmbLaw:
-    """The EMB law stepped in plain Python at a fixed timestep (reference implementation).
-
-    ``step(T_dem)`` returns the applied torque at the start of the next step, exactly as the
-    MuJoCo actuator computes it: saturation, rate limit, ``n`` samples of delay, exact lag.
-    """
-
-    def __init__(self, params: EmbParams, dt_s: float) -> None:
-        self.params = params
-        self.dt_s = dt_s
-        self._alpha = -math.expm1(-params.bandwidth_radps * dt_s)
-        self._max_step = params.rate_limit_nmps * dt_s
-        self._max_step_down = params.release_rate_nmps * dt_s
-        self._buffer: deque[float] = deque([0.0] * params.delay_samples(dt_s))
-        self.command_nm = 0.0  # rate-limited, saturated command entering the delay
-        self.torque_nm = 0.0  # applied torque (lag state)
-
-    def step(self, demand_nm: float) -> float:
-        p = self.params
-        u = min(max(demand_nm, 0.0), p.max_torque_nm)
-        self.command_nm = rate_limit(self.command_nm, u, self._max_step, self._max_step_down)
-        self._buffer.append(self.command_nm)
-        delayed = self._buffer.popleft()
-        self.torque_nm += (delayed - self.torque_nm) * self._alpha
-        return self.torque_nm

@@ -21,7 +21,8 @@ class WheelSeries:
     omega_radps: np.ndarray  # spin rate, positive rolling forward
     speed_mps: np.ndarray  # wheel centre speed along the wheel heading
     slip: np.ndarray  # lambda = (v - omega r)/v, positive braking (transient slip state)
-    slip_angle_rad: np.ndarray  # ISO-W alpha, tan(alpha) = -v_y/|v_x|
+    slip_angle_rad: np.ndarray  # transient slip angle, brakesim's sign: tan = -v_y/|v_x|, > 0
+    # gives fy > 0 (ISO-W alpha is its negative)
     fx_n: np.ndarray  # longitudinal tyre force, positive forward (braking < 0)
     fy_n: np.ndarray  # lateral tyre force, positive left
     fz_n: np.ndarray  # vertical load, >= 0

@@ -36,12 +36,7 @@ from brakesim.vehicle import Vehicle
 BrakeProfile = Callable[[float], Sequence[float]]  # t [s] -> driver torque per wheel [N m]
 SteerProfile = Callable[[float], float]  # t [s] -> road-wheel angle [rad], positive left
 
-__all__ = ["RunOptions", "SimulationDiverged", "TyreContactParams", "YawHoldDriver", "simulate",
-           "warm_up"]
-
-
-class SimulationDiverged(RuntimeError):
-    """The state became non-finite or gained energy it cannot have."""
+__all__ = ["RunOptions", "TyreContactParams", "YawHoldDriver", "simulate", "warm_up"]
 
 
 def _select_low_groups(names: Sequence[str], select_low) -> list[tuple[int, ...]]:
@@ -58,27 +53,25 @@ def _select_low_groups(names: Sequence[str], select_low) -> list[tuple[int, ...]
 
 
 def _own_copies(controllers, sensors, steer):
-    """The run's own copies of the caller's stateful Python objects that the run calls (so
-    a run never changes them and never depends on what an earlier run left in them).
-    brakesim's own controllers, sensors and drivers are read into fresh records instead."""
-    from brakesim.control.registry import kind_of
+    """The controllers that act (``none`` passes the driver through, as no controller
+    does), and the run's own copies of the caller's stateful Python sensor and driver
+    objects that the run calls (so a run never changes them and never depends on what an
+    earlier run left in them; the controllers the host loop calls are copied where that is
+    known, in :func:`brakesim.core.setup.prepare_run`). brakesim's own objects are read into
+    fresh records instead."""
     from brakesim.driver import Steering
     from brakesim.sensors import Sensors
 
-    ctrls = {}
-    for k, c in (controllers or {}).items():
-        if c is not None and kind_of(c) is None:
-            c = copy.deepcopy(c)
-            if hasattr(c, "reset"):
-                c.reset()
-        if c is not None:
-            ctrls[k] = c
+    ctrls = {k: c for k, c in (controllers or {}).items()
+             if c is not None and getattr(c, "kind", None) != "none"}
     if sensors is not None and type(sensors) is not Sensors:
         sensors = copy.deepcopy(sensors)
-        sensors.reset()
-    if not isinstance(steer, (Steering, YawHoldDriver)) and hasattr(steer, "reset"):
+        if hasattr(sensors, "reset"):
+            sensors.reset()
+    base = steer.base if isinstance(steer, YawHoldDriver) else steer
+    if not isinstance(base, Steering) and hasattr(base, "reset"):
         steer = copy.deepcopy(steer)
-        steer.reset()
+        (steer.base if isinstance(steer, YawHoldDriver) else steer).reset()
     return ctrls, sensors, steer
 
 

@@ -1,7 +1,8 @@
 """The vehicle: loads an MJCF model of ``models/`` and names its parts.
 
-This is the only module of brakesim that touches MuJoCo. A model is usable by brakesim when
-it declares, in ``<custom>``:
+It compiles the model and knows where everything is; the stepping loop (brakesim.core) and
+the contact step read MuJoCo's arrays through the addresses it names. A model is usable by
+brakesim when it declares, in ``<custom>``:
 
 - ``brakesim_wheels`` (text): wheel names, space separated (e.g. ``"FL FR RL RR"``);
 - ``brakesim_rolling_radius_m``, ``brakesim_unloaded_radius_m``, ``brakesim_wheel_width_m``,
@@ -20,7 +21,6 @@ Nobody outside this module indexes ``qpos``, ``qvel`` or ``sensordata``.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -151,9 +151,8 @@ class Vehicle:
         self.model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
         self.actuator_params = self._actuator_params
         self._index()
-        # a run's MjData (run_data) and the compiled loop's chunk buffer, reused run to run
+        # a run's MjData (run_data), reset and reused run to run
         self._run_data: mujoco.MjData | None = None
-        self.chunk_buffer = None
 
     # ---------------------------------------------------------------- building
     def _apply_actuators(self, spec: mujoco.MjSpec, actuators) -> None:
@@ -355,12 +354,3 @@ def heading_velocity(
     """World-frame velocity (vwx, vwy) in the heading frame: (forward, leftward) [m/s]."""
     c, s = np.cos(yaw_rad), np.sin(yaw_rad)
     return vwx_mps * c + vwy_mps * s, -vwx_mps * s + vwy_mps * c
-
-
-def quat_to_euler_zyx(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
-    """(yaw, pitch, roll) [rad] of a unit quaternion, z-y-x (aerospace) order."""
-    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    s = max(-1.0, min(1.0, 2 * (w * y - z * x)))
-    pitch = math.asin(s)
-    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    return yaw, pitch, roll

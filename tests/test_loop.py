@@ -375,3 +375,55 @@ def test_sliding_wheel_brake_is_the_emb_torque_outside_the_solver(monkeypatch):
     assert mixed.status == friction.status == "ok"
     assert mixed.x_m[-1] == pytest.approx(friction.x_m[-1], abs=1e-9)
     assert mixed.energy["brake_J"] == pytest.approx(friction.energy["brake_J"], rel=1e-9)
+
+
+class DelegatingSensors:
+    """A user's own sensor model (no ``params``): brakesim's ideal sensors behind a class
+    of its own, so the host loop calls it."""
+
+    def __init__(self, sample_time_s: float = 0.001) -> None:
+        from brakesim.sensors import Sensors
+
+        self.sample_time_s = sample_time_s
+        self._inner = Sensors(sample_time_s=sample_time_s)
+
+    def reset(self) -> None:
+        self._inner.reset()
+
+    def measure(self, *args):
+        return self._inner.measure(*args)
+
+
+def test_a_users_sensor_model_runs_in_the_host_loop_with_the_builtin_result():
+    """Reference: the compiled run with brakesim's ideal sensors; a user's sensor class
+    delegating to them gives the same series within 1e-9 (assert_close_result)."""
+    s = load_scenario(SC / "dry_100kmh.yaml", ["sim.duration_s=3"])
+    builtin = sim.simulate(**prepare(s))
+    own = sim.simulate(**{**prepare(s), "sensors": DelegatingSensors()})
+    assert own.engine == "python" and "DelegatingSensors" in own.engine_reason
+    assert_close_result(own, builtin)
+
+
+def test_a_users_controller_leaves_the_builtin_ones_of_the_other_wheels_unchanged():
+    """With one user controller the others still run compiled from records: the caller's
+    built-in controller objects keep their fresh state."""
+    s = load_scenario(SC / "dry_100kmh.yaml", ["sim.duration_s=2"])
+    kw = prepare(s)
+    fresh = {w: _snapshot(c) for w, c in prepare(s)["controllers"].items() if w != "FL"}
+    kw["controllers"] = {**kw["controllers"], "FL": DelegatingSlipPid(kw["controllers"]["FL"])}
+    sim.simulate(**kw)
+    assert {w: _snapshot(c) for w, c in kw["controllers"].items() if w != "FL"} == fresh
+
+
+def test_a_pass_through_controller_is_no_controller():
+    """``none`` objects given directly run compiled, the same as leaving the wheel out."""
+    from brakesim.control import make_controller
+
+    s = load_scenario(SC / "dry_100kmh_no_abs.yaml", ["sim.duration_s=2"])
+    kw = prepare(s)
+    plain = sim.simulate(**kw)
+    kw["controllers"] = {w: make_controller("none", None, wheel=w, is_front=w[0] == "F")
+                         for w in ("FL", "RR")}
+    passed = sim.simulate(**kw)
+    assert passed.engine == "compiled" and passed.control == {}
+    np.testing.assert_array_equal(passed.x_m, plain.x_m)

@@ -157,8 +157,10 @@ def test_emb_rate_limit_holds():
 
 
 def test_python_emb_law_matches_the_mujoco_actuator():
-    """EmbLaw (plain Python) and MuJoCo's delay + filterexact agree to 1e-9 N m."""
-    from brakesim.actuator import EmbLaw
+    """The oracle EMB law (tests/oracle/actuator.py, plain Python) and the run's applied
+    torque (the loop's saturation and rate limit, MuJoCo's delay + filterexact) agree to
+    1e-9 N m."""
+    from oracle.actuator import EmbLaw
 
     emb = EmbParams(bandwidth_radps=40.0, delay_s=0.020, rate_limit_nmps=3000.0)
     profile = lambda t: [0.0 if t < 0.05 else (1500.0 if t < 0.5 else 200.0)]  # noqa: E731

@@ -10,15 +10,16 @@ Both return an :class:`Outcome`.
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import mujoco
+import numpy as np
 
 from brakesim.core import loop
 from brakesim.core.setup import PreparedRun
+from brakesim.driver import YAW_HOLD_STATE, heading_rad, heading_rate_radps
 from brakesim.sensors import WheelMeasurement
 
 
@@ -30,6 +31,11 @@ class Outcome:
     message: str = ""
     parts: list = field(default_factory=list)  # LogArrays slices, in order
     wall_time_s: float = 0.0
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False
+    return a
 
 
 class _Tables:
@@ -124,7 +130,7 @@ class _Stepper:
         n = int(r["n_logged"])
         log = self.p.log
         if final and not self.out.parts and self.on_chunk is None:
-            part = loop.LogArrays(*(a[:n] for a in log))  # the whole run: views of the log
+            part = loop.LogArrays(*(_read_only(a[:n]) for a in log))  # the whole run: views
         else:  # the buffer is refilled after this
             part = loop.LogArrays(*(a[:n].copy() for a in log))
         r["n_logged"] = 0
@@ -211,12 +217,7 @@ def run_host(p: PreparedRun, on_chunk=None) -> Outcome:
         if not p.contact.python_tyres:
             return loop.tyre_forces(run, mj, contact)
         bad, work = p.contact.step_python_tyres(mj.sensordata, mj.xfrc_applied)
-        if bad >= 0:
-            r["fail_wheel"] = bad
-            r["fail_omega_radps"] = mj.sensordata[contact.wheels[bad]["omega_adr"]]
-            return False
-        r["tyre_work_j"] += work
-        return True
+        return loop.contact_done(run, mj, contact.wheels, bad, work)
 
     def body() -> int:
         while True:
@@ -248,21 +249,18 @@ def run_host(p: PreparedRun, on_chunk=None) -> Outcome:
 
 class _YawRate:
     """A user's feedback driver, called as ``steer(t, yaw_rad, yaw_rate_radps)`` with the
-    heading and its rate (the wrapped difference over the step, 0 on the first step)."""
+    heading and its rate (:func:`brakesim.driver.heading_rad`,
+    :func:`~brakesim.driver.heading_rate_radps`)."""
 
     def __init__(self, p: PreparedRun) -> None:
         self.p = p
-        self.prev: float | None = None
+        self.state = np.zeros(1, YAW_HOLD_STATE)
 
     def steer(self, t_rel: float) -> float:
         p = self.p
         q = int(p.run[0]["quat_adr"])
-        w, x, y, z = (float(v) for v in p.mj.sensordata[q:q + 4])
-        yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-        dt = float(p.run[0]["dt_s"])
-        rate = 0.0 if self.prev is None else (
-            (yaw - self.prev + math.pi) % (2 * math.pi) - math.pi) / dt
-        self.prev = yaw
+        yaw = heading_rad(*(float(v) for v in p.mj.sensordata[q:q + 4]))
+        rate = heading_rate_radps(self.state[0], yaw, float(p.run[0]["dt_s"]))
         return float(p.steer(t_rel, yaw, rate))
 
 

@@ -42,20 +42,18 @@ from typing import NamedTuple
 
 import numpy as np
 
+from brakesim.control import registry  # noqa: E402  (its SOURCES before the cache check)
 from brakesim.core.jit import drop_if_changed, jit
 
-drop_if_changed(__file__, (
+#: the laws this module's compiled loop embeds: numba's cache of it is dropped when one changes
+EMBEDS = (
     "brakesim/contact.py", "brakesim/road.py", "brakesim/sensors.py", "brakesim/driver.py",
     "brakesim/tyre/burckhardt.py", "brakesim/tyre/magic_formula.py", "brakesim/tyre/table.py",
-    "brakesim/control/registry.py", "brakesim/control/pid.py",
-    "brakesim/control/activation.py", "brakesim/control/_feedback.py",
-    "brakesim/control/slip.py", "brakesim/control/relative_slip.py",
-    "brakesim/control/deceleration.py", "brakesim/control/rule_based.py",
-    "brakesim/control/bang_bang.py", "brakesim/core/mujoco_c.py",
-))
+    "brakesim/core/mujoco_c.py", *registry.SOURCES,
+)
+drop_if_changed(__file__, EMBEDS)
 
 from brakesim.contact import contact_step  # noqa: E402
-from brakesim.control.registry import update as controller_update  # noqa: E402
 from brakesim.core.mujoco_c import mj_step1, mj_step2  # noqa: E402
 from brakesim.core.records import CONTACT_OUT, TELEMETRY  # noqa: E402
 from brakesim.driver import heading_rad, pedal_level, steer_angle, yaw_hold_step  # noqa: E402
@@ -272,13 +270,20 @@ def driver_demand(run, wheels, driver, sensordata):
 def tyre_forces(run, mj, contact):
     """The contact of every wheel (compiled tyres) into ``xfrc_applied``; False when a
     wheel's tyre state became non-finite (``RUN["fail_wheel"]`` says which)."""
-    r = run[0]
     c = contact
     bad, work = contact_step(mj.sensordata, c.params[0], c.wheels, c.states, c.kinematics[0],
                              c.road[0], c.patches, c.tyres, c.peak_mu, mj.xfrc_applied, c.out)
+    return contact_done(run, mj, c.wheels, bad, work)
+
+
+@jit
+def contact_done(run, mj, contact_wheels, bad, work):
+    """The end of a contact step: its slip work, or the wheel whose tyre state went
+    non-finite (False)."""
+    r = run[0]
     if bad >= 0:
         r["fail_wheel"] = bad
-        r["fail_omega_radps"] = mj.sensordata[c.wheels[bad]["omega_adr"]]
+        r["fail_omega_radps"] = mj.sensordata[contact_wheels[bad]["omega_adr"]]
         return False
     r["tyre_work_j"] += work
     return True
@@ -328,7 +333,7 @@ def control_wheel(wheels, control, i):
     if w["has_control"] == 0:
         w["demand_nm"] = w["driver_nm"]
     else:
-        w["demand_nm"] = controller_update(w["controller"], control.params[i],
+        w["demand_nm"] = registry.update(w["controller"], control.params[i],
                                            control.state[i], control.measurements[i],
                                            control.inputs[i], control.telemetry[i])
 
@@ -377,8 +382,6 @@ def emb_input(run, wheels, mj):
         mj.ctrl[w["actuator"]] = u
         if w["steer_actuator"] >= 0:
             mj.ctrl[w["steer_actuator"]] = r["steer_rad"]
-    v = r["vel_adr"]
-    r["speed_mps"] = math.hypot(mj.sensordata[v], mj.sensordata[v + 1])
 
 
 @jit
@@ -452,6 +455,8 @@ def end_tests(run, mj):
     (``RUN["end"]``: stopped for ``stop_hold_s``, MuJoCo's bad-acceleration warning, or a
     speed above ``v_limit`` that only created energy could give)."""
     r = run[0]
+    v = r["vel_adr"]  # the chassis velocity of mj_step1 (mj_step2 leaves it)
+    r["speed_mps"] = math.hypot(mj.sensordata[v], mj.sensordata[v + 1])
     if r["settled"] == 0:
         return False
     r["steps"] += 1

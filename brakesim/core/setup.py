@@ -167,7 +167,8 @@ def _driver_arrays(brake, steer, n_wheels: int) -> loop.DriverArrays:
 
 def _control_arrays(sensors, bank, n_wheels: int, sample_time_s: float,
                     radius_m: float):
-    params = sensors.params if sensors is not None else SensorParams()
+    # brakesim's sensor law runs for brakesim's Sensors; a user's model is called instead
+    params = sensors.params if type(sensors) is Sensors else SensorParams()
     rec = sensor_records(params, sample_time_s, n_wheels)
     if bank is None:
         cp = np.zeros(n_wheels, registry.CONTROLLER_PARAMS)
@@ -209,7 +210,7 @@ def control_period_steps(controllers, dt: float) -> int:
     return periods.pop() if periods else 1
 
 
-def _python_parts(contact, controllers, bank_reason, sensors, steer, model) -> str:
+def _python_parts(contact, bank_reason, sensors, steer, model) -> str:
     """Why the run needs the host loop ("" if it can run compiled)."""
     from brakesim.core import mujoco_c
 
@@ -243,7 +244,7 @@ def prepare_run(*, vehicle, tyre, road, contact_params, controllers, sensors, br
     contact = ContactRun(build_contact(vehicle, d, tyre, road, contact_params))
     wheels = _wheel_records(vehicle, select_low, ctrls, bank)
     control = _control_arrays(sensors, bank, len(names),
-                              sensors.sample_time_s if sensors is not None else n_ctrl * dt,
+                              getattr(sensors, "sample_time_s", n_ctrl * dt),
                               vehicle.rolling_radius_m)
     run = np.zeros(1, loop.RUN)
     r = run[0]
@@ -279,7 +280,7 @@ def prepare_run(*, vehicle, tyre, road, contact_params, controllers, sensors, br
         driver=_driver_arrays(brake, steer, len(names)), control=control, brake=brake,
         steer=steer, controllers=ctrls, sensors=sensors,
         noise=NoiseDraws(sensors.params, len(names)) if r["noise"] else None)
-    reason = _python_parts(contact, ctrls, bank_reason, sensors, steer, m)
+    reason = _python_parts(contact, bank_reason, sensors, steer, m)
     prepared.python_sensors = sensors is not None and type(sensors) is not Sensors
     if reason:
         prepared.engine, prepared.reason = "python", reason

@@ -100,7 +100,8 @@ VEHICLE_FIELDS = (
 WHEEL_FIELDS = (
     _Field("omega", "num", "omega_radps", "spin rate, positive rolling forward [rad/s]"),
     _Field("slip", "num", "slip", "longitudinal slip (v - omega r)/v, positive braking [-]"),
-    _Field("slip_angle", "num", "slip_angle_rad", "ISO-W slip angle [rad]"),
+    _Field("slip_angle", "num", "slip_angle_rad",
+           "slip angle, positive gives a leftward force (-ISO-W alpha) [rad]"),
     _Field("fx", "num", "fx_n", "longitudinal tyre force, positive forward [N]"),
     _Field("fy", "num", "fy_n", "lateral tyre force, positive left [N]"),
     _Field("fz", "num", "fz_n", "vertical load [N]"),
