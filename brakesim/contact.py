@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -45,7 +46,7 @@ drop_if_changed(__file__, ("road.py", "tyre/table.py", "tyre/burckhardt.py",
 
 from brakesim.core.records import CONTACT_OUT  # noqa: E402
 from brakesim.road import road_surface_index  # noqa: E402
-from brakesim.tyre.table import compiled_tyre, tyre_forces, tyre_table  # noqa: E402
+from brakesim.tyre.table import TYRE, compiled_tyre, tyre_forces, tyre_table  # noqa: E402
 
 f8, i8 = np.float64, np.int64
 
@@ -247,57 +248,79 @@ def wheel_patch(params, wheel, state, kin, fx_n, fy_n, peak_mu, xfrc, out_row) -
     return -(fx * vsx + fy * v_lat) * params["dt_s"]
 
 
+class ContactArrays(NamedTuple):
+    """The records of a run's contact, updated in place by :func:`contact_step`."""
+
+    params: np.ndarray  # (1,) CONTACT_PARAMS
+    wheels: np.ndarray  # (wheels,) WHEEL_CONTACT, vehicle.wheels order
+    states: np.ndarray  # (wheels,) CONTACT_STATE
+    kinematics: np.ndarray  # (1,) CONTACT_KINEMATICS scratch
+    road: np.ndarray  # (1,) brakesim.road.ROAD
+    patches: np.ndarray  # brakesim.road.ROAD_PATCH
+    tyres: np.ndarray  # (surfaces,) brakesim.tyre.table.TYRE (zeros for Python tyres)
+    peak_mu: np.ndarray  # (surfaces,) the tyres' peak friction at the mean static load
+    out: np.ndarray  # (wheels,) CONTACT_OUT
+
+
 @jit
-def contact_step(sd, params, wheels, states, kin, road, patches, tyres, peak_mu, xfrc, out):
+def wheel_begin(sd, c, i):
+    """Wheel ``i``'s kinematics, load and transient slip (:func:`wheel_slip`) and the road
+    surface under it; returns the surface index."""
+    kin = c.kinematics[0]
+    wheel_slip(sd, c.params[0], c.wheels[i], c.states[i], kin)
+    si = road_surface_index(c.road[0], c.patches, kin["px_m"], kin["py_m"])
+    kin["surface"] = si
+    return si
+
+
+@jit
+def wheel_end(c, i, si, fx, fy, xfrc):
+    """Wheel ``i``'s patch with the tyre forces ``fx``, ``fy`` (:func:`wheel_patch`);
+    returns its slip work [J], or nan when the wheel's force or speed is not finite."""
+    kin = c.kinematics[0]
+    de = wheel_patch(c.params[0], c.wheels[i], c.states[i], kin, fx, fy, c.peak_mu[si],
+                     xfrc, c.out[i])
+    return de if kin["finite"] != 0 else np.nan
+
+
+@jit
+def contact_step(sd, c, xfrc):
     """The contact of every wheel with compiled tyres: ``(bad_wheel, e_tyre_J)``.
 
-    ``sd`` sensordata, ``params`` a :data:`CONTACT_PARAMS` record, ``wheels`` /
-    ``states`` / ``out`` arrays of :data:`WHEEL_CONTACT` / :data:`CONTACT_STATE` /
-    ``CONTACT_OUT`` (one per wheel), ``kin`` a :data:`CONTACT_KINEMATICS` record,
-    ``road`` / ``patches`` the road's records (:mod:`brakesim.road`), ``tyres`` a
-    :data:`brakesim.tyre.table.TYRE` array and ``peak_mu`` a float array (one per surface),
-    ``xfrc`` flat ``xfrc_applied``. ``bad_wheel`` is the first wheel whose force or speed is
-    not finite (-1 if none; the wheels after it are not computed); ``e_tyre_J`` the slip
-    work of the wheels computed.
+    ``sd`` sensordata, ``c`` the run's :class:`ContactArrays`, ``xfrc`` flat
+    ``xfrc_applied``. ``bad_wheel`` is the first wheel whose force or speed is not finite
+    (-1 if none; the wheels after it are not computed); ``e_tyre_J`` the slip work of the
+    wheels computed.
     """
     e_tyre = 0.0
-    for i in range(wheels.shape[0]):
-        state = states[i]
-        wheel_slip(sd, params, wheels[i], state, kin)
-        si = road_surface_index(road, patches, kin["px_m"], kin["py_m"])
-        kin["surface"] = si
+    kin = c.kinematics[0]
+    for i in range(c.wheels.shape[0]):
+        si = wheel_begin(sd, c, i)
         fx = 0.0
         fy = 0.0
         if kin["fz_n"] > 0.0:
-            fx, fy = tyre_forces(tyres[si], kin["slip"], kin["alpha_rad"], kin["fz_n"])
-        de = wheel_patch(params, wheels[i], state, kin, fx, fy, peak_mu[si], xfrc, out[i])
-        if kin["finite"] == 0:
+            fx, fy = tyre_forces(c.tyres[si], kin["slip"], kin["alpha_rad"], kin["fz_n"])
+        de = wheel_end(c, i, si, fx, fy, xfrc)
+        if math.isnan(de):
             return i, e_tyre
         e_tyre += de
     return -1, e_tyre
 
 
-def contact_step_python_tyres(sd, params, wheels, states, kin, road, patches, tyres,
-                              peak_mu, xfrc, out) -> tuple[int, float]:
+def contact_step_python_tyres(sd, c: ContactArrays, tyres, xfrc) -> tuple[int, float]:
     """:func:`contact_step` with any tyre model: ``tyres[s].forces(kappa, alpha, fz)`` (ISO-W:
-    ``kappa = -lambda'``, ``alpha = -alpha'``) between the same two compiled phases.
-
-    The arguments are those of :func:`contact_step`, except ``tyres`` (a sequence of
-    :class:`~brakesim.tyre.TyreModel`, one per surface) and ``peak_mu`` (floats).
-    """
+    ``kappa = -lambda'``, ``alpha = -alpha'``, one tyre per road surface) between the same
+    compiled phases."""
     e_tyre = 0.0
-    for i in range(len(wheels)):
-        state = states[i]
-        wheel_slip(sd, params, wheels[i], state, kin)
-        si = int(road_surface_index(road, patches, kin["px_m"], kin["py_m"]))
-        kin["surface"] = si
+    kin = c.kinematics[0]
+    for i in range(len(c.wheels)):
+        si = int(wheel_begin(sd, c, i))
         fx = fy = 0.0
         fz = float(kin["fz_n"])
         if fz > 0.0:
             fx, fy = tyres[si].forces(-float(kin["slip"]), -float(kin["alpha_rad"]), fz)
-        de = wheel_patch(params, wheels[i], state, kin, float(fx), float(fy),
-                         float(peak_mu[si]), xfrc, out[i])
-        if kin["finite"] == 0:
+        de = wheel_end(c, i, si, float(fx), float(fy), xfrc)
+        if math.isnan(de):
             return i, e_tyre
         e_tyre += de
     return -1, e_tyre
@@ -315,21 +338,12 @@ class TyreContactParams:
 
 
 @dataclass
-class ContactSetup:
-    """The records of a run's contact (see :func:`build_contact`); arrays are updated in
-    place by :func:`contact_step` / :func:`contact_step_python_tyres`."""
+class Contact:
+    """A run's contact (see :func:`build_contact`)."""
 
-    params: np.void  # CONTACT_PARAMS record
-    wheels: np.ndarray  # WHEEL_CONTACT, one per wheel (vehicle.wheels order)
-    states: np.ndarray  # CONTACT_STATE, one per wheel
-    kinematics: np.void  # CONTACT_KINEMATICS scratch record
-    out: np.ndarray  # CONTACT_OUT, one per wheel
-    road: np.void  # brakesim.road.ROAD record
-    patches: np.ndarray  # brakesim.road.ROAD_PATCH array
+    arrays: ContactArrays
     tyres: list  # the tyre on each road surface (road.surfaces order)
-    tyre_table: np.ndarray | None  # brakesim.tyre.table.TYRE rows, None for Python tyres
-    peak_mu: np.ndarray  # the tyres' peak friction per surface at the mean static load
-    fz0_n: list[float]  # static load per wheel
+    python_tyres: str  # why the tyres need the host loop ("" when they are compiled)
 
 
 def contact_params(vehicle, params: TyreContactParams) -> np.void:
@@ -344,7 +358,7 @@ def contact_params(vehicle, params: TyreContactParams) -> np.void:
     )], dtype=CONTACT_PARAMS)[0]
 
 
-def build_contact(vehicle, data, tyre, road, params: TyreContactParams) -> ContactSetup:
+def build_contact(vehicle, data, tyre, road, params: TyreContactParams) -> Contact:
     """The contact records of a run of ``vehicle`` on ``road`` with ``tyre``.
 
     Calls ``mujoco.mj_forward(vehicle.model, data)`` for the static loads: the weight split
@@ -381,16 +395,15 @@ def build_contact(vehicle, data, tyre, road, params: TyreContactParams) -> Conta
         states.append((0.0, 0.0, sx, sy, 0.0, 0.0))
     tyres = [tyre.on_surface(s) for s in road.surfaces]
     compiled = all(compiled_tyre(t) for t in tyres)
-    return ContactSetup(
-        params=record,
+    arrays = ContactArrays(
+        params=np.array([record], dtype=CONTACT_PARAMS),
         wheels=np.array(rows, dtype=WHEEL_CONTACT),
         states=np.array(states, dtype=CONTACT_STATE),
-        kinematics=np.zeros(1, dtype=CONTACT_KINEMATICS)[0],
-        out=np.zeros(nw, dtype=CONTACT_OUT),
-        road=road.record,
+        kinematics=np.zeros(1, dtype=CONTACT_KINEMATICS),
+        road=np.array([road.record], dtype=road.record.dtype),
         patches=road.patch_records,
-        tyres=tyres,
-        tyre_table=tyre_table(tyres) if compiled else None,
+        tyres=tyre_table(tyres) if compiled else np.zeros(1, dtype=TYRE),
         peak_mu=np.array([t.peak_mu_x(sum(fz0) / nw) for t in tyres]),
-        fz0_n=fz0,
-    )
+        out=np.zeros(nw, dtype=CONTACT_OUT))
+    reason = "" if compiled else (f"the tyre is {type(tyres[0]).__name__}, a Python class")
+    return Contact(arrays, tyres, reason)

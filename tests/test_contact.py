@@ -24,6 +24,7 @@ from brakesim.contact import (
     CONTACT_PARAMS,
     CONTACT_STATE,
     WHEEL_CONTACT,
+    ContactArrays,
     TyreContactParams,
     build_contact,
     contact_step,
@@ -77,7 +78,6 @@ def test_one_step_matches_the_oracle_on_random_states(model):
     params = np.array([consts], dtype=CONTACT_PARAMS)[0]
     wheels = np.array([(*idx[i], *carcass[i]) for i in range(n)], dtype=WHEEL_CONTACT)
     table = tyre_table(tyres)
-    kin = np.zeros(1, dtype=CONTACT_KINEMATICS)[0]
     for _ in range(200):
         sd, state = random_wheels(rng, n)
         states = np.array([tuple(s) for s in state], dtype=CONTACT_STATE)
@@ -90,9 +90,14 @@ def test_one_step_matches_the_oracle_on_random_states(model):
         for step, st in ((contact_step, states), (contact_step_python_tyres, states_py)):
             xf = np.zeros(6 * (n + 1))
             out = np.zeros(n, dtype=CONTACT_OUT)
-            tyre_arg = table if step is contact_step else tyres
-            bad, e = step(np.array(sd), params, wheels, st, kin, road.record,
-                          road.patch_records, tyre_arg, np.array(pmu), xf, out)
+            c = ContactArrays(np.array([params]), wheels, st,
+                              np.zeros(1, dtype=CONTACT_KINEMATICS),
+                              np.array([road.record]), road.patch_records, table,
+                              np.array(pmu), out)
+            if step is contact_step:
+                bad, e = step(np.array(sd), c, xf)
+            else:
+                bad, e = step(np.array(sd), c, tyres, xf)
             assert bad == bad_ref == -1
             np.testing.assert_allclose(xf, xf_ref, rtol=1e-12, atol=1e-9)
             got = out.view(np.float64).reshape(n, 13)
@@ -111,7 +116,8 @@ def test_a_braked_full_car_matches_the_oracle_over_400_steps(tyre):
     car = Vehicle("full_car")
     d = car.new_data()
     road = Road("dry_asphalt", right="wet_asphalt", patches=[Patch(3.0, 5.0, "snow")])
-    setup = build_contact(car, d, tyre, road, TyreContactParams())
+    contact = build_contact(car, d, tyre, road, TyreContactParams())
+    setup = contact.arrays
     car.set_speed(d, 20.0)
     mujoco.mj_forward(car.model, d)
     n = len(car.wheels)
@@ -119,11 +125,11 @@ def test_a_braked_full_car_matches_the_oracle_over_400_steps(tyre):
     idx = [tuple(int(w[i][k]) for k in ("pos_adr", "vel_adr", "axis_adr", "omega_adr",
                                          "xfrc_adr")) for i in range(n)]
     carcass = [(float(w[i]["carcass_x_npm"]), float(w[i]["carcass_y_npm"])) for i in range(n)]
-    p = setup.params
+    p = setup.params[0]
     consts = tuple(float(p[name]) for name in CONTACT_PARAMS.names)
     state_ref = setup.states.view(np.float64).reshape(n, 6).tolist()
     states_py = setup.states.copy()
-    forces_ref = [oracle_forces(t) for t in setup.tyres]
+    forces_ref = [oracle_forces(t) for t in contact.tyres]
     xfrc = d.xfrc_applied.reshape(-1)
     for _ in range(400):
         sd = d.sensordata.copy()
@@ -135,10 +141,9 @@ def test_a_braked_full_car_matches_the_oracle_over_400_steps(tyre):
         xf_py = np.zeros(xfrc.size)
         out_py = np.zeros(n, dtype=CONTACT_OUT)
         bad_py, e_py = contact_step_python_tyres(
-            sd, p, w, states_py, setup.kinematics, setup.road, setup.patches, setup.tyres,
-            setup.peak_mu, xf_py, out_py)
-        bad, e = contact_step(sd, p, w, setup.states, setup.kinematics, setup.road,
-                              setup.patches, setup.tyre_table, setup.peak_mu, xfrc, setup.out)
+            sd, setup._replace(states=states_py, kinematics=setup.kinematics.copy(),
+                               out=out_py), contact.tyres, xf_py)
+        bad, e = contact_step(sd, setup, xfrc)
         assert bad == bad_py == bad_ref == -1
         for got_out, got_states, got_e in ((setup.out, setup.states, e), (out_py, states_py, e_py)):
             np.testing.assert_allclose(got_out.view(np.float64).reshape(n, 13), out_ref,

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from brakesim.contact import contact_step_python_tyres
 from brakesim.core import loop
 from brakesim.core.setup import PreparedRun
 from brakesim.driver import YAW_HOLD_STATE, heading_rad, heading_rate_radps
@@ -216,7 +217,8 @@ def run_host(p: PreparedRun, on_chunk=None) -> Outcome:
     def tyres() -> bool:
         if not p.contact.python_tyres:
             return loop.tyre_forces(run, mj, contact)
-        bad, work = p.contact.step_python_tyres(mj.sensordata, mj.xfrc_applied)
+        bad, work = contact_step_python_tyres(mj.sensordata, contact, p.contact.tyres,
+                                              mj.xfrc_applied)
         return loop.contact_done(run, mj, contact.wheels, bad, work)
 
     def body() -> int:

@@ -45,7 +45,7 @@ def _col(a: np.ndarray, name: str, j: int | None = None) -> np.ndarray:
 
 def _wheel_series(p, log, quat, steers) -> dict[str, WheelSeries]:
     n = len(log.chassis)
-    peak = np.asarray(p.contact.peak_mu, dtype=float)
+    peak = p.contact.arrays.peak_mu
     r = p.vehicle.rolling_radius_m
     spins = np.ascontiguousarray(log.wheels["spin_rad"].T, dtype=float)
     wquat = np.empty((len(p.wheels), n, 4))

@@ -151,20 +151,6 @@ class MjArrays(NamedTuple):
     warnings: np.ndarray  # (nwarning, 2): last info, count
 
 
-class ContactArrays(NamedTuple):
-    """The tyre-road contact of a run (:func:`brakesim.contact.build_contact`)."""
-
-    params: np.ndarray  # (1,) brakesim.contact.CONTACT_PARAMS
-    wheels: np.ndarray  # (wheels,) brakesim.contact.WHEEL_CONTACT
-    states: np.ndarray  # (wheels,) brakesim.contact.CONTACT_STATE
-    kinematics: np.ndarray  # (1,) brakesim.contact.CONTACT_KINEMATICS scratch
-    road: np.ndarray  # (1,) brakesim.road.ROAD
-    patches: np.ndarray  # brakesim.road.ROAD_PATCH
-    tyres: np.ndarray  # (surfaces,) brakesim.tyre.table.TYRE
-    peak_mu: np.ndarray  # (surfaces,) the tyres' peak friction
-    out: np.ndarray  # (wheels,) brakesim.core.records.CONTACT_OUT
-
-
 class DriverArrays(NamedTuple):
     """The driver: the pedal and steering laws' records, or tables evaluated ahead."""
 
@@ -270,10 +256,8 @@ def driver_demand(run, wheels, driver, sensordata):
 def tyre_forces(run, mj, contact):
     """The contact of every wheel (compiled tyres) into ``xfrc_applied``; False when a
     wheel's tyre state became non-finite (``RUN["fail_wheel"]`` says which)."""
-    c = contact
-    bad, work = contact_step(mj.sensordata, c.params[0], c.wheels, c.states, c.kinematics[0],
-                             c.road[0], c.patches, c.tyres, c.peak_mu, mj.xfrc_applied, c.out)
-    return contact_done(run, mj, c.wheels, bad, work)
+    bad, work = contact_step(mj.sensordata, contact, mj.xfrc_applied)
+    return contact_done(run, mj, contact.wheels, bad, work)
 
 
 @jit

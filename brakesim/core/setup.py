@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 
 import brakesim.driver as drv
-from brakesim.contact import build_contact
+from brakesim.contact import Contact, build_contact
 from brakesim.control import registry
 from brakesim.core import loop
 from brakesim.core.records import CONTROL_INPUT, MEASUREMENT, TELEMETRY
@@ -54,7 +54,7 @@ class PreparedRun:
     run: np.ndarray  # (1,) loop.RUN
     wheels: np.ndarray  # (n,) loop.WHEEL
     mj: loop.MjArrays
-    contact: object  # brakesim.contact.ContactSetup
+    contact: Contact  # the contact's records and tyres
     driver: loop.DriverArrays
     control: loop.ControlArrays
     brake: object  # the driver's torques: DriverBrake, a Python callable or None
@@ -101,39 +101,6 @@ def _wheel_records(vehicle, select_low, controllers, bank) -> np.ndarray:
         for i in group:
             w[i]["group"] = g
     return w
-
-
-def _one(record) -> np.ndarray:
-    """A (1,) array holding a copy of ``record``."""
-    a = np.zeros(1, record.dtype)
-    a[0] = record
-    return a
-
-
-class ContactRun:
-    """A run's contact: the loop's :class:`~brakesim.core.loop.ContactArrays` and, for
-    tyres of the user's own, the host loop's step through their Python ``forces``."""
-
-    def __init__(self, setup) -> None:
-        from brakesim.tyre.table import TYRE
-
-        self.setup = setup
-        tyres = setup.tyre_table if setup.tyre_table is not None else np.zeros(1, TYRE)
-        self.arrays = loop.ContactArrays(
-            _one(setup.params), setup.wheels, setup.states, _one(setup.kinematics),
-            _one(setup.road), setup.patches, tyres, np.asarray(setup.peak_mu, dtype=float),
-            setup.out)
-        self.peak_mu = self.arrays.peak_mu
-        self.python_tyres = "" if setup.tyre_table is not None else (
-            f"the tyre is {type(setup.tyres[0]).__name__}, a Python class")
-
-    def step_python_tyres(self, sensordata, xfrc) -> tuple[int, float]:
-        from brakesim.contact import contact_step_python_tyres
-
-        a = self.arrays
-        return contact_step_python_tyres(
-            sensordata, a.params[0], a.wheels, a.states, a.kinematics[0], a.road[0],
-            a.patches, self.setup.tyres, [float(x) for x in a.peak_mu], xfrc, a.out)
 
 
 def _mj_arrays(m: mujoco.MjModel, d: mujoco.MjData) -> loop.MjArrays:
@@ -241,7 +208,7 @@ def prepare_run(*, vehicle, tyre, road, contact_params, controllers, sensors, br
     if has_ctrl and sensors is None:
         sensors = Sensors(sample_time_s=n_ctrl * dt)
     bank, bank_reason = _controller_bank(ctrls, names) if has_ctrl else (None, "")
-    contact = ContactRun(build_contact(vehicle, d, tyre, road, contact_params))
+    contact = build_contact(vehicle, d, tyre, road, contact_params)
     wheels = _wheel_records(vehicle, select_low, ctrls, bank)
     control = _control_arrays(sensors, bank, len(names),
                               getattr(sensors, "sample_time_s", n_ctrl * dt),
