@@ -108,14 +108,14 @@ class MySlip(SlipPidController):
 def test_python_controllers_run_in_the_host_loop(mine, name):
     ctrls = [_all_kinds()[0], mine]
     bank, why = registry.compile_bank(ctrls, ["FL", "FR"])
-    assert bank is None
+    assert list(bank.codes) == [registry.CODES[ctrls[0].kind], -1]  # FL still compiled
     assert why == f"controller FR is {name}, a Python class: runs in the host loop"
 
 
 def test_one_object_on_two_wheels_runs_in_the_host_loop():
     c = _all_kinds()[0]
     bank, why = registry.compile_bank([c, c], ["FL", "FR"])
-    assert bank is None and "FR" in why and "FL" in why
+    assert list(bank.codes) == [-1, -1] and "FR" in why and "FL" in why
 
 
 def test_plain_python_mode_runs_the_same_law():

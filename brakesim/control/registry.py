@@ -130,35 +130,39 @@ class ControllerBank:
 
 
 def compile_bank(controllers: Sequence[object | None],
-                 wheels: Sequence[str] | None = None) -> tuple[ControllerBank | None, str]:
-    """``(bank, "")`` for the controllers of one run (one entry per wheel, None for none),
-    or ``(None, reason)`` when one of them must run in the host loop (a Python class of
-    the user's own, or a subclass, or one object on two wheels). ``wheels`` names the
-    wheels in the reason (default: each controller's ``wheel`` or its index). The
-    controller objects are not changed.
+                 wheels: Sequence[str] | None = None) -> tuple[ControllerBank, str]:
+    """The bank of one run's controllers (one entry per wheel, None for none) and why some
+    must run in the host loop ("" when none must). A wheel whose controller is a Python
+    class of the user's own (or a subclass), or one object on two wheels (one state for
+    both), gets code -1 in the bank and runs in the host loop; the others run compiled.
+    ``wheels`` names the wheels in the reason (default: each controller's ``wheel`` or its
+    index). The controller objects are not changed.
     """
     n = len(controllers)
     names = list(wheels) if wheels is not None else [
         str(getattr(c, "wheel", i)) for i, c in enumerate(controllers)]
-    seen: dict[int, str] = {}
+    bank = ControllerBank(codes=np.full(n, -1, dtype=np.int64),
+                          params=np.zeros(n, CONTROLLER_PARAMS),
+                          state=np.zeros(n, CONTROLLER_STATE))
+    reasons = []
+    owner: dict[int, str] = {}
     for name, c in zip(names, controllers, strict=True):
         if c is None:
             continue
         if kind_of(c) is None:
-            return None, (f"controller {name} is {type(c).__name__}, a Python class: runs "
-                          "in the host loop")
-        if id(c) in seen:
-            return None, (f"controller {name} is the object of wheel {seen[id(c)]} (one "
-                          "state for both): runs in the host loop")
-        seen[id(c)] = name
-    bank = ControllerBank(codes=np.full(n, -1, dtype=np.int64),
-                          params=np.zeros(n, CONTROLLER_PARAMS),
-                          state=np.zeros(n, CONTROLLER_STATE))
+            reasons.append(f"controller {name} is {type(c).__name__}, a Python class: runs "
+                           "in the host loop")
+        elif id(c) in owner:
+            reasons.append(f"controller {name} is the object of wheel {owner[id(c)]} (one "
+                           "state for both): runs in the host loop")
+        owner.setdefault(id(c), name)
+    shared = {id(c) for c in controllers if c is not None
+              and sum(c is other for other in controllers) > 1}
     for i, c in enumerate(controllers):
-        if c is None:
+        if c is None or kind_of(c) is None or id(c) in shared:
             continue
         kind = c.kind
         bank.codes[i] = CODES[kind]
         bank.params[i][kind] = c.params_record()[0]
         bank.state[i][kind] = c.initial_state()[0]
-    return bank, ""
+    return bank, "; ".join(reasons)

@@ -92,7 +92,7 @@ def _wheel_records(vehicle, select_low, controllers, bank) -> np.ndarray:
         rec["front"] = names.index(vehicle.front_of[wi.name])
         rec["group"] = -1
         rec["has_control"] = 1 if controllers[i] is not None else 0
-        rec["controller"] = bank.codes[i] if bank is not None else -1
+        rec["controller"] = bank.codes[i]
         rec["max_torque_nm"] = emb.max_torque_nm
         rec["rate_up_nm"] = emb.rate_limit_nmps * vehicle.dt_s
         rec["rate_down_nm"] = emb.release_rate_nmps * vehicle.dt_s
@@ -137,28 +137,13 @@ def _control_arrays(sensors, bank, n_wheels: int, sample_time_s: float,
     # brakesim's sensor law runs for brakesim's Sensors; a user's model is called instead
     params = sensors.params if type(sensors) is Sensors else SensorParams()
     rec = sensor_records(params, sample_time_s, n_wheels)
-    if bank is None:
-        cp = np.zeros(n_wheels, registry.CONTROLLER_PARAMS)
-        cs = np.zeros(n_wheels, registry.CONTROLLER_STATE)
-    else:
-        cp, cs = bank.params, bank.state
+    cp, cs = bank.params, bank.state
     rows = TABLE_ROWS if params.omega_noise_std_radps else 1
     return loop.ControlArrays(
         rec.params, rec.state, rec.wheels, rec.ring, np.zeros((rows, n_wheels)),
         np.zeros(n_wheels), np.full(n_wheels, radius_m), np.zeros(n_wheels, MEASUREMENT),
         cp, cs,
         np.zeros(n_wheels, CONTROL_INPUT), np.zeros(n_wheels, TELEMETRY))
-
-
-def _controller_bank(ctrls, names):
-    """The compiled bank of the run's controllers and why some must run in Python: when a
-    controller is a user's own, brakesim's own controllers of the other wheels still run
-    compiled (their bank entries), the user's in the host loop."""
-    bank, reason = registry.compile_bank(ctrls, names)
-    if bank is None:
-        builtin = [c if registry.kind_of(c) is not None else None for c in ctrls]
-        bank, _ = registry.compile_bank(builtin, names)
-    return bank, reason
 
 
 def control_period_steps(controllers, dt: float) -> int:
@@ -207,7 +192,7 @@ def prepare_run(*, vehicle, tyre, road, contact_params, controllers, sensors, br
     has_ctrl = any(c is not None for c in ctrls)
     if has_ctrl and sensors is None:
         sensors = Sensors(sample_time_s=n_ctrl * dt)
-    bank, bank_reason = _controller_bank(ctrls, names) if has_ctrl else (None, "")
+    bank, bank_reason = registry.compile_bank(ctrls, names)
     contact = build_contact(vehicle, d, tyre, road, contact_params)
     wheels = _wheel_records(vehicle, select_low, ctrls, bank)
     control = _control_arrays(sensors, bank, len(names),
@@ -252,7 +237,7 @@ def prepare_run(*, vehicle, tyre, road, contact_params, controllers, sensors, br
     if reason:
         prepared.engine, prepared.reason = "python", reason
         prepared.python_controllers = [i for i, c in enumerate(ctrls)
-                                       if c is not None and (bank is None or bank.codes[i] < 0)]
+                                       if c is not None and bank.codes[i] < 0]
         # the objects the host loop calls are the run's own copies (one deepcopy keeps
         # an object shared by two wheels shared)
         own = copy.deepcopy([ctrls[i] for i in prepared.python_controllers])
