@@ -25,6 +25,7 @@ from typing import Any, Literal
 import yaml
 
 from brakesim.actuator import EmbParams
+from brakesim.control.pid import PID_TUNINGS, PidParams
 from brakesim.sensors import SensorParams
 from brakesim.tyre import SURFACES
 
@@ -216,7 +217,7 @@ class Scenario:
 
 # --------------------------------------------------------------------------- loading
 _RANGES: dict[str, tuple[float, float]] = {
-    # key path suffix -> (min, max), inclusive; checked after typing
+    # key path -> (min, max), inclusive; checked after typing
     "v0_kmh": (0.0, 400.0),
     "v0_mps": (0.0, 120.0),
     "sim.dt_s": (1e-5, 0.01),
@@ -306,26 +307,27 @@ def _build(tp: Any, value: Any, path: str, lines: _Lines) -> Any:
 
     origin = typing.get_origin(tp)
     if origin in (typing.Union, types.UnionType):
-        args = typing.get_args(tp)
-        if value is None and type(None) in args:
+        args = [a for a in typing.get_args(tp) if a is not type(None)]
+        if value is None and len(args) < len(typing.get_args(tp)):
             return None
-        others = [a for a in args if a is not type(None)]
-        if len(others) == 1:  # an optional value: its own error says more
-            return _build(others[0], value, path, lines)
-        errors = []
+        if len(args) == 1:  # an optional value: its own error says more
+            return _build(args[0], value, path, lines)
         for a in args:
-            if a is type(None):
-                continue
             try:
                 return _build(a, value, path, lines)
-            except ScenarioError as exc:
-                errors.append(exc)
+            except ScenarioError:
+                pass
         raise fail(f"expected {_type_name(tp)}, got {value!r}")
     if origin is Literal:
         allowed = typing.get_args(tp)
         if value not in allowed:
             raise fail(f"expected one of {', '.join(repr(a) for a in allowed)}, got {value!r}")
         return value
+    if tp is PidParams and isinstance(value, str):  # a tuning of PID_TUNINGS by name
+        if value not in PID_TUNINGS:
+            raise fail(f"unknown tuning {value!r}; allowed: {', '.join(PID_TUNINGS)}, or a "
+                       f"mapping of {', '.join(_keys(PidParams))}")
+        return PID_TUNINGS[value]
     if dataclasses.is_dataclass(tp):
         return _build_dataclass(tp, value, path, lines)
     if origin in (tuple, list) or origin is Sequence:
@@ -363,13 +365,9 @@ def _build(tp: Any, value: Any, path: str, lines: _Lines) -> Any:
     raise fail(f"cannot read a value of type {tp!r}")
 
 
-def _fields(tp) -> tuple[dataclasses.Field, ...]:
-    return dataclasses.fields(tp)
-
-
 def _keys(tp) -> list[str]:
     """The keys a file may give for a dataclass: its fields but those the loader sets."""
-    return [f.name for f in _fields(tp) if f.name != "source" and f.metadata.get("loader", True)]
+    return [f.name for f in dataclasses.fields(tp) if f.name != "source" and f.metadata.get("loader", True)]
 
 
 #: old key -> key of a section's dataclass, still read from files
@@ -378,9 +376,12 @@ _ALIASES: dict[type, dict[str, str]] = {
 }
 
 
-def _build_dataclass(tp: Any, value: Any, path: str, lines: _Lines, base: Any = None) -> Any:
+def _build_dataclass(tp: Any, value: Any, path: str, lines: _Lines, base: Any = None,
+                     owner: str = "") -> Any:
     """A dataclass from a mapping: every key checked and typed; with ``base``, the keys
-    given change that instance instead of the class defaults."""
+    given change that instance instead of the class defaults. A mapping given for a
+    dataclass field changes the default's own value of it (e.g. a controller kind's PID
+    tuning). ``owner`` (`` of 'slip_pid'``) names whose keys an unknown key is not among."""
 
     def sub_of(key: str) -> str:
         return f"{path}.{key}" if path else key
@@ -407,22 +408,25 @@ def _build_dataclass(tp: Any, value: Any, path: str, lines: _Lines, base: Any = 
     for key in value:
         if key not in names:
             raise ScenarioError(f"{lines.where(sub_of(key))}: {sub_of(key)}: unknown key; "
-                                f"allowed keys are {', '.join(sorted(names))}")
+                                f"allowed keys{owner} are {', '.join(sorted(names))}")
     hints = _hints(tp)
+    controller = tp in (ControllerSpec, ControlSection)
     kwargs = {}
+    defaults = base
     for key, v in value.items():
-        if key == "params" and tp in (ControllerSpec, ControlSection):
-            kind = kwargs.get("kind", value.get("kind", "none"))
-            kwargs["params"], kwargs["explicit_keys"] = _controller_params(
-                kind, v, sub_of(key), lines)
+        if controller and key == "params":
+            continue
+        if dataclasses.is_dataclass(hints[key]) and isinstance(v, dict):
+            defaults = tp() if defaults is None else defaults
+            kwargs[key] = _build_dataclass(hints[key], v, sub_of(key), lines,
+                                           base=getattr(defaults, key))
         else:
             kwargs[key] = _build(hints[key], v, sub_of(key), lines)
-            if key == "kind" and tp in (ControllerSpec, ControlSection):
-                _check_kind(kwargs[key], sub_of(key), lines)
-    if tp in (ControllerSpec, ControlSection) and "params" not in kwargs:
-        kind = kwargs.get("kind", "none")
+    if controller:
+        kind = kwargs.setdefault("kind", "none")
+        _check_kind(kind, sub_of("kind"), lines)
         kwargs["params"], kwargs["explicit_keys"] = _controller_params(
-            kind, None, sub_of("params"), lines)
+            kind, value.get("params"), sub_of("params"), lines)
     if tp is Scenario:
         emb = kwargs.get("actuator", EmbParams())
         kwargs["actuator_per_wheel"] = _per_wheel_emb(emb, per_wheel,
@@ -452,28 +456,17 @@ def _per_wheel_emb(base: EmbParams, changes: Any, path: str,
 def controller_kinds() -> tuple[str, ...]:
     """The controller kinds a scenario may name: ``none`` and the kinds of
     :data:`brakesim.control.registry.KINDS`."""
-    try:
-        from brakesim.control.registry import KINDS
-    except ModuleNotFoundError:  # a brakesim without the registry
-        from brakesim.control import KINDS
-    return tuple(dict.fromkeys(("none", *KINDS)))
+    from brakesim.control.registry import KINDS
+
+    return ("none", *KINDS)
 
 
 def controller_params_class(kind: str) -> type | None:
-    """The params dataclass of controller ``kind`` (``None`` for ``none``): the registry's
-    ``PARAMS_CLASS``, else :func:`brakesim.control.params_class`."""
-    if kind == "none":
-        return None
-    try:
-        from brakesim.control.registry import KINDS
-    except ModuleNotFoundError:  # a brakesim without the registry
-        KINDS = {}
-    module = KINDS.get(kind)
-    if module is not None and hasattr(module, "PARAMS_CLASS"):
-        return module.PARAMS_CLASS
-    from brakesim.control import params_class
+    """The params dataclass of controller ``kind`` (its ``PARAMS_CLASS`` in
+    :data:`brakesim.control.registry.KINDS`; ``None`` for ``none``)."""
+    from brakesim.control.registry import KINDS
 
-    return params_class(kind)
+    return None if kind == "none" else KINDS[kind].PARAMS_CLASS
 
 
 def _check_kind(kind: str, path: str, lines: _Lines) -> None:
@@ -485,55 +478,28 @@ def _check_kind(kind: str, path: str, lines: _Lines) -> None:
 
 def _controller_params(kind: str, value: Any, path: str,
                        lines: _Lines) -> tuple[object | None, tuple[str, ...]]:
-    """The params dataclass of controller ``kind`` from a mapping, and the dotted keys
-    given. ``pid`` is a tuning name of ``brakesim.control.PID_TUNINGS`` or a mapping of
-    changes to the kind's default tuning."""
-    from brakesim.control import PID_TUNINGS, PidParams
-
-    cls = controller_params_class(kind)
+    """The params dataclass of controller ``kind`` (a checked kind) from a mapping, and the
+    dotted keys given. ``pid`` is a tuning name of ``brakesim.control.PID_TUNINGS`` or a
+    mapping of changes to the kind's default tuning."""
     if value is None:
         value = {}
     if not isinstance(value, dict):
         raise ScenarioError(f"{lines.where(path)}: {path}: expected a mapping of the "
                             f"parameters of {kind!r}, got {value!r}")
+    cls = controller_params_class(kind)
     if cls is None:
         if value:
             key = next(iter(value))
             raise ScenarioError(f"{lines.where(f'{path}.{key}')}: {path}.{key}: unknown key; "
                                 f"controller kind {kind!r} takes no parameters")
         return None, ()
-    allowed = _keys(cls)
-    given: list[str] = []
-    for key in value:
-        sub = f"{path}.{key}"
-        if key not in allowed:
-            raise ScenarioError(f"{lines.where(sub)}: {sub}: unknown key; allowed keys of "
-                                f"{kind!r} are {', '.join(sorted(allowed))}")
+    params = _build_dataclass(cls, value, path, lines, owner=f" of {kind!r}")
     hints = _hints(cls)
+    given = [*value]
     for key, v in value.items():
-        given.append(key)
         if isinstance(v, dict) and hints[key] is not PidParams:  # e.g. activation.tb_rate_max
             given += [f"{key}.{k}" for k in v]
-    default = cls()
-    kwargs = {}
-    for key, v in value.items():
-        sub = f"{path}.{key}"
-        if hints[key] is PidParams and isinstance(v, str):
-            if v not in PID_TUNINGS:
-                raise ScenarioError(f"{lines.where(sub)}: {sub}: unknown tuning {v!r}; "
-                                    f"allowed: {', '.join(PID_TUNINGS)}, or a mapping of "
-                                    f"{', '.join(_keys(PidParams))}")
-            kwargs[key] = PID_TUNINGS[v]
-        elif hints[key] is PidParams:  # changes to the kind's own default tuning
-            kwargs[key] = _build_dataclass(PidParams, v, sub, lines, base=getattr(default, key))
-        else:
-            kwargs[key] = _build(hints[key], v, sub, lines)
-    try:
-        return cls(**kwargs), tuple(sorted(given))
-    except (TypeError, ValueError) as exc:
-        key = next((k for k in kwargs if str(exc).startswith((f"{k}:", f"{k} "))), None)
-        at = f"{path}.{key}" if key is not None else path
-        raise ScenarioError(f"{lines.where(at)}: {at}: {exc}") from None
+    return params, tuple(sorted(given))
 
 
 def _set_path(data: dict, path: str, value: Any) -> None:
@@ -627,11 +593,10 @@ def _check(s: Scenario, lines: _Lines) -> None:
     def fail(path: str, msg: str) -> ScenarioError:
         return ScenarioError(f"{lines.where(path)}: {path}: {msg}")
 
-    values = _flatten(s)
-    for key, (lo, hi) in _RANGES.items():
-        for path, v in values.items():
-            if path == key and v is not None and not (lo <= v <= hi):
-                raise fail(path, f"{v!r} is out of range; allowed {lo:g} .. {hi:g}")
+    for path, (lo, hi) in _RANGES.items():
+        v = functools.reduce(getattr, path.split("."), s)
+        if v is not None and not (lo <= v <= hi):
+            raise fail(path, f"{v!r} is out of range; allowed {lo:g} .. {hi:g}")
     if s.v0_kmh is not None and s.v0_mps is not None:
         raise fail("v0_mps", "give v0_kmh or v0_mps, not both")
     surfaces = ", ".join(SURFACES)
@@ -678,17 +643,6 @@ def _check(s: Scenario, lines: _Lines) -> None:
     whole_steps("actuator.delay_s", s.actuator.delay_s, "the EMB delay")
     for w, emb in s.actuator_per_wheel.items():
         whole_steps(f"actuator.per_wheel.{w}.delay_s", emb.delay_s, "the EMB delay")
-
-
-def _flatten(obj: Any, prefix: str = "") -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    if dataclasses.is_dataclass(obj):
-        for f in _fields(obj):
-            sub = f"{prefix}.{f.name}" if prefix else f.name
-            out.update(_flatten(getattr(obj, f.name), sub))
-    else:
-        out[prefix] = obj
-    return out
 
 
 def resolve_tir(name: str, base_dir: Path) -> Path | None:
