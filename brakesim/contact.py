@@ -262,7 +262,7 @@ class ContactArrays(NamedTuple):
     out: np.ndarray  # (wheels,) CONTACT_OUT
 
 
-@jit
+@jit(inline=True)
 def wheel_begin(sd, c, i):
     """Wheel ``i``'s kinematics, load and transient slip (:func:`wheel_slip`) and the road
     surface under it; returns the surface index."""
@@ -273,7 +273,7 @@ def wheel_begin(sd, c, i):
     return si
 
 
-@jit
+@jit(inline=True)
 def wheel_end(c, i, si, fx, fy, xfrc):
     """Wheel ``i``'s patch with the tyre forces ``fx``, ``fy`` (:func:`wheel_patch`);
     returns its slip work [J], or nan when the wheel's force or speed is not finite."""
