@@ -109,7 +109,7 @@ def test_values_round_trip(full_run):
         ws = result.wheels[w]
         for f in WHEEL_FIELDS:
             got = [m[2][f.key] for m in msgs]
-            if f.kind == "str":
+            if f.kind == "surface":
                 assert got == [result.surfaces[i] for i in ws.surface_index]
             else:
                 np.testing.assert_allclose(got, getattr(ws, f.source), rtol=rtol, atol=1e-300)

@@ -56,33 +56,28 @@ def slice_result(result: Any, start: int | None, stop: int | None) -> Any:
     return _slice_obj(result, n, slice(start, stop))
 
 
-def decimation_mask(
-    time_s: np.ndarray, rate_hz: float, last_period: int | None
+def kept_indices(
+    time_s: np.ndarray, rate_hz: float | None, last_period: int | None = None
 ) -> tuple[np.ndarray, int | None]:
-    """Keep the first sample of each period ``floor(t * rate_hz)``.
+    """Indices of the samples kept at ``rate_hz``: the first of each period
+    ``floor(t * rate_hz)`` (every sample for ``None``).
 
     ``last_period`` is the period of the last sample seen before this block (``None`` at
-    the start), so decimation continues seamlessly across chunks. Returns the mask and
+    the start), so decimation continues seamlessly across chunks. Returns the indices and
     the period of this block's last sample.
     """
+    t = np.asarray(time_s, dtype=float)
+    if rate_hz is None:
+        return np.arange(t.size), last_period
     if rate_hz <= 0:
         raise ValueError(f"rate_hz must be positive, got {rate_hz}")
-    t = np.asarray(time_s, dtype=float)
     if t.size == 0:
-        return np.zeros(0, dtype=bool), last_period
+        return np.zeros(0, dtype=np.int64), last_period
     period = np.floor(t * rate_hz + 1e-6).astype(np.int64)
     previous = np.empty_like(period)
     previous[0] = period[0] - 1 if last_period is None else last_period
     previous[1:] = period[:-1]
-    return period != previous, int(period[-1])
-
-
-def decimate_indices(time_s: np.ndarray, rate_hz: float | None) -> np.ndarray:
-    """Indices of the samples kept at ``rate_hz`` (all of them for ``None``)."""
-    t = np.asarray(time_s, dtype=float)
-    if rate_hz is None:
-        return np.arange(t.size)
-    return np.flatnonzero(decimation_mask(t, rate_hz, None)[0])
+    return np.flatnonzero(period != previous), int(period[-1])
 
 
 def region_fields(region: Any) -> tuple[float, float, float, float, str, float]:

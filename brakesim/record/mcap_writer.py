@@ -48,7 +48,7 @@ from brakesim.record._common import (
     brakesim_version,
     car_shape,
     colour_for_mu,
-    decimation_mask,
+    kept_indices,
     region_fields,
     slice_result,
 )
@@ -61,26 +61,10 @@ _NULL_NOTE = " null when the value is not finite (NaN or infinity)."
 
 
 # -- schemas ------------------------------------------------------------------------------
-def _number(description: str) -> dict:
-    return {"type": ["number", "null"], "description": description + _NULL_NOTE}
-
-
-def _object_schema(title: str, description: str, properties: dict) -> bytes:
-    schema = {
-        "$schema": "https://json-schema.org/draft/2020-12/schema",
-        "title": title,
-        "description": description,
-        "type": "object",
-        "properties": properties,
-        "required": list(properties),
-    }
-    return json.dumps(schema, indent=1).encode()
-
-
 @dataclass(frozen=True)
 class _Field:
     key: str  # JSON key
-    kind: str  # "num", "str" or "bool"
+    kind: str  # "num", "str" (a series of names), "surface" (an index into surfaces), "bool"
     source: str  # attribute name on the series object
     description: str
 
@@ -106,7 +90,7 @@ WHEEL_FIELDS = (
     _Field("fy", "num", "fy_n", "lateral tyre force, positive left [N]"),
     _Field("fz", "num", "fz_n", "vertical load [N]"),
     _Field("mu", "num", "mu", "peak friction coefficient of the surface under the wheel [-]"),
-    _Field("surface", "str", "surface_index", "name of the road surface under the wheel"),
+    _Field("surface", "surface", "surface_index", "name of the road surface under the wheel"),
     _Field("brake_torque_cmd", "num", "brake_torque_cmd_nm", "brake torque demand [N m]"),
     _Field("brake_torque", "num", "brake_torque_nm", "brake torque the actuator applies [N m]"),
     _Field("driver_torque", "num", "driver_torque_nm", "brake torque the driver asks [N m]"),
@@ -130,16 +114,28 @@ CONTROL_FIELDS = (
 )
 
 
+_JSON_TYPES = {"num": ["number", "null"], "str": "string", "surface": "string", "bool": "boolean"}
+
+
 def _fields_schema(title: str, description: str, fields: Sequence[_Field]) -> bytes:
-    props = {}
-    for f in fields:
-        if f.kind == "num":
-            props[f.key] = _number(f.description)
-        elif f.kind == "str":
-            props[f.key] = {"type": "string", "description": f.description}
-        else:
-            props[f.key] = {"type": "boolean", "description": f.description}
-    return _object_schema(title, description, props)
+    """The JSON Schema of one topic's objects: every field required, numbers nullable."""
+    props = {
+        f.key: {
+            "type": _JSON_TYPES[f.kind],
+            "description": f.description
+            + (" null when the value is not finite (NaN or infinity)." if f.kind == "num" else ""),
+        }
+        for f in fields
+    }
+    schema = {
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "title": title,
+        "description": description,
+        "type": "object",
+        "properties": props,
+        "required": list(props),
+    }
+    return json.dumps(schema, indent=1).encode()
 
 
 _TIME_SCHEMA = {
@@ -239,6 +235,31 @@ def _format_rows(fields: Sequence[_Field], columns: list) -> list[bytes]:
                 row[j] = _json_number(row[j])
             out[i] = safe % tuple(row)
     return out
+
+
+def _messages(
+    fields: Sequence[_Field], series: Any, idx: np.ndarray, surfaces: list[bytes]
+) -> list[bytes]:
+    """The JSON objects of samples ``idx`` of ``series`` (a Result, a wheel's or a
+    controller's series), one field per entry of ``fields``; ``surfaces`` are the encoded
+    surface names a ``"surface"`` field indexes."""
+    cols: list = []
+    for f in fields:
+        values = np.asarray(getattr(series, f.source))[idx]
+        if f.kind == "surface":
+            cols.append(
+                [
+                    surfaces[i] if 0 <= i < len(surfaces) else b'"unknown"'
+                    for i in values.astype(np.int64).tolist()
+                ]
+            )
+        elif f.kind == "str":
+            cols.append(_json_strings(values))
+        elif f.kind == "bool":
+            cols.append([b"true" if v else b"false" for v in values.astype(bool).tolist()])
+        else:
+            cols.append(values)
+    return _format_rows(fields, cols)
 
 
 def _json_strings(values: np.ndarray) -> list[bytes]:
@@ -437,25 +458,18 @@ class McapStream:
         self._last_tf_period: int | None = None
         self._scene_written = False
 
-        def schema(name: str, data: bytes) -> int:
-            return w.register_schema(name, "jsonschema", data)
-
-        self._control_schema = schema(
-            "brakesim.Control",
-            _fields_schema("brakesim.Control", "wheel controller telemetry", CONTROL_FIELDS),
+        control, vehicle, wheel, driver = (
+            w.register_schema(name, "jsonschema", _fields_schema(name, description, fields))
+            for name, description, fields in (
+                ("brakesim.Control", "wheel controller telemetry", CONTROL_FIELDS),
+                ("brakesim.Vehicle", "chassis state", VEHICLE_FIELDS),
+                ("brakesim.Wheel", "one wheel", WHEEL_FIELDS),
+                ("brakesim.Driver", "driver inputs", DRIVER_FIELDS),
+            )
         )
-        vehicle = schema(
-            "brakesim.Vehicle",
-            _fields_schema("brakesim.Vehicle", "chassis state", VEHICLE_FIELDS),
-        )
-        wheel = schema(
-            "brakesim.Wheel", _fields_schema("brakesim.Wheel", "one wheel", WHEEL_FIELDS)
-        )
-        driver = schema(
-            "brakesim.Driver", _fields_schema("brakesim.Driver", "driver inputs", DRIVER_FIELDS)
-        )
-        tf = schema("foxglove.FrameTransform", FRAME_TRANSFORM_SCHEMA)
-        scene = schema("foxglove.SceneUpdate", SCENE_UPDATE_SCHEMA)
+        tf = w.register_schema("foxglove.FrameTransform", "jsonschema", FRAME_TRANSFORM_SCHEMA)
+        scene = w.register_schema("foxglove.SceneUpdate", "jsonschema", SCENE_UPDATE_SCHEMA)
+        self._control_schema = control
         self._vehicle_ch = w.register_channel("/vehicle", "json", vehicle)
         self._wheel_ch = {n: w.register_channel(f"/wheel/{n}", "json", wheel) for n in wheel_names}
         self._driver_ch = w.register_channel("/driver", "json", driver)
@@ -498,60 +512,21 @@ class McapStream:
         self._model = getattr(r, "model", self._model) or self._model
         self._dt_s = getattr(r, "dt_s", self._dt_s)
 
-        keep = np.ones(n, dtype=bool)
-        if self.rate_hz is not None:
-            keep, self._last_period = decimation_mask(t, self.rate_hz, self._last_period)
-        idx = np.flatnonzero(keep)
+        idx, self._last_period = kept_indices(t, self.rate_hz, self._last_period)
         channels: list[int] = []
         times: list[int] = []
         payloads: list[bytes] = []
         if idx.size:
             kept_ns = t_ns[idx]
-            per_topic: list[tuple[int, list[bytes]]] = []
-            per_topic.append(
-                (
-                    self._vehicle_ch,
-                    _format_rows(
-                        VEHICLE_FIELDS,
-                        [np.asarray(getattr(r, f.source))[idx] for f in VEHICLE_FIELDS],
-                    ),
-                )
-            )
             surfaces = [json.dumps(s).encode() for s in getattr(r, "surfaces", ())]
+            per_topic = [(self._vehicle_ch, _messages(VEHICLE_FIELDS, r, idx, surfaces))]
             for name, ch in self._wheel_ch.items():
-                ws = r.wheels[name]
-                cols: list = []
-                for f in WHEEL_FIELDS:
-                    if f.kind == "str":
-                        si = np.asarray(ws.surface_index)[idx].astype(np.int64).tolist()
-                        cols.append(
-                            [surfaces[i] if 0 <= i < len(surfaces) else b'"unknown"' for i in si]
-                        )
-                    else:
-                        cols.append(np.asarray(getattr(ws, f.source))[idx])
-                per_topic.append((ch, _format_rows(WHEEL_FIELDS, cols)))
-            per_topic.append(
-                (
-                    self._driver_ch,
-                    _format_rows(
-                        DRIVER_FIELDS,
-                        [np.asarray(getattr(r, f.source))[idx] for f in DRIVER_FIELDS],
-                    ),
-                )
-            )
+                per_topic.append((ch, _messages(WHEEL_FIELDS, r.wheels[name], idx, surfaces)))
+            per_topic.append((self._driver_ch, _messages(DRIVER_FIELDS, r, idx, surfaces)))
             for name, cs in (getattr(r, "control", None) or {}).items():
-                ch = self._control_channel(name)
-                cols = []
-                for f in CONTROL_FIELDS:
-                    values = np.asarray(getattr(cs, f.source))[idx]
-                    if f.kind == "str":
-                        cols.append(_json_strings(values))
-                    elif f.kind == "bool":
-                        flags = values.astype(bool).tolist()
-                        cols.append([b"true" if v else b"false" for v in flags])
-                    else:
-                        cols.append(values)
-                per_topic.append((ch, _format_rows(CONTROL_FIELDS, cols)))
+                per_topic.append(
+                    (self._control_channel(name), _messages(CONTROL_FIELDS, cs, idx, surfaces))
+                )
             k = len(per_topic)
             channels = [ch for ch, _ in per_topic] * idx.size
             times = np.repeat(kept_ns, k).tolist()
@@ -578,10 +553,7 @@ class McapStream:
     def _tf_messages(
         self, r: Any, t: np.ndarray, t_ns: np.ndarray
     ) -> tuple[list[int], list[int], list[bytes]]:
-        keep = np.ones(t.size, dtype=bool)
-        if self.tf_rate_hz is not None:
-            keep, self._last_tf_period = decimation_mask(t, self.tf_rate_hz, self._last_tf_period)
-        idx = np.flatnonzero(keep)
+        idx, self._last_tf_period = kept_indices(t, self.tf_rate_hz, self._last_tf_period)
         if idx.size == 0:
             return [], [], []
         kept_ns = t_ns[idx]

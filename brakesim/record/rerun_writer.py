@@ -40,7 +40,7 @@ from brakesim.record._common import (
     CarShape,
     car_shape,
     colour_for_mu,
-    decimate_indices,
+    kept_indices,
     region_fields,
 )
 
@@ -166,7 +166,7 @@ class _Frame:
 def _frame(result: Any, wheels: tuple[str, ...], rate_3d_hz: float | None) -> _Frame:
     """The shared timelines (all samples, and decimated to ``rate_3d_hz``) and the car."""
     t_s = np.asarray(result.time_s, dtype=float)
-    idx = decimate_indices(t_s, rate_3d_hz)
+    idx = kept_indices(t_s, rate_3d_hz)[0]
     return _Frame(
         wheels=wheels,
         colours=[wheel_colour(w, k) for k, w in enumerate(wheels)],
