@@ -57,7 +57,7 @@ class SurfaceCoefficients:
 
     def mu(self, slip: float) -> float:
         """Friction coefficient at braking slip ``slip`` (>= 0) on this surface."""
-        return self.c1 * -math.expm1(-self.c2 * slip) - self.c3 * slip
+        return burckhardt_mu(self.c1, self.c2, self.c3, float(slip))
 
 
 SURFACES: MappingProxyType[str, SurfaceCoefficients] = MappingProxyType(
@@ -105,6 +105,18 @@ def peak_mu(surface: str) -> float:
 
 
 @jit(inline=True)
+def burckhardt_mu(c1: float, c2: float, c3: float, slip: float) -> float:
+    """Burckhardt's friction curve ``mu(s) = c1 (1 - exp(-c2 s)) - c3 s`` at slip ``s >= 0``."""
+    return c1 * -math.expm1(-c2 * slip) - c3 * slip
+
+
+@jit
+def _mu_over(c1, c2, c3, slips, out):
+    for k in range(slips.shape[0]):
+        out[k] = burckhardt_mu(c1, c2, c3, slips[k])
+
+
+@jit(inline=True)
 def burckhardt_forces(params, slip: float, alpha_rad: float, fz_n: float) -> tuple[float, float]:
     """Combined-slip ``(fx_n, fy_n)`` of a :data:`BURCKHARDT_PARAMS` record, brakesim's signs.
 
@@ -121,7 +133,7 @@ def burckhardt_forces(params, slip: float, alpha_rad: float, fz_n: float) -> tup
     slip_y = math.sin(alpha_rad)  # lateral slip speed / wheel speed
     s = max(math.hypot(slip_x, slip_y), _S_MIN)
     s_clipped = min(s, 1.0)
-    gain = fz_n * (c1 * -math.expm1(-c2 * s_clipped) - c3 * s_clipped) / s  # mu(s) fz / s
+    gain = fz_n * burckhardt_mu(c1, c2, c3, s_clipped) / s  # mu(s) fz / s
     return -gain * slip_x, gain * slip_y
 
 
@@ -215,10 +227,10 @@ class Burckhardt:
 
         ``sign(slip) * mu(|slip|)``; dimensionless, floats or arrays.
         """
-        c1, c2, c3 = self._c
         lam = np.asarray(slip, dtype=float)
-        a = np.abs(lam)
-        return _float_if_0d(np.sign(lam) * (c1 * -np.expm1(-c2 * a) - c3 * a))
+        mu = np.empty(lam.size)
+        _mu_over(*self._c, np.abs(lam).ravel(), mu)
+        return _float_if_0d(np.sign(lam) * mu.reshape(lam.shape))
 
     def steady_state_forces(
         self, kappa: float | np.ndarray, alpha: float | np.ndarray, fz: float | np.ndarray
