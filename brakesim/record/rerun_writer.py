@@ -74,8 +74,7 @@ def slip_setpoint_is_slip(kind: str) -> bool:
 
 
 def _xyzw(quat_wxyz: np.ndarray) -> np.ndarray:
-    q = np.asarray(quat_wxyz, dtype=float)
-    return np.column_stack([q[:, 1], q[:, 2], q[:, 3], q[:, 0]])
+    return np.asarray(quat_wxyz, dtype=float)[:, [1, 2, 3, 0]]
 
 
 def _blueprint(wheels: tuple[str, ...]) -> rrb.Blueprint:
@@ -138,12 +137,43 @@ def write_rrd(
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     wheels = tuple(result.wheels)
+    t_s = np.asarray(result.time_s, dtype=float)
+    idx = kept_indices(t_s, rate_3d_hz)[0]
+    fr = _Frame(
+        wheels=wheels,
+        colours=[wheel_colour(w, k) for k, w in enumerate(wheels)],
+        t=rr.TimeColumn("sim_time", duration=t_s),
+        idx_3d=idx,
+        t_3d=rr.TimeColumn("sim_time", duration=t_s[idx]),
+        shape=car_shape(result),
+    )
     rec = rr.RecordingStream(
         "brakesim", recording_id=recording_id or f"{scenario_name}-{uuid.uuid4().hex[:12]}"
     )
     rec.save(path, default_blueprint=_blueprint(wheels))
     try:
-        _log_all(rec, result, wheels, scenario_name, rate_3d_hz, force_scale_m_per_n)
+        rec.log(
+            "run",
+            rr.TextDocument(
+                f"# {scenario_name}\n\nmodel `{result.model}`, dt {result.dt_s:g} s, "
+                f"{t_s.size} samples, status `{getattr(result, 'status', 'ok')}` "
+                f"{getattr(result, 'message', '')}",
+                media_type="text/markdown",
+            ),
+            static=True,
+        )
+        _log_vehicle_series(rec, result, fr)
+        control = getattr(result, "control", None) or {}
+        for k, w in enumerate(wheels):
+            _log_wheel_series(rec, result.wheels[w], control.get(w), w, fr.colours[k], fr.t)
+        rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        _log_road(rec, getattr(result, "road_regions", ()) or ())
+        _log_chassis(rec, result, fr)
+        yaw = np.asarray(result.yaw_rad, dtype=float)
+        for k, w in enumerate(wheels):
+            ws = result.wheels[w]
+            _log_wheel_body(rec, ws, w, fr)
+            _log_force_arrow(rec, ws, w, yaw, fr.colours[k], fr, force_scale_m_per_n)
         rec.flush()
     finally:
         rec.disconnect()
@@ -156,65 +186,10 @@ class _Frame:
 
     wheels: tuple[str, ...]
     colours: list[tuple[int, int, int]]
-    time_s: np.ndarray
     t: rr.TimeColumn  # every sample
     idx_3d: np.ndarray  # samples kept for the 3-D view
     t_3d: rr.TimeColumn
     shape: CarShape
-
-
-def _frame(result: Any, wheels: tuple[str, ...], rate_3d_hz: float | None) -> _Frame:
-    """The shared timelines (all samples, and decimated to ``rate_3d_hz``) and the car."""
-    t_s = np.asarray(result.time_s, dtype=float)
-    idx = kept_indices(t_s, rate_3d_hz)[0]
-    return _Frame(
-        wheels=wheels,
-        colours=[wheel_colour(w, k) for k, w in enumerate(wheels)],
-        time_s=t_s,
-        t=rr.TimeColumn("sim_time", duration=t_s),
-        idx_3d=idx,
-        t_3d=rr.TimeColumn("sim_time", duration=t_s[idx]),
-        shape=car_shape(result),
-    )
-
-
-def _log_all(
-    rec: rr.RecordingStream,
-    result: Any,
-    wheels: tuple[str, ...],
-    scenario_name: str,
-    rate_3d_hz: float | None,
-    force_scale_m_per_n: float,
-) -> None:
-    """Every entity of the recording: the run note, the time series, then the 3-D view."""
-    fr = _frame(result, wheels, rate_3d_hz)
-    _log_run_note(rec, result, scenario_name, fr.time_s.size)
-    _log_vehicle_series(rec, result, fr)
-    control = getattr(result, "control", None) or {}
-    for k, w in enumerate(wheels):
-        _log_wheel_series(rec, result.wheels[w], control.get(w), w, fr.colours[k], fr.t)
-    rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-    _log_road(rec, getattr(result, "road_regions", ()) or ())
-    _log_chassis(rec, result, fr)
-    yaw = np.asarray(result.yaw_rad, dtype=float)
-    for k, w in enumerate(wheels):
-        ws = result.wheels[w]
-        _log_wheel_body(rec, ws, w, fr)
-        _log_force_arrow(rec, ws, w, yaw, fr.colours[k], fr, force_scale_m_per_n)
-
-
-def _log_run_note(rec: rr.RecordingStream, result: Any, scenario_name: str, n: int) -> None:
-    """A static markdown note: scenario, model, time step, samples and run status."""
-    rec.log(
-        "run",
-        rr.TextDocument(
-            f"# {scenario_name}\n\nmodel `{result.model}`, dt {result.dt_s:g} s, "
-            f"{n} samples, status `{getattr(result, 'status', 'ok')}` "
-            f"{getattr(result, 'message', '')}",
-            media_type="text/markdown",
-        ),
-        static=True,
-    )
 
 
 def _log_vehicle_series(rec: rr.RecordingStream, result: Any, fr: _Frame) -> None:
