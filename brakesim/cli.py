@@ -11,19 +11,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from brakesim.scenario import ScenarioError, load_scenario
-
-
-def _scenario_dirs() -> list[Path]:
-    from brakesim.scenario import scenario_dirs
-
-    return scenario_dirs()
-
-
-def _find(name: str) -> Path:
-    from brakesim.scenario import find_scenario
-
-    return find_scenario(name)
+from brakesim.scenario import find_scenario, load_scenario, scenario_dirs
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -32,7 +20,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     _say_if_compiling(args)
     worst = 0
     for name in args.scenario:
-        s = load_scenario(_find(name), args.set or ())
+        s = load_scenario(find_scenario(name), args.set or ())
         out = Path(args.out) if args.out else Path("runs") / s.name
         if args.out and len(args.scenario) > 1:
             out = Path(args.out) / s.name
@@ -68,11 +56,11 @@ def cmd_validate(args: argparse.Namespace) -> int:
     bad = 0
     for name in args.scenario:
         try:
-            s = load_scenario(_find(name), args.set or ())
+            s = load_scenario(find_scenario(name), args.set or ())
             prepare(s)
             print(f"{name}: ok ({s.model}, {s.initial_speed_mps * 3.6:.0f} km/h, "
                   f"{s.road.surface}, control {s.control.kind})")
-        except (ScenarioError, ValueError, FileNotFoundError) as exc:
+        except (ValueError, FileNotFoundError) as exc:  # ScenarioError is a ValueError
             print(f"error: {exc}", file=sys.stderr)
             bad = 2
     return bad
@@ -87,7 +75,7 @@ def cmd_list(args: argparse.Namespace) -> int:
 
     print("scenarios:")
     seen = set()
-    for d in _scenario_dirs():
+    for d in scenario_dirs():
         for p in sorted(d.glob("*.yaml")):
             if p.name in seen:
                 continue
@@ -113,7 +101,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from brakesim.compare import compare
 
     kinds = [k.strip() for k in args.controllers.split(",") if k.strip()]
-    table = compare([_find(n) for n in args.scenario], kinds, out_dir=args.out,
+    table = compare([find_scenario(n) for n in args.scenario], kinds, out_dir=args.out,
                     overrides=args.set or ())
     print(table)
     return 0
@@ -122,7 +110,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 def cmd_analyze(args: argparse.Namespace) -> int:
     from brakesim.analysis.design import format_table, run_analysis
 
-    path = _find(args.design)
+    path = find_scenario(args.design)
     out = Path(args.out) if args.out else Path("runs") / f"analysis_{path.stem}"
     result = run_analysis(path, out)
     print(format_table(result))
@@ -134,10 +122,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from brakesim.sweep import main as sweep_main
 
     _say_if_compiling(args)
-    path = _find(args.sweep)
+    path = find_scenario(args.sweep)
     parts = Path(args.sweep).parts
     if not path.exists() and len(parts) > 1 and parts[0] == "scenarios":
-        shipped = _find(str(Path(*parts[1:])))  # the repository's path of a shipped sweep
+        shipped = find_scenario(str(Path(*parts[1:])))  # the repository's path of a shipped sweep
         if shipped.is_file():
             print(f"{args.sweep}: not in this folder; running the shipped {shipped}",
                   file=sys.stderr)
@@ -201,10 +189,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except ScenarioError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except (ValueError, FileNotFoundError) as exc:
+    except (ValueError, FileNotFoundError) as exc:  # ScenarioError is a ValueError
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

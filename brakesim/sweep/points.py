@@ -142,18 +142,11 @@ class ScenarioCache:
 
     @staticmethod
     def _apply(base: str, data: dict, texts: Sequence[str]):
-        from brakesim.scenario import parse_override, scenario_from_dict
+        from brakesim.scenario import _set_path, parse_override, scenario_from_dict
 
         d = copy.deepcopy(data)
         for text in texts:
-            key, value = parse_override(text)
-            node = d
-            *head, last = key.split(".")
-            for part in head:
-                node = node.setdefault(part, {})
-                if not isinstance(node, dict):
-                    raise ScenarioError(f"{key}: not a mapping")
-            node[last] = value
+            _set_path(d, *parse_override(text))
         return scenario_from_dict(d, source=str(base))
 
 

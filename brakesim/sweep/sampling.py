@@ -27,15 +27,10 @@ from brakesim.scenario import ScenarioError, load_scenario, scenario_to_dict
 MODEL_DEFAULT_KEYS = ("vehicle.mass_kg", "vehicle.cog_height_m", "vehicle.wheel_inertia_kgm2")
 
 
-def override_text(key: str, value: Any) -> str:
-    """The ``key=value`` override of ``load_scenario`` for one value (JSON is YAML: the
-    loader reads it back exactly)."""
-    return f"{key}={json.dumps(value)}"
-
-
 def override_texts(overrides: Mapping[str, Any]) -> list[str]:
-    """``override_text`` of every item, in order."""
-    return [override_text(k, v) for k, v in overrides.items()]
+    """The ``key=value`` overrides of ``load_scenario`` for every item, in order (the value
+    as JSON, which is YAML: the loader reads it back exactly)."""
+    return [f"{k}={json.dumps(v)}" for k, v in overrides.items()]
 
 
 def _lookup(data: Mapping[str, Any], key: str) -> Any:

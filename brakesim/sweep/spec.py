@@ -80,11 +80,10 @@ class SweepSpec:
 def find_base_scenario(name: str, sweep_dir: Path) -> Path | None:
     """The base scenario file: relative to the sweep file, to the working folder, or a
     shipped scenario (with or without ``.yaml``)."""
-    from importlib import resources
+    from brakesim.scenario import scenario_dirs
 
     candidates = [sweep_dir / name, sweep_dir / f"{name}.yaml", Path(name)]
-    for folder in (Path(str(resources.files("brakesim"))) / "scenarios",
-                   Path(__file__).resolve().parents[2] / "scenarios"):
+    for folder in scenario_dirs():
         candidates += [folder / name, folder / f"{name}.yaml"]
     return next((c.resolve() for c in candidates if c.is_file()), None)
 
@@ -208,7 +207,6 @@ def _point_error(spec: SweepSpec, point: SweepPoint, message: str, section: str 
 def validate_point(spec: SweepSpec, point: SweepPoint) -> None:
     """Check one point's scenario without running MuJoCo; ``ScenarioError`` names the sweep
     file's line, the point and the key."""
-    from brakesim.actuator import EmbParams
     from brakesim.control import make_controller
 
     try:
@@ -216,9 +214,7 @@ def validate_point(spec: SweepSpec, point: SweepPoint) -> None:
     except ScenarioError as exc:
         raise ScenarioError(_point_error(spec, point, str(exc))) from None
     try:
-        a = s.actuator
-        EmbParams(a.bandwidth_radps, a.delay_s, a.rate_limit_nmps,
-                  a.max_torque_nm).delay_samples(s.sim.dt_s)
+        s.actuator.delay_samples(s.sim.dt_s)
     except ValueError as exc:
         raise ScenarioError(_point_error(spec, point, f"actuator: {exc}", "actuator")) from None
     controllers = [("control", s.control.kind, s.control.params, True)]
