@@ -427,3 +427,33 @@ def test_a_pass_through_controller_is_no_controller():
     passed = sim.simulate(**kw)
     assert passed.engine == "compiled" and passed.control == {}
     np.testing.assert_array_equal(passed.x_m, plain.x_m)
+
+
+def test_the_whole_stop_runs_as_plain_python_with_numba_disabled():
+    """``NUMBA_DISABLE_JIT=1``: every phase and law runs as plain Python (the host loop steps
+    MuJoCo); 0.3 s of the headline stop equals the compiled run within 1e-9 (the same code,
+    interpreted: only the maths library's last bits may differ)."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import json\n"
+        "from brakesim.runner import prepare\n"
+        "from brakesim.scenario import load_scenario\n"
+        "from brakesim.sim import simulate\n"
+        "r = simulate(**prepare(load_scenario('dry_100kmh', ['sim.duration_s=0.3'])))\n"
+        "print(json.dumps({'engine': r.engine, 'reason': r.engine_reason, 'x': r.x_m.tolist(),"
+        " 'slip': r.wheel('FL').slip.tolist(), 'tb': r.wheel('RL').brake_torque_nm.tolist()}))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env={**os.environ, "NUMBA_DISABLE_JIT": "1"}, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    plain = json.loads(out.stdout.strip().splitlines()[-1])
+    assert plain["engine"] == "python" and "NUMBA_DISABLE_JIT" in plain["reason"]
+    ref = sim.simulate(**prepare(load_scenario(SC / "dry_100kmh.yaml", ["sim.duration_s=0.3"])))
+    assert ref.engine == "compiled"
+    np.testing.assert_allclose(plain["x"], ref.x_m, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(plain["slip"], ref.wheel("FL").slip, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(plain["tb"], ref.wheel("RL").brake_torque_nm, rtol=1e-9,
+                               atol=1e-6)

@@ -12,6 +12,7 @@ import copy
 from dataclasses import dataclass, field
 
 import mujoco
+import numba
 import numpy as np
 
 import brakesim.driver as drv
@@ -174,6 +175,8 @@ def _python_parts(contact, bank_reason, sensors, steer, model) -> str:
         return f"the sensor model is {type(sensors).__name__}, a Python class"
     if getattr(steer, "feedback", False) and not isinstance(steer, drv.YawHoldDriver):
         return f"the steering is {type(steer).__name__}, a Python feedback driver"
+    if numba.config.DISABLE_JIT:
+        return "NUMBA_DISABLE_JIT=1: every phase runs as plain Python, MuJoCo stepped from Python"
     if not mujoco_c.available():
         return "MuJoCo's C library could not be bound for compiled code"
     return mujoco_c.safe_to_call(model)
