@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from brakesim.metrics import summarize
-from brakesim.runner import prepare
+from brakesim.runner import _json, prepare
 from brakesim.scenario import Scenario, controller_kinds, load_scenario
 from brakesim.sim import simulate
 
@@ -228,9 +228,3 @@ def compare(
         indent=2, default=_json))
     _plot(out / "compare.png", groups)
     return format_table(rows) + f"\ncompare.json and compare.png in {out}/"
-
-
-def _json(x: Any) -> Any:
-    if hasattr(x, "item"):
-        return x.item()
-    raise TypeError(f"not JSON serialisable: {type(x).__name__}")

@@ -334,28 +334,14 @@ class YawHoldDriver:
         return cls(Steering.from_profile(p), k_yaw=p.yaw_gain, k_rate=p.yaw_rate_gain_s,
                    max_angle_rad=math.radians(p.max_angle_deg))
 
-    @property
-    def k_yaw(self) -> float:
-        return float(self._params["k_yaw"])
-
-    @property
-    def k_rate(self) -> float:
-        return float(self._params["k_rate_s"])
-
-    @property
-    def max_angle_rad(self) -> float:
-        return float(self._params["max_angle_rad"])
-
     def record(self) -> np.ndarray:
         """A copy of the :data:`YAW_HOLD` record, as a one-row array (shape ``(1,)``)."""
         return _row_copy(self._params)
 
     def reset(self) -> None:
         """Forget the reference heading (``simulate`` calls this at the start of a run)."""
-        self._state["has_prev"] = False
-        self._state["yaw_prev_rad"] = 0.0
-        self._state["has_ref"] = False
-        self._state["ref_rad"] = 0.0
+        for name in YAW_HOLD_STATE.names:
+            self._state[name] = 0
 
     def __call__(self, t: float, yaw_rad: float, yaw_rate_radps: float) -> float:
         return yaw_hold_angle(self._params, self._state, float(self.base(t)), float(yaw_rad),

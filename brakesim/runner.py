@@ -47,11 +47,16 @@ def driver_brake(s: Scenario, vehicle: Vehicle) -> DriverBrake:
                                                else b.rear_torque_nm for w in vehicle.wheels])
 
 
-def _actuators(s: Scenario, wheels) -> dict[str, EmbParams]:
-    for w in s.actuator_per_wheel:
+def _check_wheels(s: Scenario, section: str, named, wheels) -> None:
+    """Every wheel ``named`` by ``section.per_wheel`` is one of the model's ``wheels``."""
+    for w in named:
         if w not in wheels:
-            raise ScenarioError(f"{s.source}: actuator.per_wheel: no wheel {w!r} on this model; "
-                                f"wheels are {', '.join(wheels)}")
+            raise ScenarioError(f"{s.source}: {section}.per_wheel: no wheel {w!r} on this "
+                                f"model; wheels are {', '.join(wheels)}")
+
+
+def _actuators(s: Scenario, wheels) -> dict[str, EmbParams]:
+    _check_wheels(s, "actuator", s.actuator_per_wheel, wheels)
     return {w: s.actuator_per_wheel.get(w, s.actuator) for w in wheels}
 
 
@@ -87,10 +92,7 @@ def controller_specs(s: Scenario, vehicle: Vehicle) -> dict[str, ControllerSpec]
         if not w.is_front and s.control.rear is not None:
             spec = s.control.rear
         out[w.name] = s.control.per_wheel.get(w.name, spec)
-    for w in s.control.per_wheel:
-        if w not in vehicle.wheel_names:
-            raise ScenarioError(f"{s.source}: control.per_wheel: no wheel {w!r} on this model; "
-                                f"wheels are {', '.join(vehicle.wheel_names)}")
+    _check_wheels(s, "control", s.control.per_wheel, vehicle.wheel_names)
     return out
 
 

@@ -134,7 +134,7 @@ def test_yaw_hold_driver_is_the_oracle(steer):
     ours = drv.YawHoldDriver(base, k_yaw=2.0, k_rate=0.3, max_angle_rad=math.radians(17))
     ref = oracle.YawHoldDriver(oracle.steer_profile(steer), k_yaw=2.0, k_rate=0.3,
                                max_angle_rad=math.radians(17))
-    assert ours.feedback and (ours.k_yaw, ours.k_rate) == (2.0, 0.3)
+    assert ours.feedback and (ours.record()[0]["k_yaw"], ours.record()[0]["k_rate_s"]) == (2.0, 0.3)
     assert ours.base is base
     clipped = 0
     for run in range(2):  # a second run after reset() takes a new reference heading
