@@ -196,7 +196,7 @@ def new_log(rows: int, n_wheels: int) -> LogArrays:
                      np.zeros((rows, n_wheels), TELEMETRY))
 
 
-@jit
+@jit(inline=True)
 def begin_step(run):
     """The run's clock before a step: ``SETTLE``, ``DURATION``, ``TABLE_END`` or
     ``NOISE_END`` when the caller must act first, else -1."""
@@ -215,7 +215,7 @@ def begin_step(run):
     return -1
 
 
-@jit
+@jit(inline=True)
 def driver_demand(run, wheels, driver, sensordata):
     """The driver's torque per wheel (``WHEEL["driver_nm"]``; 0 while settling) and the
     road-wheel angle ``RUN["steer_rad"]``: the pedal law or the tables row of this step,
@@ -252,7 +252,7 @@ def driver_demand(run, wheels, driver, sensordata):
     r["steer_rad"] = base
 
 
-@jit
+@jit(inline=True)
 def tyre_forces(run, mj, contact):
     """The contact of every wheel (compiled tyres) into ``xfrc_applied``; False when a
     wheel's tyre state became non-finite (``RUN["fail_wheel"]`` says which)."""
@@ -260,7 +260,7 @@ def tyre_forces(run, mj, contact):
     return contact_done(run, mj, contact.wheels, bad, work)
 
 
-@jit
+@jit(inline=True)
 def contact_done(run, mj, contact_wheels, bad, work):
     """The end of a contact step: its slip work, or the wheel whose tyre state went
     non-finite (False)."""
@@ -273,7 +273,7 @@ def contact_done(run, mj, contact_wheels, bad, work):
     return True
 
 
-@jit
+@jit(inline=True)
 def sense(run, wheels, control, mj, truth):
     """The sensors' measurement of every wheel at this sample, and each controller's
     inputs (:data:`brakesim.core.records.CONTROL_INPUT`)."""
@@ -299,7 +299,7 @@ def sense(run, wheels, control, mj, truth):
         c["front_slip"] = meas[w["front"]]["slip"]
 
 
-@jit
+@jit(inline=True)
 def hold_demands(wheels):
     """Between samples: a controlled wheel keeps its demand, never above the driver's."""
     for i in range(wheels.shape[0]):
@@ -310,7 +310,7 @@ def hold_demands(wheels):
             w["demand_nm"] = w["driver_nm"]
 
 
-@jit
+@jit(inline=True)
 def control_wheel(wheels, control, i):
     """Wheel ``i``'s demand at a sample: its built-in controller's, or the driver's."""
     w = wheels[i]
@@ -322,7 +322,7 @@ def control_wheel(wheels, control, i):
                                            control.inputs[i], control.telemetry[i])
 
 
-@jit
+@jit(inline=True)
 def control_sample(run, wheels, control, mj, truth):
     """The demand of every wheel: the driver's; for a controlled wheel at a sample its
     controller's, between samples the held demand, never above the driver's."""
@@ -338,7 +338,7 @@ def control_sample(run, wheels, control, mj, truth):
             control_wheel(wheels, control, i)
 
 
-@jit
+@jit(inline=True)
 def emb_input(run, wheels, mj):
     """Select-low (each group brakes with its lowest demand), then the EMB input:
     ``u = clip(demand, 0, T_max)`` moved at most ``rate_up`` up / ``rate_down`` down from
@@ -368,7 +368,7 @@ def emb_input(run, wheels, mj):
             mj.ctrl[w["steer_actuator"]] = r["steer_rad"]
 
 
-@jit
+@jit(inline=True)
 def log_row(run, wheels, mj, contact_out, telemetry, log):
     """Every ``log_every``-th settled step, one row of ``log``; False when the buffer is
     full after it."""
@@ -403,7 +403,7 @@ def log_row(run, wheels, mj, contact_out, telemetry, log):
     return r["n_logged"] < log.chassis.shape[0]
 
 
-@jit
+@jit(inline=True)
 def brake_mode(run, wheels, mj):
     """After ``mj_step2``: the brake work of the step, then the brake for the next one:
     ``qfrc_applied = -T sign(omega)`` while ``|omega| > max(slide_min, slide_k |qacc|)``,
@@ -433,7 +433,7 @@ def brake_mode(run, wheels, mj):
             mj.qfrc_applied[q] = 0.0
 
 
-@jit
+@jit(inline=True)
 def end_tests(run, mj):
     """The settled step count and the end of the run: True when it ended
     (``RUN["end"]``: stopped for ``stop_hold_s``, MuJoCo's bad-acceleration warning, or a
