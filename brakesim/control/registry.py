@@ -146,13 +146,19 @@ def compile_bank(controllers: Sequence[object | None],
                           state=np.zeros(n, CONTROLLER_STATE))
     reasons = []
     owner: dict[int, str] = {}
+    own = [(name, type(c).__name__) for name, c in zip(names, controllers, strict=True)
+           if c is not None and kind_of(c) is None]
+    if len(own) == 1:
+        reasons.append(f"controller {own[0][0]} is {own[0][1]}, a Python class: runs in the "
+                       "host loop")
+    elif own:
+        classes = ", ".join(sorted({cls for _, cls in own}))
+        reasons.append(f"controllers {', '.join(n for n, _ in own)} are {classes}, Python "
+                       "classes: run in the host loop")
     for name, c in zip(names, controllers, strict=True):
-        if c is None:
+        if c is None or kind_of(c) is None:
             continue
-        if kind_of(c) is None:
-            reasons.append(f"controller {name} is {type(c).__name__}, a Python class: runs "
-                           "in the host loop")
-        elif id(c) in owner:
+        if id(c) in owner:
             reasons.append(f"controller {name} is the object of wheel {owner[id(c)]} (one "
                            "state for both): runs in the host loop")
         owner.setdefault(id(c), name)
