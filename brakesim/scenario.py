@@ -367,7 +367,8 @@ def _build(tp: Any, value: Any, path: str, lines: _Lines) -> Any:
 
 def _keys(tp) -> list[str]:
     """The keys a file may give for a dataclass: its fields but those the loader sets."""
-    return [f.name for f in dataclasses.fields(tp) if f.name != "source" and f.metadata.get("loader", True)]
+    return [f.name for f in dataclasses.fields(tp)
+            if f.name != "source" and f.metadata.get("loader", True)]
 
 
 #: old key -> key of a section's dataclass, still read from files
