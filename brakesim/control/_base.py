@@ -14,8 +14,20 @@ from __future__ import annotations
 import numpy as np
 
 from brakesim.control._params import require
+from brakesim.core.jit import jit
 from brakesim.core.records import CONTROL_INPUT, MEASUREMENT, TELEMETRY
 from brakesim.sensors import WheelMeasurement
+
+
+@jit(inline=True)
+def report(tel, mode, active, setpoint, measured, driver_nm, controller_nm) -> None:
+    """A controller's :data:`~brakesim.core.records.TELEMETRY` of this sample."""
+    tel["mode"] = mode
+    tel["active"] = 1 if active else 0
+    tel["setpoint"] = setpoint
+    tel["measured"] = measured
+    tel["driver_torque_nm"] = driver_nm
+    tel["controller_torque_nm"] = controller_nm
 
 
 class RecordController:

@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from brakesim.control._base import RecordController
+from brakesim.control._base import RecordController, report
 from brakesim.control.activation import (
     FSM_PARAMS,
     FSM_STATE,
@@ -56,7 +56,9 @@ from brakesim.control.pid import (
     pid_reset,
     pid_set_output,
 )
-from brakesim.core.jit import jit
+from brakesim.core.jit import drop_if_changed, jit
+
+drop_if_changed(__file__, ("_base.py", "pid.py", "activation.py"))
 
 #: the fields every FSM + PID controller's PARAMS starts with
 FEEDBACK_PARAMS_FIELDS = [
@@ -131,12 +133,7 @@ def feedback_step(p, s, setpoint, measured, m, c, tel):
         pid_advance(pid_p, pid_s, applied if pid_p["track_measured"] != 0 else appl)
     fsm_observe(p["fsm"], fsm_s, u, t_dr)
     s["output_nm"] = u if (state == MODE_ACTIVE or state == MODE_LOW_SPEED_HOLD) else appl
-    tel["mode"] = state
-    tel["active"] = 1 if state == MODE_ACTIVE else 0
-    tel["setpoint"] = setpoint
-    tel["measured"] = measured
-    tel["driver_torque_nm"] = t_dr
-    tel["controller_torque_nm"] = u_c
+    report(tel, state, state == MODE_ACTIVE, setpoint, measured, t_dr, u_c)
     return u
 
 

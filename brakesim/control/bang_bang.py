@@ -30,9 +30,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from brakesim.control._base import RecordController
+from brakesim.control._base import RecordController, report
 from brakesim.control._params import require
-from brakesim.core.jit import jit
+from brakesim.core.jit import drop_if_changed, jit
+
+drop_if_changed(__file__, ("_base.py",))
 
 KIND = "bang_bang"
 
@@ -97,12 +99,7 @@ def update(p, s, m, c, tel) -> float:
             tq = 0.0
     s["mode"] = mode
     s["torque_nm"] = tq
-    tel["mode"] = mode
-    tel["active"] = 1 if (s["engaged"] != 0 and t_dr > 0.0) else 0
-    tel["setpoint"] = p["setpoint"]
-    tel["measured"] = slip
-    tel["driver_torque_nm"] = t_dr
-    tel["controller_torque_nm"] = tq
+    report(tel, mode, s["engaged"] != 0 and t_dr > 0.0, p["setpoint"], slip, t_dr, tq)
     return tq
 
 

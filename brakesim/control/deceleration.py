@@ -34,7 +34,7 @@ from brakesim.control.activation import STATES, ActivationParams
 from brakesim.control.pid import PID_TUNINGS, PidParams
 from brakesim.core.jit import drop_if_changed, jit
 
-drop_if_changed(__file__, ("_feedback.py", "pid.py", "activation.py"))
+drop_if_changed(__file__, ("_base.py", "_feedback.py", "pid.py", "activation.py"))
 
 KIND = "deceleration"
 

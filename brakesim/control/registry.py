@@ -79,7 +79,7 @@ CONTROLLER_STATE = np.dtype([(kind, mod.STATE) for kind, mod in KINDS.items()])
 #: of :func:`update` passes them to ``brakesim.core.jit.drop_if_changed``
 SOURCES: tuple[str, ...] = tuple(
     f"brakesim/control/{name}.py"
-    for name in (*_MODULES, "_feedback", "pid", "activation", "registry"))
+    for name in (*_MODULES, "_base", "_feedback", "pid", "activation", "registry"))
 
 drop_if_changed(__file__, SOURCES[:-1])
 

@@ -47,9 +47,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from brakesim.control._base import RecordController
+from brakesim.control._base import RecordController, report
 from brakesim.control._params import require
-from brakesim.core.jit import jit
+from brakesim.core.jit import drop_if_changed, jit
+
+drop_if_changed(__file__, ("_base.py",))
 
 KIND = "rule_based"
 
@@ -214,12 +216,7 @@ def update(p, s, m, c, tel) -> float:
         tq = 0.0
     s["torque_nm"] = tq
     s["phase"] = phase
-    tel["mode"] = phase
-    tel["active"] = 0 if phase == PHASE_OFF else 1
-    tel["setpoint"] = p["slip_threshold"]
-    tel["measured"] = slip
-    tel["driver_torque_nm"] = t_dr
-    tel["controller_torque_nm"] = tq
+    report(tel, phase, phase != PHASE_OFF, p["slip_threshold"], slip, t_dr, tq)
     return tq
 
 
