@@ -437,9 +437,12 @@ def _build_dataclass(tp: Any, value: Any, path: str, lines: _Lines, base: Any = 
     try:
         return dataclasses.replace(base, **kwargs) if base is not None else tp(**kwargs)
     except (TypeError, ValueError) as exc:
-        key = next((k for k in kwargs if str(exc).startswith((f"{k}:", f"{k} "))), None)
+        text = str(exc)
+        key = next((k for k in kwargs if text.startswith((f"{k}:", f"{k} "))), None)
         at = sub_of(key) if key is not None else path
-        raise ScenarioError(f"{lines.where(at)}: {at}: {exc}") from None
+        if key is not None and text.startswith(f"{key}:"):
+            text = text[len(key) + 1:].lstrip()  # the path names the key already
+        raise ScenarioError(f"{lines.where(at)}: {at}: {text}") from None
 
 
 def _per_wheel_emb(base: EmbParams, changes: Any, path: str,
