@@ -457,3 +457,37 @@ def test_the_whole_stop_runs_as_plain_python_with_numba_disabled():
     np.testing.assert_allclose(plain["slip"], ref.wheel("FL").slip, rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(plain["tb"], ref.wheel("RL").brake_torque_nm, rtol=1e-9,
                                atol=1e-6)
+
+
+@pytest.mark.parametrize("edit, why", [
+    (('<option ', '<size memory="100K"/>\n  <option '), "arena"),
+])
+def test_models_that_could_hit_a_mujoco_error_run_the_host_loop(tmp_path, edit, why):
+    """MuJoCo's own errors (an arena overflow) would end the process from compiled code: a
+    model with an arena under 1 MiB runs the host loop, and says so (so does one whose
+    geoms can collide with MuJoCo contacts on: brakesim.core.mujoco_c.safe_to_call)."""
+    from brakesim import Vehicle
+    from brakesim.tyre import Burckhardt
+    from brakesim.vehicle import models_dir
+
+    text = (models_dir() / "quarter_car.xml").read_text()
+    assert edit[0] in text
+    path = tmp_path / "model.xml"
+    path.write_text(text.replace(edit[0], edit[1], 1))
+    res = sim.simulate(vehicle=Vehicle(path), tyre=Burckhardt(), v0_mps=10.0, duration_s=0.2,
+                       brake=lambda t: [500.0])
+    assert res.status == "ok", res.message
+    assert res.engine == "python" and why in res.engine_reason
+
+
+def test_mujoco_contacts_that_can_collide_are_not_stepped_from_compiled_code():
+    import mujoco
+
+    from brakesim.core.mujoco_c import safe_to_call
+
+    xml = """<mujoco><size memory="4M"/><worldbody><geom type="plane" size="1 1 .1"/>
+             <body><freejoint/><geom type="sphere" size=".1"/></body></worldbody></mujoco>"""
+    m = mujoco.MjModel.from_xml_string(xml)
+    assert "contacts" in safe_to_call(m)
+    m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+    assert safe_to_call(m) == ""
