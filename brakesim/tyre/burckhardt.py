@@ -244,19 +244,6 @@ class Burckhardt:
         fx, fy = burckhardt_forces(self.record, -float(kappa), -float(alpha), float(fz))
         return float(fx), float(fy)
 
-    def slip_stiffness_n(self, fz: float) -> float:
-        """Slip stiffness [N] as the contact's carcass uses it: ``-fx(kappa = -1e-4) / 1e-4``
-        at zero slip angle (the secant from the origin, so it includes a force offset the
-        tyre has at zero slip)."""
-        return -self.forces(-1e-4, 0.0, fz)[0] / 1e-4
-
-    def cornering_stiffness_npr(self, fz: float) -> float:
-        """Cornering stiffness [N/rad] as the contact's carcass uses it, in brakesim's slip
-        angle ``alpha_b = -alpha`` (ISO-W): ``fy(alpha_b = 1e-4) / 1e-4`` at zero slip, the
-        secant from the origin. It includes a lateral force offset at zero slip: for
-        MagicFormula62_Parameters.tir (``fy(0) = -76 N`` at 4 kN) it is negative."""
-        return self.forces(0.0, -1e-4, fz)[1] / 1e-4
-
     def on_surface(self, surface: str) -> Burckhardt:
         """The same tyre (same relaxation lengths) on another named surface."""
         return Burckhardt(surface, self.relaxation_length_x_m, self.relaxation_length_y_m)

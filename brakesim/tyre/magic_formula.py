@@ -62,38 +62,10 @@ DEFAULT_RELAXATION_LENGTH_Y_M = 0.5
 # d(kappa')/dt = |v_x| / sigma (kappa - kappa') stays finite as the load goes to zero.
 MIN_RELAXATION_LENGTH_M = 0.01
 
-_REQUIRED = (
-    "FNOMIN",
-    "UNLOADED_RADIUS",
-    "PCX1",
-    "PDX1",
-    "PKX1",
-    "PCY1",
-    "PDY1",
-    "PKY1",
-    "PKY2",
-    "PKY4",
-)
-_SCALING = (
-    "LFZO",
-    "LCX",
-    "LMUX",
-    "LEX",
-    "LKX",
-    "LHX",
-    "LVX",
-    "LCY",
-    "LMUY",
-    "LEY",
-    "LKY",
-    "LHY",
-    "LVY",
-    "LXAL",
-    "LYKA",
-    "LVYKA",
-    "LSGKP",
-    "LSGAL",
-)
+_REQUIRED = ("FNOMIN", "UNLOADED_RADIUS", "PCX1", "PDX1", "PKX1", "PCY1", "PDY1", "PKY1", "PKY2",
+             "PKY4")
+_SCALING = ("LFZO", "LCX", "LMUX", "LEX", "LKX", "LHX", "LVX", "LCY", "LMUY", "LEY", "LKY", "LHY",
+            "LVY", "LXAL", "LYKA", "LVYKA", "LSGKP", "LSGAL")
 
 
 #: The coefficients of the force equations, in the order ``MagicFormula._constants`` folds
@@ -113,11 +85,23 @@ MAGIC_FORMULA_PARAMS = np.dtype([(name.lower(), np.float64) for name in MF_COEFF
 
 
 @jit(inline=True)
+def _slip_stiffness(p, fz: float, dfz: float) -> float:
+    """K_xkappa = Fz (PKX1 + PKX2 dfz) exp(PKX3 dfz) (4.E15), scaling folded in."""
+    return fz * (p["pkx1"] + p["pkx2"] * dfz) * math.exp(p["pkx3"] * dfz)
+
+
+@jit(inline=True)
+def _cornering_stiffness(p, fz: float) -> float:
+    """K_yalpha = PKY1 Fz0' sin(PKY4 atan(Fz / (PKY2 Fz0'))) (4.E25), zero camber."""
+    return p["pky1"] * math.sin(p["pky4"] * math.atan(fz * p["pky2"]))
+
+
+@jit(inline=True)
 def _pure_longitudinal(p, kappa: float, fz: float, dfz: float) -> float:
     """Fx0 (4.E9)-(4.E18), zero camber; ``kappa`` ISO-W."""
     cx = p["pcx1"]
     dx = (p["pdx1"] + p["pdx2"] * dfz) * fz  # (4.E12), (4.E13)
-    kxk = fz * (p["pkx1"] + p["pkx2"] * dfz) * math.exp(p["pkx3"] * dfz)  # (4.E15)
+    kxk = _slip_stiffness(p, fz, dfz)  # (4.E15)
     cdx = cx * dx
     bx = kxk / (cdx + math.copysign(_EPS, cdx))  # (4.E16)
     kx = kappa + (p["phx1"] + p["phx2"] * dfz)  # (4.E10), (4.E17)
@@ -132,7 +116,7 @@ def _pure_longitudinal(p, kappa: float, fz: float, dfz: float) -> float:
 @jit(inline=True)
 def _pure_lateral(p, alpha_star: float, fz: float, dfz: float) -> tuple[float, float]:
     """(Fy0, Dy) (4.E19)-(4.E30), zero camber; ``alpha_star = tan(alpha)`` ISO-W."""
-    kya = p["pky1"] * math.sin(p["pky4"] * math.atan(fz * p["pky2"]))  # (4.E25)
+    kya = _cornering_stiffness(p, fz)  # (4.E25)
     ay = alpha_star + (p["phy1"] + p["phy2"] * dfz)  # (4.E20), (4.E27)
     muy = p["pdy1"] + p["pdy2"] * dfz  # (4.E23)
     dy = muy * fz  # (4.E22)
@@ -248,12 +232,7 @@ class MagicFormula:
                 raise TirError(source, f"required parameter {key} is missing", key=key)
         fittyp = int(p.get("FITTYP", 61))
         if fittyp not in SUPPORTED_FITTYP:
-            raise TirError(
-                source,
-                f"FITTYP = {p.get('FITTYP')} is not supported; supported values are 61 "
-                "(MF 6.1) and 62 (MF 6.2)",
-                key="FITTYP",
-            )
+            raise _unsupported_fittyp(source, p.get("FITTYP"))
         for key in ("FNOMIN", "PKY2", "UNLOADED_RADIUS"):
             if p[key] == 0.0:
                 raise TirError(source, f"parameter {key} must not be zero", key=key)
@@ -275,8 +254,6 @@ class MagicFormula:
             self._dpi = (inflation_pressure_pa - nompres) / nompres  # (4.E2b)
         self._friction_scale = peak_mu(surface) / peak_mu("dry_asphalt")
         self._k = self._constants()
-        if len(self._k) != len(MF_COEFFICIENTS):
-            raise AssertionError("MagicFormula._constants and MF_COEFFICIENTS disagree")
         self.record = np.array([self._k], dtype=MAGIC_FORMULA_PARAMS)[0]
 
     @classmethod
@@ -304,11 +281,7 @@ class MagicFormula:
         )
 
     def _get(self, key: str) -> float:
-        if key in self.params:
-            return self.params[key]
-        if key in _SCALING:
-            return 1.0
-        return 0.0
+        return self.params.get(key, 1.0 if key in _SCALING else 0.0)
 
     def _constants(self) -> tuple:
         g = self._get
@@ -365,19 +338,6 @@ class MagicFormula:
         fx, fy = magic_formula_iso_w(self.record, float(kappa), math.tan(alpha), float(fz))
         return float(fx), float(fy)
 
-    def slip_stiffness_n(self, fz: float) -> float:
-        """Slip stiffness [N] as the contact's carcass uses it: ``-fx(kappa = -1e-4) / 1e-4``
-        at zero slip angle (the secant from the origin, so it includes a force offset the
-        tyre has at zero slip)."""
-        return -float(magic_formula_forces(self.record, 1e-4, 0.0, float(fz))[0]) / 1e-4
-
-    def cornering_stiffness_npr(self, fz: float) -> float:
-        """Cornering stiffness [N/rad] as the contact's carcass uses it, in brakesim's slip
-        angle ``alpha_b = -alpha`` (ISO-W): ``fy(alpha_b = 1e-4) / 1e-4`` at zero slip, the
-        secant from the origin. It includes a lateral force offset at zero slip: for
-        MagicFormula62_Parameters.tir (``fy(0) = -76 N`` at 4 kN) it is negative."""
-        return float(magic_formula_forces(self.record, 0.0, 1e-4, float(fz))[1]) / 1e-4
-
     def on_surface(self, surface: str) -> MagicFormula:
         """The same tyre on a named road surface.
 
@@ -393,9 +353,23 @@ class MagicFormula:
             source=self._source,
         )
 
-    def _dfz(self, fz: float) -> float:
-        fz0 = self._k[0]
-        return (max(fz, 0.0) - fz0) / fz0
+    def _load(self, fz: float) -> tuple[float, float]:
+        """``(Fz, dfz)``: the load clipped at 0 and its normalised change (4.E2a)."""
+        fz, fz0 = max(fz, 0.0), self._k[0]
+        return fz, (fz - fz0) / fz0
+
+    def _carcass_relaxation(self, axis: str, carcass: str, k: float, dfz: float,
+                            default_m: float) -> float:
+        """``|K| / C`` with ``C = c (1 + PCF<axis>1 dfz + PCF<axis>2 dfz^2)(1 + PCF<axis>3 dpi)``
+        (``c`` the file's ``<carcass>_STIFFNESS``, ``K`` the slip or cornering stiffness),
+        ``default_m`` when the file has no ``c``; never below ``MIN_RELAXATION_LENGTH_M``."""
+        g = self._get
+        if f"{carcass}_STIFFNESS" not in self.params:
+            return max(default_m, MIN_RELAXATION_LENGTH_M)
+        c = (g(f"{carcass}_STIFFNESS")
+             * (1.0 + g(f"PCF{axis}1") * dfz + g(f"PCF{axis}2") * dfz * dfz)
+             * (1.0 + g(f"PCF{axis}3") * self._dpi))
+        return max(abs(k / c), MIN_RELAXATION_LENGTH_M)
 
     def relaxation_length_x(self, fz: float) -> float:
         """Longitudinal relaxation length sigma_kappa in m at load ``fz`` (N).
@@ -408,61 +382,30 @@ class MagicFormula:
         ``MIN_RELAXATION_LENGTH_M``.
         """
         g = self._get
-        fz = max(fz, 0.0)
-        dfz = self._dfz(fz)
-        if "PTX1" in self.params:
-            sigma = (
-                fz
-                * (g("PTX1") + g("PTX2") * dfz)
-                * math.exp(-g("PTX3") * dfz)
-                * self.unloaded_radius_m
-                / g("FNOMIN")
-                * g("LSGKP")
-            )
-        elif "LONGITUDINAL_STIFFNESS" in self.params:
-            kx_a, kx_b, pkx3 = self._k[4:7]
-            kxk = fz * (kx_a + kx_b * dfz) * math.exp(pkx3 * dfz)  # (4.E15)
-            cx = (
-                g("LONGITUDINAL_STIFFNESS")
-                * (1.0 + g("PCFX1") * dfz + g("PCFX2") * dfz * dfz)
-                * (1.0 + g("PCFX3") * self._dpi)
-            )
-            sigma = abs(kxk / cx)
-        else:
-            sigma = DEFAULT_RELAXATION_LENGTH_X_M
+        fz, dfz = self._load(fz)
+        if "PTX1" not in self.params:
+            return self._carcass_relaxation("X", "LONGITUDINAL", _slip_stiffness(
+                self.record, fz, dfz), dfz, DEFAULT_RELAXATION_LENGTH_X_M)
+        sigma = (fz * (g("PTX1") + g("PTX2") * dfz) * math.exp(-g("PTX3") * dfz)
+                 * self.unloaded_radius_m / g("FNOMIN") * g("LSGKP"))
         return max(sigma, MIN_RELAXATION_LENGTH_M)
 
     def relaxation_length_y(self, fz: float) -> float:
         """Lateral relaxation length sigma_alpha in m at load ``fz`` (N), zero camber.
 
-        With PTY1 in the file: ``PTY1 sin(2 atan(Fz / (PTY2 Fz0'))) R0 LFZO LSGAL``.
-        Otherwise, with LATERAL_STIFFNESS ``c_y``: ``|K_yalpha| / C_y`` with
+        With PTY1 (and a non-zero PTY2) in the file:
+        ``PTY1 sin(2 atan(Fz / (PTY2 Fz0'))) R0 LFZO LSGAL``. Otherwise, with
+        LATERAL_STIFFNESS ``c_y``: ``|K_yalpha| / C_y`` with
         ``C_y = c_y (1 + PCFY1 dfz + PCFY2 dfz^2)(1 + PCFY3 dpi)``. Otherwise
         ``DEFAULT_RELAXATION_LENGTH_Y_M``. Never below ``MIN_RELAXATION_LENGTH_M``.
         """
         g = self._get
-        fz = max(fz, 0.0)
-        dfz = self._dfz(fz)
-        k = self._k
-        if "PTY1" in self.params and g("PTY2") != 0.0:
-            sigma = (
-                g("PTY1")
-                * math.sin(2.0 * math.atan(fz / (g("PTY2") * k[0])))
-                * self.unloaded_radius_m
-                * g("LFZO")
-                * g("LSGAL")
-            )
-        elif "LATERAL_STIFFNESS" in self.params:
-            ky_a, ky_b, pky4 = k[16:19]
-            kya = ky_a * math.sin(pky4 * math.atan(fz * ky_b))  # (4.E25)
-            cy = (
-                g("LATERAL_STIFFNESS")
-                * (1.0 + g("PCFY1") * dfz + g("PCFY2") * dfz * dfz)
-                * (1.0 + g("PCFY3") * self._dpi)
-            )
-            sigma = abs(kya / cy)
-        else:
-            sigma = DEFAULT_RELAXATION_LENGTH_Y_M
+        fz, dfz = self._load(fz)
+        if "PTY1" not in self.params or g("PTY2") == 0.0:
+            return self._carcass_relaxation("Y", "LATERAL", _cornering_stiffness(
+                self.record, fz), dfz, DEFAULT_RELAXATION_LENGTH_Y_M)
+        sigma = (g("PTY1") * math.sin(2.0 * math.atan(fz / (g("PTY2") * self._k[0])))
+                 * self.unloaded_radius_m * g("LFZO") * g("LSGAL"))
         return max(sigma, MIN_RELAXATION_LENGTH_M)
 
     def peak_mu_x(self, fz: float) -> float:
@@ -498,18 +441,17 @@ class MagicFormula:
         return best / fz
 
 
+def _unsupported_fittyp(source: str, value, line: int | None = None) -> TirError:
+    return TirError(source, f"FITTYP = {value!r} is not supported; supported values are 61 "
+                    "(MF 6.1) and 62 (MF 6.2)", line=line, key="FITTYP")
+
+
 def _check_fittyp(tir: TirFile) -> None:
-    """Raise ``TirError`` (file, line, key) unless FITTYP is 61 or 62."""
+    """Raise ``TirError`` (file, line, key) unless FITTYP is 61 or 62, or a required
+    parameter is missing or not a number."""
     value = tir.get("FITTYP")
     if value is None:
         raise TirError(tir.path, "required parameter FITTYP is missing", key="FITTYP")
     if isinstance(value, str) or value not in SUPPORTED_FITTYP:
-        raise TirError(
-            tir.path,
-            f"FITTYP = {value!r} is not supported; supported values are 61 (MF 6.1) and "
-            "62 (MF 6.2)",
-            line=tir.lines.get("FITTYP"),
-            key="FITTYP",
-        )
-    for key in _REQUIRED:
-        tir.number(key)
+        raise _unsupported_fittyp(tir.path, value, tir.lines.get("FITTYP"))
+    tir.require(_REQUIRED)
