@@ -90,11 +90,12 @@ class WheelIndex:
     left: bool
 
 
-def _custom_numeric(spec: mujoco.MjSpec, name: str, source: Path) -> list[float]:
+def _custom_number(spec: mujoco.MjSpec, name: str, source: Path) -> float:
+    """The first value of the model's ``<custom><numeric name=...>``."""
     item = spec.numeric(name)
     if item is None:
         raise ValueError(f"{source}: model lacks <custom><numeric name={name!r}>")
-    return list(item.data)
+    return item.data[0]
 
 
 class Vehicle:
@@ -131,13 +132,11 @@ class Vehicle:
             spec.option.timestep = dt_s
         self.dt_s = float(spec.option.timestep)
         src = self.path
-        self.rolling_radius_m = _custom_numeric(spec, "brakesim_rolling_radius_m", src)[0]
-        self.unloaded_radius_m = _custom_numeric(spec, "brakesim_unloaded_radius_m", src)[0]
-        self.wheel_width_m = _custom_numeric(spec, "brakesim_wheel_width_m", src)[0]
-        self.tyre_stiffness_npm = _custom_numeric(
-            spec, "brakesim_tyre_radial_stiffness_npm", src
-        )[0]
-        self.tyre_damping_nspm = _custom_numeric(spec, "brakesim_tyre_radial_damping_nspm", src)[0]
+        self.rolling_radius_m = _custom_number(spec, "brakesim_rolling_radius_m", src)
+        self.unloaded_radius_m = _custom_number(spec, "brakesim_unloaded_radius_m", src)
+        self.wheel_width_m = _custom_number(spec, "brakesim_wheel_width_m", src)
+        self.tyre_stiffness_npm = _custom_number(spec, "brakesim_tyre_radial_stiffness_npm", src)
+        self.tyre_damping_nspm = _custom_number(spec, "brakesim_tyre_radial_damping_nspm", src)
         size = spec.numeric("brakesim_chassis_size_m")
         self.chassis_size_m = tuple(size.data) if size is not None else (4.0, 1.6, 1.0)
 
@@ -149,14 +148,13 @@ class Vehicle:
             raise ValueError(f"{self.path}: cannot compile model: {exc}") from None
         # a diverging state must stop the run with a message, not be reset silently
         self.model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
-        self.actuator_params = self._actuator_params
         self._index()
         # a run's MjData (run_data), reset and reused run to run
         self._run_data: mujoco.MjData | None = None
 
     # ---------------------------------------------------------------- building
     def _apply_actuators(self, spec: mujoco.MjSpec, actuators) -> None:
-        params: dict[str, EmbParams] = {}
+        self.actuator_params: dict[str, EmbParams] = {}
         for w in self.wheel_names:
             if actuators is None:
                 p = EmbParams()
@@ -173,8 +171,7 @@ class Vehicle:
             act.gear[0] = 0.0
             act.nsample = n
             act.delay = n * self.dt_s
-            params[w] = p
-        self._actuator_params = params
+            self.actuator_params[w] = p
 
     def _apply_overrides(self, spec: mujoco.MjSpec, o: VehicleOverrides) -> None:
         chassis = spec.body("chassis")
@@ -234,24 +231,20 @@ class Vehicle:
         self.chassis_vel_adr = sensor_adr("chassis_linvel")
         free = named(mujoco.mjtObj.mjOBJ_JOINT, "chassis", required=False)
         self.free_joint = free >= 0 and m.jnt_type[free] == mujoco.mjtJoint.mjJNT_FREE
-        if self.free_joint:
-            self._x_qvel = int(m.jnt_dofadr[free])
-            self._x_qpos = int(m.jnt_qposadr[free])
-        else:
-            jx = named(mujoco.mjtObj.mjOBJ_JOINT, "x")
-            self._x_qvel = int(m.jnt_dofadr[jx])
-            self._x_qpos = int(m.jnt_qposadr[jx])
+        x_joint = free if self.free_joint else named(mujoco.mjtObj.mjOBJ_JOINT, "x")
+        self._x_qvel = int(m.jnt_dofadr[x_joint])
+        self._x_qpos = int(m.jnt_qposadr[x_joint])
 
         data = mujoco.MjData(m)
         mujoco.mj_forward(m, data)
         chassis_x = float(data.xpos[self.chassis_body][0])
+        rot = data.xmat[self.chassis_body].reshape(3, 3)
         wheels = []
         self.wheel_positions_m: dict[str, tuple[float, float, float]] = {}
         for w in self.wheel_names:
             body = named(mujoco.mjtObj.mjOBJ_BODY, f"wheel_{w}")
             jid = named(mujoco.mjtObj.mjOBJ_JOINT, f"spin_{w}")
             pos = data.xpos[body]
-            rot = data.xmat[self.chassis_body].reshape(3, 3)
             rel = rot.T @ (pos - data.xpos[self.chassis_body])
             self.wheel_positions_m[w] = tuple(float(v) for v in rel)
             wheels.append(
@@ -274,13 +267,10 @@ class Vehicle:
         self.mass_kg = float(np.sum(m.body_mass))
         # front wheel on the same side, for relative-slip control of rear wheels
         fronts = [wi for wi in wheels if wi.is_front]
-        self.front_of: dict[str, str] = {}
-        for wi in wheels:
-            if wi.is_front or not fronts:
-                self.front_of[wi.name] = wi.name
-            else:
-                same = [f for f in fronts if f.left == wi.left] or fronts
-                self.front_of[wi.name] = same[0].name
+        self.front_of: dict[str, str] = {
+            wi.name: wi.name if wi.is_front or not fronts
+            else ([f for f in fronts if f.left == wi.left] or fronts)[0].name
+            for wi in wheels}
 
     # ---------------------------------------------------------------- state
     def new_data(self) -> mujoco.MjData:
