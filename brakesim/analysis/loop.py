@@ -23,7 +23,7 @@ enough that the phase of 1 + L moves by less than 0.3 rad between samples.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Literal
 
 import control as ct
@@ -91,7 +91,7 @@ class Loop:
 
     rational: ct.TransferFunction
     delay_s: float
-    blocks: tuple[ct.TransferFunction, ...] = field(default=())
+    blocks: tuple[ct.TransferFunction, ...]  # (R, G_cal, G), for the Pade model
 
     def __call__(self, omega_radps: np.ndarray | float) -> np.ndarray:
         """Exact L(j omega) including e^{-j omega tau}."""
@@ -128,13 +128,14 @@ def speed_loop(
 # Nyquist count with the exact delay
 
 
-def _poles(sys: ct.TransferFunction) -> np.ndarray:
-    return np.roots(np.atleast_1d(np.squeeze(sys.den[0][0])))
+def _num_den(sys: ct.TransferFunction) -> tuple[np.ndarray, np.ndarray]:
+    """Numerator and denominator coefficients of a SISO transfer function."""
+    return (np.atleast_1d(np.squeeze(sys.num[0][0])), np.atleast_1d(np.squeeze(sys.den[0][0])))
 
 
 def _roots_scale(loop: Loop) -> tuple[float, float]:
-    r = loop.rational
-    roots = np.concatenate([_poles(r), np.roots(np.atleast_1d(np.squeeze(r.num[0][0])))])
+    num, den = _num_den(loop.rational)
+    roots = np.concatenate([np.roots(den), np.roots(num)])
     mags = np.abs(roots[np.abs(roots) > 1e-9])
     lo = float(mags.min()) if mags.size else 1.0
     hi = float(mags.max()) if mags.size else 1.0
@@ -145,8 +146,7 @@ def _roots_scale(loop: Loop) -> tuple[float, float]:
 
 def _upper_frequency(loop: Loop, small: float = 1e-3) -> float:
     """A frequency beyond which |L(jw)| < ``small`` for good (rational part decays)."""
-    num = np.atleast_1d(np.squeeze(loop.rational.num[0][0]))
-    den = np.atleast_1d(np.squeeze(loop.rational.den[0][0]))
+    num, den = _num_den(loop.rational)
     if len(np.trim_zeros(den, "f")) <= len(np.trim_zeros(num, "f")):
         raise ValueError("the loop must be strictly proper to count encirclements")
     _, hi = _roots_scale(loop)
@@ -174,7 +174,8 @@ class NyquistCount:
 
 def nyquist_count(loop: Loop, *, max_phase_step_rad: float = 0.3) -> NyquistCount:
     """Count closed-loop RHP poles of 1 + L(s) = 0 with the exact delay."""
-    poles = _poles(loop.rational)
+    num, den = _num_den(loop.rational)
+    poles = np.roots(den)
     at_origin = np.abs(poles) < 1e-9
     n0 = int(at_origin.sum())
     rest = poles[~at_origin]
@@ -183,15 +184,11 @@ def nyquist_count(loop: Loop, *, max_phase_step_rad: float = 0.3) -> NyquistCoun
     p_rhp = int(np.sum(rest.real > 0))
 
     # phase of 1 + L at s = eps (real axis) and its branch after the quarter indentation
-    num = np.atleast_1d(np.squeeze(loop.rational.num[0][0]))
-    den = np.atleast_1d(np.squeeze(loop.rational.den[0][0]))
-    if n0:
-        den_reduced = np.trim_zeros(den, "b")
-        k0 = np.polyval(num, 0.0) / np.polyval(den_reduced, 0.0)
-        phi0 = 0.0 if k0 > 0 else math.pi
+    if n0:  # the sign of the gain of L without its integrators
+        val0 = np.polyval(num, 0.0) / np.polyval(np.trim_zeros(den, "b"), 0.0)
     else:
         val0 = 1.0 + np.polyval(num, 0.0) / np.polyval(den, 0.0)
-        phi0 = 0.0 if val0 > 0 else math.pi
+    phi0 = 0.0 if val0 > 0 else math.pi
     start_branch = phi0 - n0 * math.pi / 2.0
 
     lo, _ = _roots_scale(loop)
@@ -227,27 +224,13 @@ def nyquist_count(loop: Loop, *, max_phase_step_rad: float = 0.3) -> NyquistCoun
 # Pade model for closed-loop poles
 
 
-def pade_block(delay_s: float, order: int) -> ct.StateSpace:
-    """Pade approximation of e^{-s delay} as a state-space block (order <= 5)."""
+def pade_closed_loop(loop: Loop, order: int = 5) -> ct.StateSpace:
+    """Closed loop T = L/(1 + L) with the delay as Pade(order <= 5), a series of ss blocks."""
     if not 1 <= order <= _MAX_PADE_ORDER:
         raise ValueError(f"Pade order must be 1..{_MAX_PADE_ORDER}, got {order}")
-    num, den = ct.pade(delay_s, order)
-    return ct.ss(ct.tf(num, den))
-
-
-def pade_closed_loop(loop: Loop, order: int = 5) -> ct.StateSpace:
-    """Closed loop T = L/(1 + L) with the delay as Pade(order), a series of ss blocks."""
-    if not loop.blocks:
-        raise ValueError("the loop was not built from blocks (use make_loop)")
     r, lag, plant = (ct.ss(b) for b in loop.blocks)
-    blocks = [r, lag]
-    if loop.delay_s > 0:
-        blocks.append(pade_block(loop.delay_s, order))
-    blocks.append(plant)
-    open_loop = blocks[0]
-    for b in blocks[1:]:
-        open_loop = ct.series(open_loop, b)
-    return ct.feedback(open_loop, 1)
+    delay = [ct.ss(ct.tf(*ct.pade(loop.delay_s, order)))] if loop.delay_s > 0 else []
+    return ct.feedback(ct.series(r, lag, *delay, plant), 1)
 
 
 def pade_closed_loop_poles(loop: Loop, order: int = 5) -> np.ndarray:
@@ -408,13 +391,6 @@ def analyse_loop(loop: Loop, v_mps: float = math.nan, *, pade_order: int = 5) ->
     )
 
 
-def is_stable(v: float, *, controller: Controller, actuator: Actuator, rho_v: float,
-              gamma_v: float) -> bool:
-    """Closed-loop stability at speed ``v`` (m/s), Nyquist with the exact delay."""
-    loop = speed_loop(v, controller=controller, actuator=actuator, rho_v=rho_v, gamma_v=gamma_v)
-    return nyquist_count(loop).stable
-
-
 @dataclass(frozen=True)
 class CriticalSpeed:
     """Speed (m/s) below which the loop is unstable, with the scan that brackets it."""
@@ -441,9 +417,9 @@ def critical_speed(
     A coarse log scan over [v_min, v_max] first checks that the loop is unstable at low
     speed and stable above one transition; the transition is then bisected to ``tol_mps``.
     """
-    def stable(v: float) -> bool:
-        return is_stable(v, controller=controller, actuator=actuator, rho_v=rho_v,
-                         gamma_v=gamma_v)
+    def stable(v: float) -> bool:  # Nyquist with the exact delay
+        return nyquist_count(speed_loop(v, controller=controller, actuator=actuator,
+                                        rho_v=rho_v, gamma_v=gamma_v)).stable
 
     vs = np.geomspace(v_min, v_max, n_scan)
     flags = [stable(float(v)) for v in vs]
