@@ -14,25 +14,18 @@ from typing import Any, TypeVar
 
 T = TypeVar("T")
 
-_FLOAT = "float"
-_INT = "int"
-_BOOL = "bool"
-_STR = "str"
+#: the scalar field types: (accepted Python types, what the error says was expected)
+_SCALARS = {"bool": (bool, "true or false"), "int": (int, "an integer"),
+            "float": ((int, float), "a number"), "str": (str, "a string")}
 
 
 def _kind_of(annotation: Any) -> str:
+    """The field's type name (``"float"``, a nested dataclass name, ...), ``?`` appended
+    when it may be null."""
     text = annotation if isinstance(annotation, str) else getattr(annotation, "__name__", "")
     if text.endswith(" | None"):  # optional scalars: null or the scalar
         return _kind_of(text[: -len(" | None")]) + "?"
-    if text == "bool":
-        return _BOOL
-    if text == "int":
-        return _INT
-    if text == "str":
-        return _STR
-    if text == "float":
-        return _FLOAT
-    return text  # a nested dataclass name
+    return text
 
 
 def coerce_field(where: str, name: str, kind: str, value: Any) -> Any:
@@ -40,26 +33,16 @@ def coerce_field(where: str, name: str, kind: str, value: Any) -> Any:
     label = f"{where}.{name}" if where else name
     if kind.endswith("?"):
         return None if value is None else coerce_field(where, name, kind[:-1], value)
-    if kind == _BOOL:
-        if isinstance(value, bool):
-            return value
-        raise ValueError(f"{label}: expected true or false, got {value!r}")
-    if kind == _INT:
-        if isinstance(value, int) and not isinstance(value, bool):
-            return value
-        raise ValueError(f"{label}: expected an integer, got {value!r}")
-    if kind == _FLOAT:
-        if isinstance(value, (int, float)) and not isinstance(value, bool):
-            x = float(value)
-            if math.isnan(x):
+    if kind not in _SCALARS:
+        raise TypeError(f"{label}: unsupported field type {kind}")  # programming error
+    types, expected = _SCALARS[kind]
+    if isinstance(value, types) and (kind == "bool" or not isinstance(value, bool)):
+        if kind == "float":
+            value = float(value)
+            if math.isnan(value):
                 raise ValueError(f"{label}: expected a number, got NaN")
-            return x
-        raise ValueError(f"{label}: expected a number, got {value!r}")
-    if kind == _STR:
-        if isinstance(value, str):
-            return value
-        raise ValueError(f"{label}: expected a string, got {value!r}")
-    raise TypeError(f"{label}: unsupported field type {kind}")  # programming error
+        return value
+    raise ValueError(f"{label}: expected {expected}, got {value!r}")
 
 
 def from_mapping(

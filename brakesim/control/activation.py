@@ -98,41 +98,21 @@ class ActivationParams:
         r = self.tb_release_rate_max
         require(r is None or (r > 0.0 and math.isfinite(r)), "tb_release_rate_max",
                 "a finite number > 0 (N m/s) or null", r)
-        require(
-            self.rho_on > 1.0 and math.isfinite(self.rho_on),
-            "rho_on",
-            "a finite number > 1",
-            self.rho_on,
-        )
+        require(self.rho_on > 1.0 and math.isfinite(self.rho_on), "rho_on",
+                "a finite number > 1", self.rho_on)
         require(0.0 < self.rho < 1.0, "rho", "a number in (0, 1)", self.rho)
         require(self.lambda2_th > 0.0, "lambda2_th", "a number > 0", self.lambda2_th)
-        require(
-            self.lambda1_th > self.lambda2_th,
-            "lambda1_th",
-            f"a number > lambda2_th = {self.lambda2_th}",
-            self.lambda1_th,
-        )
-        require(
-            self.tb_rate_max > 0.0 and math.isfinite(self.tb_rate_max),
-            "tb_rate_max",
-            "a finite number > 0 (N m/s)",
-            self.tb_rate_max,
-        )
+        require(self.lambda1_th > self.lambda2_th, "lambda1_th",
+                f"a number > lambda2_th = {self.lambda2_th}", self.lambda1_th)
+        require(self.tb_rate_max > 0.0 and math.isfinite(self.tb_rate_max), "tb_rate_max",
+                "a finite number > 0 (N m/s)", self.tb_rate_max)
         require(self.v_on_mps > 0.0, "v_on_mps", "a number > 0 (m/s)", self.v_on_mps)
-        require(
-            0.0 < self.v_stop_mps <= self.v_on_mps,
-            "v_stop_mps",
-            f"a number in (0, v_on_mps = {self.v_on_mps}] (m/s)",
-            self.v_stop_mps,
-        )
+        require(0.0 < self.v_stop_mps <= self.v_on_mps, "v_stop_mps",
+                f"a number in (0, v_on_mps = {self.v_on_mps}] (m/s)", self.v_stop_mps)
         require(self.h_v_mps > 0.0, "h_v_mps", "a number > 0 (m/s)", self.h_v_mps)
         require(self.torque_lpf_s > 0.0, "torque_lpf_s", "a number > 0 (s)", self.torque_lpf_s)
-        require(
-            self.tb_rate_filter_s >= 0.0,
-            "tb_rate_filter_s",
-            "a number >= 0 (s)",
-            self.tb_rate_filter_s,
-        )
+        require(self.tb_rate_filter_s >= 0.0, "tb_rate_filter_s", "a number >= 0 (s)",
+                self.tb_rate_filter_s)
 
 
 #: the FSM's constants, from :class:`ActivationParams` and the sample period ``h``
