@@ -155,11 +155,8 @@ class SensorParams:
 
         if not (self.omega_noise_std_radps >= 0.0 and math.isfinite(self.omega_noise_std_radps)):
             raise bad("omega_noise_std_radps", "a finite number >= 0 (rad/s)")
-        if (
-            isinstance(self.encoder_teeth, bool)
-            or not isinstance(self.encoder_teeth, int)
-            or self.encoder_teeth < 0
-        ):
+        teeth = self.encoder_teeth
+        if isinstance(teeth, bool) or not isinstance(teeth, int) or teeth < 0:
             raise bad("encoder_teeth", "an integer >= 0 (0 = ideal)")
         if not self.encoder_window_s >= 0.0:
             raise bad("encoder_window_s", "a number >= 0 (s)")
