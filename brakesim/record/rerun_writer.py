@@ -78,28 +78,20 @@ def _xyzw(quat_wxyz: np.ndarray) -> np.ndarray:
 
 
 def _blueprint(wheels: tuple[str, ...]) -> rrb.Blueprint:
-    slip_views = [rrb.TimeSeriesView(origin=f"plots/slip/{w}", name=f"slip {w}") for w in wheels]
-    torque_views = [
-        rrb.TimeSeriesView(origin=f"plots/brake_torque_nm/{w}", name=f"brake torque {w} [N m]")
-        for w in wheels
-    ]
+    def plot(path: str, name: str) -> rrb.TimeSeriesView:
+        return rrb.TimeSeriesView(origin=f"plots/{path}", name=name)
+
+    tabs = [("fz_n", "fz [N]"), ("fx_n", "fx [N]"), ("fy_n", "fy [N]"), ("mu", "peak mu"),
+            ("ax_mps2", "ax [m/s^2]")]
     return rrb.Blueprint(
         rrb.Horizontal(
+            rrb.Vertical(rrb.Spatial3DView(origin="world", name="vehicle"),
+                         plot("speed_mps", "speed [m/s]"), row_shares=[3, 2]),
             rrb.Vertical(
-                rrb.Spatial3DView(origin="world", name="vehicle"),
-                rrb.TimeSeriesView(origin="plots/speed_mps", name="speed [m/s]"),
-                row_shares=[3, 2],
-            ),
-            rrb.Vertical(
-                rrb.Grid(*slip_views, name="slip"),
-                rrb.Grid(*torque_views, name="brake torque"),
-                rrb.Tabs(
-                    rrb.TimeSeriesView(origin="plots/fz_n", name="fz [N]"),
-                    rrb.TimeSeriesView(origin="plots/fx_n", name="fx [N]"),
-                    rrb.TimeSeriesView(origin="plots/fy_n", name="fy [N]"),
-                    rrb.TimeSeriesView(origin="plots/mu", name="peak mu"),
-                    rrb.TimeSeriesView(origin="plots/ax_mps2", name="ax [m/s^2]"),
-                ),
+                rrb.Grid(*(plot(f"slip/{w}", f"slip {w}") for w in wheels), name="slip"),
+                rrb.Grid(*(plot(f"brake_torque_nm/{w}", f"brake torque {w} [N m]")
+                           for w in wheels), name="brake torque"),
+                rrb.Tabs(*(plot(path, name) for path, name in tabs)),
             ),
             column_shares=[2, 3],
         ),
@@ -198,23 +190,12 @@ def _log_vehicle_series(rec: rr.RecordingStream, result: Any, fr: _Frame) -> Non
     speed = np.hypot(np.asarray(result.vx_mps), np.asarray(result.vy_mps))
     radius = fr.shape.wheel_radius_m
     wheel_speeds = [np.asarray(result.wheels[w].omega_radps) * radius for w in wheels]
-    _series(
-        rec,
-        "plots/speed_mps",
-        fr.t,
-        np.column_stack([speed, *wheel_speeds]),
-        ["vehicle", *[f"wheel {w} (omega r)" for w in wheels]],
-        [(0, 0, 0), *fr.colours],
-    )
+    _series(rec, "plots/speed_mps", fr.t, np.column_stack([speed, *wheel_speeds]),
+            ["vehicle", *[f"wheel {w} (omega r)" for w in wheels]], [(0, 0, 0), *fr.colours])
     for attr in ("fx_n", "fy_n", "fz_n", "mu"):
-        _series(
-            rec,
-            f"plots/{attr}",
-            fr.t,
-            np.column_stack([np.asarray(getattr(result.wheels[w], attr)) for w in wheels]),
-            list(wheels),
-            fr.colours,
-        )
+        _series(rec, f"plots/{attr}", fr.t,
+                np.column_stack([np.asarray(getattr(result.wheels[w], attr)) for w in wheels]),
+                list(wheels), fr.colours)
     _series(rec, "plots/ax_mps2", fr.t, np.asarray(result.ax_mps2, dtype=float), ["ax"])
 
 
@@ -240,14 +221,9 @@ def _log_wheel_series(
         names.append("activation (1 = closed loop)")
         styles.append((160, 160, 160))
     _series(rec, f"plots/slip/{w}", t, np.column_stack(cols), names, styles)
-    _series(
-        rec,
-        f"plots/brake_torque_nm/{w}",
-        t,
-        np.column_stack([ws.brake_torque_cmd_nm, ws.brake_torque_nm, ws.driver_torque_nm]),
-        ["demanded", "applied", "driver"],
-        [(214, 39, 40), (31, 119, 180), (120, 120, 120)],
-    )
+    _series(rec, f"plots/brake_torque_nm/{w}", t,
+            np.column_stack([ws.brake_torque_cmd_nm, ws.brake_torque_nm, ws.driver_torque_nm]),
+            ["demanded", "applied", "driver"], [(214, 39, 40), (31, 119, 180), (120, 120, 120)])
 
 
 def _log_road(rec: rr.RecordingStream, regions: Any) -> None:
@@ -260,71 +236,39 @@ def _log_road(rec: rr.RecordingStream, regions: Any) -> None:
             rr.Boxes3D(
                 centers=[((x0 + x1) / 2, (y0 + y1) / 2, -0.005)],
                 half_sizes=[((x1 - x0) / 2, (y1 - y0) / 2, 0.005)],
-                colors=[rgb],
-                labels=[f"{surface} (mu {mu:g})"],
-                fill_mode="solid",
-            ),
+                colors=[rgb], labels=[f"{surface} (mu {mu:g})"], fill_mode="solid"),
             static=True,
         )
 
 
 def _log_chassis(rec: rr.RecordingStream, result: Any, fr: _Frame) -> None:
     """The chassis box (static) and its pose over the 3-D timeline."""
-    idx = fr.idx_3d
     size = np.asarray(fr.shape.chassis_size_m, dtype=float)
-    rec.log(
-        "world/chassis/body",
-        rr.Boxes3D(half_sizes=[size / 2], colors=[(50, 115, 205, 128)], fill_mode="solid"),
-        static=True,
-    )
-    rec.send_columns(
-        "world/chassis",
-        indexes=[fr.t_3d],
-        columns=rr.Transform3D.columns(
-            translation=np.column_stack(
-                [
-                    np.asarray(result.x_m)[idx],
-                    np.asarray(result.y_m)[idx],
-                    np.asarray(result.z_m)[idx],
-                ]
-            ),
-            quaternion=_xyzw(np.asarray(result.quat_wxyz)[idx]),
-        ),
-    )
+    rec.log("world/chassis/body", rr.Boxes3D(half_sizes=[size / 2], colors=[(50, 115, 205, 128)],
+                                             fill_mode="solid"), static=True)
+    _send_pose(rec, "world/chassis", fr, np.column_stack([result.x_m, result.y_m, result.z_m]),
+               result.quat_wxyz)
+
+
+def _send_pose(rec: rr.RecordingStream, path: str, fr: _Frame, translation_m: Any,
+               quat_wxyz: Any) -> None:
+    """The pose of entity ``path`` at the samples of the 3-D timeline."""
+    rec.send_columns(path, indexes=[fr.t_3d], columns=rr.Transform3D.columns(
+        translation=np.asarray(translation_m, dtype=float)[fr.idx_3d],
+        quaternion=_xyzw(np.asarray(quat_wxyz)[fr.idx_3d])))
 
 
 def _log_wheel_body(rec: rr.RecordingStream, ws: Any, w: str, fr: _Frame) -> None:
     """A wheel's tyre cylinder and spoke (static children) and its pose over time."""
     radius, width = fr.shape.wheel_radius_m, fr.shape.wheel_width_m
     axle = rr.Quaternion(xyzw=list(AXLE_QUAT_XYZW))  # cylinder z -> wheel y
-    rec.log(
-        f"world/wheel_{w}/tyre",
-        rr.Cylinders3D(
-            lengths=[width],
-            radii=[radius],
-            quaternions=[axle],
-            colors=[(30, 30, 30)],
-            fill_mode="solid",
-        ),
-        static=True,
-    )
-    rec.log(
-        f"world/wheel_{w}/spoke",
-        rr.Boxes3D(
-            half_sizes=[(0.9 * radius, 0.53 * width, 0.02)],
-            colors=[(240, 190, 25)],
-            fill_mode="solid",
-        ),
-        static=True,
-    )
-    rec.send_columns(
-        f"world/wheel_{w}",
-        indexes=[fr.t_3d],
-        columns=rr.Transform3D.columns(
-            translation=np.asarray(ws.centre_m, dtype=float)[fr.idx_3d],
-            quaternion=_xyzw(np.asarray(ws.quat_wxyz)[fr.idx_3d]),
-        ),
-    )
+    rec.log(f"world/wheel_{w}/tyre", rr.Cylinders3D(
+        lengths=[width], radii=[radius], quaternions=[axle], colors=[(30, 30, 30)],
+        fill_mode="solid"), static=True)
+    rec.log(f"world/wheel_{w}/spoke", rr.Boxes3D(
+        half_sizes=[(0.9 * radius, 0.53 * width, 0.02)], colors=[(240, 190, 25)],
+        fill_mode="solid"), static=True)
+    _send_pose(rec, f"world/wheel_{w}", fr, ws.centre_m, ws.quat_wxyz)
 
 
 def _log_force_arrow(
@@ -345,16 +289,7 @@ def _log_force_arrow(
     fz = np.asarray(ws.fz_n, dtype=float)[idx]
     c, s = np.cos(heading), np.sin(heading)
     vectors = force_scale_m_per_n * np.column_stack([c * fx - s * fy, s * fx + c * fy, fz])
-    rec.log(
-        f"world/forces/{w}",
-        rr.Arrows3D.from_fields(colors=[colour], radii=[0.02]),
-        static=True,
-    )
-    rec.send_columns(
-        f"world/forces/{w}",
-        indexes=[fr.t_3d],
-        columns=rr.Arrows3D.columns(
-            vectors=np.nan_to_num(vectors),
-            origins=np.asarray(ws.contact_m, dtype=float)[idx],
-        ),
-    )
+    rec.log(f"world/forces/{w}", rr.Arrows3D.from_fields(colors=[colour], radii=[0.02]),
+            static=True)
+    rec.send_columns(f"world/forces/{w}", indexes=[fr.t_3d], columns=rr.Arrows3D.columns(
+        vectors=np.nan_to_num(vectors), origins=np.asarray(ws.contact_m, dtype=float)[idx]))
