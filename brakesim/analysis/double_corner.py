@@ -130,23 +130,21 @@ def gain_bounds(p: DoubleCorner, *, surfaces: list[str] | None = None, n: int = 
 
 def rear_transfer_functions(
     v: float, lam_f: float, lam_r: float, surface: str, p: DoubleCorner,
-    *, neglect_front_rear_coupling: bool = True,
 ) -> dict[str, ct.StateSpace]:
     """Linearised rear-torque responses at speed ``v`` (m/s): G_rr and G_{omega_f-omega_r}.
 
     States (delta lambda_f, delta lambda_r), input delta T_b_r (N m); outputs delta lambda_r
     (``G_rr``) and delta(omega_f - omega_r) = (v/r)(delta lambda_r - delta lambda_f) in rad/s
-    (``G_rel``, the C row [-v/r, v/r] of section 3.8.2). With
-    ``neglect_front_rear_coupling`` dPsi_f/dlambda_r is set to 0 as in (3.29).
+    (``G_rel``, the C row [-v/r, v/r] of section 3.8.2). dPsi_f/dlambda_r is set to 0 as
+    in (3.29): the front slip does not feel the rear one.
     """
     jac = psi_jacobian(lam_f, lam_r, surface, p)
     a = p.r_m / (p.j_kgm2 * v)
-    fr = 0.0 if neglect_front_rear_coupling else float(jac["fr"])
-    A = -a * np.array([[float(jac["ff"]), fr], [float(jac["rf"]), float(jac["rr"])]])
+    A = -a * np.array([[float(jac["ff"]), 0.0], [float(jac["rf"]), float(jac["rr"])]])
     B = np.array([[0.0], [a]])
     g_rr = ct.ss(A, B, [[0.0, 1.0]], [[0.0]])
     g_rel = ct.ss(A, B, [[-v / p.r_m, v / p.r_m]], [[0.0]])
-    return {"G_rr": g_rr, "G_rel": g_rel, "psi_ff": float(jac["ff"]), "psi_rr": float(jac["rr"])}
+    return {"G_rr": g_rr, "G_rel": g_rel, "psi_rr": float(jac["rr"])}
 
 
 def relative_slip_gains(

@@ -76,16 +76,6 @@ class Linearisation:
         """Static gain G(0) = rho / gamma (slip per N m); negative past the friction peak."""
         return self.rho / self.gamma
 
-    @property
-    def tf(self) -> ct.TransferFunction:
-        return ct.tf([self.rho], [1.0, self.gamma])
-
-
-def _load(m_kg: float, fz_n: float | None, load_factor: float | None) -> float:
-    if (fz_n is None) == (load_factor is None):
-        raise ValueError("give exactly one of fz_n (N) and load_factor N = Fz/(m g)")
-    return float(fz_n) if fz_n is not None else float(load_factor) * m_kg * G_MPS2
-
 
 def slip_plant_from_vehicle(
     v: float,
@@ -107,7 +97,9 @@ def slip_plant_from_vehicle(
     """
     if v <= 0:
         raise ValueError(f"speed must be positive, got v = {v} m/s")
-    fz = _load(m_kg, fz_n, load_factor)
+    if (fz_n is None) == (load_factor is None):
+        raise ValueError("give exactly one of fz_n (N) and load_factor N = Fz/(m g)")
+    fz = float(fz_n) if fz_n is not None else float(load_factor) * m_kg * G_MPS2
     mu_val = float(mu(lambda_, surface))
     mu1 = float(mu_slope(lambda_, surface))
     rho = r_m / (j_kgm2 * v)
