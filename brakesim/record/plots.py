@@ -30,6 +30,11 @@ def _rgb(name: str, k: int) -> tuple[float, float, float]:
     return tuple(c / 255 for c in wheel_colour(name, k))  # type: ignore[return-value]
 
 
+def _titled(ax: Any, ylabel: str, title: str) -> None:
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=10)
+
+
 def _speed_and_control(result: Any, scenario_name: str, path: Path) -> None:
     wheels = tuple(result.wheels)
     t = np.asarray(result.time_s, dtype=float)
@@ -38,34 +43,17 @@ def _speed_and_control(result: Any, scenario_name: str, path: Path) -> None:
     rows = 1 + len(wheels)
     height = 2.6 * rows + 0.8
     fig = plt.figure(figsize=(13, height), dpi=_DPI)
-    grid = fig.add_gridspec(
-        rows,
-        2,
-        left=0.06,
-        right=0.95,
-        wspace=0.22,
-        hspace=0.42,
-        top=1 - 0.75 / height,
-        bottom=0.5 / height,
-    )
-    fig.suptitle(
-        f"{scenario_name}: {result.model}, dt {result.dt_s * 1e3:g} ms, "
-        f"status {getattr(result, 'status', 'ok')}",
-        fontsize=12,
-    )
+    grid = fig.add_gridspec(rows, 2, left=0.06, right=0.95, wspace=0.22, hspace=0.42,
+                            top=1 - 0.75 / height, bottom=0.5 / height)
+    fig.suptitle(f"{scenario_name}: {result.model}, dt {result.dt_s * 1e3:g} ms, "
+                 f"status {getattr(result, 'status', 'ok')}", fontsize=12)
 
     ax = fig.add_subplot(grid[0, :])
     ax.plot(t, np.hypot(result.vx_mps, result.vy_mps), color="black", lw=2, label="vehicle")
     for k, w in enumerate(wheels):
-        ax.plot(
-            t,
-            np.asarray(result.wheels[w].omega_radps) * radius,
-            color=_rgb(w, k),
-            lw=1,
-            label=f"wheel {w} ($\\omega r$)",
-        )
-    ax.set_ylabel("speed [m/s]")
-    ax.set_title("vehicle speed and wheel speeds", fontsize=10)
+        ax.plot(t, np.asarray(result.wheels[w].omega_radps) * radius, color=_rgb(w, k), lw=1,
+                label=f"wheel {w} ($\\omega r$)")
+    _titled(ax, "speed [m/s]", "vehicle speed and wheel speeds")
     ax.legend(loc="upper right", ncol=min(len(wheels) + 1, 5), fontsize=8)
     ax.grid(alpha=0.3)
     share = ax
@@ -80,21 +68,13 @@ def _speed_and_control(result: Any, scenario_name: str, path: Path) -> None:
             if slip_setpoint_is_slip(cs.kind):
                 lines += ax_s.plot(t, cs.setpoint, color="0.3", lw=1, ls=":", label="set-point")
             ax_a = ax_s.twinx()
-            lines += ax_a.plot(
-                t,
-                np.asarray(cs.active, dtype=float),
-                color="0.45",
-                lw=1,
-                ls="--",
-                label="activation",
-            )
+            lines += ax_a.plot(t, np.asarray(cs.active, dtype=float), color="0.45", lw=1,
+                               ls="--", label="activation")
             ax_a.set_ylim(-0.05, 1.6)
             ax_a.set_yticks([0, 1])
             ax_a.set_ylabel("activation [-]")
-        ax_s.set_ylabel("slip $\\lambda$ [-]")
-        ax_s.set_title(
-            f"{w}: longitudinal slip" + (f" ({cs.kind})" if cs is not None else ""), fontsize=10
-        )
+        _titled(ax_s, "slip $\\lambda$ [-]",
+                f"{w}: longitudinal slip" + (f" ({cs.kind})" if cs is not None else ""))
         top = ax_a if cs is not None else ax_s  # the legend above every line
         top.legend(lines, [ln.get_label() for ln in lines], loc="upper right", fontsize=8)
         ax_s.grid(alpha=0.3)
@@ -103,8 +83,7 @@ def _speed_and_control(result: Any, scenario_name: str, path: Path) -> None:
         ax_t.plot(t, ws.brake_torque_nm, color="tab:blue", lw=2, label="applied")
         ax_t.plot(t, ws.brake_torque_cmd_nm, color="tab:red", lw=0.8, label="demanded")
         ax_t.plot(t, ws.driver_torque_nm, color="0.4", lw=1, ls="--", label="driver")
-        ax_t.set_ylabel("brake torque [N m]")
-        ax_t.set_title(f"{w}: brake torque", fontsize=10)
+        _titled(ax_t, "brake torque [N m]", f"{w}: brake torque")
         ax_t.legend(loc="upper right", fontsize=8)
         ax_t.grid(alpha=0.3)
         if k == len(wheels) - 1:
@@ -126,25 +105,15 @@ def _forces(result: Any, scenario_name: str, path: Path) -> None:
         colour = _rgb(w, k)
         ax_fz.plot(t, ws.fz_n, color=colour, lw=1.2, label=w)
         ax_fx.plot(t, ws.fx_n, color=colour, lw=1, label=w)
-        ax_mu.plot(
-            t,
-            ws.fx_over_fz
-            if hasattr(ws, "fx_over_fz")
-            else np.abs(ws.fx_n) / np.maximum(ws.fz_n, 1e-6),
-            color=colour,
-            lw=1,
-            label=f"{w} used $|f_x|/f_z$",
-        )
+        used = (ws.fx_over_fz if hasattr(ws, "fx_over_fz")
+                else np.abs(ws.fx_n) / np.maximum(ws.fz_n, 1e-6))
+        ax_mu.plot(t, used, color=colour, lw=1, label=f"{w} used $|f_x|/f_z$")
         ax_mu.plot(t, ws.mu, color=colour, lw=1.5, ls="--", label=f"{w} peak $\\mu$")
-    ax_fz.set_ylabel("vertical load $f_z$ [N]")
-    ax_fz.set_title("vertical load per wheel (load transfer)", fontsize=10)
-    ax_fx.set_ylabel("longitudinal force $f_x$ [N]")
-    ax_fx.set_title("longitudinal tyre force (braking < 0)", fontsize=10)
-    ax_mu.set_ylabel("friction [-]")
-    ax_mu.set_title("used friction and peak friction of the surface", fontsize=10)
+    _titled(ax_fz, "vertical load $f_z$ [N]", "vertical load per wheel (load transfer)")
+    _titled(ax_fx, "longitudinal force $f_x$ [N]", "longitudinal tyre force (braking < 0)")
+    _titled(ax_mu, "friction [-]", "used friction and peak friction of the surface")
     ax_ax.plot(t, result.ax_mps2, color="black", lw=1, label="$a_x$")
-    ax_ax.set_ylabel("forward acceleration [m/s$^2$]")
-    ax_ax.set_title("vehicle acceleration (braking < 0)", fontsize=10)
+    _titled(ax_ax, "forward acceleration [m/s$^2$]", "vehicle acceleration (braking < 0)")
     for ax in axes.ravel():
         ax.grid(alpha=0.3)
         ax.legend(loc="upper right", fontsize=8, ncol=2 if ax is ax_mu else 1)
