@@ -76,12 +76,8 @@ def controller_overrides(base: Scenario, kind: str) -> list[str]:
 
 def _worst(wheels: dict[str, dict], key: str) -> tuple[float | None, str | None]:
     """The largest per-wheel value of ``key`` (ignoring ``None``) and its wheel."""
-    best: tuple[float | None, str | None] = (None, None)
-    for name, w in wheels.items():
-        v = w.get(key)
-        if v is not None and (best[0] is None or v > best[0]):
-            best = (float(v), name)
-    return best
+    given = ((float(v), name) for name, w in wheels.items() if (v := w.get(key)) is not None)
+    return max(given, key=lambda pair: pair[0], default=(None, None))
 
 
 def _run_one(path: Path, kind: str, overrides: Sequence[str]) -> tuple[dict, Any]:
@@ -166,15 +162,12 @@ def _plot(path: Path, groups: Sequence[Sequence[tuple[dict, Any]]]) -> None:
                       label=r["controller"])
             ax_s.set_title(f"{name}: slip of wheel {wheel}")
         ax_v.set_title(f"{name}: vehicle speed")
-        ax_v.set_xlabel("t [s]")
-        ax_v.set_ylabel("v [m/s]")
-        ax_v.grid(True, alpha=0.3)
-        ax_v.legend(fontsize=8)
-        ax_s.set_xlabel("t [s]")
-        ax_s.set_ylabel("slip [-]")
+        for ax, ylabel in ((ax_v, "v [m/s]"), (ax_s, "slip [-]")):
+            ax.set_xlabel("t [s]")
+            ax.set_ylabel(ylabel)
+            ax.grid(True, alpha=0.3)
+            ax.legend(fontsize=8)
         ax_s.set_ylim(-0.05, 1.05)
-        ax_s.grid(True, alpha=0.3)
-        ax_s.legend(fontsize=8)
         x = np.arange(len(labels))
         bars = ax_b.bar(x, dists, color=[f"C{k % 10}" for k in range(len(labels))])
         for b, d in zip(bars, dists, strict=True):
