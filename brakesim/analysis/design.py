@@ -164,6 +164,11 @@ class _Reader:
             raise self.fail(key, "a non-empty list of positive speeds in m/s", val)
         return [float(v) for v in val]
 
+    def block(self, data: Any, key: str, allowed: set[str]) -> dict:
+        """``data`` as the mapping ``key`` with only the ``allowed`` keys."""
+        self.unknown(self.mapping(data, key), allowed, key)
+        return data
+
     def unknown(self, data: dict, allowed: set[str], where: str) -> None:
         extra = sorted(set(data) - allowed)
         if extra:
@@ -193,8 +198,7 @@ def _controller(rd: _Reader, data: Any) -> tuple[Controller, str]:
 
 
 def _actuator(rd: _Reader, data: Any, key: str) -> Actuator:
-    a = rd.mapping(data, key)
-    rd.unknown(a, {"bandwidth_radps", "delay_s"}, key)
+    a = rd.block(data, key, {"bandwidth_radps", "delay_s"})
     return Actuator(rd.number(a, "bandwidth_radps", key, positive=True),
                     rd.number(a, "delay_s", key, nonneg=True))
 
@@ -236,8 +240,7 @@ def _vehicle(rd: _Reader, data: dict) -> Vehicle | None:
     """The optional ``vehicle`` block (exactly one of ``load_factor`` and ``fz_n``)."""
     if "vehicle" not in data:
         return None
-    v = rd.mapping(data["vehicle"], "vehicle")
-    rd.unknown(v, {"m_kg", "j_kgm2", "r_m", "load_factor", "fz_n"}, "vehicle")
+    v = rd.block(data["vehicle"], "vehicle", {"m_kg", "j_kgm2", "r_m", "load_factor", "fz_n"})
     if ("load_factor" in v) == ("fz_n" in v):
         raise rd.fail("vehicle.load_factor", "exactly one of load_factor and fz_n", sorted(v))
     return Vehicle(
@@ -253,8 +256,7 @@ def _operating_point(rd: _Reader, data: dict) -> tuple[str | None, float | None]
     """``(surface, slip)`` of the optional ``operating_point`` block, slip in [0, 1]."""
     if "operating_point" not in data:
         return None, None
-    op = rd.mapping(data["operating_point"], "operating_point")
-    rd.unknown(op, {"surface", "slip"}, "operating_point")
+    op = rd.block(data["operating_point"], "operating_point", {"surface", "slip"})
     surface = rd.surface(op.get("surface"), "operating_point.surface")
     slip = rd.number(op, "slip", "operating_point")
     if not 0.0 <= slip <= 1.0:
@@ -266,8 +268,7 @@ def _plant(rd: _Reader, data: dict, vehicle: Vehicle | None, surface: str | None
            slip: float | None) -> tuple[float, float, str]:
     """``(rho_v, gamma_v, source)``: the ``plant`` block, or the vehicle linearised (3.2)."""
     if "plant" in data:
-        p = rd.mapping(data["plant"], "plant")
-        rd.unknown(p, {"rho_v", "gamma_v"}, "plant")
+        p = rd.block(data["plant"], "plant", {"rho_v", "gamma_v"})
         return (rd.number(p, "rho_v", "plant", positive=True), rd.number(p, "gamma_v", "plant"),
                 "plant (rho_v, gamma_v) from the design file")
     if vehicle is not None and surface is not None:
@@ -298,38 +299,17 @@ def _with_defaults(rd: _Reader, data: dict, key: str) -> dict:
     """The block ``key`` laid over its ``_DEFAULTS`` (only the default keys allowed)."""
     block = dict(_DEFAULTS[key])
     if key in data:
-        given = rd.mapping(data[key], key)
-        rd.unknown(given, set(_DEFAULTS[key]), key)
-        block.update(given)
+        block.update(rd.block(data[key], key, set(_DEFAULTS[key])))
     return block
-
-
-def _bandwidth_range(rd: _Reader, req: dict) -> tuple[float, float]:
-    """``requirements.bandwidth_hz`` as ``(low_hz, high_hz)`` with low < high."""
-    bw = req["bandwidth_hz"]
-    if not (isinstance(bw, list) and len(bw) == 2 and all(isinstance(x, int | float)
-                                                           for x in bw) and bw[0] < bw[1]):
-        raise rd.fail("requirements.bandwidth_hz", "[low_hz, high_hz] with low < high", bw)
-    return float(bw[0]), float(bw[1])
-
-
-def _nyquist_actuators(rd: _Reader, ny: dict) -> list[Actuator]:
-    """The actuators of the Nyquist example (a non-empty list)."""
-    if not isinstance(ny["actuators"], list) or not ny["actuators"]:
-        raise rd.fail("nyquist_example.actuators", "a non-empty list of actuators",
-                      ny["actuators"])
-    return [_actuator(rd, a, f"nyquist_example.actuators[{i}]")
-            for i, a in enumerate(ny["actuators"])]
 
 
 def _double_corner(rd: _Reader, data: dict) -> tuple[DoubleCorner | None, dict[str, Any]]:
     """The optional ``double_corner`` block: its parameters and its operating point."""
     if "double_corner" not in data:
         return None, {}
-    d = rd.mapping(data["double_corner"], "double_corner")
     fields = {"m_kg", "j_kgm2", "r_m", "a_m", "b_m", "h_m"}
-    rd.unknown(d, fields | {"lambda_f", "lambda_r", "surface", "speeds_mps",
-                            "include_inertial_term"}, "double_corner")
+    d = rd.block(data["double_corner"], "double_corner", fields | {
+        "lambda_f", "lambda_r", "surface", "speeds_mps", "include_inertial_term"})
     base = DoubleCorner()
     kw = {f: rd.number(d, f, "double_corner", positive=True, default=getattr(base, f))
           for f in fields}
@@ -362,17 +342,24 @@ def load_design(path: str | Path) -> Design:
     speeds = rd.speeds(_required(rd, data, "speeds_mps",
                                  "a non-empty list of positive speeds in m/s"), "speeds_mps")
     req = _with_defaults(rd, data, "requirements")
-    bandwidth_hz = _bandwidth_range(rd, req)
+    bw = req["bandwidth_hz"]  # [low_hz, high_hz]
+    if not (isinstance(bw, list) and len(bw) == 2 and all(isinstance(x, int | float)
+                                                           for x in bw) and bw[0] < bw[1]):
+        raise rd.fail("requirements.bandwidth_hz", "[low_hz, high_hz] with low < high", bw)
     v_on = rd.number(req, "v_on_mps", "requirements", positive=True)
     ny = _with_defaults(rd, data, "nyquist_example")
-    ny_acts = _nyquist_actuators(rd, ny)
+    if not isinstance(ny["actuators"], list) or not ny["actuators"]:
+        raise rd.fail("nyquist_example.actuators", "a non-empty list of actuators",
+                      ny["actuators"])
+    ny_acts = [_actuator(rd, a, f"nyquist_example.actuators[{i}]")
+               for i, a in enumerate(ny["actuators"])]
     bd = _with_defaults(rd, data, "bode")
     dc, dc_point = _double_corner(rd, data)
     return Design(
         name=str(data.get("name", default_name)), path=path, rho_v=rho_v, gamma_v=gamma_v,
         plant_source=source, vehicle=vehicle, surface=surface, slip=slip, surfaces=surfaces,
         actuator=actuator, controller=controller, controller_label=label, speeds_mps=speeds,
-        bandwidth_hz=bandwidth_hz, v_on_mps=v_on,
+        bandwidth_hz=(float(bw[0]), float(bw[1])), v_on_mps=v_on,
         nyquist_k=rd.number(ny, "K", "nyquist_example", positive=True),
         nyquist_v_mps=rd.number(ny, "v_mps", "nyquist_example", positive=True),
         nyquist_actuators=ny_acts,
@@ -404,11 +391,6 @@ class _Study:
     findings: list[str] = field(default_factory=list)
 
 
-def _plant_kw(d: Design) -> dict[str, float]:
-    """The loop plant of the design as keyword arguments ``rho_v``, ``gamma_v``."""
-    return {"rho_v": d.rho_v, "gamma_v": d.gamma_v}
-
-
 def _design_header(d: Design) -> dict[str, Any]:
     """What was analysed and how: design, plant, actuator, controller, friction, method."""
     return {
@@ -429,57 +411,34 @@ def _design_header(d: Design) -> dict[str, Any]:
     }
 
 
-def _bandwidth_rows(d: Design, reports: list) -> list[dict[str, Any]]:
-    """Per speed: stability, -3 dB bandwidth, crossover (Hz) and whether the range is met."""
-    lo_hz, hi_hz = d.bandwidth_hz
-    rows = []
-    for r in reports:
-        wc_hz = r.crossover_rad_s / (2 * math.pi) if r.crossover_rad_s else None
-        rows.append({"v_mps": r.v_mps, "stable": r.stable, "bandwidth_hz": r.bandwidth_hz,
-                     "crossover_hz": wc_hz,
-                     "meets": r.stable and lo_hz <= r.bandwidth_hz <= hi_hz})
-    return rows
-
-
-def _bandwidth_finding(d: Design, bad: list[dict[str, Any]]) -> list[str]:
-    """The speeds whose closed-loop bandwidth misses the required range, as one finding."""
-    if not bad:
-        return []
-    lo_hz, hi_hz = d.bandwidth_hz
-    return ["closed-loop -3 dB bandwidth outside the required "
-            f"{lo_hz:g}-{hi_hz:g} Hz at v = "
-            + ", ".join(f"{row['v_mps']:g} m/s ({row['bandwidth_hz']:.1f} Hz"
-                        + ("" if row["stable"] else ", unstable") + ")" for row in bad)]
-
-
-def _stability_bounds(d: Design) -> dict[str, Any]:
-    """Gain bounds without actuator: for the loop plant, and worst case for the vehicle."""
-    bounds = {"plant": stability_bounds(kappa_from_plant(**_plant_kw(d)),
-                                        controller=d.controller, rho_v=d.rho_v,
-                                        speeds_mps=d.speeds_mps)}
-    if d.vehicle is not None:
-        veh = d.vehicle
-        kw = kappa_worst_case(load_factor=veh.n, surfaces=d.surfaces, m_kg=veh.m_kg,
-                              j_kgm2=veh.j_kgm2, r_m=veh.r_m)
-        bounds["vehicle_worst_case"] = stability_bounds(
-            kw, controller=d.controller, rho_v=veh.r_m / veh.j_kgm2, speeds_mps=d.speeds_mps)
-    return bounds
-
-
 def _speed_study(d: Design) -> _Study:
-    """The loop at every design speed: margins, bandwidth, critical speed, gain bounds."""
-    plant_kw = _plant_kw(d)
+    """The loop at every design speed: margins, bandwidth, critical speed, gain bounds
+    (without actuator: for the loop plant, and worst case for the vehicle)."""
+    plant_kw = {"rho_v": d.rho_v, "gamma_v": d.gamma_v}
     reports = [analyse_loop(speed_loop(v, controller=d.controller, actuator=d.actuator,
                                        **plant_kw), v) for v in d.speeds_mps]
     crit = critical_speed(controller=d.controller, actuator=d.actuator, **plant_kw)
-    bw_rows = _bandwidth_rows(d, reports)
+    lo_hz, hi_hz = d.bandwidth_hz
+    bw_rows = [{"v_mps": r.v_mps, "stable": r.stable, "bandwidth_hz": r.bandwidth_hz,
+                "crossover_hz": r.crossover_rad_s / (2 * math.pi) if r.crossover_rad_s else None,
+                "meets": r.stable and lo_hz <= r.bandwidth_hz <= hi_hz} for r in reports]
     bad = [row for row in bw_rows if not row["meets"]]
-    findings = _bandwidth_finding(d, bad)
+    findings = ["closed-loop -3 dB bandwidth outside the required "
+                f"{lo_hz:g}-{hi_hz:g} Hz at v = "
+                + ", ".join(f"{row['v_mps']:g} m/s ({row['bandwidth_hz']:.1f} Hz"
+                            + ("" if row["stable"] else ", unstable") + ")" for row in bad)
+                ] if bad else []
     if crit.v_mps is not None and crit.v_mps > d.v_on_mps:
         findings.append(
             f"critical speed {crit.v_mps:.2f} m/s is above the activation threshold "
             f"v_on = {d.v_on_mps:g} m/s: the loop is unstable between them")
-    bounds = _stability_bounds(d)
+    bounds = {"plant": stability_bounds(kappa_from_plant(**plant_kw), controller=d.controller,
+                                        rho_v=d.rho_v, speeds_mps=d.speeds_mps)}
+    if (veh := d.vehicle) is not None:
+        kw = kappa_worst_case(load_factor=veh.n, surfaces=d.surfaces, m_kg=veh.m_kg,
+                              j_kgm2=veh.j_kgm2, r_m=veh.r_m)
+        bounds["vehicle_worst_case"] = stability_bounds(
+            kw, controller=d.controller, rho_v=veh.r_m / veh.j_kgm2, speeds_mps=d.speeds_mps)
     meets = bounds["plant"].get("meets", {})
     if meets.get("3.13") and not meets.get("exact_routh", True):
         findings.append("the PID meets (3.13)/(3.14) but not the exact Routh condition of "
@@ -542,7 +501,7 @@ def _nyquist_study(d: Design, out: Path) -> _Study:
     """Figure 3.6: the P controller with the nominal and the degraded actuators."""
     rows, loops = [], []
     p_ctrl = Controller("P", d.nyquist_k)
-    plant_v = slip_plant(d.nyquist_v_mps, **_plant_kw(d))
+    plant_v = slip_plant(d.nyquist_v_mps, rho_v=d.rho_v, gamma_v=d.gamma_v)
     for act in d.nyquist_actuators:
         loop = make_loop(p_ctrl, act, plant_v)
         rep = analyse_loop(loop, d.nyquist_v_mps)
@@ -572,7 +531,8 @@ def _nyquist_study(d: Design, out: Path) -> _Study:
 def _bode_study(d: Design, out: Path) -> _Study:
     """Figures 3.7/3.8: Bode across speeds of the unstable and the sign-flipped plant."""
     loops_u = [(f"v = {v:g} m/s", speed_loop(v, controller=d.controller, actuator=d.actuator,
-                                             **_plant_kw(d))) for v in d.bode_unstable_speeds]
+                                             rho_v=d.rho_v, gamma_v=d.gamma_v))
+               for v in d.bode_unstable_speeds]
     fig_u = bode(out / "fig3_7_bode_unstable.png", loops_u,
                  title=f"L1 = R D, gamma_v = {d.gamma_v:g} (exact delay)")
     stable_kw = {"rho_v": d.rho_v, "gamma_v": abs(d.gamma_v)}
