@@ -34,8 +34,8 @@ from mcap.records import (
     Statistics,
     SummaryOffset,
 )
+from mcap.writer import MCAP0_MAGIC
 
-MCAP_MAGIC = bytes((137, 77, 67, 65, 80, 48, 13, 10))
 _MESSAGE_HEADER = struct.Struct("<BQHIQQ")  # opcode, record length, channel, seq, log, publish
 _INDEX_HEADER = struct.Struct("<BQHI")  # opcode, record length, channel id, records byte length
 
@@ -48,13 +48,8 @@ class BulkMcapWriter:
     per channel.
     """
 
-    def __init__(
-        self,
-        stream: BinaryIO,
-        *,
-        chunk_size_bytes: int = 1 << 20,
-        zstd_level: int = 1,
-    ) -> None:
+    def __init__(self, stream: BinaryIO, *, chunk_size_bytes: int = 1 << 20,
+                 zstd_level: int = 1) -> None:
         self._stream = stream
         self._chunk_size = int(chunk_size_bytes)
         self._compressor = zstandard.ZstdCompressor(level=zstd_level)
@@ -62,12 +57,9 @@ class BulkMcapWriter:
         self._channels: dict[int, Channel] = {}
         self._chunk_indexes: list[ChunkIndex] = []
         self._metadata_indexes: list[MetadataIndex] = []
-        self._counts: dict[int, int] = {}
-        self._message_count = 0
+        self._counts: dict[int, int] = {}  # channel id -> messages written
         self._start_time: int | None = None
         self._end_time = 0
-        self._chunk_count = 0
-        self._metadata_count = 0
         # pending messages, not yet in a chunk: record headers, payloads, and per block
         # numpy arrays of record lengths, channel ids and log times
         self._headers: list[bytes] = []
@@ -88,7 +80,7 @@ class BulkMcapWriter:
         return offset, len(data)
 
     def start(self, *, profile: str = "", library: str = "brakesim") -> None:
-        self._stream.write(MCAP_MAGIC)
+        self._stream.write(MCAP0_MAGIC)
         self._write_record(Header(profile=profile, library=library))
 
     def register_schema(self, name: str, encoding: str, data: bytes) -> int:
@@ -98,21 +90,11 @@ class BulkMcapWriter:
         self._write_record(schema)
         return schema_id
 
-    def register_channel(
-        self,
-        topic: str,
-        message_encoding: str,
-        schema_id: int,
-        metadata: dict[str, str] | None = None,
-    ) -> int:
+    def register_channel(self, topic: str, message_encoding: str, schema_id: int,
+                         metadata: dict[str, str] | None = None) -> int:
         channel_id = len(self._channels) + 1
-        channel = Channel(
-            id=channel_id,
-            topic=topic,
-            message_encoding=message_encoding,
-            schema_id=schema_id,
-            metadata=dict(metadata or {}),
-        )
+        channel = Channel(id=channel_id, topic=topic, message_encoding=message_encoding,
+                          schema_id=schema_id, metadata=dict(metadata or {}))
         self._channels[channel_id] = channel
         self._counts[channel_id] = 0
         self._write_record(channel)
@@ -121,15 +103,10 @@ class BulkMcapWriter:
     def add_metadata(self, name: str, data: dict[str, str]) -> None:
         offset, length = self._write_record(Metadata(name=name, metadata=dict(data)))
         self._metadata_indexes.append(MetadataIndex(offset=offset, length=length, name=name))
-        self._metadata_count += 1
 
     # -- messages ---------------------------------------------------------------------
-    def add_messages(
-        self,
-        channel_ids: Sequence[int],
-        log_times_ns: Sequence[int],
-        payloads: Sequence[bytes],
-    ) -> None:
+    def add_messages(self, channel_ids: Sequence[int], log_times_ns: Sequence[int],
+                     payloads: Sequence[bytes]) -> None:
         """Append messages (one channel id, log time in ns and payload each), time ordered."""
         n = len(payloads)
         if n == 0:
@@ -147,18 +124,13 @@ class BulkMcapWriter:
         seq &= 0xFFFFFFFF
         lengths = np.fromiter(map(len, payloads), dtype=np.int64, count=n) + _MESSAGE_HEADER.size
         pack = _MESSAGE_HEADER.pack
-        self._headers.extend(
-            pack(5, size - 9, c, s, t, t)
-            for size, c, s, t in zip(
-                lengths.tolist(), cids.tolist(), seq.tolist(), times.tolist(), strict=True
-            )
-        )
+        self._headers.extend(pack(5, size - 9, c, s, t, t) for size, c, s, t in zip(
+            lengths.tolist(), cids.tolist(), seq.tolist(), times.tolist(), strict=True))
         self._payloads.extend(payloads)
         self._lengths.append(lengths)
         self._channel_blocks.append(cids)
         self._time_blocks.append(times)
         self._pending_bytes += int(lengths.sum())
-        self._message_count += n
         t_min, t_max = int(times.min()), int(times.max())
         self._start_time = t_min if self._start_time is None else min(self._start_time, t_min)
         self._end_time = max(self._end_time, t_max)
@@ -191,14 +163,9 @@ class BulkMcapWriter:
         data = b"".join(parts)
         compressed = self._compressor.compress(data)
         t_start, t_end = int(times.min()), int(times.max())
-        chunk = Chunk(
-            compression="zstd",
-            data=compressed,
-            message_start_time=t_start,
-            message_end_time=t_end,
-            uncompressed_crc=zlib.crc32(data),
-            uncompressed_size=len(data),
-        )
+        chunk = Chunk(compression="zstd", data=compressed, message_start_time=t_start,
+                      message_end_time=t_end, uncompressed_crc=zlib.crc32(data),
+                      uncompressed_size=len(data))
         chunk_offset, chunk_length = self._write_record(chunk)
 
         index_start = self._stream.tell()
@@ -218,24 +185,11 @@ class BulkMcapWriter:
             index_parts.append(body)
         self._stream.write(b"".join(index_parts))
         self._chunk_indexes.append(
-            ChunkIndex(
-                message_start_time=t_start,
-                message_end_time=t_end,
-                chunk_start_offset=chunk_offset,
-                chunk_length=chunk_length,
-                message_index_offsets=index_offsets,
-                message_index_length=pos - index_start,
-                compression="zstd",
-                compressed_size=len(compressed),
-                uncompressed_size=len(data),
-            )
-        )
-        self._chunk_count += 1
-
-    def flush(self) -> None:
-        """Write pending messages to the file as a chunk and flush the stream."""
-        self._flush_chunk()
-        self._stream.flush()
+            ChunkIndex(message_start_time=t_start, message_end_time=t_end,
+                       chunk_start_offset=chunk_offset, chunk_length=chunk_length,
+                       message_index_offsets=index_offsets,
+                       message_index_length=pos - index_start, compression="zstd",
+                       compressed_size=len(compressed), uncompressed_size=len(data)))
 
     # -- end of file ------------------------------------------------------------------
     def finish(self) -> None:
@@ -254,23 +208,18 @@ class BulkMcapWriter:
             start = builder.count
             for record in records:
                 record.write(builder)
-            offsets.append(
-                SummaryOffset(
-                    group_opcode=opcode,
-                    group_start=summary_start + start,
-                    group_length=builder.count - start,
-                )
-            )
+            offsets.append(SummaryOffset(group_opcode=opcode, group_start=summary_start + start,
+                                         group_length=builder.count - start))
 
         statistics = Statistics(
             attachment_count=0,
             channel_count=len(self._channels),
-            channel_message_counts={k: v for k, v in self._counts.items()},
-            chunk_count=self._chunk_count,
-            message_count=self._message_count,
+            channel_message_counts=dict(self._counts),
+            chunk_count=len(self._chunk_indexes),
+            message_count=sum(self._counts.values()),
             message_end_time=self._end_time,
             message_start_time=self._start_time or 0,
-            metadata_count=self._metadata_count,
+            metadata_count=len(self._metadata_indexes),
             schema_count=len(self._schemas),
         )
         group(Opcode.SCHEMA, list(self._schemas.values()))
@@ -288,12 +237,7 @@ class BulkMcapWriter:
             crc,
         )
         self._stream.write(summary)
-        self._write_record(
-            Footer(
-                summary_start=summary_start,
-                summary_offset_start=summary_offset_start,
-                summary_crc=crc,
-            )
-        )
-        self._stream.write(MCAP_MAGIC)
+        self._write_record(Footer(summary_start=summary_start,
+                                  summary_offset_start=summary_offset_start, summary_crc=crc))
+        self._stream.write(MCAP0_MAGIC)
         self._stream.flush()
