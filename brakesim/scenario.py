@@ -400,11 +400,6 @@ def _build_dataclass(tp: Any, value: Any, path: str, lines: _Lines, base: Any = 
                                     f"or its old name {old}, not both")
             value[new] = value.pop(old)
             lines.lines.setdefault(sub_of(new), lines.lines.get(sub_of(old), path))
-    per_wheel = None
-    if tp is Scenario and isinstance(value.get("actuator"), dict):
-        actuator = dict(value["actuator"])
-        per_wheel = actuator.pop("per_wheel", None)
-        value["actuator"] = actuator
     names = _keys(tp)
     for key in value:
         if key not in names:
@@ -428,12 +423,6 @@ def _build_dataclass(tp: Any, value: Any, path: str, lines: _Lines, base: Any = 
         _check_kind(kind, sub_of("kind"), lines)
         kwargs["params"], kwargs["explicit_keys"] = _controller_params(
             kind, value.get("params"), sub_of("params"), lines)
-    if tp is Scenario:
-        emb = kwargs.get("actuator", EmbParams())
-        kwargs["actuator_per_wheel"] = _per_wheel_emb(emb, per_wheel,
-                                                      sub_of("actuator.per_wheel"), lines)
-        kwargs["actuator_per_wheel_keys"] = {w: tuple(sorted(c or {}))
-                                             for w, c in (per_wheel or {}).items()}
     try:
         return dataclasses.replace(base, **kwargs) if base is not None else tp(**kwargs)
     except (TypeError, ValueError) as exc:
@@ -445,16 +434,29 @@ def _build_dataclass(tp: Any, value: Any, path: str, lines: _Lines, base: Any = 
         raise ScenarioError(f"{lines.where(at)}: {at}: {text}") from None
 
 
-def _per_wheel_emb(base: EmbParams, changes: Any, path: str,
-                   lines: _Lines) -> dict[str, EmbParams]:
-    """wheel -> ``base`` with that wheel's changes (``actuator.per_wheel``)."""
+def _with_per_wheel_emb(s: Scenario, changes: Any, lines: _Lines) -> Scenario:
+    """``s`` with ``actuator_per_wheel``: wheel -> ``s.actuator`` with that wheel's changes
+    (the file's ``actuator.per_wheel``), and the keys each wheel's changes name."""
+    path = "actuator.per_wheel"
     if changes is None:
-        return {}
+        return s
     if not isinstance(changes, dict):
         raise ScenarioError(f"{lines.where(path)}: {path}: expected a mapping of wheel names, "
                             f"got {changes!r}")
-    return {w: _build_dataclass(EmbParams, c, f"{path}.{w}", lines, base=base)
-            for w, c in changes.items()}
+    return dataclasses.replace(s, actuator_per_wheel={
+        w: _build_dataclass(EmbParams, c, f"{path}.{w}", lines, base=s.actuator)
+        for w, c in changes.items()}, actuator_per_wheel_keys={
+        w: _given_keys(EmbParams, c) for w, c in changes.items()})
+
+
+def _given_keys(tp: type, value: dict | None) -> tuple[str, ...]:
+    """The keys ``value`` (a checked mapping for dataclass ``tp``) gives, sorted, with the
+    keys of its mappings for dataclass fields but a PID tuning (``activation.tb_rate_max``)."""
+    value = value or {}
+    hints = _hints(tp)
+    return tuple(sorted([*value, *(f"{key}.{sub}" for key, v in value.items()
+                                   if isinstance(v, dict) and hints[key] is not PidParams
+                                   for sub in v)]))
 
 
 def controller_kinds() -> tuple[str, ...]:
@@ -498,12 +500,7 @@ def _controller_params(kind: str, value: Any, path: str,
                                 f"controller kind {kind!r} takes no parameters")
         return None, ()
     params = _build_dataclass(cls, value, path, lines, owner=f" of {kind!r}")
-    hints = _hints(cls)
-    given = [*value]
-    for key, v in value.items():
-        if isinstance(v, dict) and hints[key] is not PidParams:  # e.g. activation.tb_rate_max
-            given += [f"{key}.{k}" for k in v]
-    return params, tuple(sorted(given))
+    return params, _given_keys(cls, value)
 
 
 def _set_path(data: dict, path: str, value: Any) -> None:
@@ -536,7 +533,12 @@ def scenario_from_dict(
 ) -> Scenario:
     """Build and check a :class:`Scenario` from plain data."""
     lines = lines or _Lines(source)
-    scenario = _build(Scenario, dict(data), "", lines)
+    data = dict(data)
+    per_wheel = None  # actuator.per_wheel: changes to the actuator, built after it
+    if isinstance(data.get("actuator"), dict):
+        data["actuator"] = dict(data["actuator"])
+        per_wheel = data["actuator"].pop("per_wheel", None)
+    scenario = _with_per_wheel_emb(_build(Scenario, data, "", lines), per_wheel, lines)
     scenario = dataclasses.replace(scenario, source=source if source != "<dict>" else "")
     _check(scenario, lines)
     return scenario
