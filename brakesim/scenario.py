@@ -299,6 +299,13 @@ def _hints(tp: type) -> dict[str, Any]:
     return typing.get_type_hints(tp)
 
 
+#: scalar type -> (the YAML values it takes, what an error says it expected); a YAML
+#: boolean is no number
+_SCALARS: dict[type, tuple[tuple[type, ...], str]] = {
+    bool: ((bool,), "true or false"), int: ((int,), "a whole number"),
+    float: ((int, float), "a number"), str: ((str,), "text")}
+
+
 def _build(tp: Any, value: Any, path: str, lines: _Lines) -> Any:
     where = lines.where(path)
 
@@ -344,24 +351,13 @@ def _build(tp: Any, value: Any, path: str, lines: _Lines) -> Any:
         return {k: _build(vt, v, f"{path}.{k}", lines) for k, v in value.items()}
     if tp is Any:
         return value
-    if tp is bool:
-        if not isinstance(value, bool):
-            raise fail(f"expected true or false, got {value!r}")
-        return value
-    if tp is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise fail(f"expected a whole number, got {value!r}")
-        return value
-    if tp is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise fail(f"expected a number, got {value!r}")
-        if not math.isfinite(value):
+    if tp in _SCALARS:
+        accepted, what = _SCALARS[tp]
+        if not isinstance(value, accepted) or (tp is not bool and isinstance(value, bool)):
+            raise fail(f"expected {what}, got {value!r}")
+        if tp is float and not math.isfinite(value):
             raise fail(f"expected a finite number, got {value!r}")
-        return float(value)
-    if tp is str:
-        if not isinstance(value, str):
-            raise fail(f"expected text, got {value!r}")
-        return value
+        return float(value) if tp is float else value
     raise fail(f"cannot read a value of type {tp!r}")
 
 
