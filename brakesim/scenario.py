@@ -259,11 +259,8 @@ def _to_python(node: yaml.Node, path: str, lines: _Lines) -> Any:
     if isinstance(node, yaml.MappingNode):
         out: dict[str, Any] = {}
         for k, v in node.value:
-            if isinstance(k, yaml.ScalarNode):
-                key = k.value
-            else:
-                key = yaml.safe_load(yaml.serialize(k))
-            if not isinstance(key, str):
+            key = k.value if isinstance(k, yaml.ScalarNode) else None  # a list or a mapping
+            if key is None:
                 raise ScenarioError(f"{lines.source}:{k.start_mark.line + 1}: keys must be text")
             sub = f"{path}.{key}" if path else key
             if key in out:
@@ -625,10 +622,9 @@ def _check(s: Scenario, lines: _Lines) -> None:
         if not 0 <= b.on_s <= b.period_s:
             raise fail("driver.brake.on_s", f"must be between 0 and period_s = {b.period_s}, "
                        f"got {b.on_s}")
-    for path, value in (("sim.stop_speed_mps", s.sim.stop_speed_mps),
-                        ("sim.stop_hold_s", s.sim.stop_hold_s),
-                        ("driver.brake.front_torque_nm", b.front_torque_nm),
-                        ("driver.brake.rear_torque_nm", b.rear_torque_nm)):
+    for path in ("sim.stop_speed_mps", "sim.stop_hold_s", "driver.brake.front_torque_nm",
+                 "driver.brake.rear_torque_nm"):
+        value = functools.reduce(getattr, path.split("."), s)
         if not value >= 0:
             raise fail(path, f"must be >= 0, got {value}")
     dt = s.sim.dt_s
