@@ -11,22 +11,10 @@ import numpy as np
 
 
 def brakesim_version() -> str:
-    """The installed brakesim version, or ``"unknown"`` when running from a bare tree."""
-    try:
-        import brakesim
+    """The version of the brakesim package this module belongs to (``brakesim.__version__``)."""
+    import brakesim
 
-        version = getattr(brakesim, "__version__", None)
-        if version:
-            return str(version)
-    except ImportError:  # pragma: no cover - brakesim is importable wherever this runs
-        pass
-    try:
-        from importlib.metadata import PackageNotFoundError
-        from importlib.metadata import version as dist_version
-
-        return dist_version("brakesim")
-    except (ImportError, PackageNotFoundError):
-        return "unknown"
+    return brakesim.__version__
 
 
 def _slice_obj(obj: Any, n: int, sl: slice) -> Any:
@@ -56,9 +44,8 @@ def slice_result(result: Any, start: int | None, stop: int | None) -> Any:
     return _slice_obj(result, n, slice(start, stop))
 
 
-def kept_indices(
-    time_s: np.ndarray, rate_hz: float | None, last_period: int | None = None
-) -> tuple[np.ndarray, int | None]:
+def kept_indices(time_s: np.ndarray, rate_hz: float | None,
+                 last_period: int | None = None) -> tuple[np.ndarray, int | None]:
     """Indices of the samples kept at ``rate_hz``: the first of each period
     ``floor(t * rate_hz)`` (every sample for ``None``).
 
@@ -83,14 +70,8 @@ def kept_indices(
 def region_fields(region: Any) -> tuple[float, float, float, float, str, float]:
     """``(x_min_m, x_max_m, y_min_m, y_max_m, surface, peak_mu)`` of a road region."""
     get = region.get if isinstance(region, dict) else lambda k: getattr(region, k)
-    return (
-        float(get("x_min_m")),
-        float(get("x_max_m")),
-        float(get("y_min_m")),
-        float(get("y_max_m")),
-        str(get("surface")),
-        float(get("peak_mu")),
-    )
+    x0, x1, y0, y1 = (float(get(k)) for k in ("x_min_m", "x_max_m", "y_min_m", "y_max_m"))
+    return x0, x1, y0, y1, str(get("surface")), float(get("peak_mu"))
 
 
 def colour_for_mu(mu: float) -> tuple[float, float, float]:
@@ -123,8 +104,6 @@ def car_shape(result: Any) -> CarShape:
     (a 4 x 1.8 x 0.6 m chassis, wheels of 0.3 m radius and 0.2 m width)."""
     geometry = dict(getattr(result, "geometry", {}) or {})
     lx, ly, lz = (float(v) for v in geometry.get("chassis_size_m", (4.0, 1.8, 0.6)))
-    return CarShape(
-        chassis_size_m=(lx, ly, lz),
-        wheel_radius_m=float(geometry.get("wheel_radius_m", 0.3)),
-        wheel_width_m=float(geometry.get("wheel_width_m", 0.2)),
-    )
+    return CarShape(chassis_size_m=(lx, ly, lz),
+                    wheel_radius_m=float(geometry.get("wheel_radius_m", 0.3)),
+                    wheel_width_m=float(geometry.get("wheel_width_m", 0.2)))
