@@ -134,10 +134,6 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return sweep_main(args)
 
 
-def _add_set(parser: argparse.ArgumentParser, help_text: str | None = None) -> None:
-    parser.add_argument("--set", action="append", metavar="KEY.PATH=VALUE", help=help_text)
-
-
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="brakesim",
@@ -148,13 +144,14 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("run", help="run scenario files and write their outputs")
     r.add_argument("scenario", nargs="+", help="scenario YAML file(s) or shipped names")
     r.add_argument("--out", help="output folder (default runs/<scenario name>/)")
-    _add_set(r, "override a scenario field, e.g. --set road.surface=snow")
+    r.add_argument("--set", action="append", metavar="KEY.PATH=VALUE",
+                   help="override a scenario field, e.g. --set road.surface=snow")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=cmd_run)
 
     v = sub.add_parser("validate", help="check scenario files without running them")
     v.add_argument("scenario", nargs="+")
-    _add_set(v)
+    v.add_argument("--set", action="append", metavar="KEY.PATH=VALUE")
     v.set_defaults(func=cmd_validate)
 
     ls = sub.add_parser("list", help="shipped scenarios, models, surfaces and controllers")
@@ -165,7 +162,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--controllers", default="none,slip_pid,rule_based",
                    help="comma-separated controller kinds (default none,slip_pid,rule_based)")
     c.add_argument("--out", default=None, help="folder for compare.png and compare.json")
-    _add_set(c)
+    c.add_argument("--set", action="append", metavar="KEY.PATH=VALUE")
     c.set_defaults(func=cmd_compare)
 
     a = sub.add_parser("analyze", help="frequency-domain design analysis of a slip loop")
