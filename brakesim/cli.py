@@ -14,13 +14,21 @@ from pathlib import Path
 from brakesim.scenario import find_scenario, load_scenario, scenario_dirs
 
 
+def _find(name: str) -> Path:
+    """``find_scenario``, saying so when the repository's ``scenarios/...`` path is not in
+    this folder and the shipped file is used instead."""
+    path = find_scenario(name)
+    if Path(name).parts[:1] == ("scenarios",) and not Path(name).exists() and path.is_file():
+        print(f"{name}: not in this folder; using the shipped {path}", file=sys.stderr)
+    return path
+
 def cmd_run(args: argparse.Namespace) -> int:
     from brakesim.runner import format_summary, run_scenario
 
     _say_if_compiling(args)
     worst = 0
     for name in args.scenario:
-        s = load_scenario(find_scenario(name), args.set or ())
+        s = load_scenario(_find(name), args.set or ())
         out = Path(args.out) if args.out else Path("runs") / s.name
         if args.out and len(args.scenario) > 1:
             out = Path(args.out) / s.name
@@ -56,7 +64,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
     bad = 0
     for name in args.scenario:
         try:
-            s = load_scenario(find_scenario(name), args.set or ())
+            s = load_scenario(_find(name), args.set or ())
             prepare(s)
             print(f"{name}: ok ({s.model}, {s.initial_speed_mps * 3.6:.0f} km/h, "
                   f"{s.road.surface}, control {s.control.kind})")
@@ -101,7 +109,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from brakesim.compare import compare
 
     kinds = [k.strip() for k in args.controllers.split(",") if k.strip()]
-    table = compare([find_scenario(n) for n in args.scenario], kinds, out_dir=args.out,
+    table = compare([_find(n) for n in args.scenario], kinds, out_dir=args.out,
                     overrides=args.set or ())
     print(table)
     return 0
@@ -110,7 +118,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 def cmd_analyze(args: argparse.Namespace) -> int:
     from brakesim.analysis.design import format_table, run_analysis
 
-    path = find_scenario(args.design)
+    path = _find(args.design)
     out = Path(args.out) if args.out else Path("runs") / f"analysis_{path.stem}"
     result = run_analysis(path, out)
     print(format_table(result))
@@ -122,14 +130,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from brakesim.sweep import main as sweep_main
 
     _say_if_compiling(args)
-    path = find_scenario(args.sweep)
-    parts = Path(args.sweep).parts
-    if not path.exists() and len(parts) > 1 and parts[0] == "scenarios":
-        shipped = find_scenario(str(Path(*parts[1:])))  # the repository's path of a shipped sweep
-        if shipped.is_file():
-            print(f"{args.sweep}: not in this folder; running the shipped {shipped}",
-                  file=sys.stderr)
-            path = shipped
+    path = _find(args.sweep)
     args.sweep = str(path)
     return sweep_main(args)
 

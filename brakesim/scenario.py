@@ -548,10 +548,13 @@ def scenario_dirs() -> list[Path]:
 
 def find_scenario(name: str | Path) -> Path:
     """A scenario file: ``name`` if it exists, else the shipped file of that name (with or
-    without ``.yaml``; designs and sweeps included), else ``name`` unchanged."""
+    without ``.yaml``, or as the repository's ``scenarios/...`` path from another folder;
+    designs and sweeps included), else ``name`` unchanged."""
     p = Path(name)
     if p.exists():
         return p
+    if len(p.parts) > 1 and p.parts[0] == "scenarios":  # the repository's path, elsewhere
+        name = str(Path(*p.parts[1:]))
     for d in scenario_dirs():
         for folder in (d, d / "designs", d / "sweeps"):
             for candidate in (folder / str(name), folder / f"{name}.yaml"):

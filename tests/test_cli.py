@@ -79,6 +79,17 @@ def test_run_by_shipped_name_with_set(tmp_path):
     assert not (tmp_path / "run.rrd").exists()
 
 
+def test_run_the_readme_command_from_another_folder(tmp_path):
+    """``brakesim run scenarios/<name>.yaml`` from a folder without scenarios/ runs the shipped
+    file and says so."""
+    proc = brakesim("run", "scenarios/quarter_car_dry_100kmh_no_abs.yaml", "--out",
+                    str(tmp_path / "out"), "--quiet", "--set", "v0_kmh=20",
+                    "--set", "outputs.rrd=false", "--set", "outputs.plots=false", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "not in this folder; using the shipped" in proc.stderr
+    assert (tmp_path / "out" / "summary.json").is_file()
+
+
 def test_run_with_a_bad_override_exits_2_before_running(tmp_path):
     proc = brakesim("run", str(NO_ABS), "--out", str(tmp_path / "x"), "--set", "sim.dt_s=fast")
     assert proc.returncode == 2

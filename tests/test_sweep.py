@@ -265,5 +265,5 @@ def test_cli_finds_a_shipped_sweep_by_its_repository_path(tmp_path, monkeypatch,
     monkeypatch.chdir(tmp_path)
     assert cli_main(["sweep", "scenarios/sweeps/smoke.yaml", "--workers", "1", "--limit", "1",
                      "--quiet"]) == 0
-    assert "running the shipped" in capsys.readouterr().err
+    assert "using the shipped" in capsys.readouterr().err
     assert len((tmp_path / "runs" / "sweep_smoke" / JOURNAL).read_text().splitlines()) == 1
