@@ -270,38 +270,30 @@ def _control_sample_python(p: PreparedRun) -> None:
     """:func:`brakesim.core.loop.control_sample` with Python parts: the sensors measure
     (compiled, or the user's model), the built-in controllers run compiled, the user's
     own controllers are called with a :class:`~brakesim.sensors.WheelMeasurement`."""
-    r = p.run[0]
     wheels, control = p.wheels, p.control
-    if not r["settled"] or not r["has_control"]:
-        wheels["demand_nm"] = wheels["driver_nm"]
-        return
-    if r["steps"] % r["control_every"] != 0:
-        loop.hold_demands(wheels)
-        return
-    if p.python_sensors:
+    sample = loop.is_sample(p.run)
+    if sample and p.python_sensors:
         _measure_python(p)
-    else:
+    elif sample:
         loop.sense(p.run, wheels, control, p.mj, p.contact.arrays.out)
+    loop.demands(p.run, wheels, control, sample)
+    if not sample:
+        return
     meas, inputs, tel = control.measurements, control.inputs, control.telemetry
-    for i, c in enumerate(p.controllers):
-        if c is None:
-            wheels[i]["demand_nm"] = wheels[i]["driver_nm"]
-        elif i not in p.python_controllers:
-            loop.control_wheel(wheels, control, i)
-        else:
-            m, u = meas[i], inputs[i]
-            wm = WheelMeasurement(
-                float(u["t_s"]), float(m["omega_radps"]), float(m["wheel_speed_mps"]),
-                float(m["vehicle_speed_mps"]), float(m["slip"]), float(m["wheel_accel_mps2"]),
-                float(u["driver_torque_nm"]), float(u["applied_torque_nm"]),
-                float(u["steer_rad"]), float(u["front_omega_radps"]), float(u["front_slip"]))
-            wheels[i]["demand_nm"] = float(c.update(wm))
-            t = tel[i]
-            t["mode"] = p.mode_index(i, str(c.state))
-            t["active"] = 1 if c.active else 0
-            t["setpoint"], t["measured"] = float(c.setpoint), float(c.measured)
-            t["driver_torque_nm"] = float(c.driver_torque_nm)
-            t["controller_torque_nm"] = float(c.controller_torque_nm)
+    for i in p.python_controllers:
+        c, m, u = p.controllers[i], meas[i], inputs[i]
+        wm = WheelMeasurement(
+            float(u["t_s"]), float(m["omega_radps"]), float(m["wheel_speed_mps"]),
+            float(m["vehicle_speed_mps"]), float(m["slip"]), float(m["wheel_accel_mps2"]),
+            float(u["driver_torque_nm"]), float(u["applied_torque_nm"]),
+            float(u["steer_rad"]), float(u["front_omega_radps"]), float(u["front_slip"]))
+        wheels[i]["demand_nm"] = float(c.update(wm))
+        t = tel[i]
+        t["mode"] = p.mode_index(i, str(c.state))
+        t["active"] = 1 if c.active else 0
+        t["setpoint"], t["measured"] = float(c.setpoint), float(c.measured)
+        t["driver_torque_nm"] = float(c.driver_torque_nm)
+        t["controller_torque_nm"] = float(c.controller_torque_nm)
 
 
 def _measure_python(p: PreparedRun) -> None:

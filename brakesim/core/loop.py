@@ -300,42 +300,37 @@ def sense(run, wheels, control, mj, truth):
 
 
 @jit(inline=True)
-def hold_demands(wheels):
-    """Between samples: a controlled wheel keeps its demand, never above the driver's."""
+def is_sample(run):
+    """Whether the controllers sample at this step (settled, at the controller period)."""
+    r = run[0]
+    return r["settled"] != 0 and r["has_control"] != 0 and r["steps"] % r["control_every"] == 0
+
+
+@jit(inline=True)
+def demands(run, wheels, control, sample):
+    """The demand of every wheel: the driver's; for a controlled wheel at a sample its
+    built-in controller's (0 for a user's, which the host loop sets after), between samples
+    the held demand, never above the driver's."""
+    settled = run[0]["settled"] != 0
     for i in range(wheels.shape[0]):
         w = wheels[i]
-        if w["has_control"] == 0:
+        if w["has_control"] == 0 or not settled:
             w["demand_nm"] = w["driver_nm"]
+        elif sample:
+            w["demand_nm"] = registry.update(w["controller"], control.params[i],
+                                               control.state[i], control.measurements[i],
+                                               control.inputs[i], control.telemetry[i])
         elif w["driver_nm"] < w["demand_nm"]:
             w["demand_nm"] = w["driver_nm"]
 
 
 @jit(inline=True)
-def control_wheel(wheels, control, i):
-    """Wheel ``i``'s demand at a sample: its built-in controller's, or the driver's."""
-    w = wheels[i]
-    if w["has_control"] == 0:
-        w["demand_nm"] = w["driver_nm"]
-    else:
-        w["demand_nm"] = registry.update(w["controller"], control.params[i],
-                                           control.state[i], control.measurements[i],
-                                           control.inputs[i], control.telemetry[i])
-
-
-@jit(inline=True)
 def control_sample(run, wheels, control, mj, truth):
-    """The demand of every wheel: the driver's; for a controlled wheel at a sample its
-    controller's, between samples the held demand, never above the driver's."""
-    r = run[0]
-    if r["settled"] == 0 or r["has_control"] == 0:
-        for i in range(wheels.shape[0]):
-            wheels[i]["demand_nm"] = wheels[i]["driver_nm"]
-    elif r["steps"] % r["control_every"] != 0:
-        hold_demands(wheels)
-    else:
+    """At a sample the sensors measure, then every wheel's demand (:func:`demands`)."""
+    sample = is_sample(run)
+    if sample:
         sense(run, wheels, control, mj, truth)
-        for i in range(wheels.shape[0]):
-            control_wheel(wheels, control, i)
+    demands(run, wheels, control, sample)
 
 
 @jit(inline=True)
