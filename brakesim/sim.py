@@ -194,24 +194,14 @@ def simulate(
     chunk = None
     if o.on_chunk is not None:
         def chunk(part, outcome):  # outcome: None while the run goes on
-            o.on_chunk(_result(p, part, outcome, road))
+            o.on_chunk(build_result(p, part, outcome, road))
     try:
         _start(p, float(v0_mps))
         run = engine.run_compiled if p.engine == "compiled" else engine.run_host
         out = run(p, chunk)
     finally:
         vehicle.model.dof_frictionloss[:] = model_friction  # the model as it was given
-    return _result(p, join(out.parts), out, road)
-
-
-def _result(p: PreparedRun, log, out, road) -> Result:
-    r = p.run[0]
-    energy = {"brake_J": float(r["brake_work_j"]), "tyre_J": float(r["tyre_work_j"])}
-    if out is None:  # a chunk handed over while the run goes on
-        return build_result(p, log, status="ok", message="", wall_time_s=0.0, road=road,
-                            energy={})
-    return build_result(p, log, status=out.status, message=out.message,
-                        wall_time_s=out.wall_time_s, road=road, energy=energy)
+    return build_result(p, join(out.parts), out, road)
 
 
 def warm_up() -> None:

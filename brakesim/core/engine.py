@@ -112,9 +112,10 @@ def _end_message(p: PreparedRun) -> tuple[str, str]:
 def _tyre_message(p: PreparedRun) -> str:
     r = p.run[0]
     when = "while settling on the springs, " if not r["settled"] else ""
-    name = p.vehicle.wheel_names[int(r["fail_wheel"])]
+    i = int(r["fail_wheel"])  # the loop came back straight after its contact step
+    omega = p.mj.sensordata[p.contact.arrays.wheels[i]["omega_adr"]]
     return (f"{when}t = {r['t_s'] - r['t_start_s']:.4f} s: non-finite tyre state at wheel "
-            f"{name} (omega = {r['fail_omega_radps']:.6g} rad/s)")
+            f"{p.vehicle.wheel_names[i]} (omega = {omega:.6g} rad/s)")
 
 
 class _Stepper:
@@ -219,7 +220,7 @@ def run_host(p: PreparedRun, on_chunk=None) -> Outcome:
             return loop.tyre_forces(run, mj, contact)
         bad, work = contact_step_python_tyres(mj.sensordata, contact, p.contact.tyres,
                                               mj.xfrc_applied)
-        return loop.contact_done(run, mj, contact.wheels, bad, work)
+        return loop.contact_done(run, bad, work)
 
     def body() -> int:
         while True:

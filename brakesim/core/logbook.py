@@ -8,6 +8,7 @@ import numpy as np
 
 from brakesim.control import registry
 from brakesim.core import loop
+from brakesim.core.engine import Outcome
 from brakesim.core.jit import jit
 from brakesim.result import ControlSeries, Result, WheelSeries
 from brakesim.vehicle import euler_zyx, heading_velocity
@@ -38,11 +39,6 @@ def wheel_quats(chassis, steer, spin, out):
             out[j, k, 3] = w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2
 
 
-def _col(a: np.ndarray, name: str, j: int | None = None) -> np.ndarray:
-    """Field ``name`` of the log (of wheel ``j``) as a float series: a view, no copy."""
-    return a[name] if j is None else a[name][:, j]
-
-
 def _wheel_series(p, log, quat, steers) -> dict[str, WheelSeries]:
     n = len(log.chassis)
     peak = p.contact.arrays.peak_mu
@@ -52,19 +48,17 @@ def _wheel_series(p, log, quat, steers) -> dict[str, WheelSeries]:
     wheel_quats(np.ascontiguousarray(quat), np.ascontiguousarray(steers), spins, wquat)
     out = {}
     for j, name in enumerate(p.vehicle.wheel_names):
-        c = log.contact
-        centre = np.stack([_col(c, "px_m", j), _col(c, "py_m", j), _col(c, "pz_m", j)], axis=1)
+        c, wl = log.contact[:, j], log.wheels[:, j]  # views, no copies
+        centre = np.stack([c["px_m"], c["py_m"], c["pz_m"]], axis=1)
         contact = centre.copy()
         contact[:, 2] -= r
-        sidx = _col(c, "surface", j).astype(int)
+        sidx = c["surface"].astype(int)
         out[name] = WheelSeries(
-            name=name, omega_radps=_col(c, "omega_radps", j), speed_mps=_col(c, "v_long_mps", j),
-            slip=_col(c, "slip", j), slip_angle_rad=_col(c, "alpha_rad", j),
-            fx_n=_col(c, "fx_n", j), fy_n=_col(c, "fy_n", j), fz_n=_col(c, "fz_n", j),
-            mu=peak[sidx] if len(sidx) else np.zeros(0), surface_index=sidx,
-            brake_torque_cmd_nm=_col(log.wheels, "emb_input_nm", j),
-            brake_torque_nm=_col(log.wheels, "applied_nm", j),
-            driver_torque_nm=_col(log.wheels, "driver_nm", j), steer_rad=steers[j].copy(),
+            name=name, omega_radps=c["omega_radps"], speed_mps=c["v_long_mps"],
+            slip=c["slip"], slip_angle_rad=c["alpha_rad"], fx_n=c["fx_n"], fy_n=c["fy_n"],
+            fz_n=c["fz_n"], mu=peak[sidx] if len(sidx) else np.zeros(0), surface_index=sidx,
+            brake_torque_cmd_nm=wl["emb_input_nm"], brake_torque_nm=wl["applied_nm"],
+            driver_torque_nm=wl["driver_nm"], steer_rad=steers[j].copy(),
             centre_m=centre, contact_m=contact, spin_angle_rad=spins[j].copy(),
             quat_wxyz=wquat[j])
     return out
@@ -78,38 +72,40 @@ def _control_series(p, log) -> dict[str, ControlSeries]:
         if c is None:
             continue
         tel = log.control[:, j]
-        if j in p.python_controllers:
-            names = p.user_modes.get(j, [""])
-        else:
-            names = registry.mode_names(c.kind)
+        names = (p.user_modes.get(j, [""]) if j in p.python_controllers
+                 else registry.mode_names(c.kind))
         out[name] = ControlSeries(
             name=name, kind=c.kind, state=np.array(names, dtype=str)[tel["mode"]],
-            active=tel["active"] != 0, setpoint=_col(tel, "setpoint"),
-            measured=_col(tel, "measured"), driver_torque_nm=_col(tel, "driver_torque_nm"),
-            controller_torque_nm=_col(tel, "controller_torque_nm"))
+            active=tel["active"] != 0, setpoint=tel["setpoint"], measured=tel["measured"],
+            driver_torque_nm=tel["driver_torque_nm"],
+            controller_torque_nm=tel["controller_torque_nm"])
     return out
 
 
-def build_result(p, log: loop.LogArrays, *, status: str, message: str, wall_time_s: float,
-                 road, energy: dict) -> Result:
-    """The Result of the rows ``log`` of the prepared run ``p``."""
+def build_result(p, log: loop.LogArrays, out, road) -> Result:
+    """The Result of the rows ``log`` of the prepared run ``p`` that ended as ``out`` (an
+    :class:`~brakesim.core.engine.Outcome`; None for a chunk while the run goes on: status
+    "ok", no energy)."""
     ch = log.chassis
     n = len(ch)
-    t = _col(ch, "t_s")
-    quat = np.stack([_col(ch, k) for k in ("qw", "qx", "qy", "qz")], axis=1)
+    t = ch["t_s"]
+    quat = np.stack([ch[k] for k in ("qw", "qx", "qy", "qz")], axis=1)
     yaw, pitch, roll = euler_zyx(quat)
-    vx, vy = heading_velocity(yaw, _col(ch, "vx_world_mps"), _col(ch, "vy_world_mps"))
+    vx, vy = heading_velocity(yaw, ch["vx_world_mps"], ch["vy_world_mps"])
     ax = np.gradient(vx, t) if n > 1 else np.zeros_like(t)
-    steer = _col(ch, "steer_rad")
+    steer = ch["steer_rad"]
     steers = np.stack([steer if w["steer_actuator"] >= 0 else np.zeros(n) for w in p.wheels])
-    x = _col(ch, "x_m")
+    x = ch["x_m"]
     regions = tuple(road.regions(float(x.min()) - 10.0, float(x.max()) + 10.0)) if n else ()
     r = p.run[0]
+    energy = {} if out is None else {"brake_J": float(r["brake_work_j"]),
+                                     "tyre_J": float(r["tyre_work_j"])}
+    out = out or Outcome()
     return Result(
-        model=p.vehicle.name, dt_s=p.vehicle.dt_s, time_s=t, x_m=x, y_m=_col(ch, "y_m"),
-        z_m=_col(ch, "z_m"), yaw_rad=yaw, pitch_rad=pitch, roll_rad=roll, vx_mps=vx,
+        model=p.vehicle.name, dt_s=p.vehicle.dt_s, time_s=t, x_m=x, y_m=ch["y_m"],
+        z_m=ch["z_m"], yaw_rad=yaw, pitch_rad=pitch, roll_rad=roll, vx_mps=vx,
         vy_mps=vy, ax_mps2=ax, quat_wxyz=quat, wheels=_wheel_series(p, log, quat, steers),
-        control=_control_series(p, log), driver_brake=_col(ch, "driver_brake_nm"),
+        control=_control_series(p, log), driver_brake=ch["driver_brake_nm"],
         driver_steer_rad=steer, surfaces=tuple(road.surfaces), geometry=p.vehicle.geometry(),
-        road_regions=regions, status=status, message=message, steps=int(r["steps"]),
-        wall_time_s=wall_time_s, energy=energy, engine=p.engine, engine_reason=p.reason)
+        road_regions=regions, status=out.status, message=out.message, steps=int(r["steps"]),
+        wall_time_s=out.wall_time_s, energy=energy, engine=p.engine, engine_reason=p.reason)

@@ -84,7 +84,7 @@ RUN = np.dtype([
     ("yaw_hold", i8),  # 1: the driver steers to hold the heading on top of the base angle
     ("table_first_step", i8), ("table_rows", i8),  # settled step of table row 0, rows valid
     ("noise_first_sample", i8), ("noise_rows", i8),  # sample of noise row 0, rows valid
-    ("noise", i8),  # 1: the sensors add noise draws
+    ("noise", i8),  # 1: the sensors of the controllers add noise draws
     ("n_logged", i8),  # rows in the log buffer
     ("steer_rad", f8),  # road-wheel angle of the steered wheels now, positive left
     ("speed_mps", f8),  # horizontal chassis speed after mj_step1
@@ -93,7 +93,7 @@ RUN = np.dtype([
     ("still_since_s", f8),  # since when the speed is below stop_speed_mps (nan: it is not)
     ("brake_work_j", f8), ("tyre_work_j", f8),  # energy dissipated so far
     ("end", i8),  # END_* code
-    ("fail_wheel", i8), ("fail_omega_radps", f8),  # the wheel whose tyre state went non-finite
+    ("fail_wheel", i8),  # the wheel whose tyre state went non-finite
     ("pos_adr", i8), ("quat_adr", i8), ("vel_adr", i8),  # chassis entries of sensordata
     ("slide_min_radps", f8),  # the brake is an applied torque above max(this, k |qacc|)
     ("bad_acceleration", i8),  # index of mjWARN_BADQACC in MuJoCo's warnings
@@ -209,7 +209,7 @@ def begin_step(run):
     if r["driver_tables"] != 0 and r["steps"] - r["table_first_step"] >= r["table_rows"]:
         return TABLE_END
     n = r["control_every"]
-    if (r["noise"] != 0 and r["has_control"] != 0 and r["steps"] % n == 0
+    if (r["noise"] != 0 and r["steps"] % n == 0
             and r["steps"] // n - r["noise_first_sample"] >= r["noise_rows"]):
         return NOISE_END
     return -1
@@ -257,17 +257,16 @@ def tyre_forces(run, mj, contact):
     """The contact of every wheel (compiled tyres) into ``xfrc_applied``; False when a
     wheel's tyre state became non-finite (``RUN["fail_wheel"]`` says which)."""
     bad, work = contact_step(mj.sensordata, contact, mj.xfrc_applied)
-    return contact_done(run, mj, contact.wheels, bad, work)
+    return contact_done(run, bad, work)
 
 
 @jit(inline=True)
-def contact_done(run, mj, contact_wheels, bad, work):
+def contact_done(run, bad, work):
     """The end of a contact step: its slip work, or the wheel whose tyre state went
     non-finite (False)."""
     r = run[0]
     if bad >= 0:
         r["fail_wheel"] = bad
-        r["fail_omega_radps"] = mj.sensordata[contact_wheels[bad]["omega_adr"]]
         return False
     r["tyre_work_j"] += work
     return True
