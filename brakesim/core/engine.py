@@ -166,13 +166,16 @@ class _Stepper:
         if self.p.run[0]["settled"] and self.p.run[0]["driver_tables"]:
             self.tables.fill_driver()
 
+    def interrupted(self) -> None:
+        r = self.p.run[0]
+        self.out.status = "interrupted"
+        self.out.message = f"interrupted at t = {r['t_s'] - r['t_start_s']:.4f} s"
+
     def finish(self, wall0: float) -> Outcome:
-        p, out = self.p, self.out
+        out = self.out
         if out.status == "ok" and any(isinstance(e, KeyboardInterrupt)
                                       for e in self.tables.pending):
-            # Ctrl-C while a table was filled, for a step the run did not reach
-            out.status = "interrupted"
-            out.message = f"interrupted at t = {p.run[0]['t_s'] - p.run[0]['t_start_s']:.4f} s"
+            self.interrupted()  # Ctrl-C while a table was filled, for a step not reached
         out.wall_time_s = time.perf_counter() - wall0
         self.emit(final=True)
         return out
@@ -187,8 +190,7 @@ def _stepped(p: PreparedRun, on_chunk, body) -> Outcome:
         while not stepper.act(body()):
             pass
     except KeyboardInterrupt:
-        stepper.out.status = "interrupted"
-        stepper.out.message = f"interrupted at t = {r['t_s'] - r['t_start_s']:.4f} s"
+        stepper.interrupted()
     if r["t_s"] != p.data.time:
         raise RuntimeError(f"the loop's time {r['t_s']!r} s is not MuJoCo's "
                            f"{p.data.time!r} s")

@@ -138,13 +138,12 @@ def _control_arrays(sensors, bank, n_wheels: int, sample_time_s: float,
     # brakesim's sensor law runs for brakesim's Sensors; a user's model is called instead
     params = sensors.params if type(sensors) is Sensors else SensorParams()
     rec = sensor_records(params, sample_time_s, n_wheels)
-    cp, cs = bank.params, bank.state
     rows = TABLE_ROWS if params.omega_noise_std_radps else 1
     return loop.ControlArrays(
         rec.params, rec.state, rec.wheels, rec.ring, np.zeros((rows, n_wheels)),
         np.zeros(n_wheels), np.full(n_wheels, radius_m), np.zeros(n_wheels, MEASUREMENT),
-        cp, cs,
-        np.zeros(n_wheels, CONTROL_INPUT), np.zeros(n_wheels, TELEMETRY))
+        bank.params, bank.state, np.zeros(n_wheels, CONTROL_INPUT),
+        np.zeros(n_wheels, TELEMETRY))
 
 
 def control_period_steps(controllers, dt: float) -> int:
@@ -234,9 +233,9 @@ def prepare_run(*, vehicle, tyre, road, contact_params, controllers, sensors, br
         vehicle=vehicle, data=d, run=run, wheels=wheels, mj=_mj_arrays(m, d), contact=contact,
         driver=_driver_arrays(brake, steer, len(names)), control=control, brake=brake,
         steer=steer, controllers=ctrls, sensors=sensors,
+        python_sensors=sensors is not None and type(sensors) is not Sensors,
         noise=NoiseDraws(sensors.params, len(names)) if r["noise"] else None)
     reason = _python_parts(contact, bank_reason, sensors, steer, m)
-    prepared.python_sensors = sensors is not None and type(sensors) is not Sensors
     if reason:
         prepared.engine, prepared.reason = "python", reason
         prepared.python_controllers = [i for i, c in enumerate(ctrls)
