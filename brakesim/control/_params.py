@@ -12,6 +12,8 @@ import math
 from collections.abc import Mapping
 from typing import Any, TypeVar
 
+import numpy as np
+
 T = TypeVar("T")
 
 #: the scalar field types: (accepted Python types, what the error says was expected)
@@ -91,3 +93,43 @@ def require(condition: bool, name: str, expected: str, value: Any) -> None:
     """Raise ``ValueError("name: expected ..., got value")`` unless ``condition``."""
     if not condition:
         raise ValueError(f"{name}: expected {expected}, got {value!r}")
+
+
+def check(params: Any, rules: tuple) -> None:
+    """Apply ``rules`` in order, each ``(field, ok, expected)``: :func:`require` of
+    ``ok(value, params)`` for the field's value; ``expected`` is text, or a callable of
+    ``params`` returning it (for limits set by another field)."""
+    for name, ok, expected in rules:
+        value = getattr(params, name)
+        if not ok(value, params):
+            text = expected(params) if callable(expected) else expected
+            raise ValueError(f"{name}: expected {text}, got {value!r}")
+
+
+def finite_positive(v: float, _params: Any = None) -> bool:
+    """``v > 0`` and finite."""
+    return v > 0.0 and math.isfinite(v)
+
+
+def finite_non_negative(v: float, _params: Any = None) -> bool:
+    """``v >= 0`` and finite."""
+    return v >= 0.0 and math.isfinite(v)
+
+
+def in_unit_interval(v: float, _params: Any = None) -> bool:
+    """``0 < v < 1``."""
+    return 0.0 < v < 1.0
+
+
+def positive(v: float, _params: Any = None) -> bool:
+    """``v > 0``."""
+    return v > 0.0
+
+
+def record_of(dtype: np.dtype, params: Any, **derived: Any) -> np.ndarray:
+    """A 1-element ``dtype`` array: each field the keyword of its name in ``derived``,
+    else the attribute of that name of ``params``."""
+    rec = np.zeros(1, dtype)
+    for name in dtype.names:
+        rec[0][name] = derived[name] if name in derived else getattr(params, name)
+    return rec

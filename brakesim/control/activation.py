@@ -56,7 +56,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from brakesim.control._params import require
+from brakesim.control._params import check, finite_positive, in_unit_interval, positive
 from brakesim.core.jit import jit
 
 OFF = "off"
@@ -94,25 +94,26 @@ class ActivationParams:
         return self.tb_rate_max if r is None else r
 
     def __post_init__(self) -> None:
-        require(0.0 < self.rho_off < 1.0, "rho_off", "a number in (0, 1)", self.rho_off)
-        r = self.tb_release_rate_max
-        require(r is None or (r > 0.0 and math.isfinite(r)), "tb_release_rate_max",
-                "a finite number > 0 (N m/s) or null", r)
-        require(self.rho_on > 1.0 and math.isfinite(self.rho_on), "rho_on",
-                "a finite number > 1", self.rho_on)
-        require(0.0 < self.rho < 1.0, "rho", "a number in (0, 1)", self.rho)
-        require(self.lambda2_th > 0.0, "lambda2_th", "a number > 0", self.lambda2_th)
-        require(self.lambda1_th > self.lambda2_th, "lambda1_th",
-                f"a number > lambda2_th = {self.lambda2_th}", self.lambda1_th)
-        require(self.tb_rate_max > 0.0 and math.isfinite(self.tb_rate_max), "tb_rate_max",
-                "a finite number > 0 (N m/s)", self.tb_rate_max)
-        require(self.v_on_mps > 0.0, "v_on_mps", "a number > 0 (m/s)", self.v_on_mps)
-        require(0.0 < self.v_stop_mps <= self.v_on_mps, "v_stop_mps",
-                f"a number in (0, v_on_mps = {self.v_on_mps}] (m/s)", self.v_stop_mps)
-        require(self.h_v_mps > 0.0, "h_v_mps", "a number > 0 (m/s)", self.h_v_mps)
-        require(self.torque_lpf_s > 0.0, "torque_lpf_s", "a number > 0 (s)", self.torque_lpf_s)
-        require(self.tb_rate_filter_s >= 0.0, "tb_rate_filter_s", "a number >= 0 (s)",
-                self.tb_rate_filter_s)
+        check(self, _ACTIVATION_CHECKS)
+
+
+_ACTIVATION_CHECKS = (
+    ("rho_off", in_unit_interval, "a number in (0, 1)"),
+    ("tb_release_rate_max", lambda r, _: r is None or finite_positive(r),
+     "a finite number > 0 (N m/s) or null"),
+    ("rho_on", lambda v, _: v > 1.0 and math.isfinite(v), "a finite number > 1"),
+    ("rho", in_unit_interval, "a number in (0, 1)"),
+    ("lambda2_th", positive, "a number > 0"),
+    ("lambda1_th", lambda v, p: v > p.lambda2_th,
+     lambda p: f"a number > lambda2_th = {p.lambda2_th}"),
+    ("tb_rate_max", finite_positive, "a finite number > 0 (N m/s)"),
+    ("v_on_mps", positive, "a number > 0 (m/s)"),
+    ("v_stop_mps", lambda v, p: 0.0 < v <= p.v_on_mps,
+     lambda p: f"a number in (0, v_on_mps = {p.v_on_mps}] (m/s)"),
+    ("h_v_mps", positive, "a number > 0 (m/s)"),
+    ("torque_lpf_s", positive, "a number > 0 (s)"),
+    ("tb_rate_filter_s", lambda v, _: v >= 0.0, "a number >= 0 (s)"),
+)
 
 
 #: the FSM's constants, from :class:`ActivationParams` and the sample period ``h``

@@ -25,13 +25,12 @@ relay keeps cycling, as in the MATLAB model.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from brakesim.control._base import RecordController, report
-from brakesim.control._params import require
+from brakesim.control._params import check, finite_positive, in_unit_interval
 from brakesim.core.jit import drop_if_changed, jit
 
 drop_if_changed(__file__, ("_base.py",))
@@ -52,11 +51,10 @@ class BangBangParams:
     hysteresis: float = 0.02  # h_lambda: the torque falls above lambda_set + h_lambda (slip)
 
     def __post_init__(self) -> None:
-        require(0.0 < self.setpoint < 1.0, "setpoint", "a slip in (0, 1)", self.setpoint)
-        require(self.rate_nmps > 0.0 and math.isfinite(self.rate_nmps), "rate_nmps",
-                "a finite number > 0 (N m/s)", self.rate_nmps)
-        require(0.0 <= self.hysteresis < 1.0 - self.setpoint, "hysteresis",
-                f"a slip in [0, 1 - setpoint = {1.0 - self.setpoint:g})", self.hysteresis)
+        check(self, (("setpoint", in_unit_interval, "a slip in (0, 1)"),
+                     ("rate_nmps", finite_positive, "a finite number > 0 (N m/s)"),
+                     ("hysteresis", lambda v, p: 0.0 <= v < 1.0 - p.setpoint,
+                      lambda p: f"a slip in [0, 1 - setpoint = {1.0 - p.setpoint:g})")))
 
 
 #: the ``bang_bang`` constants

@@ -18,7 +18,6 @@ Activation uses the same FSM as ``slip_pid``, including the slip condition of (3
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -29,7 +28,7 @@ from brakesim.control._feedback import (
     FeedbackController,
     feedback_step,
 )
-from brakesim.control._params import require
+from brakesim.control._params import check, finite_positive
 from brakesim.control.activation import STATES, ActivationParams
 from brakesim.control.pid import PID_TUNINGS, PidParams
 from brakesim.core.jit import drop_if_changed, jit
@@ -52,12 +51,7 @@ class DecelerationParams:
     activation: ActivationParams = field(default_factory=ActivationParams)  # Table 3.1
 
     def __post_init__(self) -> None:
-        require(
-            self.setpoint > 0.0 and math.isfinite(self.setpoint),
-            "setpoint",
-            "a finite normalised deceleration > 0 (g)",
-            self.setpoint,
-        )
+        check(self, (("setpoint", finite_positive, "a finite normalised deceleration > 0 (g)"),))
 
 
 #: the ``deceleration`` constants: the FSM + PID ones and the set-point

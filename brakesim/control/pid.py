@@ -78,7 +78,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from brakesim.control._params import require
+from brakesim.control._params import check, finite_non_negative, finite_positive, require
 from brakesim.core.jit import jit
 
 
@@ -100,12 +100,9 @@ class PidParams:
     track_measured_torque: bool = False  # back-calculate with the EMB's measured torque
 
     def __post_init__(self) -> None:
-        require(
-            self.gain > 0.0 and math.isfinite(self.gain), "gain", "a finite number > 0", self.gain
-        )
-        for name in ("tau1_s", "tau2_s", "filter_s", "tracking_s"):
-            v = getattr(self, name)
-            require(v >= 0.0 and math.isfinite(v), name, "a finite number >= 0 (s)", v)
+        check(self, (("gain", finite_positive, "a finite number > 0"),
+                     *((name, finite_non_negative, "a finite number >= 0 (s)")
+                       for name in ("tau1_s", "tau2_s", "filter_s", "tracking_s"))))
         if self.filter_s == 0.0 and self.integral:
             require(
                 self.tau1_s * self.tau2_s == 0.0,

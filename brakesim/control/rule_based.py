@@ -42,13 +42,12 @@ production calibration.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from brakesim.control._base import RecordController, report
-from brakesim.control._params import require
+from brakesim.control._params import check, finite_positive, in_unit_interval
 from brakesim.core.jit import drop_if_changed, jit
 
 drop_if_changed(__file__, ("_base.py",))
@@ -89,30 +88,12 @@ class RuleBasedParams:
     v_min_mps: float = 2.5  # below this vehicle speed the driver torque passes, m/s
 
     def __post_init__(self) -> None:
-        for name in (
-            "decel_threshold_g",
-            "accel_threshold_g",
-            "dump_rate_nmps",
-            "build_rate_nmps",
-            "stage_step_nm",
-            "stage_period_s",
-            "reaccel_timeout_s",
-            "v_min_mps",
-        ):
-            v = getattr(self, name)
-            require(v > 0.0 and math.isfinite(v), name, "a finite number > 0", v)
-        require(
-            self.accel_high_g > self.accel_threshold_g,
-            "accel_high_g",
-            f"a number > accel_threshold_g = {self.accel_threshold_g}",
-            self.accel_high_g,
-        )
-        require(
-            0.0 < self.slip_threshold < 1.0,
-            "slip_threshold",
-            "a slip in (0, 1)",
-            self.slip_threshold,
-        )
+        check(self, (*((name, finite_positive, "a finite number > 0") for name in (
+            "decel_threshold_g", "accel_threshold_g", "dump_rate_nmps", "build_rate_nmps",
+            "stage_step_nm", "stage_period_s", "reaccel_timeout_s", "v_min_mps")),
+            ("accel_high_g", lambda v, p: v > p.accel_threshold_g,
+             lambda p: f"a number > accel_threshold_g = {p.accel_threshold_g}"),
+            ("slip_threshold", in_unit_interval, "a slip in (0, 1)")))
 
 
 #: the ``rule_based`` constants, from :class:`RuleBasedParams` and the period ``h``

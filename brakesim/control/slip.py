@@ -21,7 +21,6 @@ at about 5.7 degrees of road-wheel steering.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -32,7 +31,7 @@ from brakesim.control._feedback import (
     FeedbackController,
     feedback_step,
 )
-from brakesim.control._params import require
+from brakesim.control._params import check, finite_non_negative, in_unit_interval
 from brakesim.control.activation import STATES, ActivationParams
 from brakesim.control.pid import PID_TUNINGS, PidParams
 from brakesim.core.jit import drop_if_changed, jit
@@ -53,16 +52,9 @@ class SlipPidParams:
     activation: ActivationParams = field(default_factory=ActivationParams)  # Table 3.1
 
     def __post_init__(self) -> None:
-        require(0.0 < self.setpoint < 1.0, "setpoint", "a slip in (0, 1)", self.setpoint)
-        require(
-            self.curve_gain_per_rad >= 0.0 and math.isfinite(self.curve_gain_per_rad),
-            "curve_gain_per_rad",
-            "a finite number >= 0 (1/rad)",
-            self.curve_gain_per_rad,
-        )
-        require(
-            0.0 < self.curve_floor <= 1.0, "curve_floor", "a number in (0, 1]", self.curve_floor
-        )
+        check(self, (("setpoint", in_unit_interval, "a slip in (0, 1)"),
+                     ("curve_gain_per_rad", finite_non_negative, "a finite number >= 0 (1/rad)"),
+                     ("curve_floor", lambda v, _: 0.0 < v <= 1.0, "a number in (0, 1]")))
 
 
 #: the ``slip_pid`` constants: the FSM + PID ones and the set-point law
