@@ -36,6 +36,7 @@ from __future__ import annotations
 import numpy as np
 
 from brakesim.control._base import RecordController, report
+from brakesim.control._params import record_of
 from brakesim.control.activation import (
     FSM_PARAMS,
     FSM_STATE,
@@ -140,26 +141,25 @@ def feedback_step(p, s, setpoint, measured, m, c, tel):
 class FeedbackController(RecordController):
     """Base class: FSM (Figure 3.10) around a PID (3.11) on one regulated variable.
 
-    Subclasses set ``kind``, ``_kernel`` and ``PARAMS`` and fill their own PARAMS fields in
-    :meth:`params_record`. Telemetry after :meth:`update`: ``state`` (FSM state name),
-    ``active`` (the closed loop is in authority, i.e. ``state == "active"``; in
-    ``low_speed_hold`` the torque is set open-loop), ``setpoint``, ``measured``,
-    ``driver_torque_nm`` and ``controller_torque_nm`` (``T_bContr``, computed in every
-    state).
+    Subclasses set ``kind``, ``_kernel`` and ``PARAMS``; their own PARAMS fields are the
+    parameter dataclass' fields of the same names. Telemetry after :meth:`update`:
+    ``state`` (FSM state name), ``active`` (the closed loop is in authority, i.e.
+    ``state == "active"``; in ``low_speed_hold`` the torque is set open-loop),
+    ``setpoint``, ``measured``, ``driver_torque_nm`` and ``controller_torque_nm``
+    (``T_bContr``, computed in every state).
     """
 
     MODES = STATES
     PARAMS: np.dtype = np.dtype(FEEDBACK_PARAMS_FIELDS)
 
     def params_record(self) -> np.ndarray:
-        """The PARAMS record (shape (1,)) of ``self.params``: the FSM + PID fields."""
+        """The PARAMS record (shape (1,)) of ``self.params``: the FSM + PID fields, and the
+        kind's own fields from the ``self.params`` attributes of the same names."""
         activation, h = self.params.activation, self.sample_time_s
-        rec = np.zeros(1, self.PARAMS)
-        rec[0]["pid"] = pid_record(self.params.pid, h)[0]
-        rec[0]["fsm"] = fsm_record(activation, h)[0]
-        rec[0]["rise_step_nm"] = activation.tb_rate_max * h
-        rec[0]["release_step_nm"] = activation.tb_release_rate * h
-        return rec
+        return record_of(self.PARAMS, self.params, pid=pid_record(self.params.pid, h)[0],
+                         fsm=fsm_record(activation, h)[0],
+                         rise_step_nm=activation.tb_rate_max * h,
+                         release_step_nm=activation.tb_release_rate * h)
 
     def initial_state(self) -> np.ndarray:
         """:data:`FEEDBACK_STATE` after a reset (shape (1,)): PID at zero, FSM ``off``."""

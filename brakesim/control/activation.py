@@ -56,7 +56,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from brakesim.control._params import check, finite_positive, in_unit_interval, positive
+from brakesim.control._params import check, finite_positive, in_unit_interval, positive, record_of
 from brakesim.core.jit import jit
 
 OFF = "off"
@@ -149,17 +149,11 @@ FSM_STATE = np.dtype([
 
 def fsm_record(params: ActivationParams, sample_time_s: float) -> np.ndarray:
     """The :data:`FSM_PARAMS` record (shape ``(1,)``) of ``params`` at period ``h``."""
-    rec = np.zeros(1, FSM_PARAMS)
     tr = params.tb_rate_filter_s
-    rec[0] = (
-        sample_time_s,
-        -math.expm1(-sample_time_s / tr) if tr > 0.0 else 1.0,
-        -math.expm1(-sample_time_s / params.torque_lpf_s),
-        params.rho_off, params.rho_on, params.rho,
-        params.lambda1_th, params.lambda2_th, params.tb_rate_max,
-        params.v_on_mps, params.v_stop_mps, params.h_v_mps,
-    )
-    return rec
+    return record_of(FSM_PARAMS, params, sample_time_s=sample_time_s,
+                     rate_alpha=-math.expm1(-sample_time_s / tr) if tr > 0.0 else 1.0,
+                     lpf_alpha=-math.expm1(-sample_time_s / params.torque_lpf_s),
+                     tb_rate_max_nmps=params.tb_rate_max)
 
 
 def fsm_initial_state(params: ActivationParams) -> np.ndarray:

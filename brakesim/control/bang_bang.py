@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from brakesim.control._base import RecordController, report
-from brakesim.control._params import check, finite_positive, in_unit_interval
+from brakesim.control._params import check, finite_positive, in_unit_interval, record_of
 from brakesim.core.jit import drop_if_changed, jit
 
 drop_if_changed(__file__, ("_base.py",))
@@ -117,10 +117,7 @@ class BangBangController(RecordController):
 
     def params_record(self) -> np.ndarray:
         """:data:`PARAMS` of ``self.params`` at ``self.sample_time_s`` (shape (1,))."""
-        p = self.params
-        rec = np.zeros(1, PARAMS)
-        rec[0] = (p.setpoint, p.hysteresis, p.rate_nmps * self.sample_time_s)
-        return rec
+        return record_of(PARAMS, self.params, step_nm=self.params.rate_nmps * self.sample_time_s)
 
 
 PARAMS_CLASS = BangBangParams

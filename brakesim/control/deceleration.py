@@ -82,12 +82,6 @@ class DecelerationController(FeedbackController):
     PARAMS = PARAMS
     _kernel = staticmethod(_update_first)
 
-    def params_record(self) -> np.ndarray:
-        """:data:`PARAMS` of ``self.params`` (shape (1,))."""
-        rec = super().params_record()
-        rec[0]["setpoint"] = self.params.setpoint
-        return rec
-
 
 PARAMS_CLASS = DecelerationParams
 CONTROLLER = DecelerationController

@@ -47,7 +47,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from brakesim.control._base import RecordController, report
-from brakesim.control._params import check, finite_positive, in_unit_interval
+from brakesim.control._params import check, finite_positive, in_unit_interval, record_of
 from brakesim.core.jit import drop_if_changed, jit
 
 drop_if_changed(__file__, ("_base.py",))
@@ -217,13 +217,9 @@ class RuleBasedController(RecordController):
 
     def params_record(self) -> np.ndarray:
         """:data:`PARAMS` of ``self.params`` at ``self.sample_time_s`` (shape (1,))."""
-        p = self.params
-        h = self.sample_time_s
-        rec = np.zeros(1, PARAMS)
-        rec[0] = (h, -p.decel_threshold_g, p.accel_threshold_g, p.accel_high_g,
-                  p.slip_threshold, p.dump_rate_nmps * h, p.build_rate_nmps * h,
-                  p.stage_step_nm, p.stage_period_s, p.reaccel_timeout_s, p.v_min_mps)
-        return rec
+        p, h = self.params, self.sample_time_s
+        return record_of(PARAMS, p, sample_time_s=h, accel_low_g=-p.decel_threshold_g,
+                         dump_step_nm=p.dump_rate_nmps * h, build_step_nm=p.build_rate_nmps * h)
 
 
 PARAMS_CLASS = RuleBasedParams

@@ -93,15 +93,6 @@ class SlipPidController(FeedbackController):
     PARAMS = PARAMS
     _kernel = staticmethod(_update_first)
 
-    def params_record(self) -> np.ndarray:
-        """:data:`PARAMS` of ``self.params`` (shape (1,))."""
-        rec = super().params_record()
-        p = self.params
-        rec[0]["setpoint"] = p.setpoint
-        rec[0]["curve_gain_per_rad"] = p.curve_gain_per_rad
-        rec[0]["curve_floor"] = p.curve_floor
-        return rec
-
 
 PARAMS_CLASS = SlipPidParams
 CONTROLLER = SlipPidController
