@@ -57,9 +57,6 @@ class _Tables:
         t, dt = float(r["t_s"]), float(r["dt_s"])
         t_start, duration = float(r["t_start_s"]), float(r["duration_s"])
         r["table_first_step"] = r["steps"]
-        base = p.steer.base if r["yaw_hold"] else p.steer
-        if r["steering"] or getattr(base, "feedback", False):
-            base = None  # the steering law runs in the loop, or the host asks the driver
         j = 0
         rows = p.driver.steer_table_rad.shape[0]
         while j < rows:
@@ -67,14 +64,14 @@ class _Tables:
             if t_rel >= duration - 0.5 * dt:  # the loop ends before this step
                 break
             try:
-                if p.brake is not None and not r["pedal"]:
-                    v = p.brake(t_rel)
+                if p.brake_table is not None:
+                    v = p.brake_table(t_rel)
                     if len(v) != nw:
                         raise ValueError(f"brake({t_rel:.6g}) gave {len(v)} torques for "
                                          f"{nw} wheels")
                     p.driver.torque_table_nm[j] = v
-                if base is not None:
-                    p.driver.steer_table_rad[j] = base(t_rel)
+                if p.steer_table is not None:
+                    p.driver.steer_table_rad[j] = p.steer_table(t_rel)
             except (Exception, KeyboardInterrupt) as exc:  # raised at its own step
                 self.pending.append(exc)
                 break

@@ -58,7 +58,8 @@ class PreparedRun:
     contact: Contact  # the contact's records and tyres
     driver: loop.DriverArrays
     control: loop.ControlArrays
-    brake: object  # the driver's torques: DriverBrake, a Python callable or None
+    brake_table: object  # the driver's Python brake profile, evaluated ahead (or None)
+    steer_table: object  # the driver's Python steering profile, evaluated ahead (or None)
     steer: object  # the steering: Steering, YawHoldDriver, a Python callable
     controllers: list  # per wheel: the caller's controller object or None
     sensors: object  # the Sensors of the run (None without controllers)
@@ -214,10 +215,10 @@ def prepare_run(*, vehicle, tyre, road, contact_params, controllers, sensors, br
     base = steer.base if isinstance(steer, drv.YawHoldDriver) else steer
     r["steering"] = 1 if isinstance(base, drv.Steering) else 0
     r["yaw_hold"] = 1 if isinstance(steer, drv.YawHoldDriver) else 0
-    python_brake = brake is not None and not r["pedal"]
-    user_feedback = getattr(steer, "feedback", False) and not r["yaw_hold"]
-    python_steer = base is not None and not r["steering"] and not user_feedback
-    r["driver_tables"] = 1 if (python_brake or python_steer) else 0
+    # the driver's Python profiles (not the laws the loop runs, not a feedback driver)
+    brake_table = brake if brake is not None and not r["pedal"] else None
+    steer_table = None if r["steering"] or getattr(base, "feedback", False) else base
+    r["driver_tables"] = 1 if brake_table is not None or steer_table is not None else 0
     r["noise"] = 1 if has_ctrl and control.sensor_params[0]["omega_noise_std_radps"] != 0 else 0
     r["v_limit_mps"] = 2.0 * stop["v0_mps"] + 10.0
     r["stop_speed_mps"] = stop["stop_speed_mps"]
@@ -231,8 +232,9 @@ def prepare_run(*, vehicle, tyre, road, contact_params, controllers, sensors, br
     r["bad_acceleration"] = int(mujoco.mjtWarning.mjWARN_BADQACC)
     prepared = PreparedRun(
         vehicle=vehicle, data=d, run=run, wheels=wheels, mj=_mj_arrays(m, d), contact=contact,
-        driver=_driver_arrays(brake, steer, len(names)), control=control, brake=brake,
-        steer=steer, controllers=ctrls, sensors=sensors,
+        driver=_driver_arrays(brake, steer, len(names)), control=control,
+        brake_table=brake_table, steer_table=steer_table, steer=steer, controllers=ctrls,
+        sensors=sensors,
         python_sensors=sensors is not None and type(sensors) is not Sensors,
         noise=NoiseDraws(sensors.params, len(names)) if r["noise"] else None)
     reason = _python_parts(contact, bank_reason, sensors, steer, m)
