@@ -32,8 +32,8 @@ the protocol a kind's module follows, and how to write a controller of your own)
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Mapping
+from functools import partial
 from typing import Any, Protocol, runtime_checkable
 
 from brakesim.control import registry
@@ -47,24 +47,10 @@ from brakesim.control.slip import SlipPidController, SlipPidParams
 from brakesim.sensors import WheelMeasurement
 
 __all__ = [
-    "KINDS",
-    "PHASES",
-    "PID_TUNINGS",
-    "STATES",
-    "ActivationParams",
-    "DecelerationController",
-    "DecelerationParams",
-    "PassThrough",
-    "PidParams",
-    "RelativeSlipController",
-    "RelativeSlipParams",
-    "RuleBasedController",
-    "RuleBasedParams",
-    "SlipPidController",
-    "SlipPidParams",
-    "WheelController",
-    "make_controller",
-    "params_class",
+    "KINDS", "PHASES", "PID_TUNINGS", "STATES", "ActivationParams", "DecelerationController",
+    "DecelerationParams", "PassThrough", "PidParams", "RelativeSlipController",
+    "RelativeSlipParams", "RuleBasedController", "RuleBasedParams", "SlipPidController",
+    "SlipPidParams", "WheelController", "make_controller", "params_class",
 ]
 
 
@@ -98,19 +84,13 @@ class PassThrough:
 
     def reset(self) -> None:
         """Clear the telemetry."""
-        self.state = "off"
-        self.active = False
-        self.setpoint = 0.0
-        self.measured = 0.0
-        self.driver_torque_nm = 0.0
-        self.controller_torque_nm = 0.0
+        self.state, self.active, self.setpoint, self.measured = "off", False, 0.0, 0.0
+        self.driver_torque_nm = self.controller_torque_nm = 0.0
 
     def update(self, m: WheelMeasurement) -> float:
         """Return ``max(T_bDr, 0)``."""
         t = m.driver_torque_nm if m.driver_torque_nm > 0.0 else 0.0
-        self.measured = m.slip
-        self.driver_torque_nm = t
-        self.controller_torque_nm = t
+        self.measured, self.driver_torque_nm, self.controller_torque_nm = m.slip, t, t
         return t
 
 
@@ -129,24 +109,14 @@ def _check_kind(kind: str) -> None:
         raise ValueError(f"kind: unknown controller kind {kind!r}; allowed: " + ", ".join(KINDS))
 
 
-def _pid_parser(default: PidParams):
-    def parse(value: Any, where: str) -> PidParams:
-        if isinstance(value, str):
-            if value not in PID_TUNINGS:
-                raise ValueError(
-                    f"{where}: unknown tuning {value!r}; allowed: "
-                    + ", ".join(PID_TUNINGS)
-                    + ", or a mapping of PidParams "
-                    "fields"
-                )
-            return PID_TUNINGS[value]
-        return from_mapping(PidParams, value, where, base=default)
-
-    return parse
-
-
-def _activation_parser(value: Any, where: str) -> ActivationParams:
-    return from_mapping(ActivationParams, value, where)
+def _parse_pid(kind_params: type, value: Any, where: str) -> PidParams:
+    """A tuning name of :data:`PID_TUNINGS`, or PidParams fields over the kind's default."""
+    if not isinstance(value, str):
+        return from_mapping(PidParams, value, where, base=kind_params().pid)
+    if value not in PID_TUNINGS:
+        raise ValueError(f"{where}: unknown tuning {value!r}; allowed: "
+                         f"{', '.join(PID_TUNINGS)}, or a mapping of PidParams fields")
+    return PID_TUNINGS[value]
 
 
 def make_controller(
@@ -183,11 +153,8 @@ def make_controller(
             allowed = [k for k in KINDS if k == "none"
                        or getattr(registry.KINDS[k], "check_wheel", None) is None]
             raise ValueError(f"{exc} (allowed there: {', '.join(allowed)})") from None
-    fields = {f.name: f for f in dataclasses.fields(mod.PARAMS_CLASS)}
-    nested = {}
-    if "pid" in fields:
-        nested["pid"] = _pid_parser(mod.PARAMS_CLASS().pid)
-    if "activation" in fields:
-        nested["activation"] = _activation_parser
+    # a kind without a pid or activation field rejects those keys before these are called
+    nested = {"pid": partial(_parse_pid, mod.PARAMS_CLASS),
+              "activation": partial(from_mapping, ActivationParams)}
     p = from_mapping(mod.PARAMS_CLASS, params, "", nested=nested)
     return mod.CONTROLLER(p, wheel=wheel, sample_time_s=sample_time_s)
