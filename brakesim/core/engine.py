@@ -159,39 +159,32 @@ class _Stepper:
             return True
         return False
 
-    def start(self) -> None:
-        if self.p.run[0]["settled"] and self.p.run[0]["driver_tables"]:
-            self.tables.fill_driver()
-
     def interrupted(self) -> None:
         r = self.p.run[0]
         self.out.status = "interrupted"
         self.out.message = f"interrupted at t = {r['t_s'] - r['t_start_s']:.4f} s"
 
-    def finish(self, wall0: float) -> Outcome:
-        out = self.out
+    def run(self, body: Callable[[], int]) -> Outcome:
+        """Call ``body`` (a stepping loop returning a code) and act on its codes until the
+        run is over; hand the rest of the log over."""
+        p, r, out = self.p, self.p.run[0], self.out
+        wall0 = time.perf_counter()
+        try:
+            if r["settled"] and r["driver_tables"]:
+                self.tables.fill_driver()
+            while not self.act(body()):
+                pass
+        except KeyboardInterrupt:
+            self.interrupted()
+        if r["t_s"] != p.data.time:
+            raise RuntimeError(f"the loop's time {r['t_s']!r} s is not MuJoCo's "
+                               f"{p.data.time!r} s")
         if out.status == "ok" and any(isinstance(e, KeyboardInterrupt)
                                       for e in self.tables.pending):
             self.interrupted()  # Ctrl-C while a table was filled, for a step not reached
         out.wall_time_s = time.perf_counter() - wall0
         self.emit(final=True)
         return out
-
-
-def _stepped(p: PreparedRun, on_chunk, body) -> Outcome:
-    stepper = _Stepper(p, on_chunk)
-    wall0 = time.perf_counter()
-    r = p.run[0]
-    try:
-        stepper.start()
-        while not stepper.act(body()):
-            pass
-    except KeyboardInterrupt:
-        stepper.interrupted()
-    if r["t_s"] != p.data.time:
-        raise RuntimeError(f"the loop's time {r['t_s']!r} s is not MuJoCo's "
-                           f"{p.data.time!r} s")
-    return stepper.finish(wall0)
 
 
 def run_compiled(p: PreparedRun, on_chunk=None) -> Outcome:
@@ -202,7 +195,7 @@ def run_compiled(p: PreparedRun, on_chunk=None) -> Outcome:
     def body() -> int:
         return loop.run_steps(m_addr, d_addr, 1 << 14, *args)
 
-    return _stepped(p, on_chunk, body)
+    return _Stepper(p, on_chunk).run(body)
 
 
 def run_host(p: PreparedRun, on_chunk=None) -> Outcome:
@@ -211,7 +204,8 @@ def run_host(p: PreparedRun, on_chunk=None) -> Outcome:
     run, wheels, mj, driver, control, log = p.run, p.wheels, p.mj, p.driver, p.control, p.log
     contact = p.contact.arrays
     r = run[0]
-    yaw = _YawRate(p) if getattr(p.steer, "feedback", False) and not r["yaw_hold"] else None
+    feedback = getattr(p.steer, "feedback", False) and not r["yaw_hold"]
+    yaw_state = np.zeros(1, YAW_HOLD_STATE)  # the user's feedback driver's heading rate
     python_control = bool(p.python_controllers) or p.python_sensors
 
     def tyres() -> bool:
@@ -228,8 +222,8 @@ def run_host(p: PreparedRun, on_chunk=None) -> Outcome:
                 return code
             mujoco.mj_step1(m, d)
             loop.driver_demand(run, wheels, driver, mj.sensordata)
-            if yaw is not None and r["settled"]:
-                r["steer_rad"] = yaw.steer(float(r["t_s"] - r["t_start_s"]))
+            if feedback and r["settled"]:
+                r["steer_rad"] = _feedback_steer(p, yaw_state)
             if not tyres():
                 return loop.TYRE_FAIL
             if python_control:
@@ -246,24 +240,18 @@ def run_host(p: PreparedRun, on_chunk=None) -> Outcome:
             if not room:
                 return loop.BUFFER_FULL
 
-    return _stepped(p, on_chunk, body)
+    return _Stepper(p, on_chunk).run(body)
 
 
-class _YawRate:
+def _feedback_steer(p: PreparedRun, state: np.ndarray) -> float:
     """A user's feedback driver, called as ``steer(t, yaw_rad, yaw_rate_radps)`` with the
     heading and its rate (:func:`brakesim.driver.heading_rad`,
-    :func:`~brakesim.driver.heading_rate_radps`)."""
-
-    def __init__(self, p: PreparedRun) -> None:
-        self.p = p
-        self.state = np.zeros(1, YAW_HOLD_STATE)
-
-    def steer(self, t_rel: float) -> float:
-        p = self.p
-        q = int(p.run[0]["quat_adr"])
-        yaw = heading_rad(*(float(v) for v in p.mj.sensordata[q:q + 4]))
-        rate = heading_rate_radps(self.state[0], yaw, float(p.run[0]["dt_s"]))
-        return float(p.steer(t_rel, yaw, rate))
+    :func:`~brakesim.driver.heading_rate_radps`; ``state`` a YAW_HOLD_STATE (1,))."""
+    r = p.run[0]
+    q = int(r["quat_adr"])
+    yaw = heading_rad(*(float(v) for v in p.mj.sensordata[q:q + 4]))
+    rate = heading_rate_radps(state[0], yaw, float(r["dt_s"]))
+    return float(p.steer(float(r["t_s"] - r["t_start_s"]), yaw, rate))
 
 
 def _control_sample_python(p: PreparedRun) -> None:

@@ -23,12 +23,8 @@ from numba import njit
 
 def jit(fn=None, *, inline: bool = False):
     """``numba.njit(cache=True, nogil=True)``, optionally ``inline="always"``."""
-    opts = {"cache": True, "nogil": True}
-    if inline:
-        opts["inline"] = "always"
-    if fn is None:
-        return njit(**opts)
-    return njit(**opts)(fn)
+    decorate = njit(cache=True, nogil=True, **({"inline": "always"} if inline else {}))
+    return decorate if fn is None else decorate(fn)
 
 
 def drop_if_changed(module_file: str, depends_on: tuple[str, ...]) -> None:
