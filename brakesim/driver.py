@@ -33,28 +33,10 @@ import numpy as np
 from brakesim.core.jit import jit
 
 __all__ = [
-    "PEDAL",
-    "PEDAL_NONE",
-    "PEDAL_PULSES",
-    "PEDAL_STEP",
-    "STEER",
-    "STEER_CONSTANT",
-    "STEER_RAMP",
-    "STEER_SINE",
-    "STEER_STRAIGHT",
-    "STRAIGHT",
-    "YAW_HOLD",
-    "YAW_HOLD_STATE",
-    "DriverBrake",
-    "Pedal",
-    "Steering",
-    "YawHoldDriver",
-    "heading_rad",
-    "heading_rate_radps",
-    "pedal_level",
-    "steer_angle",
-    "yaw_hold_angle",
-    "yaw_hold_step",
+    "PEDAL", "PEDAL_NONE", "PEDAL_PULSES", "PEDAL_STEP", "STEER", "STEER_CONSTANT",
+    "STEER_RAMP", "STEER_SINE", "STEER_STRAIGHT", "STRAIGHT", "YAW_HOLD", "YAW_HOLD_STATE",
+    "DriverBrake", "Pedal", "Steering", "YawHoldDriver", "heading_rad", "heading_rate_radps",
+    "pedal_level", "steer_angle", "yaw_hold_angle", "yaw_hold_step",
 ]
 
 # --------------------------------------------------------------------------- pedal

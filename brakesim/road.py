@@ -94,7 +94,7 @@ class Patch:
                 f"patch: x_end_m ({self.x_end_m}) must be greater than x_start_m "
                 f"({self.x_start_m})"
             )
-        if self.side not in ("both", "left", "right"):
+        if self.side not in _SIDE_CODE:
             raise ValueError(f"patch: side must be 'both', 'left' or 'right', got {self.side!r}")
 
 
@@ -123,29 +123,14 @@ class Road:
         self.split_y_m = float(split_y_m)
         self.patches = tuple(patches)
         self.width_m = float(width_m)
-        names: list[str] = []
-        for s in (self.left, self.right, *(p.surface for p in self.patches)):
-            if s not in names:
-                names.append(s)
-        self.surfaces: tuple[str, ...] = tuple(names)
-        self._left_i = names.index(self.left)
-        self._right_i = names.index(self.right)
-        self._patches = [
-            (p.x_start_m, p.x_end_m, p.side, names.index(p.surface)) for p in reversed(self.patches)
-        ]
-        self.record = np.array([(self.split_y_m, self._left_i, self._right_i)], dtype=ROAD)[0]
-        self.patch_records = np.array(
-            [(x0, x1, _SIDE_CODE[side], i) for x0, x1, side, i in self._patches],
-            dtype=ROAD_PATCH,
-        )
-
-    @classmethod
-    def uniform(cls, surface: str) -> Road:
-        return cls(surface)
-
-    @classmethod
-    def split_mu(cls, left: str, right: str, split_y_m: float = 0.0) -> Road:
-        return cls(left, right=right, split_y_m=split_y_m)
+        self.surfaces: tuple[str, ...] = tuple(
+            dict.fromkeys((self.left, self.right, *(p.surface for p in self.patches))))
+        index = self.surfaces.index
+        self.record = np.array([(self.split_y_m, index(self.left), index(self.right))],
+                               dtype=ROAD)[0]
+        self.patch_records = np.array(  # the last patch first: later patches win
+            [(p.x_start_m, p.x_end_m, _SIDE_CODE[p.side], index(p.surface))
+             for p in reversed(self.patches)], dtype=ROAD_PATCH)
 
     def surface_index(self, x_m: float, y_m: float) -> int:
         """Index into :attr:`surfaces` of the surface under ``(x, y)``."""
