@@ -61,6 +61,14 @@ from brakesim.analysis.plant import (
 )
 
 _TUNINGS = {"seed_3_17": seed_3_17}
+# number blocks: key -> (check, default); ... = required
+_PLANT = {"rho_v": ("positive", ...), "gamma_v": ("", ...)}
+_VEHICLE = {"m_kg": ("positive", ...), "j_kgm2": ("positive", ...), "r_m": ("positive", ...),
+            "load_factor": ("positive", None), "fz_n": ("positive", None)}
+_ACTUATOR = {"bandwidth_radps": ("positive", ...), "delay_s": ("nonneg", ...)}
+_DOUBLE_CORNER = {**{f: ("positive", getattr(DoubleCorner(), f))
+                     for f in ("m_kg", "j_kgm2", "r_m", "a_m", "b_m", "h_m")},
+                  "lambda_f": ("", 0.05), "lambda_r": ("", 0.05)}
 _DESIGN_KEYS = {"plant", "vehicle", "operating_point", "surfaces", "actuator", "controller",
                 "speeds_mps", "requirements", "nyquist_example", "bode", "double_corner"}
 # top-level keys of a scenario file (brakesim.scenario.Scenario) that a design never has
@@ -137,8 +145,9 @@ class _Reader:
             raise self.fail(key, "a mapping", data)
         return data
 
-    def number(self, data: dict, key: str, where: str, *, positive: bool = False,
-               nonneg: bool = False, default: Any = ...) -> float:
+    def number(self, data: dict, key: str, where: str, check: str = "",
+               default: Any = ...) -> float:
+        """``data[key]`` as a float; ``check`` is "", "positive" or "nonneg"."""
         name = f"{where}.{key}" if where else key
         if key not in data:
             if default is ...:
@@ -147,9 +156,9 @@ class _Reader:
         val = data[key]
         if isinstance(val, bool) or not isinstance(val, int | float) or not math.isfinite(val):
             raise self.fail(name, "a finite number", val)
-        if positive and val <= 0:
+        if check == "positive" and val <= 0:
             raise self.fail(name, "a positive number", val)
-        if nonneg and val < 0:
+        if check == "nonneg" and val < 0:
             raise self.fail(name, "a number >= 0", val)
         return float(val)
 
@@ -163,6 +172,14 @@ class _Reader:
                 isinstance(v, int | float) and not isinstance(v, bool) and v > 0 for v in val):
             raise self.fail(key, "a non-empty list of positive speeds in m/s", val)
         return [float(v) for v in val]
+
+    def numbers(self, data: Any, key: str, spec: dict[str, tuple[str, Any]],
+                others: tuple[str, ...] = ()) -> dict[str, Any]:
+        """The number block ``key`` (only the keys of ``spec`` and ``others``): each
+        ``name: (check, default)`` of ``spec`` read by ``number``."""
+        block = self.block(data, key, {*spec, *others})
+        return {n: self.number(block, n, key, check, default)
+                for n, (check, default) in spec.items()}
 
     def block(self, data: Any, key: str, allowed: set[str]) -> dict:
         """``data`` as the mapping ``key`` with only the ``allowed`` keys."""
@@ -190,17 +207,15 @@ def _controller(rd: _Reader, data: Any) -> tuple[Controller, str]:
     c = {alias.get(k, k): v for k, v in c.items()}
     need = {"P": [], "PI": ["tau1_s"], "PID": ["tau1_s", "tau2_s", "T_s"]}[kind]
     rd.unknown(c, {"type", "K", *need}, "controller")
-    k = rd.number(c, "K", "controller", positive=True)
-    vals = {n: rd.number(c, n, "controller", positive=True) for n in need}
+    k = rd.number(c, "K", "controller", "positive")
+    vals = {n: rd.number(c, n, "controller", "positive") for n in need}
     ctrl = Controller(kind, k, vals.get("tau1_s", 0.0), vals.get("tau2_s", 0.0),
                       vals.get("T_s", 0.0))
     return ctrl, f"{kind} K={k:g}"
 
 
 def _actuator(rd: _Reader, data: Any, key: str) -> Actuator:
-    a = rd.block(data, key, {"bandwidth_radps", "delay_s"})
-    return Actuator(rd.number(a, "bandwidth_radps", key, positive=True),
-                    rd.number(a, "delay_s", key, nonneg=True))
+    return Actuator(**rd.numbers(data, key, _ACTUATOR))
 
 
 def _read_yaml(path: str) -> Any:
@@ -240,16 +255,10 @@ def _vehicle(rd: _Reader, data: dict) -> Vehicle | None:
     """The optional ``vehicle`` block (exactly one of ``load_factor`` and ``fz_n``)."""
     if "vehicle" not in data:
         return None
-    v = rd.block(data["vehicle"], "vehicle", {"m_kg", "j_kgm2", "r_m", "load_factor", "fz_n"})
+    v = rd.block(data["vehicle"], "vehicle", set(_VEHICLE))
     if ("load_factor" in v) == ("fz_n" in v):
         raise rd.fail("vehicle.load_factor", "exactly one of load_factor and fz_n", sorted(v))
-    return Vehicle(
-        rd.number(v, "m_kg", "vehicle", positive=True),
-        rd.number(v, "j_kgm2", "vehicle", positive=True),
-        rd.number(v, "r_m", "vehicle", positive=True),
-        rd.number(v, "load_factor", "vehicle", positive=True, default=None),
-        rd.number(v, "fz_n", "vehicle", positive=True, default=None),
-    )
+    return Vehicle(**rd.numbers(v, "vehicle", _VEHICLE))
 
 
 def _operating_point(rd: _Reader, data: dict) -> tuple[str | None, float | None]:
@@ -268,9 +277,8 @@ def _plant(rd: _Reader, data: dict, vehicle: Vehicle | None, surface: str | None
            slip: float | None) -> tuple[float, float, str]:
     """``(rho_v, gamma_v, source)``: the ``plant`` block, or the vehicle linearised (3.2)."""
     if "plant" in data:
-        p = rd.block(data["plant"], "plant", {"rho_v", "gamma_v"})
-        return (rd.number(p, "rho_v", "plant", positive=True), rd.number(p, "gamma_v", "plant"),
-                "plant (rho_v, gamma_v) from the design file")
+        p = rd.numbers(data["plant"], "plant", _PLANT)
+        return p["rho_v"], p["gamma_v"], "plant (rho_v, gamma_v) from the design file"
     if vehicle is not None and surface is not None:
         lin = slip_plant_from_vehicle(1.0, slip, surface, m_kg=vehicle.m_kg,
                                       j_kgm2=vehicle.j_kgm2, r_m=vehicle.r_m,
@@ -307,18 +315,15 @@ def _double_corner(rd: _Reader, data: dict) -> tuple[DoubleCorner | None, dict[s
     """The optional ``double_corner`` block: its parameters and its operating point."""
     if "double_corner" not in data:
         return None, {}
-    fields = {"m_kg", "j_kgm2", "r_m", "a_m", "b_m", "h_m"}
-    d = rd.block(data["double_corner"], "double_corner", fields | {
-        "lambda_f", "lambda_r", "surface", "speeds_mps", "include_inertial_term"})
-    base = DoubleCorner()
-    kw = {f: rd.number(d, f, "double_corner", positive=True, default=getattr(base, f))
-          for f in fields}
+    d = data["double_corner"]
+    kw = rd.numbers(d, "double_corner", _DOUBLE_CORNER,
+                    ("surface", "speeds_mps", "include_inertial_term"))
     inertial = d.get("include_inertial_term", True)
     if not isinstance(inertial, bool):
         raise rd.fail("double_corner.include_inertial_term", "true or false", inertial)
     point = {
-        "lambda_f": rd.number(d, "lambda_f", "double_corner", default=0.05),
-        "lambda_r": rd.number(d, "lambda_r", "double_corner", default=0.05),
+        "lambda_f": kw.pop("lambda_f"),
+        "lambda_r": kw.pop("lambda_r"),
         "surface": rd.surface(d.get("surface", "dry_asphalt"), "double_corner.surface"),
         "speeds_mps": rd.speeds(d.get("speeds_mps", [25.0, 15.0, 5.0]),
                                 "double_corner.speeds_mps"),
@@ -346,7 +351,7 @@ def load_design(path: str | Path) -> Design:
     if not (isinstance(bw, list) and len(bw) == 2 and all(isinstance(x, int | float)
                                                            for x in bw) and bw[0] < bw[1]):
         raise rd.fail("requirements.bandwidth_hz", "[low_hz, high_hz] with low < high", bw)
-    v_on = rd.number(req, "v_on_mps", "requirements", positive=True)
+    v_on = rd.number(req, "v_on_mps", "requirements", "positive")
     ny = _with_defaults(rd, data, "nyquist_example")
     if not isinstance(ny["actuators"], list) or not ny["actuators"]:
         raise rd.fail("nyquist_example.actuators", "a non-empty list of actuators",
@@ -360,8 +365,8 @@ def load_design(path: str | Path) -> Design:
         plant_source=source, vehicle=vehicle, surface=surface, slip=slip, surfaces=surfaces,
         actuator=actuator, controller=controller, controller_label=label, speeds_mps=speeds,
         bandwidth_hz=(float(bw[0]), float(bw[1])), v_on_mps=v_on,
-        nyquist_k=rd.number(ny, "K", "nyquist_example", positive=True),
-        nyquist_v_mps=rd.number(ny, "v_mps", "nyquist_example", positive=True),
+        nyquist_k=rd.number(ny, "K", "nyquist_example", "positive"),
+        nyquist_v_mps=rd.number(ny, "v_mps", "nyquist_example", "positive"),
         nyquist_actuators=ny_acts,
         bode_unstable_speeds=rd.speeds(bd["unstable_speeds_mps"], "bode.unstable_speeds_mps"),
         bode_stable_speeds=rd.speeds(bd["stable_speeds_mps"], "bode.stable_speeds_mps"),
@@ -389,26 +394,6 @@ class _Study:
     block: dict[str, Any]
     figures: list[str] = field(default_factory=list)
     findings: list[str] = field(default_factory=list)
-
-
-def _design_header(d: Design) -> dict[str, Any]:
-    """What was analysed and how: design, plant, actuator, controller, friction, method."""
-    return {
-        "design": d.name,
-        "design_file": d.path,
-        "plant": {"rho_v": d.rho_v, "gamma_v": d.gamma_v, "source": d.plant_source,
-                  "open_loop_unstable": d.gamma_v < 0},
-        "actuator": asdict(d.actuator),
-        "controller": {**asdict(d.controller), "label": d.controller_label},
-        "friction_source": FRICTION_SOURCE,
-        "method": {
-            "delay": "exact exp(-j w tau) for stability (Nyquist), margins, bandwidth, |T| "
-                     "peak and figures; Pade order 5 (series of state-space blocks) only "
-                     "for the closed-loop pole cross-check",
-            "stability": "Nyquist Z = P + N_cw, D-contour indented around s = 0",
-            "critical_speed": "log scan then bisection to 1e-3 m/s on the Nyquist verdict",
-        },
-    }
 
 
 def _speed_study(d: Design) -> _Study:
@@ -444,7 +429,20 @@ def _speed_study(d: Design) -> _Study:
         findings.append("the PID meets (3.13)/(3.14) but not the exact Routh condition of "
                         "(3.12) at some speed")
     block = {
-        **_design_header(d),
+        "design": d.name,
+        "design_file": d.path,
+        "plant": {"rho_v": d.rho_v, "gamma_v": d.gamma_v, "source": d.plant_source,
+                  "open_loop_unstable": d.gamma_v < 0},
+        "actuator": asdict(d.actuator),
+        "controller": {**asdict(d.controller), "label": d.controller_label},
+        "friction_source": FRICTION_SOURCE,
+        "method": {
+            "delay": "exact exp(-j w tau) for stability (Nyquist), margins, bandwidth, |T| "
+                     "peak and figures; Pade order 5 (series of state-space blocks) only "
+                     "for the closed-loop pole cross-check",
+            "stability": "Nyquist Z = P + N_cw, D-contour indented around s = 0",
+            "critical_speed": "log scan then bisection to 1e-3 m/s on the Nyquist verdict",
+        },
         "speeds": [r.as_dict() for r in reports],
         "critical_speed_mps": crit.v_mps,
         "critical_speed": {"bracket_mps": crit.bracket, "note": crit.note,
@@ -456,20 +454,6 @@ def _speed_study(d: Design) -> _Study:
         "stability_bounds": bounds,
     }
     return _Study(block, findings=findings)
-
-
-def _plant_mismatch(d: Design, veh: Vehicle, lin: Any, back: dict[str, float]) -> list[str]:
-    """A finding when the vehicle at the operating point does not give the design's plant
-    (more than 5 % off in rho_v or gamma_v)."""
-    rel = abs(lin.gamma_v - d.gamma_v) / abs(d.gamma_v) if d.gamma_v else math.inf
-    if "plant" not in d.plant_source or not (rel > 0.05 or
-                                             abs(lin.rho_v - d.rho_v) > 0.05 * d.rho_v):
-        return []
-    return [f"the vehicle (m {veh.m_kg:g} kg, J {veh.j_kgm2:g} kg m^2, r {veh.r_m:g} m, "
-            f"N {veh.n:g}) on {d.surface} at slip {d.slip:g} gives rho_v = "
-            f"{lin.rho_v:.3g}, gamma_v = {lin.gamma_v:.4g}, not the plant's "
-            f"{d.rho_v:g}, {d.gamma_v:g}; that plant needs m = {back['m_kg']:.1f} kg "
-            f"with J = {back['j_kgm2']:.3g} kg m^2 at r = {veh.r_m:g} m"]
 
 
 def _vehicle_study(d: Design, veh: Vehicle, out: Path) -> _Study:
@@ -492,7 +476,16 @@ def _vehicle_study(d: Design, veh: Vehicle, out: Path) -> _Study:
             "gamma_v_with_mu_term": lin_mu.gamma_v,
             "vehicle_reproducing_plant_at_this_r": back,
         }
-        findings = _plant_mismatch(d, veh, lin, back)
+        rel = abs(lin.gamma_v - d.gamma_v) / abs(d.gamma_v) if d.gamma_v else math.inf
+        if "plant" in d.plant_source and (rel > 0.05 or
+                                          abs(lin.rho_v - d.rho_v) > 0.05 * d.rho_v):
+            # the vehicle at the operating point does not give the design's plant (> 5 % off)
+            findings.append(
+                f"the vehicle (m {veh.m_kg:g} kg, J {veh.j_kgm2:g} kg m^2, r {veh.r_m:g} m, "
+                f"N {veh.n:g}) on {d.surface} at slip {d.slip:g} gives rho_v = "
+                f"{lin.rho_v:.3g}, gamma_v = {lin.gamma_v:.4g}, not the plant's "
+                f"{d.rho_v:g}, {d.gamma_v:g}; that plant needs m = {back['m_kg']:.1f} kg "
+                f"with J = {back['j_kgm2']:.3g} kg m^2 at r = {veh.r_m:g} m")
     fig = pole_map(out / "fig3_5_pole_map.png", load_factor=veh.n, surfaces=d.surfaces, **vk)
     return _Study({"vehicle": block}, [str(fig)], findings)
 
