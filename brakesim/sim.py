@@ -28,9 +28,10 @@ from brakesim.contact import TyreContactParams
 from brakesim.core import engine, loop
 from brakesim.core.logbook import build_result, join
 from brakesim.core.setup import PreparedRun, prepare_run
-from brakesim.driver import STRAIGHT, YawHoldDriver
+from brakesim.driver import STRAIGHT, Steering, YawHoldDriver
 from brakesim.result import Result
 from brakesim.road import Road
+from brakesim.sensors import Sensors
 from brakesim.vehicle import Vehicle
 
 BrakeProfile = Callable[[float], Sequence[float]]  # t [s] -> driver torque per wheel [N m]
@@ -59,9 +60,6 @@ def _own_copies(controllers, sensors, steer):
     earlier run left in them; the controllers the host loop calls are copied where that is
     known, in :func:`brakesim.core.setup.prepare_run`). brakesim's own objects are read into
     fresh records instead."""
-    from brakesim.driver import Steering
-    from brakesim.sensors import Sensors
-
     ctrls = {k: c for k, c in (controllers or {}).items()
              if c is not None and getattr(c, "kind", None) != "none"}
     if sensors is not None and type(sensors) is not Sensors:

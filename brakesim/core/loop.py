@@ -399,19 +399,17 @@ def log_row(run, wheels, mj, contact_out, telemetry, log):
 
 @jit(inline=True)
 def brake_mode(run, wheels, mj):
-    """After ``mj_step2``: the brake work of the step, then the brake for the next one:
-    ``qfrc_applied = -T sign(omega)`` while ``|omega| > max(slide_min, slide_k |qacc|)``,
-    else the joint's ``frictionloss = T`` (``T`` the EMB's applied torque)."""
+    """After ``mj_step2``, wheel by wheel: the brake work of the step, then the brake for
+    the next one: ``qfrc_applied = -T sign(omega)`` while
+    ``|omega| > max(slide_min, slide_k |qacc|)``, else the joint's ``frictionloss = T``
+    (``T`` the EMB's applied torque)."""
     r = run[0]
     dt = r["dt_s"]
-    for i in range(wheels.shape[0]):
-        q = wheels[i]["dof"]
-        om = mj.qvel[q]
-        r["brake_work_j"] -= (mj.qfrc_constraint[q] + mj.qfrc_applied[q]) * om * dt
     for i in range(wheels.shape[0]):
         w = wheels[i]
         q = w["dof"]
         om = mj.qvel[q]
+        r["brake_work_j"] -= (mj.qfrc_constraint[q] + mj.qfrc_applied[q]) * om * dt
         tb = mj.act[w["act_adr"]]
         lim = w["slide_k_s"] * abs(mj.qacc[q])
         if lim < r["slide_min_radps"]:

@@ -24,26 +24,20 @@ from numba import types
 MIN_ARENA_BYTES = 1 << 20
 
 
-def _library() -> str | None:
+def _load() -> bool:
+    """Load the ``mujoco`` package's shared library into numba's symbol table."""
     here = os.path.dirname(mujoco.__file__)
     for pattern in ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll"):
         hits = sorted(glob.glob(os.path.join(here, pattern)))
         if hits:
-            return hits[0]
-    return None
+            try:
+                import llvmlite.binding as llvm
 
-
-def _load() -> bool:
-    path = _library()
-    if path is None:
-        return False
-    try:
-        import llvmlite.binding as llvm
-
-        llvm.load_library_permanently(path)
-    except (OSError, RuntimeError):
-        return False
-    return True
+                llvm.load_library_permanently(hits[0])
+            except (OSError, RuntimeError):
+                return False
+            return True
+    return False
 
 
 _LOADED = _load()
