@@ -39,53 +39,6 @@ def _read_only(a: np.ndarray) -> np.ndarray:
     return a
 
 
-class _Tables:
-    """The driver's Python profiles evaluated ahead at the loop's own times, and the
-    sensor's noise draws, a table at a time. A profile's exception is raised when the
-    loop reaches its step."""
-
-    def __init__(self, p: PreparedRun) -> None:
-        self.p = p
-        self.pending: list[BaseException] = []
-
-    def fill_driver(self) -> None:
-        if self.pending:
-            raise self.pending[0]
-        p = self.p
-        r = p.run[0]
-        nw = len(p.wheels)
-        t, dt = float(r["t_s"]), float(r["dt_s"])
-        t_start, duration = float(r["t_start_s"]), float(r["duration_s"])
-        r["table_first_step"] = r["steps"]
-        j = 0
-        rows = p.driver.steer_table_rad.shape[0]
-        while j < rows:
-            t_rel = t - t_start
-            if t_rel >= duration - 0.5 * dt:  # the loop ends before this step
-                break
-            try:
-                if p.brake_table is not None:
-                    v = p.brake_table(t_rel)
-                    if len(v) != nw:
-                        raise ValueError(f"brake({t_rel:.6g}) gave {len(v)} torques for "
-                                         f"{nw} wheels")
-                    p.driver.torque_table_nm[j] = v
-                if p.steer_table is not None:
-                    p.driver.steer_table_rad[j] = p.steer_table(t_rel)
-            except (Exception, KeyboardInterrupt) as exc:  # raised at its own step
-                self.pending.append(exc)
-                break
-            t += dt  # as MuJoCo advances d.time
-            j += 1
-        r["table_rows"] = j
-
-    def fill_noise(self) -> None:
-        r = self.p.run[0]
-        r["noise_first_sample"] = r["steps"] // r["control_every"]
-        self.p.noise.fill(self.p.control.noise_radps)
-        r["noise_rows"] = len(self.p.control.noise_radps)
-
-
 def _settle(p: PreparedRun) -> None:
     """The end of settling: the car moves to x = 0 and the logged run starts now."""
     r = p.run[0]
@@ -120,8 +73,47 @@ class _Stepper:
 
     def __init__(self, p: PreparedRun, on_chunk: Callable | None) -> None:
         self.p, self.on_chunk = p, on_chunk
-        self.tables = _Tables(p)
+        self.pending: list[BaseException] = []  # a driver profile's, raised at its step
         self.out = Outcome()
+
+    def fill_driver(self) -> None:
+        """The driver's Python profiles evaluated ahead at the loop's own times, a table at
+        a time; a profile's exception is raised when the loop reaches its step."""
+        if self.pending:
+            raise self.pending[0]
+        p, r = self.p, self.p.run[0]
+        nw = len(p.wheels)
+        t, dt = float(r["t_s"]), float(r["dt_s"])
+        t_start, duration = float(r["t_start_s"]), float(r["duration_s"])
+        r["table_first_step"] = r["steps"]
+        j = 0
+        rows = p.driver.steer_table_rad.shape[0]
+        while j < rows:
+            t_rel = t - t_start
+            if t_rel >= duration - 0.5 * dt:  # the loop ends before this step
+                break
+            try:
+                if p.brake_table is not None:
+                    v = p.brake_table(t_rel)
+                    if len(v) != nw:
+                        raise ValueError(f"brake({t_rel:.6g}) gave {len(v)} torques for "
+                                         f"{nw} wheels")
+                    p.driver.torque_table_nm[j] = v
+                if p.steer_table is not None:
+                    p.driver.steer_table_rad[j] = p.steer_table(t_rel)
+            except (Exception, KeyboardInterrupt) as exc:  # raised at its own step
+                self.pending.append(exc)
+                break
+            t += dt  # as MuJoCo advances d.time
+            j += 1
+        r["table_rows"] = j
+
+    def fill_noise(self) -> None:
+        """The sensor's next table of noise draws."""
+        r = self.p.run[0]
+        r["noise_first_sample"] = r["steps"] // r["control_every"]
+        self.p.noise.fill(self.p.control.noise_radps)
+        r["noise_rows"] = len(self.p.control.noise_radps)
 
     def emit(self, *, final: bool) -> None:
         """Hand the filled log rows over (to ``on_chunk`` too)."""
@@ -142,11 +134,11 @@ class _Stepper:
         if code == loop.SETTLE:
             _settle(self.p)
             if self.p.run[0]["driver_tables"]:
-                self.tables.fill_driver()
+                self.fill_driver()
         elif code == loop.TABLE_END:
-            self.tables.fill_driver()
+            self.fill_driver()
         elif code == loop.NOISE_END:
-            self.tables.fill_noise()
+            self.fill_noise()
         elif code == loop.BUFFER_FULL:
             self.emit(final=False)
         elif code == loop.TYRE_FAIL:
@@ -171,7 +163,7 @@ class _Stepper:
         wall0 = time.perf_counter()
         try:
             if r["settled"] and r["driver_tables"]:
-                self.tables.fill_driver()
+                self.fill_driver()
             while not self.act(body()):
                 pass
         except KeyboardInterrupt:
@@ -180,7 +172,7 @@ class _Stepper:
             raise RuntimeError(f"the loop's time {r['t_s']!r} s is not MuJoCo's "
                                f"{p.data.time!r} s")
         if out.status == "ok" and any(isinstance(e, KeyboardInterrupt)
-                                      for e in self.tables.pending):
+                                      for e in self.pending):
             self.interrupted()  # Ctrl-C while a table was filled, for a step not reached
         out.wall_time_s = time.perf_counter() - wall0
         self.emit(final=True)
