@@ -34,19 +34,6 @@ class Outcome:
     wall_time_s: float = 0.0
 
 
-def _read_only(a: np.ndarray) -> np.ndarray:
-    a.flags.writeable = False
-    return a
-
-
-def _settle(p: PreparedRun) -> None:
-    """The end of settling: the car moves to x = 0 and the logged run starts now."""
-    r = p.run[0]
-    r["settled"] = 1
-    p.vehicle.shift_x(p.data, -p.vehicle.chassis_x(p.data))
-    r["t_start_s"] = r["t_s"]
-
-
 def _end_message(p: PreparedRun) -> tuple[str, str]:
     r = p.run[0]
     t = f"t = {r['t_s'] - r['t_start_s']:.4f} s"
@@ -121,7 +108,9 @@ class _Stepper:
         n = int(r["n_logged"])
         log = self.p.log
         if final and not self.out.parts and self.on_chunk is None:
-            part = loop.LogArrays(*(_read_only(a[:n]) for a in log))  # the whole run: views
+            part = loop.LogArrays(*(a[:n] for a in log))  # the whole run: read-only views
+            for a in part:
+                a.flags.writeable = False
         else:  # the buffer is refilled after this
             part = loop.LogArrays(*(a[:n].copy() for a in log))
         r["n_logged"] = 0
@@ -131,9 +120,11 @@ class _Stepper:
 
     def act(self, code: int) -> bool:
         """Act on a code; True when the run is over."""
-        if code == loop.SETTLE:
-            _settle(self.p)
-            if self.p.run[0]["driver_tables"]:
+        p, r = self.p, self.p.run[0]
+        if code == loop.SETTLE:  # the car moves to x = 0 and the logged run starts now
+            r["settled"], r["t_start_s"] = 1, r["t_s"]
+            p.vehicle.shift_x(p.data, -p.vehicle.chassis_x(p.data))
+            if r["driver_tables"]:
                 self.fill_driver()
         elif code == loop.TABLE_END:
             self.fill_driver()
@@ -142,10 +133,10 @@ class _Stepper:
         elif code == loop.BUFFER_FULL:
             self.emit(final=False)
         elif code == loop.TYRE_FAIL:
-            self.out.status, self.out.message = "diverged", _tyre_message(self.p)
+            self.out.status, self.out.message = "diverged", _tyre_message(p)
             return True
         elif code == loop.ENDED:
-            self.out.status, self.out.message = _end_message(self.p)
+            self.out.status, self.out.message = _end_message(p)
             return True
         elif code == loop.DURATION:
             return True

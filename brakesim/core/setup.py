@@ -203,12 +203,12 @@ def prepare_run(*, vehicle, tyre, road, contact_params, controllers, sensors, br
                               vehicle.rolling_radius_m)
     run = np.zeros(1, loop.RUN)
     r = run[0]
+    for name in ("duration_s", "log_every", "stop_speed_mps", "stop_hold_s"):
+        r[name] = stop[name]
     r["dt_s"] = dt
-    r["duration_s"] = stop["duration_s"]
     r["t_start_s"] = stop["settle_s"]
     r["settled"] = 1 if stop["settle_s"] <= 0 else 0
     r["control_every"] = n_ctrl
-    r["log_every"] = stop["log_every"]
     r["has_control"] = 1 if has_ctrl else 0
     r["n_groups"] = len(select_low)
     r["pedal"] = 1 if isinstance(brake, drv.DriverBrake) else 0
@@ -221,8 +221,6 @@ def prepare_run(*, vehicle, tyre, road, contact_params, controllers, sensors, br
     r["driver_tables"] = 1 if brake_table is not None or steer_table is not None else 0
     r["noise"] = 1 if has_ctrl and control.sensor_params[0]["omega_noise_std_radps"] != 0 else 0
     r["v_limit_mps"] = 2.0 * stop["v0_mps"] + 10.0
-    r["stop_speed_mps"] = stop["stop_speed_mps"]
-    r["stop_hold_s"] = stop["stop_hold_s"]
     r["still_since_s"] = np.nan
     r["fail_wheel"] = -1
     r["pos_adr"] = vehicle.chassis_pos_adr
