@@ -7,7 +7,10 @@ Each component keeps its own parameter and state records in its own module (e.g.
   measures and the log records);
 - :data:`MEASUREMENT`: what the sensors report to a controller at a sample;
 - :data:`CONTROL_INPUT`: what else a controller is told at a sample;
-- :data:`TELEMETRY`: what a controller reports back for the log.
+- :data:`TELEMETRY`: what a controller reports back for the log;
+- :data:`IMU_MEASUREMENT`: what the inertial sensor reports at a sample (brakesim.sensors);
+- :data:`ESTIMATE`, :data:`ESTIMATE_WHEEL`: what the vehicle-speed estimator
+  (brakesim.estimation) reports at a sample, for the vehicle and per wheel.
 
 Sign conventions: ``slip`` is the braking-control literature's lambda, positive when
 braking, 1 when locked; angles are positive left (ISO-W z up); torques are magnitudes
@@ -52,6 +55,7 @@ CONTROL_INPUT = np.dtype([
     ("steer_rad", f8),  # road-wheel steering angle of this wheel, positive left
     ("front_omega_radps", f8),  # measured spin of the same-side front wheel (own if front)
     ("front_slip", f8),  # measured slip of that front wheel
+    ("demand_nm", f8),  # the wheel's demand held since the previous sample (>= 0)
 ])
 
 #: what a controller reports at a sample (logged as brakesim.result.ControlSeries)
@@ -62,4 +66,29 @@ TELEMETRY = np.dtype([
     ("measured", f8),  # the regulated variable as measured
     ("driver_torque_nm", f8),  # T_bDr seen
     ("controller_torque_nm", f8),  # what the regulator computes (also while inactive)
+])
+
+#: the inertial sensor at a sample, chassis frame (x forward, y left, z up; brakesim.sensors)
+IMU_MEASUREMENT = np.dtype([
+    ("ax_mps2", f8), ("ay_mps2", f8), ("az_mps2", f8),  # specific force (accel - gravity)
+    ("roll_rate_radps", f8),  # about +x
+    ("pitch_rate_radps", f8),  # about +y (y left: positive is nose DOWN)
+    ("yaw_rate_radps", f8),  # about +z, positive turning left
+])
+
+#: the vehicle-speed estimate at a sample (brakesim.estimation)
+ESTIMATE = np.dtype([
+    ("vehicle_speed_mps", f8),  # longitudinal speed of the chassis reference point
+    ("accel_mps2", f8),  # estimated longitudinal acceleration (braking < 0)
+    ("accel_bias_mps2", f8),  # estimated accelerometer bias (0 when not estimated)
+    ("pitch_rad", f8),  # estimated pitch change since the start, positive nose up
+    ("anchor_wheel", i8),  # wheel being under-braked to re-anchor the estimate, -1 none
+    ("trusted_wheels", i8),  # wheels whose speed the estimate used at this sample
+])
+
+#: one wheel's part in the estimate at a sample
+ESTIMATE_WHEEL = np.dtype([
+    ("trust", f8),  # 0..1: the weight of this wheel's speed in the estimate
+    ("speed_at_cog_mps", f8),  # this wheel's measured speed brought to the reference point
+    ("torque_cap", f8),  # 0..1: factor on this wheel's demand (1 = none; < 1 re-anchoring)
 ])
