@@ -16,7 +16,16 @@ Definitions (SI units):
 - per wheel: ``max_slip`` (while v > ``v_on``), ``locked_time_s`` (slip > 0.9 while
   v > ``v_on`` = 2.5 m/s), ``abs_activations`` (entries into the active state),
   ``slip_rms_error`` (RMS of measured - set-point while a slip controller is active),
-  ``active_time_s``.
+  ``active_time_s``;
+- ``speed_estimate`` (``None`` when the result has no speed estimate, ``Result.estimate``):
+  the vehicle-speed estimate ``v_est`` the controllers used against the true longitudinal
+  speed ``v`` (``Result.vx_mps``), over the logged samples from ``t_b`` on where
+  ``v > above_mps`` (5 m/s): ``rms_error_rel`` and ``max_error_rel`` of the relative
+  error ``|v_est - v| / v``, ``max_error_mps`` of ``|v_est - v|`` (all three ``None`` when
+  no sample qualifies), ``speed_source``; and over the whole run, ``anchor_time_s``, the
+  time some wheel's torque cap was below 1 (a wheel under-braked to re-anchor the
+  estimate; samples times the median sample period), and ``anchor_events``, the number of
+  such windows (overlapping caps on several wheels are one window).
 """
 
 from __future__ import annotations
@@ -30,6 +39,7 @@ from brakesim.result import Result
 G = 9.81
 V_ON_MPS = 2.5  # speed above which a locked wheel counts (v_on of Table 3.1)
 LOCK_SLIP = 0.9  # slip above which a wheel counts as locked
+ESTIMATE_ABOVE_MPS = 5.0  # true speed above which the estimate's relative error counts
 
 
 def _cumulative_distance(t: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -116,7 +126,40 @@ def summarize(result: Result, *, stop_speed_mps: float = 0.05) -> dict:
             entry["controller"] = c.kind
         wheels[name] = entry
     out["wheels"] = wheels
+    out["speed_estimate"] = _speed_estimate(result, int(braking[0]) if len(braking) else None)
     return out
+
+
+def anchoring(estimate) -> np.ndarray:
+    """Per sample: whether some wheel's torque cap is below 1 (re-anchoring the estimate)."""
+    caps = [np.asarray(c, dtype=float) < 1.0 for c in estimate.torque_cap.values()]
+    n = np.asarray(estimate.vehicle_speed_mps).shape[0]
+    return np.logical_or.reduce(caps) if caps else np.zeros(n, dtype=bool)
+
+
+def _speed_estimate(result: Result, brake_start: int | None) -> dict | None:
+    """The ``speed_estimate`` entry of :func:`summarize` (see the module docstring)."""
+    e = getattr(result, "estimate", None)
+    if e is None:
+        return None
+    entry: dict = {"speed_source": e.speed_source, "rms_error_rel": None, "max_error_rel": None,
+                   "max_error_mps": None, "above_mps": ESTIMATE_ABOVE_MPS}
+    v = np.asarray(result.vx_mps, dtype=float)
+    error = np.asarray(e.vehicle_speed_mps, dtype=float) - v
+    counted = v > ESTIMATE_ABOVE_MPS
+    if brake_start is None:
+        counted[:] = False
+    else:
+        counted[:brake_start] = False
+    if counted.any():
+        rel = np.abs(error[counted]) / v[counted]
+        entry["rms_error_rel"] = float(math.sqrt(np.mean(rel**2)))
+        entry["max_error_rel"] = float(np.max(rel))
+        entry["max_error_mps"] = float(np.max(np.abs(error[counted])))
+    capped = anchoring(e)
+    entry["anchor_time_s"] = float(np.sum(capped) * _sample_dt(result.time_s))
+    entry["anchor_events"] = int(np.sum(capped[1:] & ~capped[:-1]) + int(capped[:1].sum()))
+    return entry
 
 
 def _sample_dt(t: np.ndarray) -> float:

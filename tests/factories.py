@@ -5,9 +5,12 @@
 to the front axle, and the road is split into a dry and a wet patch along x. The numbers
 are shaped like a real run (signs and units of ``docs/architecture.md``) but obey no
 physics exactly; use them for recorders, plots and metrics plumbing, not for physics.
+``with_estimate`` adds a speed estimate with a chosen error and re-anchoring windows.
 """
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 
@@ -191,3 +194,46 @@ def make_measurement(slip: float = 0.02, v: float = 20.0, t_dr: float = 1500.0, 
     )
     fields.update(kw)
     return WheelMeasurement(**fields)
+
+
+def with_estimate(
+    result: Result,
+    *,
+    error_rel: np.ndarray | float = 0.01,
+    caps: dict[str, tuple[int, int]] | None = None,
+    speed_source: str = "kalman",
+    seed: int = 1,
+) -> Result:
+    """``result`` with a synthetic speed estimate ``vx (1 + error_rel)``.
+
+    ``caps`` gives, per wheel, a sample range ``(start, stop)`` where its torque cap is
+    0.5 (re-anchoring on that wheel); ``anchor_wheel`` is the first such wheel in the
+    model's order (-1 when none). The other fields are plausible numbers with no physics.
+    """
+    from brakesim.result import EstimateSeries
+
+    n = result.time_s.size
+    rng = np.random.default_rng(seed)
+    names = tuple(result.wheels)
+    torque_cap = {w: np.ones(n) for w in names}
+    for w, (start, stop) in (caps or {}).items():
+        torque_cap[w][start:stop] = 0.5
+    capped = np.array([torque_cap[w] < 1.0 for w in names]).reshape(len(names), n)
+    anchor = np.where(capped.any(axis=0), np.argmax(capped, axis=0), -1).astype(np.int64)
+    trust = {w: np.where(torque_cap[w] < 1.0, 1.0, 0.2 + 0.1 * k) for k, w in enumerate(names)}
+    estimate = EstimateSeries(
+        speed_source=speed_source,
+        vehicle_speed_mps=result.vx_mps * (1.0 + np.asarray(error_rel, dtype=float)),
+        accel_mps2=result.ax_mps2 + 0.1 * rng.standard_normal(n),
+        accel_bias_mps2=np.linspace(0.0, 0.05, n),
+        pitch_rad=-result.pitch_rad,
+        anchor_wheel=anchor,
+        trusted_wheels=np.where(anchor >= 0, 1, len(names)).astype(np.int64),
+        trust=trust,
+        torque_cap=torque_cap,
+        imu_ax_mps2=result.ax_mps2 - 9.81 * result.pitch_rad + 0.02 * rng.standard_normal(n),
+        imu_yaw_rate_radps=1e-3 * rng.standard_normal(n),
+        imu_pitch_rate_radps=(np.gradient(result.pitch_rad, result.time_s) if n > 1
+                              else np.zeros(n)),  # pitch_rad and the gyro y: nose down > 0
+    )
+    return dataclasses.replace(result, estimate=estimate)

@@ -1,4 +1,5 @@
-"""MCAP recorder: topics, schemas, counts, times, values, nulls, streaming and interruption."""
+"""MCAP recorder: topics, schemas, counts, times, values, nulls, streaming and interruption,
+and the speed estimate's topic."""
 
 from __future__ import annotations
 
@@ -8,13 +9,19 @@ import json
 
 import numpy as np
 import pytest
-from factories import make_result
+from factories import make_result, with_estimate
 from mcap.reader import make_reader
 from mcap.records import Chunk, MessageIndex
 from mcap.stream_reader import StreamReader
 
 from brakesim.record import McapStream, slice_result, write_mcap
-from brakesim.record.mcap_writer import CONTROL_FIELDS, DRIVER_FIELDS, VEHICLE_FIELDS, WHEEL_FIELDS
+from brakesim.record.mcap_writer import (
+    CONTROL_FIELDS,
+    DRIVER_FIELDS,
+    VEHICLE_FIELDS,
+    WHEEL_FIELDS,
+    estimate_fields,
+)
 
 WHEELS = ("FL", "FR", "RL", "RR")
 
@@ -45,7 +52,8 @@ def test_topics_schemas_and_counts(full_run):
     result, _, (topics, summary, _) = full_run
     expected = {"/vehicle", "/driver", "/tf", "/scene"}
     expected |= {f"/wheel/{w}" for w in WHEELS} | {f"/control/{w}" for w in WHEELS}
-    assert set(topics) == expected
+    assert set(topics) == expected  # no /estimate: the result has none
+    assert result.estimate is None
     names = {
         "/vehicle": "brakesim.Vehicle",
         "/driver": "brakesim.Driver",
@@ -279,3 +287,108 @@ def test_reads_back_from_a_byte_stream(tmp_path):
     data = io.BytesIO(path.read_bytes())
     reader = make_reader(data)
     assert sum(1 for _ in reader.iter_messages(topics=["/wheel/W"])) == 100
+
+
+# -- /estimate ----------------------------------------------------------------------------
+CAPS = {"FL": (100, 160), "RR": (140, 220)}  # re-anchoring windows (sample ranges)
+
+
+@pytest.fixture(scope="module")
+def estimate_run(tmp_path_factory):
+    error = 0.01 * np.sin(np.arange(400) / 30.0)
+    result = with_estimate(make_result(400, WHEELS, with_control=True), error_rel=error,
+                           caps=CAPS)
+    path = tmp_path_factory.mktemp("mcap") / "estimate.mcap"
+    write_mcap(result, path, scenario_name="abs_dry")
+    return result, read_all(path)[0]
+
+
+def test_estimate_topic_equals_the_series(estimate_run):
+    """Every sample's /estimate message holds the estimate's values (12 significant
+    digits: rtol 1e-11), the true speed is /vehicle vx, and the error is est - true."""
+    result, topics = estimate_run
+    e = result.estimate
+    msgs = [m[2] for m in topics["/estimate"]]
+    assert len(msgs) == result.time_s.size
+    schema = topics["/estimate"][0][3]
+    assert schema.name == "brakesim.Estimate" and schema.encoding == "jsonschema"
+    props = json.loads(schema.data)["properties"]
+    keys = [f.key for f in estimate_fields(WHEELS)]
+    assert list(msgs[0]) == keys == list(props)
+    assert {f"trust_{w}" for w in WHEELS} | {f"torque_cap_{w}" for w in WHEELS} <= set(keys)
+    np.testing.assert_array_equal(
+        [m[0] for m in topics["/estimate"]], np.rint(result.time_s * 1e9).astype(np.int64))
+
+    def column(key):
+        return np.array([m[key] for m in msgs], dtype=float)
+
+    rtol = 1e-11
+    for key in ("vehicle_speed_mps", "accel_mps2", "accel_bias_mps2", "pitch_rad",
+                "imu_ax_mps2", "imu_yaw_rate_radps", "imu_pitch_rate_radps"):
+        np.testing.assert_allclose(column(key), getattr(e, key), rtol=rtol, atol=1e-300,
+                                   err_msg=key)
+    for w in WHEELS:
+        np.testing.assert_allclose(column(f"trust_{w}"), e.trust[w], rtol=rtol)
+        np.testing.assert_allclose(column(f"torque_cap_{w}"), e.torque_cap[w], rtol=rtol)
+    np.testing.assert_allclose(column("true_speed_mps"), result.vx_mps, rtol=rtol)
+    error = e.vehicle_speed_mps - result.vx_mps
+    assert np.abs(error).max() > 0.1  # a real error to check
+    np.testing.assert_allclose(column("error_mps"), error, rtol=rtol, atol=1e-300)
+    # and it reads as the difference of the two speeds written (each to 12 digits)
+    np.testing.assert_allclose(column("error_mps"),
+                               column("vehicle_speed_mps") - column("true_speed_mps"),
+                               rtol=0, atol=1e-9)
+    assert [m["speed_source"] for m in msgs] == ["kalman"] * len(msgs)
+    assert [m["trusted_wheels"] for m in msgs] == e.trusted_wheels.tolist()
+    assert all(isinstance(m["trusted_wheels"], int) for m in msgs)
+    anchors = [m["anchor_wheel"] for m in msgs]
+    expected = [None] * 400
+    expected[100:160] = ["FL"] * 60  # FL first in the model's order
+    expected[160:220] = ["RR"] * 60
+    assert anchors == expected
+    assert props["anchor_wheel"]["type"] == ["string", "null"]
+    assert props["trusted_wheels"]["type"] == "integer"
+
+
+def test_estimate_streamed_in_chunks_and_decimated(tmp_path):
+    """Chunks of a result with an estimate give the same /estimate messages as one shot,
+    at the stream's rate."""
+    result = with_estimate(make_result(333, WHEELS, with_control=True), caps=CAPS)
+    one = tmp_path / "one.mcap"
+    write_mcap(result, one, scenario_name="s", rate_hz=250.0)
+    many = tmp_path / "many.mcap"
+    with McapStream(rate_hz=250.0, chunk_size_bytes=4096) as stream:
+        stream.open(many, WHEELS, has_control=True, scenario_name="s")
+        for start in range(0, 333, 50):
+            stream.write_chunk(slice_result(result, start, start + 50))
+    a, _, _ = read_all(one)
+    b, _, _ = read_all(many)
+    assert len(a["/estimate"]) == 84  # one per 4 ms over 333 ms
+    assert [m[:3] for m in a["/estimate"]] == [m[:3] for m in b["/estimate"]]
+    kept = [m[2]["torque_cap_RR"] for m in b["/estimate"]]
+    np.testing.assert_allclose(kept, result.estimate.torque_cap["RR"][::4], rtol=1e-11)
+
+
+def test_slice_result_slices_the_estimate():
+    result = with_estimate(make_result(100, WHEELS), caps={"FR": (10, 20)})
+    part = slice_result(result, 15, 40)
+    assert part.estimate.vehicle_speed_mps.shape == (25,)
+    np.testing.assert_array_equal(part.estimate.torque_cap["FR"],
+                                  result.estimate.torque_cap["FR"][15:40])
+    np.testing.assert_array_equal(part.estimate.trust["RL"], result.estimate.trust["RL"][15:40])
+    assert part.estimate.speed_source == "kalman"
+    assert slice_result(make_result(10, WHEELS), 0, 5).estimate is None
+
+
+def test_estimate_non_finite_is_null(tmp_path):
+    result = with_estimate(make_result(50, ("W",), with_control=True))
+    v_est = result.estimate.vehicle_speed_mps.copy()
+    v_est[5] = np.nan
+    result = dataclasses.replace(
+        result, estimate=dataclasses.replace(result.estimate, vehicle_speed_mps=v_est))
+    path = tmp_path / "nan.mcap"
+    write_mcap(result, path, scenario_name="nan")
+    msgs = [m[2] for m in read_all(path)[0]["/estimate"]]
+    assert msgs[5]["vehicle_speed_mps"] is None and msgs[5]["error_mps"] is None
+    assert msgs[6]["vehicle_speed_mps"] == pytest.approx(v_est[6], rel=1e-11)
+    assert "trust_W" in msgs[0] and msgs[0]["anchor_wheel"] is None

@@ -1,4 +1,5 @@
-"""What the recorders share: slicing a Result, decimation, road colours, the car's shapes."""
+"""What the recorders share: slicing a Result, decimation, road colours, the car's shapes,
+the speed estimate's columns."""
 
 from __future__ import annotations
 
@@ -17,8 +18,14 @@ def brakesim_version() -> str:
     return brakesim.__version__
 
 
+_SERIES_DICTS = ("wheels", "control")  # name -> a series object (WheelSeries, ControlSeries)
+_ARRAY_DICTS = ("trust", "torque_cap")  # EstimateSeries: wheel name -> array
+_SERIES = ("estimate",)  # a series object (EstimateSeries) or None
+
+
 def _slice_obj(obj: Any, n: int, sl: slice) -> Any:
-    """Slice every array attribute of length ``n`` along its first axis."""
+    """Slice every array attribute of length ``n`` along its first axis, and those of the
+    series a Result holds (wheels, controllers, the speed estimate)."""
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
         names = [f.name for f in dataclasses.fields(obj)]
     else:
@@ -28,8 +35,12 @@ def _slice_obj(obj: Any, n: int, sl: slice) -> Any:
         value = getattr(obj, name)
         if isinstance(value, np.ndarray) and value.ndim >= 1 and value.shape[0] == n:
             changes[name] = value[sl]
-        elif name in ("wheels", "control") and isinstance(value, dict):
+        elif name in _SERIES_DICTS and isinstance(value, dict):
             changes[name] = {k: _slice_obj(v, n, sl) for k, v in value.items()}
+        elif name in _ARRAY_DICTS and isinstance(value, dict):
+            changes[name] = {k: np.asarray(v)[sl] for k, v in value.items()}
+        elif name in _SERIES and value is not None:
+            changes[name] = _slice_obj(value, n, sl)
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
         return dataclasses.replace(obj, **changes)
     out = SimpleNamespace(**vars(obj))

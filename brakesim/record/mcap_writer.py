@@ -14,6 +14,16 @@ Topics (``log_time = publish_time =`` simulation time in ns):
 ``/control/<name>`` (only wheels with a controller)
     ``state`` (FSM state), ``active`` (bool), ``setpoint``, ``measured`` (the regulated
     variable), ``driver_torque``, ``controller_torque`` [N m].
+``/estimate`` (only runs whose result has a speed estimate, ``Result.estimate``)
+    ``speed_source``; ``vehicle_speed_mps`` (the estimate), ``true_speed_mps`` (``/vehicle``
+    ``vx``, the chassis' longitudinal speed) and ``error_mps`` (estimate - true) [m/s];
+    ``accel_mps2``, ``accel_bias_mps2`` [m/s^2], ``pitch_rad`` (positive nose up);
+    ``anchor_wheel`` (the wheel under-braked to re-anchor the estimate, ``null`` when
+    none), ``trusted_wheels`` (how many wheels' speeds the estimate used); per wheel
+    ``trust_<W>`` (0..1) and ``torque_cap_<W>`` (the factor on its demand, 1 = none), flat
+    fields so that Foxglove plots them directly; the inertial sensor's readings
+    ``imu_ax_mps2`` (specific force), ``imu_yaw_rate_radps`` and ``imu_pitch_rate_radps``
+    (positive nose down). Each value is the latest controller sample's.
 ``/tf``
     ``foxglove.FrameTransform`` from ``world`` to ``chassis`` and to ``wheel_<name>``,
     decimated (``tf_rate_hz``).
@@ -54,7 +64,7 @@ from brakesim.record._common import (
 )
 from brakesim.record._mcap_io import BulkMcapWriter
 
-__all__ = ["McapStream", "write_mcap", "slice_result", "NUMBER_FORMAT"]
+__all__ = ["McapStream", "write_mcap", "slice_result", "estimate_fields", "NUMBER_FORMAT"]
 
 NUMBER_FORMAT = "%.12g"  # JSON number format for every float field
 _NULL_NOTE = " null when the value is not finite (NaN or infinity)."
@@ -64,7 +74,8 @@ _NULL_NOTE = " null when the value is not finite (NaN or infinity)."
 @dataclass(frozen=True)
 class _Field:
     key: str  # JSON key
-    kind: str  # "num", "str" (a series of names), "surface" (an index into surfaces), "bool"
+    kind: str  # "num", "str" (a series of names), "surface" (an index into surfaces), "bool",
+    # "int", "wheel" (an index into the wheel names, null when negative)
     source: str  # attribute name on the series object
     description: str
 
@@ -108,9 +119,67 @@ CONTROL_FIELDS = (
     _Field("driver_torque", "num", "driver_torque_nm", "driver brake torque [N m]"),
     _Field("controller_torque", "num", "controller_torque_nm", "regulator output [N m]"),
 )
+ESTIMATE_FIELDS = (
+    _Field("speed_source", "str", "speed_source",
+           "where the controllers' vehicle speed comes from (true, reference or kalman)"),
+    _Field("vehicle_speed_mps", "num", "vehicle_speed_mps",
+           "estimated longitudinal speed of the chassis [m/s]"),
+    _Field("true_speed_mps", "num", "true_speed_mps",
+           "true longitudinal speed of the chassis (/vehicle vx) [m/s]"),
+    _Field("error_mps", "num", "error_mps", "vehicle_speed_mps - true_speed_mps [m/s]"),
+    _Field("accel_mps2", "num", "accel_mps2",
+           "estimated longitudinal acceleration, braking < 0 [m/s^2]"),
+    _Field("accel_bias_mps2", "num", "accel_bias_mps2",
+           "estimated accelerometer bias (0 when not estimated) [m/s^2]"),
+    _Field("pitch_rad", "num", "pitch_rad", "estimated pitch change, positive nose up [rad]"),
+    _Field("anchor_wheel", "wheel", "anchor_wheel",
+           "wheel under-braked to re-anchor the estimate, null when none"),
+    _Field("trusted_wheels", "int", "trusted_wheels",
+           "number of wheels whose speed the estimate used"),
+)
+ESTIMATE_WHEEL_FIELDS = (  # one of each per wheel, key and source "<key>_<wheel>"
+    _Field("trust", "num", "trust", "weight of the wheel's speed in the estimate, 0..1"),
+    _Field("torque_cap", "num", "torque_cap",
+           "factor on the wheel's brake demand while re-anchoring (1 = none)"),
+)
+ESTIMATE_IMU_FIELDS = (
+    _Field("imu_ax_mps2", "num", "imu_ax_mps2",
+           "accelerometer x reading: specific force along the chassis x, with its errors "
+           "[m/s^2]"),
+    _Field("imu_yaw_rate_radps", "num", "imu_yaw_rate_radps",
+           "gyro z reading, positive turning left [rad/s]"),
+    _Field("imu_pitch_rate_radps", "num", "imu_pitch_rate_radps",
+           "gyro y reading, positive nose down [rad/s]"),
+)
 
 
-_JSON_TYPES = {"num": ["number", "null"], "str": "string", "surface": "string", "bool": "boolean"}
+def estimate_fields(wheel_names: Sequence[str]) -> tuple[_Field, ...]:
+    """The fields of ``/estimate`` for these wheels (``trust_<W>``, ``torque_cap_<W>``)."""
+    per_wheel = tuple(
+        _Field(f"{f.key}_{w}", f.kind, f"{f.source}_{w}", f"{w}: {f.description}")
+        for f in ESTIMATE_WHEEL_FIELDS for w in wheel_names)
+    return ESTIMATE_FIELDS + per_wheel + ESTIMATE_IMU_FIELDS
+
+
+def _estimate_view(r: Any, wheel_names: Sequence[str]) -> SimpleNamespace:
+    """The columns of ``/estimate`` for the samples of ``r``, by field source name."""
+    e = r.estimate
+    vx = np.asarray(r.vx_mps, dtype=float)
+    v_est = np.asarray(e.vehicle_speed_mps, dtype=float)
+    cols = {f.source: np.asarray(getattr(e, f.source)) for f in ESTIMATE_FIELDS
+            if f.source not in ("speed_source", "true_speed_mps", "error_mps")}
+    cols.update({f.source: np.asarray(getattr(e, f.source)) for f in ESTIMATE_IMU_FIELDS})
+    for f in ESTIMATE_WHEEL_FIELDS:
+        series = getattr(e, f.source)
+        cols.update({f"{f.source}_{w}": np.asarray(series[w]) for w in wheel_names})
+    cols["speed_source"] = np.full(vx.size, str(e.speed_source))
+    cols["true_speed_mps"] = vx
+    cols["error_mps"] = v_est - vx
+    return SimpleNamespace(**cols)
+
+
+_JSON_TYPES = {"num": ["number", "null"], "str": "string", "surface": "string", "bool": "boolean",
+               "int": "integer", "wheel": ["string", "null"]}
 
 
 def _fields_schema(title: str, description: str, fields: Sequence[_Field]) -> bytes:
@@ -218,21 +287,26 @@ def _format_rows(fields: Sequence[_Field], columns: list) -> list[bytes]:
 
 
 def _messages(
-    fields: Sequence[_Field], series: Any, idx: np.ndarray, surfaces: list[bytes]
+    fields: Sequence[_Field], series: Any, idx: np.ndarray, surfaces: list[bytes],
+    wheels: Sequence[bytes] = (),
 ) -> list[bytes]:
-    """The JSON objects of samples ``idx`` of ``series`` (a Result, a wheel's or a
-    controller's series), one field per entry of ``fields``; ``surfaces`` are the encoded
-    surface names a ``"surface"`` field indexes."""
+    """The JSON objects of samples ``idx`` of ``series`` (a Result, a wheel's, a
+    controller's or the estimate's series), one field per entry of ``fields``;
+    ``surfaces`` and ``wheels`` are the encoded names a ``"surface"`` or a ``"wheel"``
+    field indexes."""
     cols: list = []
     for f in fields:
         values = np.asarray(getattr(series, f.source))[idx]
-        if f.kind == "surface":
+        if f.kind in ("surface", "wheel"):
+            names, other = (surfaces, b'"unknown"') if f.kind == "surface" else (wheels, b"null")
             cols.append(
                 [
-                    surfaces[i] if 0 <= i < len(surfaces) else b'"unknown"'
+                    names[i] if 0 <= i < len(names) else other
                     for i in values.astype(np.int64).tolist()
                 ]
             )
+        elif f.kind == "int":
+            cols.append([b"%d" % v for v in values.astype(np.int64).tolist()])
         elif f.kind == "str":
             cols.append(_json_strings(values))
         elif f.kind == "bool":
@@ -417,6 +491,9 @@ class McapStream:
         self._tf_ch = w.register_channel("/tf", "json", tf)
         self._scene_ch = w.register_channel("/scene", "json", scene)
         self._control_ch: dict[str, int] = {}
+        self._estimate_ch: int | None = None
+        self._estimate_fields = estimate_fields(self._wheel_names)
+        self._wheel_json = [json.dumps(n).encode() for n in self._wheel_names]
         control_wheels = (
             self._wheel_names if has_control is True else () if not has_control else has_control
         )
@@ -431,6 +508,17 @@ class McapStream:
                 f"/control/{name}", "json", self._control_schema
             )
         return self._control_ch[name]
+
+    def _estimate_channel(self) -> int:
+        """The ``/estimate`` channel, registered with its schema at the first estimate."""
+        if self._estimate_ch is None:
+            assert self._writer is not None
+            schema = self._writer.register_schema(
+                "brakesim.Estimate", "jsonschema",
+                _fields_schema("brakesim.Estimate", "sensors and vehicle-speed estimate",
+                               self._estimate_fields))
+            self._estimate_ch = self._writer.register_channel("/estimate", "json", schema)
+        return self._estimate_ch
 
     def write_rows(self, **fields: Any) -> None:
         """:meth:`write_chunk` for arrays given by keyword, with ``Result``'s field names."""
@@ -463,11 +551,15 @@ class McapStream:
             topics = [(self._vehicle_ch, VEHICLE_FIELDS, r),
                       *((ch, WHEEL_FIELDS, r.wheels[n]) for n, ch in self._wheel_ch.items()),
                       (self._driver_ch, DRIVER_FIELDS, r),
-                                *((self._control_channel(n), CONTROL_FIELDS, cs)
+                      *((self._control_channel(n), CONTROL_FIELDS, cs)
                         for n, cs in control.items())]
+            if getattr(r, "estimate", None) is not None:
+                topics.append((self._estimate_channel(), self._estimate_fields,
+                               _estimate_view(r, self._wheel_names)))
             channels, times, payloads = _interleaved(
                 [ch for ch, _, _ in topics], t_ns[idx],
-                [_messages(fields, series, idx, surfaces) for _, fields, series in topics])
+                [_messages(fields, series, idx, surfaces, self._wheel_json)
+                 for _, fields, series in topics])
 
         tf_channels, tf_times, tf_payloads = self._tf_messages(r, t, t_ns)
         if not self._scene_written:
