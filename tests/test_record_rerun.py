@@ -1,4 +1,5 @@
-"""Rerun recorder: the .rrd verifies with the rerun CLI and holds the expected entities."""
+"""Rerun recorder: the .rrd verifies with the rerun CLI and holds the expected entities,
+the speed estimate's among them when the result has one."""
 
 from __future__ import annotations
 
@@ -7,8 +8,9 @@ import subprocess
 import sys
 from collections import Counter
 
+import numpy as np
 import pytest
-from factories import make_result
+from factories import make_result, with_estimate
 
 from brakesim.record import write_rrd
 
@@ -70,6 +72,7 @@ def test_rrd_entities_and_row_counts(rrd):
         assert f"/world/wheel_{w}/spoke" in static
     assert rows["/world/chassis"] == 20
     assert {"/world/road/0", "/world/road/1", "/world/chassis/body"} <= static
+    assert not any(e.startswith("/estimate") for e in rows)  # the result has no estimate
 
 
 def test_rrd_without_control_and_full_rate_3d(tmp_path):
@@ -80,3 +83,67 @@ def test_rrd_without_control_and_full_rate_3d(tmp_path):
     assert rows["/plots/slip/W"] == 120
     assert rows["/world/wheel_W"] == 120
     assert not any("FL" in e for e in rows)
+
+
+ESTIMATE_ENTITIES = ("speed_mps", "error_mps", "error_pct", "accel_mps2", "pitch_rad", "trust",
+                     "torque_cap", "anchor_wheel", "trusted_wheels", "imu/ax_mps2",
+                     "imu/yaw_rate_radps", "imu/pitch_rate_radps")
+
+
+def _scalars(path, entity: str) -> np.ndarray:
+    """The scalar columns of an entity read back from the .rrd, one row per sample."""
+    from rerun.chunk import RrdReader
+
+    rows = []
+    for chunk in RrdReader(path).stream().to_chunks():
+        if chunk.entity_path == entity and not chunk.is_static:
+            table = chunk.to_record_batch()
+            column = next(c for c in table.schema.names if c.endswith("Scalars:scalars"))
+            rows += table.column(column).to_pylist()
+    return np.array(rows, dtype=float)
+
+
+def test_rrd_estimate_entities(tmp_path):
+    """Every estimate entity has one row per sample; the speeds read back as written
+    (float64 in the file: equal) and the error is estimate - true."""
+    result = with_estimate(make_result(300, WHEELS, with_control=True),
+                           error_rel=0.02, caps={"FR": (50, 120)})
+    path = tmp_path / "est.rrd"
+    write_rrd(result, path, scenario_name="abs_dry")
+    rows, _ = _rows_per_entity(path)
+    for entity in ESTIMATE_ENTITIES:
+        assert rows[f"/estimate/{entity}"] == 300, entity
+    speeds = _scalars(path, "/estimate/speed_mps")
+    np.testing.assert_array_equal(speeds[:, 0], result.estimate.vehicle_speed_mps)
+    np.testing.assert_array_equal(speeds[:, 1], result.vx_mps)
+    error = _scalars(path, "/estimate/error_mps").ravel()
+    np.testing.assert_allclose(error, 0.02 * result.vx_mps, rtol=1e-12)
+    caps = _scalars(path, "/estimate/torque_cap")
+    assert caps.shape == (300, len(WHEELS))
+    np.testing.assert_array_equal(caps[:, 1], result.estimate.torque_cap["FR"])
+
+
+def _view_origins(blueprint) -> set[str]:
+    origins: set[str] = set()
+
+    def walk(container) -> None:
+        for item in getattr(container, "contents", None) or ():
+            if isinstance(item, str):
+                continue
+            origin = getattr(item, "origin", None)
+            if origin is not None:
+                origins.add(str(origin))
+            walk(item)
+
+    walk(blueprint.root_container)
+    return origins
+
+
+def test_blueprint_shows_the_estimate_against_the_true_speed():
+    from brakesim.record.rerun_writer import _blueprint
+
+    with_est = _view_origins(_blueprint(WHEELS, estimate=True))
+    without = _view_origins(_blueprint(WHEELS))
+    assert "plots/speed_mps" in without and "plots/speed_mps" in with_est
+    assert {"estimate/speed_mps", "estimate/error_mps", "estimate/torque_cap"} <= with_est
+    assert not any(o.startswith("estimate") for o in without)

@@ -12,6 +12,23 @@ Entities (all time series at every sample, ``sim_time`` is a duration in s):
 ``plots/mu``                   peak friction under each wheel
 ``plots/ax_mps2``              vehicle forward acceleration
 
+The speed estimate (only when the result has one, ``Result.estimate``; each value the
+latest controller sample's):
+
+``estimate/speed_mps``         estimated and true longitudinal speed (``vx``)
+``estimate/error_mps``         estimate - true speed
+``estimate/error_pct``         100 (estimate - true) / true, where the true speed > 5 m/s
+``estimate/accel_mps2``        estimated and true acceleration, and the estimated
+                               accelerometer bias
+``estimate/pitch_rad``         estimated pitch change (positive nose up)
+``estimate/trust``, ``estimate/torque_cap``   per wheel: the weight of its speed in the
+                               estimate, the factor on its demand (< 1 while re-anchoring)
+``estimate/anchor_wheel``      index of the re-anchoring wheel in the model's order, -1 none
+``estimate/trusted_wheels``    how many wheels' speeds the estimate used
+``estimate/imu/ax_mps2``, ``estimate/imu/yaw_rate_radps``, ``estimate/imu/pitch_rate_radps``
+                               the inertial sensor's readings (specific force; gyro z; gyro
+                               y, positive nose down)
+
 3-D (world frame, z up; transforms decimated to ``rate_3d_hz``):
 
 ``world/road/<k>``             static flat boxes coloured by peak mu, labelled
@@ -77,16 +94,19 @@ def _xyzw(quat_wxyz: np.ndarray) -> np.ndarray:
     return np.asarray(quat_wxyz, dtype=float)[:, [1, 2, 3, 0]]
 
 
-def _blueprint(wheels: tuple[str, ...]) -> rrb.Blueprint:
-    def plot(path: str, name: str) -> rrb.TimeSeriesView:
-        return rrb.TimeSeriesView(origin=f"plots/{path}", name=name)
+def _blueprint(wheels: tuple[str, ...], estimate: bool = False) -> rrb.Blueprint:
+    def plot(path: str, name: str, root: str = "plots") -> rrb.TimeSeriesView:
+        return rrb.TimeSeriesView(origin=f"{root}/{path}", name=name)
 
     tabs = [("fz_n", "fz [N]"), ("fx_n", "fx [N]"), ("fy_n", "fy [N]"), ("mu", "peak mu"),
             ("ax_mps2", "ax [m/s^2]")]
+    left = [rrb.Spatial3DView(origin="world", name="vehicle"), plot("speed_mps", "speed [m/s]")]
+    if estimate:
+        left.append(rrb.Tabs(*(plot(path, name, "estimate") for path, name in _ESTIMATE_TABS),
+                             name="speed estimate"))
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Vertical(rrb.Spatial3DView(origin="world", name="vehicle"),
-                         plot("speed_mps", "speed [m/s]"), row_shares=[3, 2]),
+            rrb.Vertical(*left, row_shares=[3, 2, 2][:len(left)]),
             rrb.Vertical(
                 rrb.Grid(*(plot(f"slip/{w}", f"slip {w}") for w in wheels), name="slip"),
                 rrb.Grid(*(plot(f"brake_torque_nm/{w}", f"brake torque {w} [N m]")
@@ -97,6 +117,16 @@ def _blueprint(wheels: tuple[str, ...]) -> rrb.Blueprint:
         ),
         collapse_panels=False,
     )
+
+
+_ESTIMATE_TABS = (
+    ("speed_mps", "estimated vs true speed [m/s]"), ("error_mps", "estimate error [m/s]"),
+    ("error_pct", "estimate error [%]"), ("torque_cap", "torque cap (re-anchoring)"),
+    ("trust", "trust per wheel"), ("accel_mps2", "acceleration [m/s^2]"),
+    ("imu/ax_mps2", "IMU ax [m/s^2]"), ("imu/pitch_rate_radps", "IMU pitch rate [rad/s]"),
+    ("imu/yaw_rate_radps", "IMU yaw rate [rad/s]"),
+)
+ESTIMATE_ERROR_ABOVE_MPS = 5.0  # the relative error is drawn where the true speed exceeds it
 
 
 def _series(
@@ -142,7 +172,8 @@ def write_rrd(
     rec = rr.RecordingStream(
         "brakesim", recording_id=recording_id or f"{scenario_name}-{uuid.uuid4().hex[:12]}"
     )
-    rec.save(path, default_blueprint=_blueprint(wheels))
+    estimate = getattr(result, "estimate", None)
+    rec.save(path, default_blueprint=_blueprint(wheels, estimate is not None))
     try:
         rec.log(
             "run",
@@ -158,6 +189,8 @@ def write_rrd(
         control = getattr(result, "control", None) or {}
         for k, w in enumerate(wheels):
             _log_wheel_series(rec, result.wheels[w], control.get(w), w, fr.colours[k], fr.t)
+        if estimate is not None:
+            _log_estimate(rec, result, estimate, fr)
         rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         _log_road(rec, getattr(result, "road_regions", ()) or ())
         _log_chassis(rec, result, fr)
@@ -197,6 +230,43 @@ def _log_vehicle_series(rec: rr.RecordingStream, result: Any, fr: _Frame) -> Non
                 np.column_stack([np.asarray(getattr(result.wheels[w], attr)) for w in wheels]),
                 list(wheels), fr.colours)
     _series(rec, "plots/ax_mps2", fr.t, np.asarray(result.ax_mps2, dtype=float), ["ax"])
+
+
+def _log_estimate(rec: rr.RecordingStream, result: Any, e: Any, fr: _Frame) -> None:
+    """The speed estimate against the true speed, its parts per wheel and the IMU."""
+    v = np.asarray(result.vx_mps, dtype=float)
+    v_est = np.asarray(e.vehicle_speed_mps, dtype=float)
+    error = v_est - v
+    fast = v > ESTIMATE_ERROR_ABOVE_MPS
+    error_pct = np.where(fast, 100.0 * error / np.where(fast, v, 1.0), np.nan)
+    black, red = (0, 0, 0), (214, 39, 40)
+    _series(rec, "estimate/speed_mps", fr.t, np.column_stack([v_est, v]),
+            [f"estimate ({e.speed_source})", "true (vx)"], [red, black])
+    _series(rec, "estimate/error_mps", fr.t, error, ["estimate - true"], [red])
+    _series(rec, "estimate/error_pct", fr.t, error_pct,
+            [f"100 (estimate - true) / true, true > {ESTIMATE_ERROR_ABOVE_MPS:g} m/s"], [red])
+    _series(rec, "estimate/accel_mps2", fr.t,
+            np.column_stack([e.accel_mps2, result.ax_mps2, e.accel_bias_mps2]),
+            ["estimate", "true (ax)", "accelerometer bias estimate"],
+            [red, black, (120, 120, 120)])
+    _series(rec, "estimate/pitch_rad", fr.t, np.asarray(e.pitch_rad, dtype=float),
+            ["estimated pitch change (nose up > 0)"], [red])
+    for attr in ("trust", "torque_cap"):
+        series = getattr(e, attr)
+        _series(rec, f"estimate/{attr}", fr.t,
+                np.column_stack([np.asarray(series[w], dtype=float) for w in fr.wheels]),
+                list(fr.wheels), fr.colours)
+    _series(rec, "estimate/anchor_wheel", fr.t, np.asarray(e.anchor_wheel, dtype=float),
+            [f"re-anchoring wheel ({', '.join(f'{k} {w}' for k, w in enumerate(fr.wheels))}, "
+             "-1 none)"])
+    _series(rec, "estimate/trusted_wheels", fr.t, np.asarray(e.trusted_wheels, dtype=float),
+            ["wheels the estimate used"])
+    for name, attr, label in (("ax_mps2", "imu_ax_mps2", "accelerometer x (specific force)"),
+                              ("yaw_rate_radps", "imu_yaw_rate_radps", "gyro z"),
+                              ("pitch_rate_radps", "imu_pitch_rate_radps",
+                               "gyro y (nose down > 0)")):
+        _series(rec, f"estimate/imu/{name}", fr.t, np.asarray(getattr(e, attr), dtype=float),
+                [label])
 
 
 def _log_wheel_series(
