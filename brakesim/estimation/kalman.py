@@ -1,0 +1,381 @@
+"""``kalman``: the vehicle speed from the accelerometer, corrected by the trusted wheels.
+
+State ``x = [v, b]``: ``v`` the longitudinal speed of the chassis reference point (the
+inertial sensor's site), m/s, and ``b`` the accelerometer's bias, m/s^2. Covariance
+``P`` (2 x 2, symmetric).
+
+Pitch and the corrected acceleration
+------------------------------------
+The gyro's pitch rate ``q`` is about +y (y left), so ``q > 0`` is nose DOWN. The pitch
+change since the first sample, positive nose up, is integrated (rectangle rule) as::
+
+    theta[0] = 0,   theta[k] = theta[k-1] - q[k] dt
+
+A chassis pitched nose up by ``theta`` has its x axis ``(cos theta, 0, sin theta)`` in
+the world; gravity ``(0, 0, -g)`` then has ``-g sin theta`` along it, and the
+accelerometer, which reads the specific force (acceleration minus gravity), reads
+``f_x = a_x + g sin(theta) + bias`` (``g`` = 9.80665 m/s^2). So the input is::
+
+    a_corr = imu["ax_mps2"] - g sin(theta)
+
+and ``b`` absorbs both the sensor's bias and the static pitch the integral does not see.
+(In the stepping loop the accelerometer read at a sample is the previous physics step's,
+MuJoCo computing it in ``mj_step2``: one step old.)
+
+Predict (every sample but the first, ``dt = dt_s``)::
+
+    v <- v + dt (a_corr - b),   b <- b                  (F = [[1, -dt], [0, 1]], B = [dt, 0])
+    P <- F P F' + Q,            Q = diag(accel_noise^2 dt, bias_walk^2 dt)
+
+``accel_noise_mps2`` is the density of the acceleration error, (m/s^2)/sqrt(Hz): with no
+wheel trusted the speed's standard deviation grows by ``accel_noise sqrt(T)`` in ``T``
+seconds; ``bias_walk_mps2`` the bias' random walk, (m/s^2)/sqrt(s).
+
+Wheel speeds as measurements
+----------------------------
+Wheel ``i``'s measured speed ``meas[i]["wheel_speed_mps"]`` brought to the reference point
+with the yaw rate and its steering angle (:func:`~brakesim.estimation.geometry.speed_at_reference`,
+lateral speed taken as 0) is ``z_i``, reported as ``speed_at_cog_mps``. Sequential scalar
+updates in wheel order, ``H = [1, 0]``, ``R_i = speed_noise^2 / trust_i``, skipped when
+``trust_i <`` :data:`TRUST_MIN`::
+
+    S = P_vv + R_i,  K = [P_vv, P_vb] / S,  x <- x + K (z_i - v),  P <- (I - K H) P
+
+Then ``v <- max(v, 0)``; every wheel's ``vehicle_speed_mps`` is that speed at its centre
+along its heading, ``(v - r_z y_i) cos(delta_i) + r_z x_i sin(delta_i)`` (>= 0).
+
+The first sample sets ``v = max_i z_i``, ``b = 0``,
+``P = diag(init_speed_std^2, init_bias_std^2)``, ``theta = 0`` and updates nothing.
+
+Trust
+-----
+A braked wheel at a steady slip decelerates with the car but is slower than it: a wheel is
+trusted only where it can be near free rolling. With the ramp ``r(x, L) = 1`` for
+``x <= L``, ``0`` for ``x >= 2 L``, ``2 - x / L`` between, a wheel's trust (0..1) is the
+least of:
+
+- ``r(T_i, free_torque_nm)``: its applied brake torque ``T_i`` (``applied_torque_nm``) is
+  small;
+- ``r(max(0, dD_i/dt), demand_rate_max_nmps)``: its demand (``demand_nm``) is not rising
+  fast (being applied), ``dD_i/dt`` the backward difference between samples (0 on the first);
+- ``r(|a_i - a_v|, accel_tol_mps2)``: it is not spinning up after a release (nor falling
+  away): its wheel acceleration ``wheel_accel_mps2`` and the estimated vehicle acceleration
+  ``a_corr - b``, both low-passed with ``accel_filter_s`` (first order, exact
+  discretisation ``y += (1 - exp(-dt / tau)) (u - y)``, started at the first sample's
+  values; 0 = unfiltered), agree;
+- ``r(max(0, v^- - z_i), speed_tol_mps + speed_tol_ratio v^-)``: its speed is not far
+  below the predicted speed ``v^-`` (the same ``v^-`` for every wheel of a sample);
+- 0 when ``cos(delta_i) <`` :data:`~brakesim.estimation.geometry.COS_MIN`.
+
+A wheel counts as *trusted* (``trusted_wheels``, the anchoring clocks) when its trust is
+at least :data:`TRUSTED`. Before braking all four wheels are trusted, so the bias is learnt
+while the car rolls.
+
+Re-anchoring
+------------
+While every wheel is braked the estimate coasts on the accelerometer. As production ABS
+does, when no wheel has been trusted for ``anchor_after_s`` and some wheel's controller is
+active (``telemetry[i]["active"]`` of the previous sample), one rear wheel (``rear`` flag;
+the rear wheels in turn, wheel order) is anchored: its ``torque_cap`` becomes
+``anchor_torque_fraction`` (the loop multiplies its demand by it) until it has been trusted
+for ``anchor_hold_s`` without a break, or ``anchor_max_s`` passed, or no controller is
+active. For the anchored wheel the speed condition is waived (its release is what shows how
+far the estimate drifted) and its torque condition reads
+``r(T_a, max(free_torque_nm, anchor_release_ratio T_a0))`` with ``T_a0`` its applied torque
+when the anchor began (the torque has come down). After an anchor the no-trust clock
+starts again from 0. ``anchor = False`` never anchors. ``est["anchor_wheel"]`` is the
+anchored wheel, -1 for none. The clocks add the samples' ``dt``.
+
+Reported: ``vehicle_speed_mps = v``, ``accel_mps2 = a_corr - b``, ``accel_bias_mps2 = b``,
+``pitch_rad = theta`` (after the update).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from brakesim.control._params import check, finite_non_negative, finite_positive
+from brakesim.core.jit import drop_if_changed, jit
+from brakesim.estimation.geometry import COS_MIN, speed_at_reference, speed_at_wheel
+
+drop_if_changed(__file__, ("geometry.py",))
+
+f8, i8 = np.float64, np.int64
+
+G_MPS2 = 9.80665  # standard gravity, m/s^2
+#: below this trust a wheel's speed is not used (its R would exceed 1000 R0)
+TRUST_MIN = 1e-3
+#: at or above this trust a wheel counts as trusted (trusted_wheels, anchoring clocks)
+TRUSTED = 0.5
+
+
+@dataclass(frozen=True, slots=True)
+class KalmanParams:
+    """Parameters of the ``kalman`` speed estimator (the module docstring's law); the
+    defaults suit a passenger car with 1 kHz sampling."""
+
+    speed_noise_mps: float = 0.1  # std of a fully trusted wheel's speed: R0 = this^2, m/s
+    accel_noise_mps2: float = 0.1  # acceleration error density, (m/s^2)/sqrt(Hz): Q_vv/dt
+    bias_walk_mps2: float = 0.01  # bias random walk, (m/s^2)/sqrt(s): Q_bb = this^2 dt
+    init_speed_std_mps: float = 1.0  # std of v at the first sample, m/s
+    init_bias_std_mps2: float = 0.5  # std of b at the first sample, m/s^2
+    free_torque_nm: float = 50.0  # full trust below this brake torque, none above twice, N m
+    demand_rate_max_nmps: float = 5000.0  # ... demand rise rate, N m/s
+    accel_tol_mps2: float = 2.0  # ... |wheel - vehicle| acceleration (filtered), m/s^2
+    accel_filter_s: float = 0.01  # time constant of those accelerations' filter, s; 0 = none
+    speed_tol_mps: float = 0.3  # ... shortfall of the wheel below the estimate: this ...
+    speed_tol_ratio: float = 0.02  # ... plus this times the estimate
+    anchor: bool = True  # re-anchor on a rear wheel when no wheel is trusted
+    anchor_after_s: float = 0.4  # with no trusted wheel this long (a controller active)
+    anchor_torque_fraction: float = 0.2  # the anchored wheel's torque cap, 0..1
+    anchor_release_ratio: float = 0.3  # its torque counts as released below this x T_a0
+    anchor_hold_s: float = 0.015  # the anchor ends when the wheel was trusted this long
+    anchor_max_s: float = 0.08  # or after this long, s
+
+    def __post_init__(self) -> None:
+        positive = "a finite number > 0"
+        non_negative = "a finite number >= 0"
+        check(self, (
+            ("speed_noise_mps", finite_positive, positive + " (m/s)"),
+            ("accel_noise_mps2", finite_positive, positive + " ((m/s^2)/sqrt(Hz))"),
+            ("bias_walk_mps2", finite_non_negative, non_negative + " ((m/s^2)/sqrt(s))"),
+            ("init_speed_std_mps", finite_positive, positive + " (m/s)"),
+            ("init_bias_std_mps2", finite_non_negative, non_negative + " (m/s^2)"),
+            ("free_torque_nm", finite_positive, positive + " (N m)"),
+            ("demand_rate_max_nmps", finite_positive, positive + " (N m/s)"),
+            ("accel_tol_mps2", finite_positive, positive + " (m/s^2)"),
+            ("accel_filter_s", finite_non_negative, non_negative + " (s)"),
+            ("speed_tol_mps", finite_positive, positive + " (m/s)"),
+            ("speed_tol_ratio", finite_non_negative, non_negative),
+            ("anchor", lambda v, _: isinstance(v, bool), "true or false"),
+            ("anchor_after_s", finite_positive, positive + " (s)"),
+            ("anchor_torque_fraction", lambda v, _: 0.0 <= v <= 1.0, "a number in [0, 1]"),
+            ("anchor_release_ratio",
+             lambda v, p: p.anchor_torque_fraction <= v <= 1.0,
+             lambda p: f"a number in [anchor_torque_fraction = {p.anchor_torque_fraction}, 1]"),
+            ("anchor_max_s", finite_positive, positive + " (s)"),
+            ("anchor_hold_s", lambda v, p: 0.0 <= v <= p.anchor_max_s,
+             lambda p: f"a number in [0, anchor_max_s = {p.anchor_max_s}] (s)"),
+        ))
+
+
+#: ``kalman``'s constants: the :class:`KalmanParams` fields by name (``anchor`` 0/1)
+PARAMS = np.dtype([
+    ("speed_noise_mps", f8), ("accel_noise_mps2", f8), ("bias_walk_mps2", f8),
+    ("init_speed_std_mps", f8), ("init_bias_std_mps2", f8),
+    ("free_torque_nm", f8), ("demand_rate_max_nmps", f8), ("accel_tol_mps2", f8),
+    ("accel_filter_s", f8), ("speed_tol_mps", f8), ("speed_tol_ratio", f8),
+    ("anchor", i8), ("anchor_after_s", f8), ("anchor_torque_fraction", f8),
+    ("anchor_release_ratio", f8), ("anchor_hold_s", f8), ("anchor_max_s", f8),
+])
+
+#: ``kalman``'s state of a run
+STATE = np.dtype([
+    ("v_mps", f8),  # x[0]: speed of the reference point
+    ("bias_mps2", f8),  # x[1]: accelerometer bias
+    ("p_vv", f8), ("p_vb", f8), ("p_bb", f8),  # covariance P
+    ("pitch_rad", f8),  # theta, positive nose up, since the first sample
+    ("accel_filt_mps2", f8),  # the low-passed estimated vehicle acceleration
+    ("gain_v", f8), ("gain_b", f8),  # the gain K of the last scalar update (0: none yet)
+    ("untrusted_s", f8),  # time since a wheel was last trusted (restarted by an anchor)
+    ("anchor_wheel", i8),  # the anchored wheel, -1 for none
+    ("anchor_elapsed_s", f8),  # time since the anchor began
+    ("anchor_trusted_s", f8),  # time the anchored wheel has been trusted without a break
+    ("anchor_torque_nm", f8),  # T_a0: its applied torque when the anchor began
+    ("anchors", i8),  # anchors begun so far (picks the next rear wheel)
+])
+
+#: ``kalman``'s state of one wheel
+WHEEL = np.dtype([
+    ("accel_filt_mps2", f8),  # the low-passed wheel acceleration
+    ("demand_prev_nm", f8),  # the demand of the previous sample
+])
+
+
+def params_record(params: KalmanParams) -> np.ndarray:
+    """The :data:`PARAMS` record of ``params``, shape (1,)."""
+    rec = np.zeros(1, PARAMS)
+    for name in PARAMS.names:
+        rec[0][name] = getattr(params, name)
+    return rec
+
+
+@jit(inline=True)
+def ramp(x, limit):
+    """``1`` for ``x <= limit``, ``0`` for ``x >= 2 limit``, ``2 - x / limit`` between."""
+    if x <= limit:
+        return 1.0
+    if x >= 2.0 * limit:
+        return 0.0
+    return 2.0 - x / limit
+
+
+@jit(inline=True)
+def _trust(p, s, i, c, w, ew, cos_d, dt_s, first, v_pred, a_vehicle):
+    """Wheel ``i``'s trust (the module docstring's rule)."""
+    if cos_d < COS_MIN:
+        return 0.0
+    anchored = s["anchor_wheel"] == i
+    limit = p["free_torque_nm"]
+    if anchored:
+        released = p["anchor_release_ratio"] * s["anchor_torque_nm"]
+        if released > limit:
+            limit = released
+    t = ramp(c["applied_torque_nm"], limit)
+    rate = 0.0
+    if not first and dt_s > 0.0:
+        rate = (c["demand_nm"] - w["demand_prev_nm"]) / dt_s
+    t = min(t, ramp(rate if rate > 0.0 else 0.0, p["demand_rate_max_nmps"]))
+    t = min(t, ramp(abs(w["accel_filt_mps2"] - a_vehicle), p["accel_tol_mps2"]))
+    if not anchored:
+        short = v_pred - ew["speed_at_cog_mps"]
+        t = min(t, ramp(short if short > 0.0 else 0.0,
+                        p["speed_tol_mps"] + p["speed_tol_ratio"] * v_pred))
+    return t
+
+
+@jit
+def estimate(p, s, wheels, first, dt_s, meas, imu, inputs, telemetry, est, est_wheels):
+    """One sample of ``kalman`` (the module docstring): ``p``, ``s`` :data:`PARAMS` /
+    :data:`STATE` records, ``wheels`` the estimator's per-wheel records (fields ``x_m``,
+    ``y_m``, ``rear`` and ``kalman``, a :data:`WHEEL`), ``imu`` and ``est`` records
+    (``array[0]``), ``meas``, ``inputs``, ``telemetry``, ``est_wheels`` per-wheel arrays."""
+    nw = meas.shape[0]
+    r_z = imu["yaw_rate_radps"]
+    theta = 0.0 if first else s["pitch_rad"] - imu["pitch_rate_radps"] * dt_s
+    s["pitch_rad"] = theta
+    a_corr = imu["ax_mps2"] - G_MPS2 * math.sin(theta)
+    top = 0.0
+    for i in range(nw):
+        d = inputs[i]["steer_rad"]
+        z = speed_at_reference(meas[i]["wheel_speed_mps"], r_z, math.cos(d), math.sin(d),
+                               wheels[i]["x_m"], wheels[i]["y_m"])
+        est_wheels[i]["speed_at_cog_mps"] = z
+        if i == 0 or z > top:
+            top = z
+    tf = p["accel_filter_s"]
+    if first:
+        v = top
+        b = 0.0
+        pvv = p["init_speed_std_mps"] * p["init_speed_std_mps"]
+        pvb = 0.0
+        pbb = p["init_bias_std_mps2"] * p["init_bias_std_mps2"]
+        a_vf = a_corr
+        s["gain_v"] = 0.0
+        s["gain_b"] = 0.0
+        s["untrusted_s"] = 0.0
+        s["anchor_wheel"] = -1
+        s["anchor_elapsed_s"] = 0.0
+        s["anchor_trusted_s"] = 0.0
+        s["anchor_torque_nm"] = 0.0
+        s["anchors"] = 0
+        for i in range(nw):
+            wheels[i]["kalman"]["accel_filt_mps2"] = meas[i]["wheel_accel_mps2"]
+    else:
+        b = s["bias_mps2"]
+        v = s["v_mps"] + dt_s * (a_corr - b)
+        pvv0, pvb0, pbb = s["p_vv"], s["p_vb"], s["p_bb"]
+        pvv = pvv0 - dt_s * pvb0 - dt_s * (pvb0 - dt_s * pbb) + (
+            p["accel_noise_mps2"] * p["accel_noise_mps2"] * dt_s)
+        pvb = pvb0 - dt_s * pbb
+        pbb = pbb + p["bias_walk_mps2"] * p["bias_walk_mps2"] * dt_s
+        alpha = -math.expm1(-dt_s / tf) if (tf > 0.0 and dt_s > 0.0) else 1.0
+        a_vf = s["accel_filt_mps2"]
+        a_vf = a_vf + alpha * ((a_corr - b) - a_vf)
+        for i in range(nw):
+            w = wheels[i]["kalman"]
+            af = w["accel_filt_mps2"]
+            w["accel_filt_mps2"] = af + alpha * (meas[i]["wheel_accel_mps2"] - af)
+    s["accel_filt_mps2"] = a_vf
+
+    # trust of every wheel, from the predicted speed and the anchor of the previous sample
+    trusted = 0
+    for i in range(nw):
+        c = inputs[i]
+        w = wheels[i]["kalman"]
+        t = _trust(p, s, i, c, w, est_wheels[i], math.cos(c["steer_rad"]), dt_s, first, v,
+                   a_vf)
+        est_wheels[i]["trust"] = t
+        if t >= TRUSTED:
+            trusted += 1
+        w["demand_prev_nm"] = c["demand_nm"]
+
+    # the anchor: its clocks, its end, a new one
+    if not first:
+        active = False
+        for i in range(telemetry.shape[0]):
+            if telemetry[i]["active"] != 0:
+                active = True
+        a = s["anchor_wheel"]
+        if a >= 0:
+            s["anchor_elapsed_s"] += dt_s
+            if est_wheels[a]["trust"] >= TRUSTED:
+                s["anchor_trusted_s"] += dt_s
+            else:
+                s["anchor_trusted_s"] = 0.0
+            if (s["anchor_trusted_s"] >= p["anchor_hold_s"]
+                    or s["anchor_elapsed_s"] >= p["anchor_max_s"] or not active):
+                s["anchor_wheel"] = -1
+                s["untrusted_s"] = 0.0
+        else:
+            s["untrusted_s"] = 0.0 if trusted > 0 else s["untrusted_s"] + dt_s
+            if p["anchor"] != 0 and active and s["untrusted_s"] >= p["anchor_after_s"]:
+                n_rear = 0
+                for i in range(nw):
+                    if wheels[i]["rear"] != 0:
+                        n_rear += 1
+                if n_rear > 0:
+                    pick = s["anchors"] % n_rear
+                    for i in range(nw):
+                        if wheels[i]["rear"] != 0:
+                            if pick == 0:
+                                a = i
+                            pick -= 1
+                    s["anchor_wheel"] = a
+                    s["anchor_elapsed_s"] = 0.0
+                    s["anchor_trusted_s"] = 0.0
+                    s["anchor_torque_nm"] = inputs[a]["applied_torque_nm"]
+                    s["anchors"] += 1
+    a = s["anchor_wheel"]
+    for i in range(nw):
+        est_wheels[i]["torque_cap"] = p["anchor_torque_fraction"] if i == a else 1.0
+
+    # the trusted wheels' speeds, one scalar update each
+    if not first:
+        r0 = p["speed_noise_mps"] * p["speed_noise_mps"]
+        for i in range(nw):
+            t = est_wheels[i]["trust"]
+            if t < TRUST_MIN:
+                continue
+            y = est_wheels[i]["speed_at_cog_mps"] - v
+            sv = pvv + r0 / t
+            kv = pvv / sv
+            kb = pvb / sv
+            v = v + kv * y
+            b = b + kb * y
+            pbb = pbb - kb * pvb
+            pvb = pvb - kv * pvb
+            pvv = pvv - kv * pvv
+            s["gain_v"] = kv
+            s["gain_b"] = kb
+    if v < 0.0:
+        v = 0.0
+    s["v_mps"] = v
+    s["bias_mps2"] = b
+    s["p_vv"] = pvv
+    s["p_vb"] = pvb
+    s["p_bb"] = pbb
+    for i in range(nw):
+        d = inputs[i]["steer_rad"]
+        vw = speed_at_wheel(v, r_z, math.cos(d), math.sin(d), wheels[i]["x_m"],
+                            wheels[i]["y_m"])
+        meas[i]["vehicle_speed_mps"] = vw if vw > 0.0 else 0.0
+    est["vehicle_speed_mps"] = v
+    est["accel_mps2"] = a_corr - b
+    est["accel_bias_mps2"] = b
+    est["pitch_rad"] = theta
+    est["anchor_wheel"] = a
+    est["trusted_wheels"] = trusted
