@@ -2,7 +2,11 @@
 
 ``plots.png``: vehicle speed and wheel speeds ``omega r``; per wheel, the slip (solid)
 with its set-point (dotted, slip controllers only) and the activation signal (dashed,
-right axis), and the brake torque demanded, applied and asked by the driver.
+right axis), and the brake torque demanded, applied and asked by the driver. A result with a
+speed estimate (``Result.estimate``) gets a row below the speed panel: the estimated against
+the true longitudinal speed (``vx``), with the windows where a wheel's torque is capped to
+re-anchor the estimate shaded in that wheel's colour, and the estimate's error
+``v_est - v`` in m/s with, on a second axis, in % of ``v`` where ``v > 5`` m/s.
 ``forces.png``: vertical load per wheel (load transfer), longitudinal force per wheel,
 used friction ``|fx|/fz`` against the peak mu under each wheel, and the deceleration.
 """
@@ -21,9 +25,10 @@ import numpy as np  # noqa: E402
 
 from brakesim.record.rerun_writer import slip_setpoint_is_slip, wheel_colour  # noqa: E402
 
-__all__ = ["write_plots"]
+__all__ = ["speed_and_control_figure", "write_plots"]
 
 _DPI = 100
+ERROR_PCT_ABOVE_MPS = 5.0  # the relative error is drawn where the true speed exceeds it
 
 
 def _rgb(name: str, k: int) -> tuple[float, float, float]:
@@ -35,12 +40,68 @@ def _titled(ax: Any, ylabel: str, title: str) -> None:
     ax.set_title(title, fontsize=10)
 
 
-def _speed_and_control(result: Any, scenario_name: str, path: Path) -> None:
+def _anchoring(ax: Any, t: np.ndarray, estimate: Any, wheels: tuple[str, ...],
+               label: bool) -> None:
+    """Shade, in the wheel's colour, where a wheel's torque cap is below 1."""
+    for k, w in enumerate(wheels):
+        capped = np.asarray(estimate.torque_cap[w], dtype=float) < 1.0
+        if capped.any():
+            ax.fill_between(t, 0, 1, where=capped, transform=ax.get_xaxis_transform(),
+                            color=_rgb(w, k), alpha=0.18, lw=0,
+                            label=f"re-anchoring on {w}" if label else None)
+
+
+def _estimate_row(fig: Any, grid: Any, share: Any, result: Any, t: np.ndarray) -> None:
+    """Estimated vs true speed with the re-anchoring windows, and the estimate's error."""
+    e = result.estimate
+    wheels = tuple(result.wheels)
+    v = np.asarray(result.vx_mps, dtype=float)
+    v_est = np.asarray(e.vehicle_speed_mps, dtype=float)
+    ax = fig.add_subplot(grid[1, 0], sharex=share)
+    ax.plot(t, v, color="black", lw=2, label="true $v_x$")
+    ax.plot(t, v_est, color="tab:red", lw=1, label=f"estimate ({e.speed_source})")
+    _anchoring(ax, t, e, wheels, label=True)
+    _titled(ax, "speed [m/s]", "vehicle speed estimate and true speed")
+    ax.legend(loc="upper right", fontsize=8)
+    ax.grid(alpha=0.3)
+
+    ax_e = fig.add_subplot(grid[1, 1], sharex=share)
+    error = v_est - v
+    fast = v > ERROR_PCT_ABOVE_MPS
+    error_pct = np.where(fast, 100.0 * error / np.where(fast, v, 1.0), np.nan)
+    lines = ax_e.plot(t, error, color="tab:red", lw=1, label="$v_{est} - v$ [m/s]")
+    ax_e.axhline(0.0, color="0.5", lw=0.8)
+    ax_p = ax_e.twinx()
+    lines += ax_p.plot(t, error_pct, color="tab:purple", lw=0.8, ls="--",
+                       label=f"[% of $v$], $v$ > {ERROR_PCT_ABOVE_MPS:g} m/s")
+    ax_p.set_ylabel("error [% of v]")
+    _align_zero(ax_e, ax_p)
+    _anchoring(ax_e, t, e, wheels, label=False)
+    _titled(ax_e, "error [m/s]", "speed estimate error $v_{est} - v$")
+    ax_p.legend(lines, [ln.get_label() for ln in lines], loc="upper right", fontsize=8)
+    ax_e.grid(alpha=0.3)
+
+
+def _align_zero(a: Any, b: Any) -> None:
+    """Limits of ``b`` scaled so that its zero sits at the height of ``a``'s."""
+    lo, hi = a.get_ylim()
+    blo, bhi = b.get_ylim()
+    if not (lo < 0 < hi):
+        return
+    f = -lo / (hi - lo)  # where zero sits on a, 0..1
+    scale = max(-blo / f if blo < 0 else 0.0, bhi / (1 - f) if bhi > 0 else 0.0)
+    if scale > 0:
+        b.set_ylim(-f * scale, (1 - f) * scale)
+
+
+def speed_and_control_figure(result: Any, scenario_name: str) -> Any:
+    """The figure of ``plots.png`` (a matplotlib Figure; close it when done)."""
     wheels = tuple(result.wheels)
     t = np.asarray(result.time_s, dtype=float)
     radius = float((getattr(result, "geometry", {}) or {}).get("wheel_radius_m", np.nan))
     control = getattr(result, "control", None) or {}
-    rows = 1 + len(wheels)
+    first = 2 if getattr(result, "estimate", None) is not None else 1  # the first wheel row
+    rows = first + len(wheels)
     height = 2.6 * rows + 0.8
     fig = plt.figure(figsize=(13, height), dpi=_DPI)
     grid = fig.add_gridspec(rows, 2, left=0.06, right=0.95, wspace=0.22, hspace=0.42,
@@ -57,11 +118,13 @@ def _speed_and_control(result: Any, scenario_name: str, path: Path) -> None:
     ax.legend(loc="upper right", ncol=min(len(wheels) + 1, 5), fontsize=8)
     ax.grid(alpha=0.3)
     share = ax
+    if first == 2:
+        _estimate_row(fig, grid, share, result, t)
 
     for k, w in enumerate(wheels):
         ws = result.wheels[w]
         colour = _rgb(w, k)
-        ax_s = fig.add_subplot(grid[1 + k, 0], sharex=share)
+        ax_s = fig.add_subplot(grid[first + k, 0], sharex=share)
         lines = ax_s.plot(t, ws.slip, color=colour, lw=1.2, label=f"slip {w}")
         cs = control.get(w)
         if cs is not None:
@@ -79,7 +142,7 @@ def _speed_and_control(result: Any, scenario_name: str, path: Path) -> None:
         top.legend(lines, [ln.get_label() for ln in lines], loc="upper right", fontsize=8)
         ax_s.grid(alpha=0.3)
 
-        ax_t = fig.add_subplot(grid[1 + k, 1], sharex=share)
+        ax_t = fig.add_subplot(grid[first + k, 1], sharex=share)
         ax_t.plot(t, ws.brake_torque_nm, color="tab:blue", lw=2, label="applied")
         ax_t.plot(t, ws.brake_torque_cmd_nm, color="tab:red", lw=0.8, label="demanded")
         ax_t.plot(t, ws.driver_torque_nm, color="0.4", lw=1, ls="--", label="driver")
@@ -89,8 +152,7 @@ def _speed_and_control(result: Any, scenario_name: str, path: Path) -> None:
         if k == len(wheels) - 1:
             ax_s.set_xlabel("time [s]")
             ax_t.set_xlabel("time [s]")
-    fig.savefig(path)
-    plt.close(fig)
+    return fig
 
 
 def _forces(result: Any, scenario_name: str, path: Path) -> None:
@@ -129,7 +191,7 @@ def write_plots(result: Any, out_dir: str | os.PathLike, *, scenario_name: str) 
     out.mkdir(parents=True, exist_ok=True)
     paths = [out / "plots.png", out / "forces.png"]
     try:
-        _speed_and_control(result, scenario_name, paths[0])
+        speed_and_control_figure(result, scenario_name).savefig(paths[0])
         _forces(result, scenario_name, paths[1])
     finally:
         plt.close("all")  # no figure left open, even when saving fails
