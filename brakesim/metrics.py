@@ -19,7 +19,8 @@ Definitions (SI units):
   ``active_time_s``;
 - ``speed_estimate`` (``None`` when the result has no speed estimate, ``Result.estimate``):
   the vehicle-speed estimate ``v_est`` the controllers used against the true longitudinal
-  speed ``v`` (``Result.vx_mps``), over the logged samples from ``t_b`` on where
+  speed ``v`` (``Result.vx_mps``, the chassis CoM's, where the shipped models put the
+  inertial sensor the estimate refers to), over the logged samples from ``t_b`` on where
   ``v > above_mps`` (5 m/s): ``rms_error_rel`` and ``max_error_rel`` of the relative
   error ``|v_est - v| / v``, ``max_error_mps`` of ``|v_est - v|`` (all three ``None`` when
   no sample qualifies), ``speed_source``; and over the whole run, ``anchor_time_s``, the

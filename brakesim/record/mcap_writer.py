@@ -121,7 +121,8 @@ CONTROL_FIELDS = (
 )
 ESTIMATE_FIELDS = (
     _Field("speed_source", "str", "speed_source",
-           "where the controllers' vehicle speed comes from (true, reference or kalman)"),
+           "the estimator the controllers' vehicle speed comes from "
+           "(brakesim.estimation.SPEED_SOURCES: true, reference, estimated, kalman)"),
     _Field("vehicle_speed_mps", "num", "vehicle_speed_mps",
            "estimated longitudinal speed of the chassis [m/s]"),
     _Field("true_speed_mps", "num", "true_speed_mps",
