@@ -1,11 +1,36 @@
-"""``sweep.png``: stopping distance and adhesion utilisation against each swept parameter."""
+"""``sweep.png``: stopping distance and adhesion utilisation against each swept parameter;
+``locks.png``: where wheels lock.
+
+``locks.png`` (:func:`lock_figure`) has one column per swept numeric parameter (x). Its
+top row is the share of runs with a locked wheel in ten equal bins of x, one line per
+value of the sweep's category column (``road.surface``); below it, one row per category
+value, every run a point at (x, adhesion utilisation), coloured by its outcome
+(:func:`~brakesim.sweep.table.run_outcome`): no wheel locked (blue), a wheel locked
+(red), failed (black x: diverged, error ...), with the counts in the row's legend. Runs
+without a utilisation (the failed ones) sit on the dotted line under the others. The
+sides of a safe box (:data:`~brakesim.sweep.table.SENSING_BOX`) are dashed lines, the
+region beyond them shaded. When the sweep varies both parameters of the box, a last
+column maps the runs over them (the box drawn), under the counts of
+:func:`~brakesim.sweep.table.lock_groups`.
+"""
 
 from __future__ import annotations
 
+from collections import Counter
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from brakesim.sweep.table import SweepTable
+from brakesim.sweep.table import (
+    OUTCOMES,
+    SENSING_BOX,
+    Bound,
+    SweepTable,
+    category_column,
+    is_number,
+    lock_groups,
+    run_outcome,
+)
 
 KPIS = (("stopping_distance_m", "stopping distance [m]"),
         ("adhesion_utilisation", "adhesion utilisation [-]"))
@@ -24,7 +49,9 @@ def _scatter(ax: Any, rows: list[dict], param: str, kpi: str, categories: list[s
 def plot_table(table: SweepTable, path: Path) -> Path | None:
     """Stopping distance (top) and adhesion utilisation (bottom) of the ``ok`` runs against
     each swept parameter, coloured by ``control.kind`` when it is swept; ``None`` when
-    nothing is swept or no run is ok."""
+    nothing is swept or no run is ok. Also writes ``locks.png`` beside ``path``
+    (:func:`plot_locks`) when a numeric parameter is swept."""
+    plot_locks(table, Path(path).with_name("locks.png"))
     params = [p for p in table.swept if p != "control.kind"] or list(table.swept)
     ok = [r for r in table.rows if r.get("status") == "ok"]
     if not params or not ok:
@@ -57,6 +84,209 @@ def plot_table(table: SweepTable, path: Path) -> Path | None:
                 ax.legend(fontsize=7, title="control.kind")
     fig.suptitle(f"sweep: {len(ok)} of {len(table.rows)} runs ok")
     fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+
+
+#: outcome -> (legend text, colour, marker, size); drawn in the order of ``OUTCOMES``
+OUTCOME_STYLE = {
+    "not_locked": ("no wheel locked", "tab:blue", "o", 7),
+    "locked": ("a wheel locked", "tab:red", "o", 12),
+    "failed": ("failed", "black", "x", 18),
+}
+#: bins of the top row's share of runs locked
+BINS = 10
+#: shading of the region outside the safe box
+OUTSIDE = {"color": "tab:red", "alpha": 0.07, "lw": 0}
+
+
+def numeric_params(table: SweepTable) -> list[str]:
+    """The swept columns whose values are all numbers (at least one)."""
+    return [k for k in table.swept
+            if any(r.get(k) is not None for r in table.rows)
+            and all(r.get(k) is None or is_number(r.get(k)) for r in table.rows)]
+
+
+def _span(rows: Sequence[dict], key: str) -> tuple[float, float]:
+    """The range of ``key`` over ``rows``, padded by 3 % (1 when it is one value)."""
+    xs = [r[key] for r in rows if is_number(r.get(key))]
+    lo, hi = min(xs), max(xs)
+    pad = 0.03 * ((hi - lo) or 1.0 / 0.03)
+    return lo - pad, hi + pad
+
+
+def _locked_share(ax: Any, groups: dict[str, list[dict]], param: str) -> None:
+    """Share of runs with a locked wheel in :data:`BINS` equal bins of ``param``, one
+    line per group."""
+    xs = [r[param] for rows in groups.values() for r in rows if is_number(r.get(param))]
+    lo, hi = min(xs), max(xs)
+    width = (hi - lo) / BINS or 1.0
+    for name, rows in groups.items():
+        runs, locked = [0] * BINS, [0] * BINS
+        for r in rows:
+            if is_number(r.get(param)):
+                i = min(int((r[param] - lo) / width), BINS - 1)
+                runs[i] += 1
+                locked[i] += run_outcome(r) == "locked"
+        pts = [(lo + (i + 0.5) * width, locked[i] / runs[i]) for i in range(BINS) if runs[i]]
+        if pts:
+            ax.plot(*zip(*pts, strict=True), marker="o", ms=3, lw=1.2, label=name)
+    ax.set_ylim(-0.03, 1.03)
+
+
+def _outcome_scatter(ax: Any, rows: Sequence[dict], x: str, y: str, floor: float) -> None:
+    """Every row a point at (``x``, ``y``) (``floor`` without a ``y``), one collection per
+    outcome (``gid`` = the outcome)."""
+    for outcome in OUTCOMES:
+        _, colour, marker, size = OUTCOME_STYLE[outcome]
+        pts = [(r[x], r[y] if is_number(r.get(y)) else floor)
+               for r in rows if is_number(r.get(x)) and run_outcome(r) == outcome]
+        if pts:
+            ax.scatter(*zip(*pts, strict=True), s=size, c=colour, marker=marker, lw=0.8,
+                       alpha=0.5 if outcome == "not_locked" else 0.9, gid=outcome)
+
+
+def _shade_box(ax: Any, key: str, box: Sequence[Bound], vertical: bool = True) -> None:
+    """Dashed lines at the box's sides on ``key`` (an x value, or a y value when not
+    ``vertical``), the region beyond them to the edge of the axes' (set) range shaded."""
+    lo, hi = ax.get_xlim() if vertical else ax.get_ylim()
+    line, span = (ax.axvline, ax.axvspan) if vertical else (ax.axhline, ax.axhspan)
+    for b in box:
+        if b.key == key:
+            line(b.limit, color="0.3", ls="--", lw=0.9)
+            span(*((b.limit, hi) if b.upper else (lo, b.limit)), **OUTSIDE)
+    (ax.set_xlim if vertical else ax.set_ylim)(lo, hi)
+
+
+def _outcome_text(outcome: str, rows: Sequence[dict]) -> str:
+    """``a wheel locked: 12``; failed runs by status, ``failed (diverged 2, error 1): 3``."""
+    n = sum(1 for r in rows if run_outcome(r) == outcome)
+    text = OUTCOME_STYLE[outcome][0]
+    if outcome == "failed":
+        statuses = Counter(str(r.get("status")) for r in rows if run_outcome(r) == "failed")
+        if statuses:
+            text += " (" + ", ".join(f"{s} {k}" for s, k in sorted(statuses.items())) + ")"
+    return f"{text}: {n}"
+
+
+def _legend(fig: Any, rows: Sequence[dict], lines: Sequence[Any]) -> None:
+    """One legend at the top of ``fig``: the outcomes with their counts over ``rows``, then
+    the top row's ``lines`` (one per category value)."""
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], ls="", marker=OUTCOME_STYLE[o][2], ms=6,
+                      color=OUTCOME_STYLE[o][1], label=_outcome_text(o, rows))
+               for o in OUTCOMES]
+    fig.legend(handles=[*handles, *lines], loc="upper center", ncol=len(handles) + len(lines),
+               fontsize=8, bbox_to_anchor=(0.5, 0.965), frameon=False)
+
+
+def _tiny_ticks(ax: Any, rows: Sequence[dict], key: str) -> None:
+    """Engineering ticks (``20 µs``) on the x axis of a column of values all below 1e-3 in
+    size (a unit from the key's suffix ``_s``, ``_m``)."""
+    from matplotlib.ticker import EngFormatter
+
+    xs = [abs(r[key]) for r in rows if is_number(r.get(key))]
+    if xs and 0.0 < max(xs) < 1e-3:
+        unit = next((u for u in ("s", "m") if key.endswith(f"_{u}")), "")
+        ax.xaxis.set_major_formatter(EngFormatter(unit=unit))
+
+
+def _box_summary(ax: Any, table: SweepTable, box: Sequence[Bound]) -> None:
+    """The counts of :func:`~brakesim.sweep.table.lock_groups` as text, in place of a plot."""
+    groups = lock_groups(table, box)
+    width = max(len(g.name) for g in groups)
+    lines = [f"{'':<{width}}  runs locked failed"]
+    for g in groups:
+        lines.append(f"{g.name:<{width}}  {g.runs:4d} {g.locked:6d} {g.failed:6d}")
+    ax.text(0.0, 0.5, "\n".join(lines), transform=ax.transAxes, va="center", ha="left",
+            fontsize=6.5, family="monospace")
+    ax.set_axis_off()
+
+
+def lock_figure(table: SweepTable, y: str = "adhesion_utilisation",
+                box: Sequence[Bound] = SENSING_BOX) -> Any:
+    """The figure of ``locks.png`` (see the module docstring), ``y`` on the vertical axis
+    of the scatter rows; ``None`` when no numeric parameter is swept or the table is empty.
+
+    Every scatter point is in the collection of its outcome (``gid`` = the outcome, at most
+    one collection per outcome and panel); ``fig.axes`` are row by row."""
+    params = numeric_params(table)
+    if not params or not table.rows:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    category = category_column(table)
+    names = sorted({str(r.get(category)) for r in table.rows}) if category else ["all runs"]
+    groups = {n: [r for r in table.rows if not category or str(r.get(category)) == n]
+              for n in names}
+    box = [b for b in box if b.key in params]
+    pair = list(dict.fromkeys(b.key for b in box))  # the box map: pair[1] on x, pair[0] on y
+    mapped = len(pair) == 2
+    ys = [r[y] for r in table.rows if is_number(r.get(y))]
+    bottom, top = (min(ys), max(ys)) if ys else (0.0, 1.0)
+    floor = bottom - 0.08 * ((top - bottom) or 1.0)  # where runs without ``y`` are drawn
+    margin = 0.04 * ((top - bottom) or 1.0)
+    ncols = len(params) + mapped
+    fig, axes = plt.subplots(1 + len(names), ncols, squeeze=False, sharex="col",
+                             figsize=(2.9 * ncols + 0.9 * mapped, 2.3 * (1 + len(names)) + 0.6),
+                             gridspec_kw={"width_ratios": [1.0] * len(params) + [1.3] * mapped})
+    for j, param in enumerate(params):
+        _locked_share(axes[0][j], groups, param)
+        axes[0][j].set_title(param, fontsize=8)
+        for i, name in enumerate(names, start=1):
+            ax = axes[i][j]
+            _outcome_scatter(ax, groups[name], param, y, floor)
+            ax.axhline(floor, color="0.6", ls=":", lw=0.8)
+            ax.set_ylim(floor - margin, top + margin)
+        axes[0][j].set_xlim(*_span(table.rows, param))  # the column shares it
+        for i in range(len(names) + 1):
+            _shade_box(axes[i][j], param, box)
+    if mapped:
+        _box_summary(axes[0][-1], table, box)
+        for i, name in enumerate(names, start=1):
+            ax = axes[i][-1]
+            _outcome_scatter(ax, groups[name], pair[1], pair[0], 0.0)
+            ax.set_xlim(*_span(table.rows, pair[1]))
+            ax.set_ylim(*_span(table.rows, pair[0]))
+            _shade_box(ax, pair[1], box)
+            _shade_box(ax, pair[0], box, vertical=False)
+        axes[1][-1].set_title(f"{pair[0].rsplit('.', 1)[-1]} (y) against "
+                              f"{pair[1].rsplit('.', 1)[-1]} (x)", fontsize=8)
+        axes[-1][-1].set_xlabel(pair[1], fontsize=8)
+    axes[0][0].set_ylabel("share of runs locked", fontsize=8)
+    for i, name in enumerate(names, start=1):
+        counts = Counter(run_outcome(r) for r in groups[name])
+        axes[i][0].set_ylabel(f"{name}: {counts['locked']} of {len(groups[name])} locked\n{y}",
+                              fontsize=8)
+    for j, param in enumerate(params):
+        axes[-1][j].set_xlabel(param, fontsize=8)
+        _tiny_ticks(axes[-1][j], table.rows, param)
+    _legend(fig, table.rows, axes[0][0].get_lines() if category else [])
+    for ax in fig.axes:
+        ax.grid(alpha=0.3)
+        ax.tick_params(labelsize=7)
+    total = Counter(run_outcome(r) for r in table.rows)
+    fig.suptitle(f"where wheels lock: {total['locked']} of {len(table.rows)} runs with a "
+                 f"locked wheel, {total['failed']} failed"
+                 + (" (shaded: outside the safe box)" if box else ""), fontsize=10)
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.94))
+    return fig
+
+
+def plot_locks(table: SweepTable, path: Path) -> Path | None:
+    """Write :func:`lock_figure` to ``path``; ``None`` (nothing written) when it has none."""
+    fig = lock_figure(table)
+    if fig is None:
+        return None
+    import matplotlib.pyplot as plt
+
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path

@@ -5,6 +5,15 @@ that stops (Ctrl-C, a lost machine) keeps what it ran and a re-run into the same
 skips those run ids (rows whose status is in :data:`RETRY` run again). A failed point is a
 row too (``status`` ``error``, ``diverged``, ``worker_failed`` ..., and its ``message``).
 The table is written as ``sweep.csv`` and, when pyarrow is installed, ``sweep.parquet``.
+
+Where wheels lock: every row has one outcome (:func:`run_outcome`): ``failed`` (status
+not ``ok``: diverged, error, ...), ``locked`` (``locked_wheels > 0``: a wheel at slip
+> 0.9 while the car is faster than the activation speed ``v_on`` = 2.5 m/s, see
+:mod:`brakesim.metrics`) or ``not_locked``. :func:`lock_groups` and :func:`lock_report`
+count the outcomes of the runs inside a safe box of parameters (:data:`SENSING_BOX`:
+accelerometer bias within +-0.3 m/s^2 and at least 40 teeth on the tone ring) and of
+the runs beyond each of its sides; :func:`format_table` prints that report when the
+sweep varies a parameter of the box.
 """
 
 from __future__ import annotations
@@ -124,8 +133,128 @@ def write_table(table: SweepTable, out_dir: Path) -> list[Path]:
     return written
 
 
+#: outcomes of a run, in the order reports and plots list them
+OUTCOMES = ("not_locked", "locked", "failed")
+
+
+def run_outcome(row: Mapping[str, Any]) -> str:
+    """``failed`` (status not ``ok``), ``locked`` (``locked_wheels > 0``) or
+    ``not_locked``."""
+    if row.get("status") != "ok":
+        return "failed"
+    return "locked" if (row.get("locked_wheels") or 0) > 0 else "not_locked"
+
+
+def is_number(v: Any) -> bool:
+    """An int or float that is not a bool."""
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+@dataclass(frozen=True)
+class Bound:
+    """One side of a safe box: a run is inside it when ``row[key] >= limit`` (``upper``
+    false) or ``row[key] <= limit`` (``upper`` true); a run without a number there is
+    inside it (the box says nothing about it)."""
+
+    key: str  # dotted path of the row's column
+    limit: float
+    upper: bool
+    outside: str  # how a report names the runs beyond it, e.g. "teeth < 40"
+
+    def holds(self, row: Mapping[str, Any]) -> bool:
+        v = row.get(self.key)
+        if not is_number(v):
+            return True
+        return v <= self.limit if self.upper else v >= self.limit
+
+    def text(self) -> str:
+        """The side as a condition, ``sensors.encoder_teeth >= 40``."""
+        return f"{self.key} {'<=' if self.upper else '>='} {self.limit:g}"
+
+
+#: the sensing chain's safe box: |accelerometer bias| <= 0.3 m/s^2 (each sign its own
+#: side: a bias of either sign moves the speed estimate the other way) and a tone ring of
+#: at least 40 teeth
+SENSING_BOX = (
+    Bound("sensors.accel_bias_mps2", -0.3, upper=False, outside="bias < -0.3 m/s^2"),
+    Bound("sensors.accel_bias_mps2", 0.3, upper=True, outside="bias > +0.3 m/s^2"),
+    Bound("sensors.encoder_teeth", 40, upper=False, outside="teeth < 40"),
+)
+
+
+@dataclass(frozen=True)
+class LockGroup:
+    """Runs that break the same sides of the box (``outside``; empty: inside the box)."""
+
+    outside: tuple[str, ...]  # the ``Bound.outside`` names of the sides broken
+    runs: int
+    locked: int
+    failed: int
+    #: value of the category column -> (locked, runs); empty without a category
+    by_category: Mapping[str, tuple[int, int]]
+
+    @property
+    def name(self) -> str:
+        return " & ".join(self.outside) if self.outside else "inside the box"
+
+
+def category_column(table: SweepTable) -> str | None:
+    """The first swept column whose values are not all numbers (``road.surface``)."""
+    return next((k for k in table.swept
+                 if any(r.get(k) is not None and not is_number(r.get(k)) for r in table.rows)),
+                None)
+
+
+def lock_groups(table: SweepTable, box: Sequence[Bound] = SENSING_BOX) -> list[LockGroup]:
+    """The runs grouped by which sides of ``box`` they break: inside the box first (always
+    listed), then one broken side at a time in the box's order, then two, ...; a group
+    without runs is left out. Outcomes as :func:`run_outcome`, ``by_category`` over
+    :func:`category_column`."""
+    category = category_column(table)
+    values = sorted({str(r.get(category)) for r in table.rows}) if category else []
+    members: dict[tuple[str, ...], list[Mapping[str, Any]]] = {(): []}
+    for r in table.rows:
+        members.setdefault(tuple(b.outside for b in box if not b.holds(r)), []).append(r)
+    order = {b.outside: i for i, b in enumerate(box)}
+    groups = []
+    for outside in sorted(members, key=lambda o: (len(o), [order[x] for x in o])):
+        rows = members[outside]
+        outcomes = [run_outcome(r) for r in rows]
+        by = {v: (sum(1 for r, o in zip(rows, outcomes, strict=True)
+                      if str(r.get(category)) == v and o == "locked"),
+                  sum(1 for r in rows if str(r.get(category)) == v)) for v in values}
+        groups.append(LockGroup(outside=outside, runs=len(rows), locked=outcomes.count("locked"),
+                                failed=outcomes.count("failed"), by_category=by))
+    return groups
+
+
+def lock_report(table: SweepTable, box: Sequence[Bound] = SENSING_BOX) -> str:
+    """Where wheels lock, as text: one line per group of :func:`lock_groups` (runs, runs
+    with a locked wheel and their share, failed runs, and locked/runs per category);
+    ``""`` when no column of the table is a side of ``box``."""
+    from brakesim.metrics import LOCK_SLIP, V_ON_MPS
+
+    box = [b for b in box if b.key in table.columns]
+    if not box:
+        return ""
+    groups = lock_groups(table, box)
+    category = category_column(table)
+    width = max(len(g.name) for g in groups)
+    lines = [f"where wheels lock (locked: a wheel at slip > {LOCK_SLIP:g} above "
+             f"{V_ON_MPS:g} m/s; safe box: {', '.join(b.text() for b in box)}):"]
+    for g in groups:
+        share = f"{100.0 * g.locked / g.runs:5.1f} %" if g.runs else "    - "
+        text = (f"  {g.name:<{width}}  {g.runs:5d} runs, {g.locked:5d} locked ({share}), "
+                f"{g.failed} failed")
+        if category:
+            text += "; " + ", ".join(f"{v} {k}/{n}" for v, (k, n) in g.by_category.items())
+        lines.append(text)
+    return "\n".join(lines)
+
+
 def format_table(table: SweepTable) -> str:
-    """A short report: counts by status, runs with a locked wheel, the first failures."""
+    """A short report: counts by status, runs with a locked wheel, the first failures,
+    and :func:`lock_report` when the sweep varies a parameter of :data:`SENSING_BOX`."""
     counts = Counter(r.get("status") for r in table.rows)
     lines = [f"{len(table.rows)} runs ({table.ran} run now in {table.wall_time_s:.1f} s): "
              + ", ".join(f"{n} {s}" for s, n in sorted(counts.items()))]
@@ -133,4 +262,6 @@ def format_table(table: SweepTable) -> str:
     lines.append(f"  runs with a locked wheel: {len(locked)}")
     for r in table.failures()[:5]:
         lines.append(f"  {r['run_id']} {r.get('status')}: {str(r.get('message'))[:100]}")
+    if any(b.key in table.swept for b in SENSING_BOX):
+        lines.append(lock_report(table))
     return "\n".join(lines)
