@@ -1,29 +1,68 @@
-"""What a wheel controller may see: wheel-speed sensing, its errors, and a speed estimate.
+"""What a wheel controller may see: wheel-speed sensing, the inertial sensor, their errors.
 
 :class:`Sensors` turns the simulator's truth into one :class:`WheelMeasurement` per wheel
-per controller sample, deterministic for a given seed. The law is written once, as the
-compiled function :func:`measure` over the records :data:`SENSOR_PARAMS`,
-:data:`SENSOR_STATE`, :data:`SENSOR_WHEEL_STATE` and an encoder edge ring (built fresh for a
-run by :func:`sensor_records`); :class:`Sensors` fills those records and calls it, and the
-compiled stepping loop calls it on its own copies.
+per controller sample, deterministic for a given seed. The laws are written once, as
+compiled functions over the records :data:`SENSOR_PARAMS`, :data:`SENSOR_STATE`,
+:data:`SENSOR_WHEEL_STATE`, an edge-counter ring, the tone rings' edge times and tooth
+angles (built fresh for a run by :func:`sensor_records`); :class:`Sensors` fills those
+records and calls them, and the compiled stepping loop calls them on its own copies.
+:data:`PRESETS` names two parameter sets: ``"ideal"`` (``SensorParams()``, the truth) and
+``"production"`` (a 48-tooth tone ring timed edge by edge, a biased, noisy IMU).
 
 Wheel spin (in this order)
 --------------------------
-1. *Encoder quantisation* (``encoder_teeth = N > 0``): a toothed wheel with pitch
-   ``d = 2 pi / N``; the sensor counts the edges passed during the last window of
-   ``encoder_window_s`` (``W`` samples; 0 = one sample period ``h``) and reports
-   ``omega = d (n(theta_k) - n(theta_{k-W})) / (t_k - t_{k-W})``,
-   ``n(theta) = floor(theta / d)``. The error against the mean spin over the window is
-   below one tooth per window, ``|omega_meas - (theta_k - theta_{k-W}) / (W h)| < d / (W h)``
-   at a constant sample period. On the very first sample (no edge history) the true rate is
-   reported; until ``W`` samples exist the window is shorter. The wheel angle comes
-   from the simulator (``spin_angles_rad``) or, if not given, is integrated here from the
-   true spin rate with the sample times (rectangle rule). With ``N = 48`` at 1 kHz the
-   resolution is 131 rad/s per single-period window, which is why a longer window (or the
-   ideal sensor) is usually wanted.
+1. *Tone ring* (``encoder_teeth = N > 0``), nominal pitch ``d = 2 pi / N``. Two laws:
+
+   - ``encoder_mode = "period"`` (edge timing, what a production ECU does). Tooth ``j``
+     of wheel ``i`` is ``d (1 + e_j)`` wide, ``e_j ~ N(0, tooth_pitch_error)`` drawn once
+     per wheel from ``numpy.random.default_rng((seed, i))``, mean removed so that the
+     widths sum to exactly ``2 pi``; the edges of a revolution are at the cumulative sums
+     (:attr:`SensorRecords.teeth`). At every physics step :func:`tone_ring_step` finds the
+     edges the wheel crossed since the previous call: with ``c(theta)`` the number of
+     edges at or below the angle ``theta``, an edge is emitted for every change of ``c``,
+     i.e. every edge angle ``e`` with ``min(theta0, theta1) < e <= max(theta0, theta1)``,
+     in either direction (a passive sensor cannot tell the direction: a wheel turning
+     back emits edges too). Its time is interpolated linearly in angle within the step,
+     ``t = t0 + (e - theta0) / (theta1 - theta0) (t1 - t0)``, and quantised to the ECU's
+     timer, ``t_q = floor(t / res) res`` (``timer_resolution_s``; 0 = exact). At a sample
+     ``t_k`` the speed comes from the edges with time in ``(t_k - W, t_k]`` (``W`` =
+     ``encoder_window_s``, 0 meaning one controller period) plus the latest edge before
+     that window (consecutive windows share their boundary edge, so no period is lost)::
+
+         omega = (n_edges - 1) d / (t_last - t_first)          (n_edges >= 2)
+
+     with the *nominal* pitch (the ECU does not know the pitch errors, so they show as a
+     pattern repeating once per revolution). With fewer than two edges (or two in one
+     timer tick) the previous value is held, bounded by ``d / (t_k - t_last_edge)`` (the
+     speed the next edge would at most give, so a locked wheel's reading decays to 0);
+     before the first edge pair exists the true rate is reported (as the count mode does
+     on its first sample). The value is ``>= 0`` whatever the direction. The ring keeps
+     the newest ``E = ceil(N * OMEGA_MAX_RADPS / (2 pi) * (W + h)) + 2`` edges per wheel
+     (every edge of a window at up to :data:`OMEGA_MAX_RADPS`, 400 rad/s: 480 km/h on a
+     0.33 m wheel); above that the window loses its oldest edges, never the newest.
+     Timer quantisation bound at a constant spin: with ``k`` periods spanning ``T``
+     seconds, ``|omega_meas - omega| < omega res / (T - res)``. :class:`Sensors`, called
+     only at samples, runs :func:`tone_ring_step` once per call with the sample's angle:
+     the angle is taken as linear in time between two samples.
+   - ``encoder_mode = "count"`` (an edge counter read at the samples): the sensor counts
+     the edges passed during the last window of ``W`` samples (``W = max(1,
+     round(encoder_window_s / h))``) and reports
+     ``omega = d (n(theta_k) - n(theta_{k-W})) / (t_k - t_{k-W})``,
+     ``n(theta) = floor(theta / d)`` (uniform teeth, the pitch error is not modelled). The
+     error against the mean spin over the window is below one tooth per window,
+     ``|omega_meas - (theta_k - theta_{k-W}) / (W h)| < d / (W h)`` at a constant sample
+     period. On the very first sample (no edge history) the true rate is reported; until
+     ``W`` samples exist the window is shorter. With ``N = 48`` at 1 kHz the resolution is
+     131 rad/s per single-period window, which is why a longer window is wanted.
+
+   The wheel angle comes from the simulator (``spin_angles_rad``) or, if not given to
+   :class:`Sensors`, is integrated from the true spin rate with the sample times
+   (rectangle rule).
 2. *Noise*: zero-mean Gaussian with standard deviation ``omega_noise_std_radps`` added to
-   the spin rate, from ``random.Random(seed)`` (one draw per wheel per sample, wheels in
-   order), so a run is reproducible.
+   the spin rate, from ``random.Random(seed)`` (:class:`NoiseDraws`), so a run is
+   reproducible.
+3. *Minimum detectable speed*: the measured spin reads 0 when ``|omega_meas| r <
+   wheel_speed_min_mps`` (a tone-ring sensor gives no usable signal near standstill).
 
 Derived signals
 ---------------
@@ -48,20 +87,62 @@ Derived signals
 - ``front_omega_radps``, ``front_slip``: those of wheel ``front_index[i]`` (for a front
   wheel, its own).
 
-With ``SensorParams()`` (no noise, no quantisation, true speed) the spin, speeds and slip
+With ``SensorParams()`` (no noise, no tone ring, true speed) the spin, speeds and slip
 are the truth (the same numbers, copied).
+
+Inertial sensor
+---------------
+:func:`imu_measure` reads MuJoCo's ``<accelerometer>`` and ``<gyro>`` on the ``imu``
+site of the chassis (at the chassis centre of mass, axes of the chassis frame: x
+forward, y left, z up; see :mod:`brakesim.vehicle`) into one
+:data:`~brakesim.core.records.IMU_MEASUREMENT` record:
+
+- ``ax_mps2, ay_mps2, az_mps2`` [m/s^2]: the *specific force* ``R^T (a - g_vec)`` with
+  ``a`` the site's acceleration in the world and ``g_vec = (0, 0, -g)``; a level car at
+  rest reads ``(0, 0, +g)``. The chassis x axis in the world is
+  ``(cos p cos psi, cos p sin psi, sin p)`` with ``p`` the pitch, positive nose up (a
+  rotation about ``-y``), so ``ax = a_x(body) + g sin(p)``: braking (``a_x < 0``) on a car
+  that dives (nose down, ``p < 0``) reads more negative than the deceleration. Likewise
+  ``ay = a_y(body) - g sin(roll) cos(p)`` with roll positive right side down (about +x).
+  ``accel_bias_mps2`` is added to ``ax`` only (the channel a speed estimator integrates;
+  ``ay``, ``az`` carry no bias), ``accel_noise_mps2`` (std) to each axis.
+- ``roll_rate_radps, pitch_rate_radps, yaw_rate_radps`` [rad/s]: the angular velocity
+  about +x, +y, +z of the chassis frame (so a pitch-rate reading ``> 0`` is nose DOWN),
+  plus ``gyro_noise_radps`` (std) on each axis; no gyro bias.
+
+Timing: the stepping loop samples after ``mj_step1``, which updates position and velocity
+sensors only; MuJoCo computes the accelerometer in ``mj_step2``, so the reading is one
+physics step old (the acceleration at the previous step's state, under its forces). The
+gyro is a velocity sensor: fresh.
+
+Noise draws
+-----------
+:class:`NoiseDraws` fills a table, one row per sample: columns ``0..n-1`` are the wheels'
+spin-rate draws (``random.Random(seed).gauss(0, omega_noise_std_radps)``, wheels in
+order); when the IMU is noisy (``accel_noise_mps2 > 0 or gyro_noise_radps > 0``) six more
+columns follow in each row, drawn after that row's wheels from the same generator,
+already scaled: ``gauss(0, accel_noise_mps2)`` for ax, ay, az, ``gauss(0,
+gyro_noise_radps)`` for the roll, pitch, yaw rates. A table wider than its
+:attr:`NoiseDraws.columns` keeps its other columns.
 
 Compiled API (what a stepping loop calls; every record is passed as ``array[0]`` or as the
 per-wheel array, so that writes land in the arrays)::
 
-    rec = sensor_records(params, sample_time_s, n_wheels)      # once per run
-    measure(rec.params[0], rec.state[0], rec.wheels, rec.ring, t_s,
-            truth, spin_angles_rad, noise_radps, radius_m, meas)   # at every sample
+    rec = sensor_records(params, sample_time_s, n_wheels)           # once per run
+    tone_ring_step(rec.params[0], rec.wheels, rec.edges, rec.teeth,
+                   t_s, spin_angles_rad)                             # every physics step
+    measure_wheels(rec.params[0], rec.state[0], rec.wheels, rec.ring, rec.edges, t_s,
+                   truth, spin_angles_rad, noise_row, radius_m, meas) # at every sample
+    imu_measure(rec.params[0], sensordata, acc_adr, gyro_adr, noise_row, n_wheels, imu)
+    ... the vehicle speed into meas["vehicle_speed_mps"] ...
+    slips(rec.params[0], meas)
 
-with ``truth`` a :data:`~brakesim.core.records.CONTACT_OUT` array (n,), ``spin_angles_rad``,
-``noise_radps`` (this sample's draws, one row of a :class:`NoiseDraws` table) and
-``radius_m`` float64 arrays (n,), and ``meas`` a
-:data:`~brakesim.core.records.MEASUREMENT` array (n,) written in place.
+and :func:`measure` (``measure_wheels``, the reference speed or the true one, the slips)
+for a loop that has no tone-ring edges: it reads an encoder by counting its edges (the
+``"count"`` law) whatever ``encoder_mode`` says. ``truth`` is a
+:data:`~brakesim.core.records.CONTACT_OUT` array (n,), ``spin_angles_rad``, ``noise_row``
+(this sample's row of a :class:`NoiseDraws` table) and ``radius_m`` float64 arrays, and
+``meas`` a :data:`~brakesim.core.records.MEASUREMENT` array (n,) written in place.
 """
 
 from __future__ import annotations
@@ -82,7 +163,7 @@ f8, i8 = np.float64, np.int64
 #: the sensor's constants for a run (one row), filled by :func:`sensor_records`
 SENSOR_PARAMS = np.dtype([
     ("omega_noise_std_radps", f8),  # std of the Gaussian noise on the spin rate
-    ("encoder_pitch_rad", f8),  # 2 pi / teeth; 0 = no quantisation
+    ("encoder_pitch_rad", f8),  # 2 pi / teeth; 0 = no tone ring
     ("encoder_window_samples", i8),  # W >= 1: the edge-counting window, in samples
     ("speed_estimated", i8),  # 1: the reference-speed estimate, 0: the true speed
     ("estimate_decel_max_mps2", f8),  # a_dec: fastest fall of the estimate
@@ -90,6 +171,14 @@ SENSOR_PARAMS = np.dtype([
     ("accel_filter_s", f8),  # time constant of the wheel-acceleration filter; 0 = none
     ("slip_speed_min_mps", f8),  # v_min in the slip's denominator
     ("sample_time_s", f8),  # h: the controller period (dt of the first sample)
+    ("encoder_period", i8),  # 1: edges timed (encoder_mode "period"), 0: edges counted
+    ("encoder_window_time_s", f8),  # W of the period law, s (encoder_window_s, or h)
+    ("timer_resolution_s", f8),  # edge times quantised down to it; 0 = exact
+    ("tooth_pitch_error", f8),  # std of the teeth's relative width error (in the teeth)
+    ("wheel_speed_min_mps", f8),  # below it the measured spin reads 0
+    ("accel_bias_mps2", f8),  # added to the IMU's ax
+    ("accel_noise_mps2", f8),  # std of the noise on each accelerometer axis
+    ("gyro_noise_radps", f8),  # std of the noise on each gyro axis
 ])
 
 #: the sensor's state of a run (one row)
@@ -103,13 +192,26 @@ SENSOR_STATE = np.dtype([
 SENSOR_WHEEL_STATE = np.dtype([
     ("omega_prev_radps", f8),  # measured spin at the previous sample
     ("accel_mps2", f8),  # (filtered) wheel acceleration at the previous sample
-    ("ring_length", i8),  # edge records held in this wheel's ring, <= W + 1
+    ("ring_length", i8),  # edge-count records held in this wheel's ring, <= W + 1
     ("ring_head", i8),  # index of the oldest one
     ("angle_rad", f8),  # spin angle integrated from the true rate (no simulator angle)
+    ("tone_started", i8),  # 1 once tone_ring_step has seen this wheel
+    ("tone_angle_rad", f8),  # spin angle at the previous tone_ring_step
+    ("tone_t_s", f8),  # time of the previous tone_ring_step
+    ("edges_held", i8),  # edge times held in this wheel's row of the edge ring, <= E
+    ("edge_head", i8),  # index of the oldest one
+    ("period_valid", i8),  # 1 once an edge pair has given a speed
+    ("period_omega_radps", f8),  # the last speed from an edge pair (held), >= 0
 ])
 
 #: columns of the encoder ring ``ring[wheel, slot, :]``: edge count, time of the sample [s]
 RING_COUNT, RING_TIME = 0, 1
+
+#: the spin rate the edge ring is sized for (rad/s): 480 km/h on a 0.33 m wheel
+OMEGA_MAX_RADPS = 400.0
+
+#: the IMU's columns after the wheels' in a noise row: ax, ay, az, roll, pitch, yaw rate
+IMU_NOISE_COLUMNS = 6
 
 
 class WheelMeasurement(NamedTuple):
@@ -133,32 +235,51 @@ class WheelMeasurement(NamedTuple):
 
 
 SPEED_SOURCES: tuple[str, ...] = ("true", "estimated")
+ENCODER_MODES: tuple[str, ...] = ("period", "count")
+#: the names of :data:`PRESETS`
+PRESET_NAMES: tuple[str, ...] = ("ideal", "production")
+#: the largest ``tooth_pitch_error`` accepted (a 20 % pitch error is no tone ring)
+TOOTH_PITCH_ERROR_MAX = 0.2
 
 
 @dataclass(frozen=True, slots=True)
 class SensorParams:
-    """Sensor model parameters; the defaults are an ideal sensor."""
+    """Sensor model parameters; the defaults are an ideal sensor (see the module
+    docstring for each law)."""
 
     omega_noise_std_radps: float = 0.0  # std of Gaussian noise on the spin rate, rad/s
-    encoder_teeth: int = 0  # teeth of the encoder wheel; 0 = no quantisation
-    encoder_window_s: float = 0.0  # edge-counting window, s; 0 = one sample period
+    encoder_teeth: int = 0  # teeth of the tone ring; 0 = no quantisation
+    encoder_window_s: float = 0.0  # the processing window, s; 0 = one sample period
     speed_source: str = "true"  # "true" | "estimated" vehicle speed for the slip
     estimate_decel_max_mps2: float = 12.0  # a_dec: fastest fall of the speed estimate
     estimate_accel_max_mps2: float = 5.0  # a_acc: fastest rise of the speed estimate
     accel_filter_s: float = 0.0  # time constant of the wheel-acceleration filter, s
     slip_speed_min_mps: float = 0.1  # v_min in the slip's denominator, m/s
-    seed: int = 0  # seed of the noise generator
+    seed: int = 0  # seed of the noise generator (and of the teeth's pitch errors)
+    encoder_mode: str = "period"  # "period": edges timed | "count": edges counted
+    timer_resolution_s: float = 1e-6  # the ECU timer's tick for edge times, s; 0 = exact
+    tooth_pitch_error: float = 0.0  # std of each tooth's relative width error (-)
+    wheel_speed_min_mps: float = 0.0  # the measured spin reads 0 below this speed, m/s
+    accel_bias_mps2: float = 0.0  # bias of the IMU's longitudinal accelerometer, m/s^2
+    accel_noise_mps2: float = 0.0  # std of the noise on each accelerometer axis, m/s^2
+    gyro_noise_radps: float = 0.0  # std of the noise on each gyro axis, rad/s
+    preset: str = "ideal"  # the PRESETS entry these parameters started from (a record)
 
     def __post_init__(self) -> None:
         def bad(name: str, expected: str) -> ValueError:
             return ValueError(f"{name}: expected {expected}, got {getattr(self, name)!r}")
+
+        def finite(name: str) -> bool:
+            value = getattr(self, name)
+            return (isinstance(value, (int, float)) and not isinstance(value, bool)
+                    and math.isfinite(value))
 
         if not (self.omega_noise_std_radps >= 0.0 and math.isfinite(self.omega_noise_std_radps)):
             raise bad("omega_noise_std_radps", "a finite number >= 0 (rad/s)")
         teeth = self.encoder_teeth
         if isinstance(teeth, bool) or not isinstance(teeth, int) or teeth < 0:
             raise bad("encoder_teeth", "an integer >= 0 (0 = ideal)")
-        if not self.encoder_window_s >= 0.0:
+        if not (finite("encoder_window_s") and self.encoder_window_s >= 0.0):
             raise bad("encoder_window_s", "a number >= 0 (s)")
         if self.speed_source not in SPEED_SOURCES:
             raise bad("speed_source", "one of " + ", ".join(SPEED_SOURCES))
@@ -167,10 +288,45 @@ class SensorParams:
                 raise bad(name, "a number > 0")
         if not self.accel_filter_s >= 0.0:
             raise bad("accel_filter_s", "a number >= 0 (s)")
+        if self.encoder_mode not in ENCODER_MODES:
+            raise bad("encoder_mode", "one of " + ", ".join(ENCODER_MODES))
+        if not (finite("timer_resolution_s") and self.timer_resolution_s >= 0.0):
+            raise bad("timer_resolution_s", "a finite number >= 0 (s; 0 = exact edge times)")
+        if not (finite("tooth_pitch_error")
+                and 0.0 <= self.tooth_pitch_error < TOOTH_PITCH_ERROR_MAX):
+            raise bad("tooth_pitch_error",
+                      f"a number in [0, {TOOTH_PITCH_ERROR_MAX}) (relative std of a tooth)")
+        for name, unit in (("wheel_speed_min_mps", "m/s"), ("accel_noise_mps2", "m/s^2"),
+                           ("gyro_noise_radps", "rad/s")):
+            if not (finite(name) and getattr(self, name) >= 0.0):
+                raise bad(name, f"a finite number >= 0 ({unit})")
+        if not finite("accel_bias_mps2"):
+            raise bad("accel_bias_mps2", "a finite number (m/s^2)")
+        if self.preset not in PRESET_NAMES:
+            raise bad("preset", "one of " + ", ".join(PRESET_NAMES))
+
+    @property
+    def imu_noisy(self) -> bool:
+        """Whether the inertial sensor adds noise (its draws follow the wheels')."""
+        return self.accel_noise_mps2 > 0.0 or self.gyro_noise_radps > 0.0
+
+
+#: named parameter sets: ``"ideal"`` (the truth) and ``"production"`` (a 48-tooth tone ring
+#: timed edge by edge on a 1 us timer with 0.2 % pitch errors, no reading below 0.5 m/s;
+#: an IMU with a 0.1 m/s^2 accelerometer bias and white noise)
+PRESETS: dict[str, SensorParams] = {
+    "ideal": SensorParams(),
+    "production": SensorParams(
+        encoder_teeth=48, encoder_mode="period", encoder_window_s=0.0,
+        timer_resolution_s=1e-6, tooth_pitch_error=0.002, wheel_speed_min_mps=0.5,
+        accel_bias_mps2=0.1, accel_noise_mps2=0.05, gyro_noise_radps=0.002,
+        omega_noise_std_radps=0.0, preset="production"),
+}
+assert tuple(PRESETS) == PRESET_NAMES
 
 
 # ---------------------------------------------------------------------------------------
-# The law (compiled; NUMBA_DISABLE_JIT=1 runs it as plain Python). Records are read and
+# The laws (compiled; NUMBA_DISABLE_JIT=1 runs them as plain Python). Records are read and
 # written as rec["field"] so that numpy's record views work too.
 
 
@@ -210,6 +366,124 @@ def encoder_rate(p, wheel, ring, t_s, angle_rad, true_rate_radps):
 
 
 @jit(inline=True)
+def _edges_at_or_below(teeth, theta):
+    """``c(theta)``: the index of the last edge at or below ``theta`` [rad], counting edge
+    ``q`` at ``(q // N) 2 pi + teeth[q % N]`` (``teeth`` one wheel's (N + 1,) row)."""
+    n = teeth.shape[0] - 1
+    rev = teeth[n]
+    m = math.floor(theta / rev)
+    phi = theta - m * rev
+    if phi < 0.0:
+        m -= 1
+        phi += rev
+    elif phi >= rev:
+        m += 1
+        phi -= rev
+    lo, hi = 0, n  # teeth[lo] <= phi < teeth[hi]
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if teeth[mid] <= phi:
+            lo = mid
+        else:
+            hi = mid
+    return int(m) * n + lo
+
+
+@jit(inline=True)
+def _push_edge(wheel, row, t_edge_s):
+    """One edge time into a wheel's row of the edge ring (the oldest dropped when full)."""
+    cap = row.shape[0]
+    n, head = wheel["edges_held"], wheel["edge_head"]
+    row[(head + n) % cap] = t_edge_s
+    if n < cap:
+        wheel["edges_held"] = n + 1
+    else:
+        wheel["edge_head"] = (head + 1) % cap
+
+
+@jit
+def tone_ring_step(p, wheels, edges, teeth, t_s, angles_rad):
+    """The edges every wheel's tone ring passed since the previous call (module docstring).
+
+    ``p``: a :data:`SENSOR_PARAMS` record; ``wheels``: :data:`SENSOR_WHEEL_STATE` (n,);
+    ``edges``: float64 (n, E), each wheel's ring of quantised edge times [s] (newest kept);
+    ``teeth``: float64 (n, N + 1), each wheel's edge angles in a revolution
+    (``teeth[i, 0] = 0``, ``teeth[i, N] = 2 pi``); ``t_s``: the time now [s];
+    ``angles_rad``: float64 (n,), the spin angles now. Every edge angle ``e`` with
+    ``min(theta0, theta1) < e <= max(theta0, theta1)`` is one edge, at the time linear in
+    angle within the step, quantised down to ``timer_resolution_s``. The first call only
+    stores the angles and the time. Does nothing without a tone ring.
+    """
+    cap = edges.shape[1]
+    if p["encoder_pitch_rad"] <= 0.0 or cap == 0:
+        return
+    res = p["timer_resolution_s"]
+    n_teeth = teeth.shape[1] - 1
+    for i in range(wheels.shape[0]):
+        w = wheels[i]
+        a1 = angles_rad[i]
+        if w["tone_started"] == 0:
+            w["tone_started"] = 1
+            w["tone_angle_rad"] = a1
+            w["tone_t_s"] = t_s
+            continue
+        a0 = w["tone_angle_rad"]
+        t0 = w["tone_t_s"]
+        if a1 != a0:
+            ring_teeth = teeth[i]
+            up = a1 > a0
+            q_lo = _edges_at_or_below(ring_teeth, a0 if up else a1)
+            q_hi = _edges_at_or_below(ring_teeth, a1 if up else a0)
+            crossed = q_hi - q_lo
+            rev = ring_teeth[n_teeth]
+            for k in range(crossed - cap if crossed > cap else 0, crossed):
+                q = q_lo + 1 + k if up else q_hi - k
+                e = (q // n_teeth) * rev + ring_teeth[q % n_teeth]
+                f = (e - a0) / (a1 - a0)
+                f = 0.0 if f < 0.0 else (1.0 if f > 1.0 else f)
+                t = t0 + f * (t_s - t0)
+                if res > 0.0:
+                    t = math.floor(t / res) * res
+                _push_edge(w, edges[i], t)
+        w["tone_angle_rad"] = a1
+        w["tone_t_s"] = t_s
+
+
+@jit(inline=True)
+def period_rate(p, wheel, row, t_s, true_rate_radps):
+    """Edge-timing spin rate of one wheel at the sample at ``t_s`` [s] (module docstring):
+    ``(n - 1) d / (t_last - t_first)`` over the edges in ``(t_s - W, t_s]`` and the latest
+    one before; else the held value bounded by ``d / (t_s - t_last)``, or
+    ``true_rate_radps`` before any edge pair. ``row``: the wheel's edge ring, holding the
+    edges up to ``t_s``."""
+    pitch = p["encoder_pitch_rad"]
+    cap = row.shape[0]
+    n, head = wheel["edges_held"], wheel["edge_head"]
+    if n == 0:
+        return wheel["period_omega_radps"] if wheel["period_valid"] != 0 else true_rate_radps
+    cut = t_s - p["encoder_window_time_s"]
+    k = n - 1
+    while k >= 0 and row[(head + k) % cap] > cut:
+        k -= 1
+    first = k if k >= 0 else 0
+    t_first = row[(head + first) % cap]
+    t_last = row[(head + n - 1) % cap]
+    if n - first >= 2 and t_last > t_first:
+        w = (n - 1 - first) * pitch / (t_last - t_first)
+        wheel["period_omega_radps"] = w
+        wheel["period_valid"] = 1
+        return w
+    if wheel["period_valid"] == 0:
+        return true_rate_radps
+    w = wheel["period_omega_radps"]
+    if t_s > t_last:
+        bound = pitch / (t_s - t_last)
+        if bound < w:
+            w = bound
+    return w
+
+
+@jit(inline=True)
 def wheel_accelerations(p, wheels, first, dt, radius_m, meas):
     """``a_k = (omega_k - omega_{k-1}) r / dt`` of the measured spin (0 on the first sample
     or when ``dt <= 0``), low-passed ``a_k = a_{k-1} + (1 - exp(-dt / tau)) (raw - a_{k-1})``
@@ -229,6 +503,54 @@ def wheel_accelerations(p, wheels, first, dt, radius_m, meas):
         meas[i]["wheel_accel_mps2"] = acc
         wheel["accel_mps2"] = acc
         wheel["omega_prev_radps"] = w
+
+
+@jit(inline=True)
+def _wheel_signals(p, s, wheels, ring, edges, t_s, truth, spin_angles_rad, noise_row,
+                   radius_m, meas, timed):
+    """Spin, wheel speed and wheel acceleration of every wheel, then the sample's state
+    (``timed``: the tone ring's edge-timing law, else the edge counter)."""
+    first, dt = _sample_step(p, s, t_s)
+    pitch = p["encoder_pitch_rad"]
+    std = p["omega_noise_std_radps"]
+    v_min = p["wheel_speed_min_mps"]
+    for i in range(meas.shape[0]):
+        w = truth[i]["omega_radps"]
+        if pitch > 0.0:
+            if timed:
+                w = period_rate(p, wheels[i], edges[i], t_s, w)
+            else:
+                w = encoder_rate(p, wheels[i], ring[i], t_s, spin_angles_rad[i], w)
+        if std != 0.0:
+            w += noise_row[i]
+        if v_min > 0.0 and abs(w) * radius_m[i] < v_min:
+            w = 0.0
+        meas[i]["omega_radps"] = w
+        meas[i]["wheel_speed_mps"] = w * radius_m[i]
+    wheel_accelerations(p, wheels, first, dt, radius_m, meas)
+    s["t_prev_s"] = t_s
+    s["first_sample"] = 0
+
+
+@jit
+def measure_wheels(p, s, wheels, ring, edges, t_s, truth, spin_angles_rad, noise_row,
+                   radius_m, meas):
+    """Every wheel's spin, wheel speed and wheel acceleration at the sample at ``t_s`` [s]
+    (the module docstring's law; not the vehicle speed nor the slip), and the sample's
+    state (``t_prev_s``, ``first_sample``).
+
+    ``p``: a :data:`SENSOR_PARAMS` record, ``s``: a :data:`SENSOR_STATE` record (pass
+    ``array[0]``), ``wheels``: :data:`SENSOR_WHEEL_STATE` (n,), ``ring``: float64
+    (n, W + 1, 2) edge-counter records, ``edges``: float64 (n, E) the tone rings' edge
+    times (filled by :func:`tone_ring_step` up to ``t_s``); ``truth``:
+    :data:`~brakesim.core.records.CONTACT_OUT` (n,) (true spin ``omega_radps``);
+    ``spin_angles_rad`` (read by the edge counter), ``noise_row`` (this sample's draws:
+    column ``i`` added to wheel ``i`` when ``omega_noise_std_radps != 0``) and ``radius_m``
+    (rolling radii): float64. Writes ``omega_radps``, ``wheel_speed_mps`` and
+    ``wheel_accel_mps2`` of ``meas``, :data:`~brakesim.core.records.MEASUREMENT` (n,).
+    """
+    _wheel_signals(p, s, wheels, ring, edges, t_s, truth, spin_angles_rad, noise_row,
+                   radius_m, meas, p["encoder_period"] != 0)
 
 
 @jit(inline=True)
@@ -268,35 +590,37 @@ def slips(p, meas):
         meas[i]["slip"] = (v - meas[i]["wheel_speed_mps"]) / (v if v > vmin else vmin)
 
 
-@jit
-def measure(p, s, wheels, ring, t_s, truth, spin_angles_rad, noise_radps, radius_m, meas):
-    """Every wheel's measurement at the sample at ``t_s`` [s] (the module docstring's law).
-
-    ``p``: a :data:`SENSOR_PARAMS` record, ``s``: a :data:`SENSOR_STATE` record (pass
-    ``array[0]``), ``wheels``: :data:`SENSOR_WHEEL_STATE` (n,), ``ring``: float64
-    (n, W + 1, 2) encoder edge records; ``truth``: :data:`~brakesim.core.records.CONTACT_OUT`
-    (n,) (true spin ``omega_radps``, wheel-centre speed ``v_long_mps``); ``spin_angles_rad``
-    (true spin angles, read when ``encoder_pitch_rad > 0``), ``noise_radps`` (this sample's
-    Gaussian draws, added when ``omega_noise_std_radps != 0``) and ``radius_m`` (rolling
-    radii): float64 (n,). Writes ``meas``, :data:`~brakesim.core.records.MEASUREMENT` (n,),
-    and advances the state.
-    """
+@jit(inline=True)
+def _measure_all(p, s, wheels, ring, edges, t_s, truth, spin_angles_rad, noise_row,
+                 radius_m, meas, timed):
+    """The wheels, the vehicle speed (reference or true) and the slips of one sample."""
     first, dt = _sample_step(p, s, t_s)
-    pitch = p["encoder_pitch_rad"]
-    std = p["omega_noise_std_radps"]
-    for i in range(meas.shape[0]):
-        w = truth[i]["omega_radps"]
-        if pitch > 0.0:
-            w = encoder_rate(p, wheels[i], ring[i], t_s, spin_angles_rad[i], w)
-        if std != 0.0:
-            w += noise_radps[i]
-        meas[i]["omega_radps"] = w
-        meas[i]["wheel_speed_mps"] = w * radius_m[i]
-    wheel_accelerations(p, wheels, first, dt, radius_m, meas)
+    _wheel_signals(p, s, wheels, ring, edges, t_s, truth, spin_angles_rad, noise_row,
+                   radius_m, meas, timed)
     vehicle_speeds(p, s, first, dt, truth, meas)
     slips(p, meas)
-    s["t_prev_s"] = t_s
-    s["first_sample"] = 0
+
+
+@jit
+def measure(p, s, wheels, ring, t_s, truth, spin_angles_rad, noise_radps, radius_m, meas):
+    """Every wheel's measurement at the sample at ``t_s`` [s], for a loop without tone-ring
+    edges: :func:`measure_wheels` with the edge counter for an encoder (whatever
+    ``encoder_mode`` says), the vehicle speed (:func:`vehicle_speeds`) and the slips.
+
+    Arguments as for :func:`measure_wheels` without ``edges``; writes every field of
+    ``meas`` and advances the state.
+    """
+    _measure_all(p, s, wheels, ring, np.empty((meas.shape[0], 0)), t_s, truth,
+                 spin_angles_rad, noise_radps, radius_m, meas, False)
+
+
+@jit
+def measure_sample(p, s, wheels, ring, edges, t_s, truth, spin_angles_rad, noise_row,
+                   radius_m, meas):
+    """:func:`measure` with the tone rings' ``edges``, each encoder read by its
+    ``encoder_mode``'s law (what :class:`Sensors` calls)."""
+    _measure_all(p, s, wheels, ring, edges, t_s, truth, spin_angles_rad, noise_row,
+                 radius_m, meas, p["encoder_period"] != 0)
 
 
 @jit
@@ -311,6 +635,42 @@ def integrate_spin_angles(p, s, wheels, t_s, truth, spin_angles_rad):
         spin_angles_rad[i] = angle
 
 
+@jit
+def imu_measure(p, sensordata, acc_adr, gyro_adr, noise_row, n_wheels, imu):
+    """The inertial sensor at a sample into ``imu[0]``
+    (:data:`~brakesim.core.records.IMU_MEASUREMENT`, module docstring).
+
+    ``sensordata``: MuJoCo's; ``acc_adr``, ``gyro_adr``: the 3-axis accelerometer's and
+    gyro's first entries in it (-1: none; that sensor reads zeros); ``noise_row``: this
+    sample's draws, ``noise_row[n_wheels + k]`` (k = 0..5: ax, ay, az, roll, pitch, yaw
+    rate) already scaled by their std, read only when that std is > 0. ``ax`` gets
+    ``accel_bias_mps2``.
+    """
+    m = imu[0]
+    if acc_adr >= 0:
+        ax = sensordata[acc_adr] + p["accel_bias_mps2"]
+        ay = sensordata[acc_adr + 1]
+        az = sensordata[acc_adr + 2]
+        if p["accel_noise_mps2"] > 0.0:
+            ax += noise_row[n_wheels]
+            ay += noise_row[n_wheels + 1]
+            az += noise_row[n_wheels + 2]
+    else:
+        ax = ay = az = 0.0
+    m["ax_mps2"], m["ay_mps2"], m["az_mps2"] = ax, ay, az
+    if gyro_adr >= 0:
+        gx = sensordata[gyro_adr]
+        gy = sensordata[gyro_adr + 1]
+        gz = sensordata[gyro_adr + 2]
+        if p["gyro_noise_radps"] > 0.0:
+            gx += noise_row[n_wheels + 3]
+            gy += noise_row[n_wheels + 4]
+            gz += noise_row[n_wheels + 5]
+    else:
+        gx = gy = gz = 0.0
+    m["roll_rate_radps"], m["pitch_rate_radps"], m["yaw_rate_radps"] = gx, gy, gz
+
+
 # ---------------------------------------------------------------------------------------
 # Python side: the records of a run, the noise draws, the friendly class
 
@@ -322,43 +682,103 @@ class SensorRecords:
     params: np.ndarray  # SENSOR_PARAMS (1,)
     state: np.ndarray  # SENSOR_STATE (1,)
     wheels: np.ndarray  # SENSOR_WHEEL_STATE (n,)
-    ring: np.ndarray  # float64 (n, W + 1, 2): encoder (edge count, time) records
+    ring: np.ndarray  # float64 (n, W + 1, 2): edge-counter (edge count, time) records
+    edges: np.ndarray  # float64 (n, E): the tone rings' latest edge times [s] (E = 0: none)
+    teeth: np.ndarray  # float64 (n, N + 1): each tone ring's edge angles in a revolution
+
+
+def edge_ring_size(params: SensorParams, sample_time_s: float) -> int:
+    """``E``: edge times held per wheel, every edge of a processing window (and of one
+    controller period more) at :data:`OMEGA_MAX_RADPS`, plus 2; 0 without a tone ring."""
+    if not params.encoder_teeth:
+        return 0
+    window_s = params.encoder_window_s if params.encoder_window_s > 0.0 else sample_time_s
+    per_s = params.encoder_teeth * OMEGA_MAX_RADPS / (2.0 * math.pi)
+    return math.ceil(per_s * (window_s + sample_time_s)) + 2
+
+
+def tooth_edges(params: SensorParams, n_wheels: int) -> np.ndarray:
+    """Each wheel's edge angles in a revolution [rad], (n, N + 1): 0, the cumulative tooth
+    widths ``d (1 + e_j)`` (``e_j ~ N(0, tooth_pitch_error)`` from
+    ``numpy.random.default_rng((seed, wheel))``, mean removed), ``2 pi`` exactly."""
+    n = params.encoder_teeth
+    teeth = np.zeros((n_wheels, n + 1))
+    if not n:
+        return teeth
+    pitch = 2.0 * math.pi / n
+    for i in range(n_wheels):
+        e = np.zeros(n)
+        if params.tooth_pitch_error > 0.0:
+            rng = np.random.default_rng((params.seed & 0xFFFF_FFFF_FFFF_FFFF, i))
+            e = rng.normal(0.0, params.tooth_pitch_error, n)
+            e -= e.mean()
+        widths = pitch * (1.0 + e)
+        if not np.all(widths > 0.0):
+            raise ValueError(f"tooth_pitch_error: {params.tooth_pitch_error!r} drew a tooth "
+                             f"of width <= 0 on wheel {i}; choose a smaller error")
+        teeth[i, 1:] = np.cumsum(widths)
+        teeth[i, n] = 2.0 * math.pi
+    return teeth
 
 
 def sensor_records(params: SensorParams, sample_time_s: float, n_wheels: int) -> SensorRecords:
     """The records of a run about to start: ``params`` packed for the controller period
-    ``sample_time_s`` [s] (window ``W = max(1, round(window / h))``, 0 meaning one
-    period), no history."""
+    ``sample_time_s`` [s] (edge-counter window ``W = max(1, round(window / h))``, the
+    period law's window ``encoder_window_s``, 0 meaning one period), the tone rings'
+    teeth (:func:`tooth_edges`) and an empty edge ring of :func:`edge_ring_size` slots,
+    no history."""
     window_s = params.encoder_window_s if params.encoder_window_s > 0.0 else sample_time_s
     window = max(1, round(window_s / sample_time_s))
     p = np.zeros(1, dtype=SENSOR_PARAMS)
-    p[0] = (float(params.omega_noise_std_radps),
-            2.0 * math.pi / params.encoder_teeth if params.encoder_teeth else 0.0,
-            window, 1 if params.speed_source == "estimated" else 0,
-            float(params.estimate_decel_max_mps2), float(params.estimate_accel_max_mps2),
-            float(params.accel_filter_s), float(params.slip_speed_min_mps),
-            float(sample_time_s))
+    row = p[0]
+    for name in ("omega_noise_std_radps", "estimate_decel_max_mps2",
+                 "estimate_accel_max_mps2", "accel_filter_s", "slip_speed_min_mps",
+                 "timer_resolution_s", "tooth_pitch_error", "wheel_speed_min_mps",
+                 "accel_bias_mps2", "accel_noise_mps2", "gyro_noise_radps"):
+        row[name] = float(getattr(params, name))
+    row["encoder_pitch_rad"] = 2.0 * math.pi / params.encoder_teeth if params.encoder_teeth \
+        else 0.0
+    row["encoder_window_samples"] = window
+    row["speed_estimated"] = 1 if params.speed_source == "estimated" else 0
+    row["sample_time_s"] = float(sample_time_s)
+    row["encoder_period"] = 1 if params.encoder_mode == "period" else 0
+    row["encoder_window_time_s"] = float(window_s)
     state = np.zeros(1, dtype=SENSOR_STATE)
     state[0]["first_sample"] = 1
     return SensorRecords(p, state, np.zeros(n_wheels, dtype=SENSOR_WHEEL_STATE),
-                         np.zeros((n_wheels, window + 1, 2)))
+                         np.zeros((n_wheels, window + 1, 2)),
+                         np.zeros((n_wheels, edge_ring_size(params, sample_time_s))),
+                         tooth_edges(params, n_wheels))
 
 
 class NoiseDraws:
-    """The sensor's Gaussian draws, ``random.Random(seed).gauss(0, std)`` one per wheel per
-    sample in wheel order (the sequence :class:`Sensors` adds)."""
+    """The sensors' Gaussian draws from ``random.Random(seed)``, one row per sample: the
+    wheels' ``gauss(0, omega_noise_std_radps)`` in wheel order (the sequence
+    :class:`Sensors` adds), then, when the IMU is noisy, its six already-scaled draws
+    (ax, ay, az: ``gauss(0, accel_noise_mps2)``; roll, pitch, yaw rate:
+    ``gauss(0, gyro_noise_radps)``)."""
 
     def __init__(self, p: SensorParams, n_wheels: int) -> None:
         self._rng = random.Random(p.seed)
         self._std = float(p.omega_noise_std_radps)
         self._n = n_wheels
+        self._imu = p.imu_noisy
+        self._imu_std = (float(p.accel_noise_mps2),) * 3 + (float(p.gyro_noise_radps),) * 3
+        #: the columns :meth:`fill` writes: the wheels', and the IMU's six when it is noisy
+        self.columns = n_wheels + (IMU_NOISE_COLUMNS if self._imu else 0)
 
     def fill(self, table) -> None:
-        """The next ``len(table)`` samples' draws into ``table`` (samples x wheels)."""
+        """The next ``len(table)`` samples' draws into the first :attr:`columns` columns of
+        ``table`` (samples x columns, or wider)."""
         g = self._rng.gauss
         std = self._std
+        n = self._n
+        cols = self.columns
         for k in range(len(table)):
-            table[k] = [g(0.0, std) for _ in range(self._n)]
+            row = [g(0.0, std) for _ in range(n)]
+            if self._imu:
+                row.extend(g(0.0, s) for s in self._imu_std)
+            table[k, :cols] = row
 
 
 class Sensors:
@@ -368,7 +788,9 @@ class Sensors:
     (``front_index[i] == i`` for a front wheel), given here or to :meth:`measure`;
     ``Sensors()`` is the ideal sensor. ``sample_time_s`` is the controller
     period, used for the encoder window; the actual ``dt`` between calls comes from
-    ``t_s``. The measurement is :func:`measure` on this object's own records.
+    ``t_s``. The measurement is :func:`measure_sample` on this object's own records,
+    after :func:`tone_ring_step` with the sample's angles when the tone ring is timed
+    (the angle taken as linear in time between two samples).
     """
 
     def __init__(
@@ -405,11 +827,14 @@ class Sensors:
             self.reset()
 
     def reset(self) -> None:
-        """Forget the history (angles, filters, speed estimate) and re-seed the noise."""
+        """Forget the history (angles, edges, filters, speed estimate) and re-seed the
+        noise."""
         n = self.n_wheels
         self.records = sensor_records(self.params, self.sample_time_s, n)
         self._draws = NoiseDraws(self.params, n)
-        self._noise = np.zeros((1, n))
+        self._noise = np.zeros((1, self._draws.columns))
+        self._noisy = bool(self.params.omega_noise_std_radps) or self.params.imu_noisy
+        self._timed = bool(self.params.encoder_teeth) and self.params.encoder_mode == "period"
         self._truth = np.zeros(n, dtype=CONTACT_OUT)
         self._angles = np.zeros(n)
         self._radii = np.zeros(n)
@@ -456,10 +881,12 @@ class Sensors:
                 integrate_spin_angles(p, s, rec.wheels, t_s, truth, self._angles)
             else:
                 self._angles[:] = spin_angles_rad
-        if self.params.omega_noise_std_radps:
+            if self._timed:
+                tone_ring_step(p, rec.wheels, rec.edges, rec.teeth, t_s, self._angles)
+        if self._noisy:
             self._draws.fill(self._noise)
-        measure(p, s, rec.wheels, rec.ring, t_s, truth, self._angles, self._noise[0],
-                self._radii, self._meas)
+        measure_sample(p, s, rec.wheels, rec.ring, rec.edges, t_s, truth, self._angles,
+                       self._noise[0], self._radii, self._meas)
         rows = self._meas.tolist()  # (omega, wheel speed, vehicle speed, slip, accel)
         wm = WheelMeasurement
         return tuple([

@@ -16,6 +16,16 @@ y axis (positive = rolling forward), an actuator ``emb_<w>`` (``gear="0"``,
 ``chassis_linvel``. Steerable wheels have a position actuator ``steer_<w>``. The chassis
 moves on a free joint or on slides named ``x``, ``z`` (and a hinge ``pitch``).
 
+Optional, the inertial sensor (every shipped model has it): a site ``imu`` on the body
+``chassis``, its axes those of the chassis frame (x forward, y left, z up), carrying an
+``<accelerometer name="imu_acc">`` and a ``<gyro name="imu_gyro">``
+(:attr:`Vehicle.imu_acc_adr`, :attr:`Vehicle.imu_gyro_adr`; -1 for a sensor the model
+lacks). The shipped models put the site at the chassis body's centre of mass as written
+in the file (a ``cog_height_m`` override moves the centre of mass, not the site) and list
+the two sensors last, after every sensor above. :attr:`WheelIndex.x_m`,
+:attr:`WheelIndex.y_m` are each wheel centre's position relative to the ``imu`` site in
+the chassis frame at the model's reference pose (``qpos0``); 0 without the site.
+
 Nobody outside this module indexes ``qpos``, ``qvel`` or ``sensordata``.
 """
 
@@ -88,6 +98,8 @@ class WheelIndex:
     omega_adr: int
     is_front: bool
     left: bool
+    x_m: float = 0.0  # wheel centre ahead of the imu site, chassis frame, reference pose
+    y_m: float = 0.0  # wheel centre left of the imu site (0 for both without the site)
 
 
 def _custom_number(spec: mujoco.MjSpec, name: str, source: Path) -> float:
@@ -239,6 +251,7 @@ class Vehicle:
         mujoco.mj_forward(m, data)
         chassis_x = float(data.xpos[self.chassis_body][0])
         rot = data.xmat[self.chassis_body].reshape(3, 3)
+        imu_pos = self._index_imu(data, rot)
         wheels = []
         self.wheel_positions_m: dict[str, tuple[float, float, float]] = {}
         for w in self.wheel_names:
@@ -247,6 +260,7 @@ class Vehicle:
             pos = data.xpos[body]
             rel = rot.T @ (pos - data.xpos[self.chassis_body])
             self.wheel_positions_m[w] = tuple(float(v) for v in rel)
+            to_imu = rot.T @ (pos - imu_pos) if imu_pos is not None else np.zeros(3)
             wheels.append(
                 WheelIndex(
                     name=w,
@@ -261,6 +275,8 @@ class Vehicle:
                     omega_adr=sensor_adr(f"wheel_{w}_omega"),
                     is_front=float(pos[0]) >= chassis_x,
                     left=float(pos[1]) >= -1e-9,
+                    x_m=float(to_imu[0]),
+                    y_m=float(to_imu[1]),
                 )
             )
         self.wheels: tuple[WheelIndex, ...] = tuple(wheels)
@@ -271,6 +287,29 @@ class Vehicle:
             wi.name: wi.name if wi.is_front or not fronts
             else ([f for f in fronts if f.left == wi.left] or fronts)[0].name
             for wi in wheels}
+
+    def _index_imu(self, data: mujoco.MjData, rot: np.ndarray) -> np.ndarray | None:
+        """The inertial sensor's sensordata addresses (-1: none) and its site's position in
+        the world at the reference pose (None without the site)."""
+        m = self.model
+
+        def optional_sensor(name: str) -> int:
+            sid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, name)
+            return int(m.sensor_adr[sid]) if sid >= 0 else -1
+
+        #: sensordata address of the 3-axis accelerometer ``imu_acc`` (-1: none)
+        self.imu_acc_adr = optional_sensor("imu_acc")
+        #: sensordata address of the 3-axis gyro ``imu_gyro`` (-1: none)
+        self.imu_gyro_adr = optional_sensor("imu_gyro")
+        site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "imu")
+        if site < 0:
+            return None
+        if m.site_bodyid[site] != self.chassis_body:
+            raise ValueError(f"{self.path}: site 'imu' must be on the body 'chassis'")
+        if not np.allclose(data.site_xmat[site].reshape(3, 3), rot, atol=1e-9):
+            raise ValueError(f"{self.path}: site 'imu' must have the chassis frame's axes "
+                             "(no rotation of its own)")
+        return np.array(data.site_xpos[site])
 
     # ---------------------------------------------------------------- state
     def new_data(self) -> mujoco.MjData:

@@ -42,6 +42,7 @@
       <joint name="z" type="slide" axis="0 0 1"/>
       <joint name="pitch" type="hinge" axis="0 1 0"/>
       <inertial pos="0 0 0" mass="482.86" diaginertia="103.6 782.91 886.5"/>
+      <site name="imu" pos="0 0 0"/>  <!-- the inertial sensor, at the chassis centre of mass -->
       <geom type="box" size="2.25 0.4 0.4" pos="-0.13 0 0.1" mass="0" contype="0"
             conaffinity="0" rgba="0.3 0.4 0.7 0.6"/>
       <body name="wheel_F" pos="1.1562 0 -0.2697">
@@ -78,5 +79,7 @@
     <framelinvel name="wheel_R_linvel" objtype="xbody" objname="wheel_R"/>
     <frameyaxis name="wheel_R_axis" objtype="xbody" objname="wheel_R"/>
     <jointvel name="wheel_R_omega" joint="spin_R"/>
+    <accelerometer name="imu_acc" site="imu"/>
+    <gyro name="imu_gyro" site="imu"/>
   </sensor>
 </mujoco>

@@ -38,6 +38,7 @@
       <joint name="z" type="slide" axis="0 0 1"/>
       <joint name="pitch" type="hinge" axis="0 1 0"/>
       <inertial pos="0 0 0" mass="250" diaginertia="30 120 100"/>
+      <site name="imu" pos="0 0 0"/>  <!-- the inertial sensor, at the chassis centre of mass -->
       <geom type="box" size="0.7 0.15 0.25" pos="0 0 0.0" mass="0" contype="0"
             conaffinity="0" rgba="0.7 0.2 0.2 0.6"/>
       <body name="wheel_F" pos="0.70 0 -0.38">
@@ -74,5 +75,7 @@
     <framelinvel name="wheel_R_linvel" objtype="xbody" objname="wheel_R"/>
     <frameyaxis name="wheel_R_axis" objtype="xbody" objname="wheel_R"/>
     <jointvel name="wheel_R_omega" joint="spin_R"/>
+    <accelerometer name="imu_acc" site="imu"/>
+    <gyro name="imu_gyro" site="imu"/>
   </sensor>
 </mujoco>

@@ -46,6 +46,7 @@
     <body name="chassis" pos="0 0 0.6137">
       <freejoint name="chassis"/>
       <inertial pos="0 0 0" mass="965.71" diaginertia="207.27 1565.82 1773.0"/>
+      <site name="imu" pos="0 0 0"/>  <!-- the inertial sensor, at the chassis centre of mass -->
       <geom type="box" size="2.254 0.805 0.35" pos="-0.13 0 0.15" mass="0" contype="0"
             conaffinity="0" rgba="0.3 0.4 0.7 0.6"/>
       <body name="corner_FL" pos="1.15620 0.69342 -0.2697">
@@ -138,5 +139,7 @@
     <framelinvel name="wheel_RR_linvel" objtype="xbody" objname="wheel_RR"/>
     <frameyaxis name="wheel_RR_axis" objtype="xbody" objname="wheel_RR"/>
     <jointvel name="wheel_RR_omega" joint="spin_RR"/>
+    <accelerometer name="imu_acc" site="imu"/>
+    <gyro name="imu_gyro" site="imu"/>
   </sensor>
 </mujoco>

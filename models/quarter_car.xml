@@ -43,6 +43,7 @@
       <joint name="x" type="slide" axis="1 0 0"/>
       <joint name="z" type="slide" axis="0 0 1"/>
       <inertial pos="0 0 0" mass="205" diaginertia="10 10 10"/>
+      <site name="imu" pos="0 0 0"/>  <!-- the inertial sensor, at the chassis centre of mass -->
       <geom type="box" size="0.3 0.2 0.15" pos="0 0 0.35" mass="0" contype="0" conaffinity="0"
             rgba="0.3 0.4 0.7 1"/>
       <body name="wheel_W" pos="0 0 0">
@@ -67,5 +68,7 @@
     <framelinvel name="wheel_W_linvel" objtype="xbody" objname="wheel_W"/>
     <frameyaxis name="wheel_W_axis" objtype="xbody" objname="wheel_W"/>
     <jointvel name="wheel_W_omega" joint="spin_W"/>
+    <accelerometer name="imu_acc" site="imu"/>
+    <gyro name="imu_gyro" site="imu"/>
   </sensor>
 </mujoco>

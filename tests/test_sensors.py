@@ -2,15 +2,20 @@
 
 References: the truth fed in, the one-tooth-per-window bound of an edge counter, the
 parameter std for the noise, and the closed-form slopes of the rate-limited estimator.
-The compiled law (:func:`brakesim.sensors.measure`, through :class:`Sensors`) is also
-compared with the plain-Python oracle ``tests/oracle/sensors.py`` on a long synthetic stop
-with lock-ups, in every sensor mode: 1e-12 relative, 1e-12 absolute (m/s, rad/s, m/s^2,
-slip), pass-through inputs exactly; and with itself run under ``NUMBA_DISABLE_JIT=1``
-(same tolerance: compiled and interpreted ``expm1``/division may round differently).
+The compiled law (:func:`brakesim.sensors.measure_sample` after
+:func:`brakesim.sensors.tone_ring_step`, through :class:`Sensors`) is also compared with
+the plain-Python oracle ``tests/oracle/sensors.py`` on a long synthetic stop with lock-ups,
+in every sensor mode (the edge counter, the tone ring timed edge by edge with pitch errors,
+the production preset): 1e-12 relative, 1e-12 absolute (m/s, rad/s, m/s^2, slip),
+pass-through inputs exactly; and with itself run under ``NUMBA_DISABLE_JIT=1`` (same
+tolerance: compiled and interpreted ``expm1``/division may round differently). The tone
+ring's physics (timer bound, pitch pattern) is checked in ``tests/test_tone_ring.py``, the
+inertial sensor in ``tests/test_imu.py``.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -26,7 +31,7 @@ from oracle.sensors import OracleSensors
 
 from brakesim import sensors as sensor_module
 from brakesim.core.records import CONTACT_OUT, MEASUREMENT
-from brakesim.sensors import NoiseDraws, SensorParams, Sensors, sensor_records
+from brakesim.sensors import PRESETS, NoiseDraws, SensorParams, Sensors, sensor_records
 
 H = 0.001
 FRONT = (0, 1, 0, 1)  # FL, FR, RL, RR
@@ -74,7 +79,8 @@ def test_slip_denominator_floor() -> None:
 def test_quantisation_error_below_one_tooth_per_window(window_s: float, given_angles: bool) -> None:
     teeth = 48
     pitch = 2.0 * math.pi / teeth
-    s = Sensors(SensorParams(encoder_teeth=teeth, encoder_window_s=window_s), FRONT)
+    s = Sensors(SensorParams(encoder_teeth=teeth, encoder_window_s=window_s,
+                             encoder_mode="count"), FRONT)
     w_samples = max(1, round(window_s / H))
     angles = [0.3, 1.0, 2.0, 0.0]
     hist = []
@@ -100,7 +106,7 @@ def test_quantisation_error_below_one_tooth_per_window(window_s: float, given_an
 
 
 def test_quantisation_is_really_applied() -> None:
-    s = Sensors(SensorParams(encoder_teeth=48), FRONT)
+    s = Sensors(SensorParams(encoder_teeth=48, encoder_mode="count"), FRONT)
     seen = set()
     for k in range(50):
         seen.add(round(s.measure(k * H, (80.0,) * 4, R, (25.0,) * 4, Z, Z, Z)[0].omega_radps, 6))
@@ -187,6 +193,17 @@ def test_estimate_rise_is_rate_limited_and_never_above_fastest_wheel() -> None:
         ({"encoder_teeth": 2.5}, "encoder_teeth"),
         ({"speed_source": "gps"}, "speed_source"),
         ({"estimate_decel_max_mps2": 0.0}, "estimate_decel_max_mps2"),
+        ({"encoder_window_s": math.inf}, "encoder_window_s"),
+        ({"encoder_mode": "edges"}, "encoder_mode"),
+        ({"timer_resolution_s": -1e-6}, "timer_resolution_s"),
+        ({"timer_resolution_s": math.nan}, "timer_resolution_s"),
+        ({"tooth_pitch_error": -0.01}, "tooth_pitch_error"),
+        ({"tooth_pitch_error": 0.5}, "tooth_pitch_error"),
+        ({"wheel_speed_min_mps": -0.1}, "wheel_speed_min_mps"),
+        ({"accel_bias_mps2": math.inf}, "accel_bias_mps2"),
+        ({"accel_noise_mps2": -0.1}, "accel_noise_mps2"),
+        ({"gyro_noise_radps": math.nan}, "gyro_noise_radps"),
+        ({"preset": "race"}, "preset"),
     ],
 )
 def test_invalid_sensor_params(kwargs: dict, field: str) -> None:
@@ -257,14 +274,27 @@ def run_sensor(s, rows, given_angles: bool) -> list:
     ]
 
 
+COUNT = {"encoder_mode": "count"}
 MODES = {  # name: (parameters, controller period in s)
     "ideal": (SensorParams(), H),
     "noise": (SensorParams(omega_noise_std_radps=0.5, seed=3), H),
-    "encoder48": (SensorParams(encoder_teeth=48), H),
-    "encoder100_w5ms": (SensorParams(encoder_teeth=100, encoder_window_s=0.005), H),
-    "encoder48_w10ms": (SensorParams(encoder_teeth=48, encoder_window_s=0.010), H),
-    "encoder60_w3.4ms": (SensorParams(encoder_teeth=60, encoder_window_s=0.0034), H),
-    "encoder48_h2ms_w6ms": (SensorParams(encoder_teeth=48, encoder_window_s=0.006), 0.002),
+    "encoder48": (SensorParams(encoder_teeth=48, **COUNT), H),
+    "encoder100_w5ms": (SensorParams(encoder_teeth=100, encoder_window_s=0.005, **COUNT), H),
+    "encoder48_w10ms": (SensorParams(encoder_teeth=48, encoder_window_s=0.010, **COUNT), H),
+    "encoder60_w3.4ms": (SensorParams(encoder_teeth=60, encoder_window_s=0.0034, **COUNT), H),
+    "encoder48_h2ms_w6ms": (
+        SensorParams(encoder_teeth=48, encoder_window_s=0.006, **COUNT), 0.002),
+    "period48": (SensorParams(encoder_teeth=48), H),
+    "period100_w5ms_pitch": (
+        SensorParams(encoder_teeth=100, encoder_window_s=0.005, tooth_pitch_error=0.01,
+                     seed=4), H),
+    "period60_h2ms_vmin": (
+        SensorParams(encoder_teeth=60, encoder_window_s=0.006, timer_resolution_s=2e-6,
+                     wheel_speed_min_mps=1.0), 0.002),
+    "production": (PRESETS["production"], H),
+    "production_noisy_estimated": (
+        dataclasses.replace(PRESETS["production"], omega_noise_std_radps=0.3, seed=12,
+                            speed_source="estimated", accel_filter_s=0.004), H),
     "estimated": (SensorParams(speed_source="estimated"), H),
     "estimated_tight": (
         SensorParams(speed_source="estimated", estimate_decel_max_mps2=8.0,
@@ -273,14 +303,16 @@ MODES = {  # name: (parameters, controller period in s)
     "noise_estimated": (
         SensorParams(omega_noise_std_radps=1.0, seed=9, speed_source="estimated"), H),
     "encoder_filtered": (
-        SensorParams(encoder_teeth=100, encoder_window_s=0.003, accel_filter_s=0.01), H),
+        SensorParams(encoder_teeth=100, encoder_window_s=0.003, accel_filter_s=0.01,
+                     **COUNT), H),
     "everything": (
         SensorParams(omega_noise_std_radps=0.2, seed=5, encoder_teeth=48,
-                     encoder_window_s=0.01, speed_source="estimated", accel_filter_s=0.004),
+                     encoder_window_s=0.01, speed_source="estimated", accel_filter_s=0.004,
+                     **COUNT),
         H),
     "everything_h2ms": (
         SensorParams(omega_noise_std_radps=0.3, seed=6, encoder_teeth=80,
-                     speed_source="estimated", accel_filter_s=0.02), 0.002),
+                     speed_source="estimated", accel_filter_s=0.02, **COUNT), 0.002),
 }
 _STOPS: dict = {}
 
@@ -318,7 +350,7 @@ def test_oracle_comparison_sees_every_mode_at_work():
     """The modes differ from the truth where they should (the comparison is not vacuous)."""
     rows = _stop(H, False)
     ideal = np.array(run_sensor(Sensors(MODES["ideal"][0], FRONT), rows, True), dtype=float)
-    for mode in ("noise", "encoder48", "estimated", "filtered"):
+    for mode in ("noise", "encoder48", "estimated", "filtered", "period48", "production"):
         other = np.array(run_sensor(Sensors(MODES[mode][0], FRONT), rows, True), dtype=float)
         assert np.abs(other - ideal).max() > 1e-3, mode
 

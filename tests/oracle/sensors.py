@@ -2,19 +2,115 @@
 
 The implementation ``brakesim.sensors.Sensors.measure`` had before the law was compiled
 (deques of edge counts, lists, ``random.Random`` draws inline), kept as an independent
-reference for ``tests/test_sensors.py``. Same constructor and ``measure``/``reset`` as
-:class:`brakesim.sensors.Sensors`; the parameters and the returned
-:class:`~brakesim.sensors.WheelMeasurement` are the package's (data, not law).
+reference for ``tests/test_sensors.py``, with the tone ring timed edge by edge
+(:class:`OracleToneRing`: a sorted list of every edge angle, bisected, instead of the
+package's modular search) and the inertial sensor (:func:`imu_reading`). Same constructor
+and ``measure``/``reset`` as :class:`brakesim.sensors.Sensors`; the parameters, the
+returned :class:`~brakesim.sensors.WheelMeasurement` and the teeth's edge angles
+(``brakesim.sensors.tooth_edges``, the per-wheel draw of the pitch errors) are the
+package's (data, not law).
 """
 
 from __future__ import annotations
 
+import bisect
 import math
 import random
 from collections import deque
 from collections.abc import Sequence
 
-from brakesim.sensors import SensorParams, WheelMeasurement
+from brakesim.sensors import SensorParams, WheelMeasurement, tooth_edges
+
+
+class OracleToneRing:
+    """Tone rings of ``n`` wheels timed edge by edge, plain Python.
+
+    ``teeth[i]``: wheel ``i``'s edge angles in a revolution (``N + 1`` values, 0 to
+    ``2 pi``). Edge ``m N + j`` is at ``m teeth[i][N] + teeth[i][j]``; every edge angle in
+    ``(min(theta0, theta1), max(theta0, theta1)]`` between two calls is one edge, at the
+    time linear in angle, quantised down to ``timer_resolution_s``. Every edge is kept.
+    """
+
+    def __init__(self, params: SensorParams, sample_time_s: float, teeth) -> None:
+        self.teeth = [[float(x) for x in row] for row in teeth]
+        self.n_teeth = params.encoder_teeth
+        self.pitch = 2.0 * math.pi / self.n_teeth
+        self.res = params.timer_resolution_s
+        self.window = params.encoder_window_s if params.encoder_window_s > 0 else sample_time_s
+        n = len(self.teeth)
+        self.prev: list[tuple[float, float] | None] = [None] * n
+        self.edges: list[list[float]] = [[] for _ in range(n)]
+        self.held: list[float | None] = [None] * n
+        # every edge angle of revolutions lo_rev .. lo_rev + len // N - 1, sorted
+        self._angles: list[list[float]] = [[] for _ in range(n)]
+        self._lo_rev = [0] * n
+
+    def _edge_angles(self, i: int, lo: float, hi: float) -> list[float]:
+        """The sorted edge angles of wheel ``i`` in ``(lo, hi]``."""
+        rev = self.teeth[i][-1]
+        first, last = math.floor(lo / rev) - 1, math.floor(hi / rev) + 1
+        have = self._angles[i]
+        n_rev = len(have) // self.n_teeth
+        if not have or first < self._lo_rev[i] or last >= self._lo_rev[i] + n_rev:
+            start = min(first - 64, self._lo_rev[i]) if have else first - 64
+            stop = max(last + 64, self._lo_rev[i] + n_rev - 1) if have else last + 64
+            have = [m * rev + self.teeth[i][j]
+                    for m in range(start, stop + 1) for j in range(self.n_teeth)]
+            self._angles[i], self._lo_rev[i] = have, start
+        return have[bisect.bisect_right(have, lo):bisect.bisect_right(have, hi)]
+
+    def step(self, t_s: float, angles_rad: Sequence[float]) -> None:
+        """The edges passed since the previous call (the first call stores the angles)."""
+        for i, a1 in enumerate(angles_rad):
+            a1 = float(a1)
+            if self.prev[i] is None:
+                self.prev[i] = (t_s, a1)
+                continue
+            t0, a0 = self.prev[i]
+            if a1 != a0:
+                crossed = self._edge_angles(i, min(a0, a1), max(a0, a1))
+                if a1 < a0:
+                    crossed.reverse()
+                for e in crossed:
+                    f = min(1.0, max(0.0, (e - a0) / (a1 - a0)))
+                    t = t0 + f * (t_s - t0)
+                    if self.res > 0:
+                        t = math.floor(t / self.res) * self.res
+                    self.edges[i].append(t)
+            self.prev[i] = (t_s, a1)
+
+    def rate(self, i: int, t_s: float, true_rate: float) -> float:
+        """Wheel ``i``'s speed from its edges at the sample ``t_s``: the edges in
+        ``(t_s - W, t_s]`` and the latest before, ``(n - 1) d / span``; else the last such
+        value bounded by ``d / (t_s - t_last)``; the true rate before any."""
+        ev = self.edges[i]
+        start = max(0, bisect.bisect_right(ev, t_s - self.window) - 1)
+        used = ev[start:]
+        if len(used) >= 2 and used[-1] > used[0]:
+            self.held[i] = (len(used) - 1) * self.pitch / (used[-1] - used[0])
+            return self.held[i]
+        if self.held[i] is None:
+            return true_rate
+        if t_s > ev[-1]:
+            return min(self.held[i], self.pitch / (t_s - ev[-1]))
+        return self.held[i]
+
+
+def imu_reading(params: SensorParams, sensordata, acc_adr: int, gyro_adr: int, noise_row,
+                n_wheels: int) -> tuple[float, ...]:
+    """(ax, ay, az, roll, pitch, yaw rate): MuJoCo's accelerometer (+ the bias on ax) and
+    gyro, each + its noise column when that std is > 0; zeros for a missing sensor."""
+    out = [0.0] * 6
+    if acc_adr >= 0:
+        out[:3] = [float(sensordata[acc_adr + k]) for k in range(3)]
+        out[0] += params.accel_bias_mps2
+        if params.accel_noise_mps2 > 0:
+            out[:3] = [out[k] + noise_row[n_wheels + k] for k in range(3)]
+    if gyro_adr >= 0:
+        out[3:] = [float(sensordata[gyro_adr + k]) for k in range(3)]
+        if params.gyro_noise_radps > 0:
+            out[3:] = [out[3 + k] + noise_row[n_wheels + 3 + k] for k in range(3)]
+    return tuple(out)
 
 
 class OracleSensors:
@@ -43,7 +139,12 @@ class OracleSensors:
         win = params.encoder_window_s if params.encoder_window_s > 0.0 else sample_time_s
         self._window_samples = max(1, round(win / sample_time_s))
         self._pitch = 2.0 * math.pi / params.encoder_teeth if params.encoder_teeth else 0.0
-        self._ideal = params.encoder_teeth == 0 and params.omega_noise_std_radps == 0.0
+        self._timed = params.encoder_teeth > 0 and params.encoder_mode == "period"
+        self._ideal = (params.encoder_teeth == 0 and params.omega_noise_std_radps == 0.0
+                       and params.wheel_speed_min_mps == 0.0)
+        imu_noisy = params.accel_noise_mps2 > 0 or params.gyro_noise_radps > 0
+        self._imu_std = ([params.accel_noise_mps2] * 3 + [params.gyro_noise_radps] * 3
+                         if imu_noisy else [])
         self._estimated = params.speed_source == "estimated"
         self._accel_tf = params.accel_filter_s
         self.front_index: tuple[int, ...] = ()
@@ -76,6 +177,9 @@ class OracleSensors:
         self._omega_prev = [0.0] * n
         self._accel = [0.0] * n
         self._v_ref = 0.0
+        if self._timed:
+            self._ring = OracleToneRing(self.params, self.sample_time_s,
+                                        tooth_edges(self.params, n).tolist())
 
     def _quantise(self, i: int, angle: float, t_s: float) -> float:
         """Edge count over the last window, as a spin rate; NaN with no history yet."""
@@ -124,7 +228,8 @@ class OracleSensors:
         if self._ideal:
             omegas = omegas_radps
         else:
-            omegas = self._measured_omegas(t_s, dt, first, omegas_radps, spin_angles_rad)
+            omegas = self._measured_omegas(t_s, dt, first, omegas_radps, spin_angles_rad,
+                                           radii_m)
         speeds = [omegas[i] * radii_m[i] for i in range(n)]
         # wheel acceleration from the measured signal
         accels = self._accel
@@ -173,23 +278,39 @@ class OracleSensors:
         first: bool,
         omegas_radps: Sequence[float],
         spin_angles_rad: Sequence[float] | None,
+        radii_m: Sequence[float],
     ) -> list[float]:
-        """Quantised and noisy spin rates (module docstring, steps 1 and 2)."""
+        """Quantised, noisy spin rates, 0 below the minimum speed (module docstring,
+        steps 1 to 3); the IMU's draws follow each sample's wheels'."""
         n = self.n_wheels
         omegas = [0.0] * n
         rng = self._rng
         std = self.params.omega_noise_std_radps
+        v_min = self.params.wheel_speed_min_mps
+        angles = [0.0] * n
+        if self._pitch:
+            for i in range(n):
+                if spin_angles_rad is not None:
+                    angles[i] = spin_angles_rad[i]
+                else:
+                    angles[i] = self._angle[i] + (0.0 if first else omegas_radps[i] * dt)
+                    self._angle[i] = angles[i]
+            if self._timed:
+                self._ring.step(t_s, angles)
         for i in range(n):
             w = omegas_radps[i]
-            if self._pitch:
-                if spin_angles_rad is not None:
-                    ang = spin_angles_rad[i]
-                else:
-                    ang = self._angle[i] + (0.0 if first else w * dt)
-                    self._angle[i] = ang
-                q = self._quantise(i, ang, t_s)
+            if self._timed:
+                w = self._ring.rate(i, t_s, w)
+            elif self._pitch:
+                q = self._quantise(i, angles[i], t_s)
                 w = w if q != q else q  # NaN on the first sample: no edge history yet
-            if std:
-                w += rng.gauss(0.0, std)
+            if std or self._imu_std:
+                draw = rng.gauss(0.0, std)
+                if std:
+                    w += draw
+            if v_min and abs(w) * radii_m[i] < v_min:
+                w = 0.0
             omegas[i] = w
+        for s in self._imu_std:
+            rng.gauss(0.0, s)
         return omegas
