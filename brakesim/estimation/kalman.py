@@ -124,7 +124,7 @@ class KalmanParams:
     init_bias_std_mps2: float = 0.5  # std of b at the first sample, m/s^2
     free_torque_nm: float = 50.0  # full trust below this brake torque, none above twice, N m
     demand_rate_max_nmps: float = 5000.0  # ... demand rise rate, N m/s
-    accel_tol_mps2: float = 2.0  # ... |wheel - vehicle| acceleration (filtered), m/s^2
+    accel_tol_mps2: float = 3.0  # ... |wheel - vehicle| acceleration (filtered), m/s^2
     accel_filter_s: float = 0.01  # time constant of those accelerations' filter, s; 0 = none
     speed_tol_mps: float = 0.3  # ... shortfall of the wheel below the estimate: this ...
     speed_tol_ratio: float = 0.02  # ... plus this times the estimate

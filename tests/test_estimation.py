@@ -1,0 +1,542 @@
+"""Vehicle-speed estimators: true, reference and kalman (brakesim.estimation).
+
+References and tolerances:
+
+- ``true``: the truth fed in, exactly (the same numbers); its mean to 1e-15 relative.
+- ``reference``: the plain formula ``max(0, min(max(top, v - a_dec dt), v + a_acc dt))``
+  of ``tests/oracle/estimation.py``, bit for bit (``==``) on a long random trace that
+  makes both slope limits act.
+- ``kalman`` against the plain-Python oracle ``tests/oracle/estimation.py`` (2 x 2
+  matrix products, the trust rule and the anchoring written again from the docstring) on
+  a 4 s synthetic stop with steering, yaw, pitch, trust changes and re-anchoring:
+  1e-12 relative to each quantity's largest magnitude over the trace (the oracle's matrix
+  products, ``1 - exp`` for ``-expm1`` and ``(1 - k) p`` for ``p - k p`` round differently
+  in the last bits), discrete outputs (anchor wheel, trusted wheels, torque caps) exactly.
+- The filter against filterpy's ``KalmanFilter`` (same F, B, H, Q, R, four sequential
+  scalar updates per sample, all wheels trusted at trust 1): x and P to 1e-9 relative
+  (atol 1e-15 for P, 1e-12 for x; filterpy updates P in Joseph form).
+- Its gain against the steady-state gain from ``scipy.linalg.solve_discrete_are``: 1e-9
+  relative after 20000 samples (the slower of the Riccati recursion's modes has decayed to
+  ~1e-12 by then).
+- Tracking of a synthetic stop with known truth (27.8 m/s, 0.7 s rolling, -9 m/s^2 to
+  rest; accelerometer bias +-0.3 m/s^2 and noise 0.05 m/s^2; wheel slip 0.15 while braked,
+  a rear wheel released when its torque cap is below 1; wheel speeds quantised to 0.02 m/s
+  after 0.01 m/s noise): the brief's bounds, max |v_est - v| / v <= 2 % and RMS <= 1 %
+  above 5 m/s; the bias learnt while rolling within 0.05 m/s^2 (a sixth of it); every
+  wheel trusted at 99 % of the rolling samples. The reference speed fails the 2 % bound
+  on the same stop (the stop is a real test).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import random
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from oracle.estimation import OracleKalman, OracleReference, Sample
+
+from brakesim.core.records import (
+    CONTACT_OUT,
+    CONTROL_INPUT,
+    IMU_MEASUREMENT,
+    MEASUREMENT,
+    TELEMETRY,
+)
+from brakesim.estimation import (
+    CODES,
+    ESTIMATOR_WHEEL,
+    KALMAN,
+    REFERENCE,
+    SPEED_SOURCES,
+    TRUE,
+    Estimator,
+    KalmanParams,
+    estimate,
+    estimator_records,
+)
+
+H = 0.001
+G = 9.80665
+X = (1.2, 1.2, -1.4, -1.4)  # FL FR RL RR, from the reference point, m
+Y = (0.75, -0.75, 0.75, -0.75)
+REAR = (False, False, True, True)
+FULL_NM = (1500.0, 1500.0, 600.0, 600.0)  # driver torque per wheel at full pedal
+
+
+def _estimator(source: str, **kw) -> Estimator:
+    return Estimator(source, wheel_x_m=X, wheel_y_m=Y, rear=REAR, **kw)
+
+
+# ---------------------------------------------------------------------------------------
+# the synthetic stop
+
+
+def synthetic_stop(source: str, *, kalman: KalmanParams | None = None, bias: float = 0.3,
+                   seed: int = 1, manoeuvre: bool = False, record: bool = False,
+                   duration_s: float = math.inf) -> dict:
+    """A stop from 27.8 m/s: 0.7 s rolling, then -9 m/s^2 to rest, 0.2 s standing (or
+    the first ``duration_s``).
+
+    The driver's torque ramps to ``FULL_NM`` in 50 ms; a braked wheel's slip follows 0.15
+    times the pedal level (first order, 10 ms), a wheel whose torque cap (the estimator's
+    output) is below 1 has its slip decay to 0 (5 ms: ~0 within 20 ms) and its torque
+    follow the capped demand (5 ms). Wheel speeds: the wheel centre's speed times
+    ``1 - slip``, plus N(0, 0.01) m/s, quantised to 0.02 m/s; wheel accelerations their
+    backward difference. Accelerometer: ``a + bias + N(0, 0.05)``. Controllers count as
+    active while braking above 2 m/s. With ``manoeuvre`` the front wheels steer
+    ``0.05 sin(2 pi t / 1.3)`` rad, the chassis yaws at ``0.1 sin(2 pi t / 0.9)`` rad/s and
+    pitches at ``-0.02 cos(2 pi t / 0.5)`` rad/s (the wheel speeds and the accelerometer
+    consistent with it). With ``record`` every sample's inputs (oracle ``Sample``) and
+    outputs are kept.
+    """
+    rng = random.Random(seed)
+    est_obj = _estimator(source, kalman=kalman)
+    n = 4
+    meas = np.zeros(n, MEASUREMENT)
+    imu = np.zeros(1, IMU_MEASUREMENT)
+    inputs = np.zeros(n, CONTROL_INPUT)
+    tel = np.zeros(n, TELEMETRY)
+    truth = np.zeros(n, CONTACT_OUT)
+    slip = [0.0] * n
+    torque = [0.0] * n
+    cap = [1.0] * n
+    prev_ws = None
+    v0, a_brake, t_brake = 27.8, -9.0, 0.7
+    t_end = min(t_brake + v0 / -a_brake + 0.2, duration_s)
+    out: dict = {k: [] for k in ("t", "v", "v_est", "bias", "anchor", "trusted", "trust",
+                                 "cap", "samples", "outputs")}
+    theta = 0.0
+    k = 0
+    while k * H <= t_end:
+        t = k * H
+        braking = t >= t_brake
+        v = max(0.0, v0 + a_brake * (t - t_brake)) if braking else v0
+        a = a_brake if (braking and v > 0.0) else 0.0
+        level = min(1.0, (t - t_brake) / 0.05) if braking else 0.0
+        steer = yaw = pitch_rate = 0.0
+        if manoeuvre:
+            steer = 0.05 * math.sin(2 * math.pi * t / 1.3)
+            yaw = 0.1 * math.sin(2 * math.pi * t / 0.9)
+            pitch_rate = -0.02 * math.cos(2 * math.pi * t / 0.5)
+        if k:
+            theta -= pitch_rate * H
+        for i in range(n):
+            d = steer if i < 2 else 0.0
+            v_centre = (v - yaw * Y[i]) * math.cos(d) + yaw * X[i] * math.sin(d)
+            target = 0.0 if cap[i] < 1.0 else 0.15 * level
+            tau = 0.005 if target < slip[i] else 0.010
+            slip[i] += (target - slip[i]) * -math.expm1(-H / tau)
+            ws = 0.02 * round((v_centre * (1.0 - slip[i]) + rng.gauss(0.0, 0.01)) / 0.02)
+            meas[i]["omega_radps"] = ws / 0.3
+            meas[i]["wheel_speed_mps"] = ws
+            meas[i]["wheel_accel_mps2"] = 0.0 if prev_ws is None else (ws - prev_ws[i]) / H
+            truth[i]["v_long_mps"] = v_centre
+            c = inputs[i]
+            c["t_s"] = t
+            c["driver_torque_nm"] = FULL_NM[i] * level
+            c["applied_torque_nm"] = torque[i]
+            c["steer_rad"] = d
+            c["demand_nm"] = FULL_NM[i] * level * cap[i]  # held since the previous sample
+        prev_ws = meas["wheel_speed_mps"].copy()
+        imu[0]["ax_mps2"] = a + G * math.sin(theta) + bias + rng.gauss(0.0, 0.05)
+        imu[0]["pitch_rate_radps"] = pitch_rate
+        imu[0]["yaw_rate_radps"] = yaw
+        if record:
+            out["samples"].append(Sample(
+                first=k == 0, dt=H, wheel_speed=meas["wheel_speed_mps"].tolist(),
+                wheel_accel=meas["wheel_accel_mps2"].tolist(),
+                steer=inputs["steer_rad"].tolist(),
+                applied=inputs["applied_torque_nm"].tolist(),
+                demand=inputs["demand_nm"].tolist(), active=tel["active"].tolist(),
+                ax=float(imu[0]["ax_mps2"]), pitch_rate=pitch_rate, yaw_rate=yaw))
+        est = est_obj.update(meas, imu=imu, inputs=inputs, telemetry=tel, truth=truth,
+                             dt_s=H)[0]
+        cap = est_obj.wheels["torque_cap"].tolist()
+        for i in range(n):
+            demand = FULL_NM[i] * level * cap[i]
+            torque[i] += (demand - torque[i]) * -math.expm1(-H / 0.005)
+        tel["active"] = 1 if (braking and v > 2.0) else 0
+        out["t"].append(t)
+        out["v"].append(v)
+        out["v_est"].append(float(est["vehicle_speed_mps"]))
+        out["bias"].append(float(est["accel_bias_mps2"]))
+        out["anchor"].append(int(est["anchor_wheel"]))
+        out["trusted"].append(int(est["trusted_wheels"]))
+        out["trust"].append(est_obj.wheels["trust"].tolist())
+        out["cap"].append(cap)
+        if record:
+            ks = est_obj.records.state[0]["kalman"]
+            out["outputs"].append({
+                "vehicle_speed_mps": float(est["vehicle_speed_mps"]),
+                "accel_mps2": float(est["accel_mps2"]),
+                "accel_bias_mps2": float(est["accel_bias_mps2"]),
+                "pitch_rad": float(est["pitch_rad"]),
+                "anchor_wheel": int(est["anchor_wheel"]),
+                "trusted_wheels": int(est["trusted_wheels"]),
+                "trust": est_obj.wheels["trust"].tolist(),
+                "torque_cap": cap,
+                "speed_at_cog_mps": est_obj.wheels["speed_at_cog_mps"].tolist(),
+                "wheel_vehicle_speed_mps": meas["vehicle_speed_mps"].tolist(),
+                "P": [[float(ks["p_vv"]), float(ks["p_vb"])],
+                      [float(ks["p_vb"]), float(ks["p_bb"])]],
+                "gain": [float(ks["gain_v"]), float(ks["gain_b"])],
+            })
+        k += 1
+    return {key: np.array(val) if key not in ("samples", "outputs") else val
+            for key, val in out.items()}
+
+
+def _errors(run: dict) -> tuple[float, float]:
+    """max and RMS of |v_est - v| / v above 5 m/s."""
+    sel = run["v"] > 5.0
+    rel = (run["v_est"][sel] - run["v"][sel]) / run["v"][sel]
+    return float(np.max(np.abs(rel))), float(np.sqrt(np.mean(rel ** 2)))
+
+
+def _anchors(run: dict) -> list[tuple[int, int, int]]:
+    """(wheel, first sample, samples) of each anchor."""
+    found = []
+    a = run["anchor"]
+    k = 0
+    while k < len(a):
+        if a[k] >= 0:
+            j = k
+            while j < len(a) and a[j] == a[k]:
+                j += 1
+            found.append((int(a[k]), k, j - k))
+            k = j
+        else:
+            k += 1
+    return found
+
+
+# ---------------------------------------------------------------------------------------
+# interface
+
+
+def test_sources_codes_and_records():
+    assert SPEED_SOURCES == ("true", "reference", "estimated", "kalman")
+    assert set(CODES) == set(SPEED_SOURCES)
+    assert CODES["estimated"] == CODES["reference"] == REFERENCE
+    assert (CODES["true"], CODES["kalman"]) == (TRUE, KALMAN)
+    assert len({TRUE, REFERENCE, KALMAN}) == 3
+    kp = KalmanParams(free_torque_nm=80.0, anchor=False)
+    rec = estimator_records("kalman", decel_max_mps2=11.0, accel_max_mps2=4.0, kalman=kp,
+                            sample_time_s=0.002, wheel_x_m=X, wheel_y_m=Y, rear=REAR)
+    assert rec.params.shape == rec.state.shape == (1,) and rec.wheels.shape == (4,)
+    assert rec.wheels.dtype == ESTIMATOR_WHEEL
+    p = rec.params[0]
+    assert p["code"] == KALMAN and p["sample_time_s"] == 0.002
+    assert p["reference"]["decel_max_mps2"] == 11.0 and p["reference"]["accel_max_mps2"] == 4.0
+    assert p["kalman"]["free_torque_nm"] == 80.0 and p["kalman"]["anchor"] == 0
+    assert p["kalman"]["anchor_hold_s"] == kp.anchor_hold_s
+    assert rec.wheels["x_m"].tolist() == list(X) and rec.wheels["y_m"].tolist() == list(Y)
+    assert rec.wheels["rear"].tolist() == [0, 0, 1, 1]
+
+
+def test_default_kalman_params():
+    p = KalmanParams()
+    assert (p.anchor, p.anchor_after_s, p.anchor_torque_fraction, p.anchor_hold_s,
+            p.anchor_max_s) == (True, 0.4, 0.2, 0.015, 0.08)
+
+
+@pytest.mark.parametrize(("field", "value", "message"), [
+    ("speed_noise_mps", 0.0, "a finite number > 0 (m/s), got 0.0"),
+    ("accel_noise_mps2", math.inf, "a finite number > 0 ((m/s^2)/sqrt(Hz)), got inf"),
+    ("bias_walk_mps2", -1.0, "a finite number >= 0 ((m/s^2)/sqrt(s)), got -1.0"),
+    ("free_torque_nm", 0.0, "a finite number > 0 (N m), got 0.0"),
+    ("accel_filter_s", -0.1, "a finite number >= 0 (s), got -0.1"),
+    ("anchor", 1, "true or false, got 1"),
+    ("anchor_torque_fraction", 1.5, "a number in [0, 1], got 1.5"),
+    ("anchor_release_ratio", 0.1, "a number in [anchor_torque_fraction = 0.2, 1], got 0.1"),
+    ("anchor_hold_s", 0.1, "a number in [0, anchor_max_s = 0.08] (s), got 0.1"),
+])
+def test_kalman_params_are_checked(field, value, message):
+    with pytest.raises(ValueError) as err:
+        KalmanParams(**{field: value})
+    assert str(err.value) == f"{field}: expected {message}"
+
+
+@pytest.mark.parametrize(("kw", "message"), [
+    ({"speed_source": "magic"}, "speed_source: expected one of true, reference, estimated, "
+                                "kalman, got 'magic'"),
+    ({"decel_max_mps2": 0.0}, "decel_max_mps2: expected a finite number > 0, got 0.0"),
+    ({"sample_time_s": -1.0}, "sample_time_s: expected a finite number > 0, got -1.0"),
+    ({"rear": (True,)}, "rear: expected 4 entries (one per wheel, as wheel_x_m), got (True,)"),
+])
+def test_estimator_records_are_checked(kw, message):
+    args = {"speed_source": "kalman", "decel_max_mps2": 12.0, "accel_max_mps2": 5.0,
+            "kalman": KalmanParams(), "sample_time_s": H, "wheel_x_m": X, "wheel_y_m": Y,
+            "rear": REAR, **kw}
+    source = args.pop("speed_source")
+    with pytest.raises(ValueError) as err:
+        estimator_records(source, **args)
+    assert str(err.value) == message
+
+
+# ---------------------------------------------------------------------------------------
+# true and reference
+
+
+def test_true_passes_the_truth_exactly():
+    rng = random.Random(3)
+    e = _estimator("true")
+    meas = np.zeros(4, MEASUREMENT)
+    truth = np.zeros(4, CONTACT_OUT)
+    prev = None
+    for _ in range(50):
+        v = [rng.uniform(0.0, 40.0) for _ in range(4)]
+        truth["v_long_mps"] = v
+        meas["wheel_speed_mps"] = [x * rng.uniform(0.5, 1.0) for x in v]
+        est = e.update(meas, truth=truth, dt_s=H)[0]
+        assert meas["vehicle_speed_mps"].tolist() == v  # the same numbers
+        mean = math.fsum(v) / 4
+        assert est["vehicle_speed_mps"] == pytest.approx(mean, rel=1e-15)
+        want_accel = 0.0 if prev is None else (mean - prev) / H
+        assert est["accel_mps2"] == pytest.approx(want_accel, rel=1e-9, abs=1e-9)
+        prev = mean
+        assert e.wheels["trust"].tolist() == [1.0] * 4
+        assert e.wheels["torque_cap"].tolist() == [1.0] * 4
+        assert (est["anchor_wheel"], est["trusted_wheels"]) == (-1, 4)
+
+
+def test_reference_is_the_plain_formula_bit_for_bit():
+    """A random walk of four wheel speeds with drops (all wheels slipping: the fall limit
+    acts) and jumps (the rise limit acts), sample times 1 and 2 ms."""
+    rng = random.Random(11)
+    e = _estimator("estimated", decel_max_mps2=12.0, accel_max_mps2=5.0)
+    oracle = OracleReference(12.0, 5.0)
+    meas = np.zeros(4, MEASUREMENT)
+    base = 30.0
+    limited = {"fall": 0, "rise": 0, "follow": 0}
+    for k in range(3000):
+        dt = rng.choice((0.001, 0.002))
+        base = max(0.0, base - 9.0 * dt + rng.gauss(0.0, 0.05))
+        drop = rng.random() < 0.3
+        speeds = [base * (rng.uniform(0.3, 0.8) if drop else rng.uniform(0.97, 1.0))
+                  for _ in range(4)]
+        if rng.random() < 0.05:
+            speeds[rng.randrange(4)] += 3.0  # a spike the rise limit must hold back
+        meas["wheel_speed_mps"] = speeds
+        prev = oracle.v
+        want = oracle.step(k == 0, dt, speeds)
+        est = e.update(meas, dt_s=dt)[0]
+        assert meas["vehicle_speed_mps"].tolist() == [want] * 4
+        assert est["vehicle_speed_mps"] == want
+        assert e.wheels["torque_cap"].tolist() == [1.0] * 4
+        if k:
+            top = max(speeds)
+            limited["fall" if top < prev - 12.0 * dt else
+                    "rise" if top > prev + 5.0 * dt else "follow"] += 1
+            assert est["trusted_wheels"] == (1 if want == top else 0)
+    assert min(limited.values()) > 100, limited
+
+
+# ---------------------------------------------------------------------------------------
+# kalman: oracle, filterpy, Riccati
+
+
+def test_kalman_matches_the_plain_oracle_on_a_long_stop():
+    run = synthetic_stop("kalman", bias=0.25, seed=4, manoeuvre=True, record=True)
+    oracle = OracleKalman(KalmanParams(), X, Y, REAR)
+    want = [oracle.step(s) for s in run["samples"]]
+    got = run["outputs"]
+    for key in ("anchor_wheel", "trusted_wheels", "torque_cap"):
+        assert [g[key] for g in got] == [w[key] for w in want], key
+    for key in ("vehicle_speed_mps", "accel_mps2", "accel_bias_mps2", "pitch_rad", "trust",
+                "speed_at_cog_mps", "wheel_vehicle_speed_mps", "P", "gain"):
+        a = np.array([g[key] for g in got])
+        b = np.array([w[key] for w in want])
+        scale = np.abs(b).max()
+        np.testing.assert_allclose(a, b, rtol=0.0, atol=1e-12 * scale, err_msg=key)
+    # the trace visits what it must: re-anchoring on both rear wheels, partial trust,
+    # all wheels and no wheel trusted, a real pitch and steering
+    wheels = [w for w, _, _ in _anchors(run)]
+    assert len(wheels) >= 4 and set(wheels) == {2, 3}
+    trust = run["trust"]
+    assert np.any((trust > 0.05) & (trust < 0.95))
+    assert np.any(run["trusted"] == 4) and np.any(run["trusted"] == 0)
+    assert np.abs([w["pitch_rad"] for w in want]).max() > 1e-3
+
+
+def _rolling_trace(n_samples: int, seed: int):
+    """Rolling at 20 m/s +- 0.5 m/s, no brake: (dt, wheel speeds, accels, ax, pitch rate)."""
+    rng = random.Random(seed)
+    for k in range(n_samples):
+        t = k * H
+        v = 20.0 + 0.5 * math.sin(2 * math.pi * t / 1.7)
+        a = 0.5 * 2 * math.pi / 1.7 * math.cos(2 * math.pi * t / 1.7)
+        yield (H, [v + rng.gauss(0.0, 0.02) for _ in range(4)],
+               [a + rng.gauss(0.0, 0.1) for _ in range(4)],
+               a + 0.2 + rng.gauss(0.0, 0.05), 0.002)
+
+
+def test_kalman_filter_is_filterpys_with_every_wheel_trusted():
+    """F = [[1, -dt], [0, 1]], B = [dt, 0]', u = ax - g sin(theta) (theta integrated here
+    from the pitch rate), H = [1, 0], Q = diag(accel_noise^2 dt, bias_walk^2 dt),
+    R = speed_noise^2 (trust 1); four ``update`` calls per sample, one per wheel."""
+    from filterpy.kalman import KalmanFilter  # here: the plain-Python run imports this file
+
+    kp = KalmanParams()
+    e = _estimator("kalman", kalman=kp)
+    meas = np.zeros(4, MEASUREMENT)
+    imu = np.zeros(1, IMU_MEASUREMENT)
+    kf = KalmanFilter(dim_x=2, dim_z=1, dim_u=1)
+    kf.H = np.array([[1.0, 0.0]])
+    kf.R = np.array([[kp.speed_noise_mps ** 2]])
+    theta = 0.0
+    for k, (dt, speeds, accels, ax, pitch_rate) in enumerate(_rolling_trace(1000, 5)):
+        meas["wheel_speed_mps"] = speeds
+        meas["wheel_accel_mps2"] = accels
+        imu[0]["ax_mps2"] = ax
+        imu[0]["pitch_rate_radps"] = pitch_rate
+        e.update(meas, imu=imu, dt_s=dt)
+        assert e.wheels["trust"].tolist() == [1.0] * 4
+        if k == 0:
+            kf.x = np.array([[max(speeds)], [0.0]])
+            kf.P = np.diag([kp.init_speed_std_mps ** 2, kp.init_bias_std_mps2 ** 2])
+        else:
+            theta -= pitch_rate * dt
+            kf.F = np.array([[1.0, -dt], [0.0, 1.0]])
+            kf.B = np.array([[dt], [0.0]])
+            kf.Q = np.diag([kp.accel_noise_mps2 ** 2 * dt, kp.bias_walk_mps2 ** 2 * dt])
+            kf.predict(u=ax - G * math.sin(theta))
+            for z in speeds:
+                kf.update(z)
+        s = e.records.state[0]["kalman"]
+        np.testing.assert_allclose([s["v_mps"], s["bias_mps2"]], kf.x.ravel(), rtol=1e-9,
+                                   atol=1e-12)
+        np.testing.assert_allclose([[s["p_vv"], s["p_vb"]], [s["p_vb"], s["p_bb"]]], kf.P,
+                                   rtol=1e-9, atol=1e-15)
+    assert abs(s["bias_mps2"] - 0.2) < 0.05  # it learnt the accelerometer's bias
+
+
+def test_kalman_gain_converges_to_the_discrete_riccati_gain():
+    """One wheel at the reference point, always trusted (trust 1), constant dt: the
+    predicted covariance tends to the X solving ``X = F X F' - F X H' (H X H' + R)^-1
+    H X F' + Q``, which is scipy's ``solve_discrete_are(a, b, q, r)`` with a = F',
+    b = H', q = Q, r = R (the filter's Riccati equation is the dual of the regulator's);
+    the steady gain is ``K = X H' / (H X H' + R)``. The kernel keeps its last gain."""
+    import scipy.linalg
+
+    kp = KalmanParams(speed_noise_mps=0.1, accel_noise_mps2=3.0, bias_walk_mps2=3.0)
+    e = Estimator("kalman", wheel_x_m=(0.0,), wheel_y_m=(0.0,), rear=(False,), kalman=kp)
+    meas = np.zeros(1, MEASUREMENT)
+    meas["wheel_speed_mps"] = 20.0
+    for _ in range(20000):
+        e.update(meas, dt_s=H)
+        assert e.wheels["trust"][0] == 1.0
+    F = np.array([[1.0, -H], [0.0, 1.0]])
+    Hm = np.array([[1.0, 0.0]])
+    Q = np.diag([kp.accel_noise_mps2 ** 2 * H, kp.bias_walk_mps2 ** 2 * H])
+    R = np.array([[kp.speed_noise_mps ** 2]])
+    Xs = scipy.linalg.solve_discrete_are(F.T, Hm.T, Q, R)
+    K = (Xs @ Hm.T / (Hm @ Xs @ Hm.T + R)).ravel()
+    s = e.records.state[0]["kalman"]
+    np.testing.assert_allclose([s["gain_v"], s["gain_b"]], K, rtol=1e-9)
+    assert K[1] < 0.0  # a wheel faster than the estimate lowers the bias
+
+
+# ---------------------------------------------------------------------------------------
+# kalman: a stop with known truth
+
+
+@pytest.mark.parametrize("bias", [0.3, -0.3])
+def test_kalman_tracks_a_synthetic_stop(bias):
+    run = synthetic_stop("kalman", bias=bias, seed=2)
+    worst, rms = _errors(run)
+    assert worst <= 0.02 and rms <= 0.01, (worst, rms)
+    end_of_rolling = int(round(0.7 / H)) - 1
+    assert abs(run["bias"][end_of_rolling] - bias) < 0.05
+    # rolling, every wheel is trusted (but at a few samples where the quantised wheel
+    # accelerations stray from the vehicle's)
+    assert np.mean(run["trusted"][:end_of_rolling] == 4) >= 0.99
+    anchors = _anchors(run)
+    kp = KalmanParams()
+    assert [w for w, _, _ in anchors][:4] == [2, 3, 2, 3]  # the rear wheels in turn
+    for wheel, start, length in anchors:
+        assert length * H <= kp.anchor_max_s + 1e-9
+        caps = run["cap"][start:start + length]
+        assert np.all(caps[:, wheel] == kp.anchor_torque_fraction)
+        assert np.all(np.delete(caps, wheel, axis=1) == 1.0)
+        # the anchor came after anchor_after_s without a trusted wheel
+        before = run["trusted"][start - int(round(kp.anchor_after_s / H)) + 1:start]
+        assert before.max() == 0
+
+
+def test_the_synthetic_stop_defeats_the_reference_speed():
+    """Every wheel slips 0.15 for 3 s: the fastest wheel under-reads the speed by ~15 %."""
+    worst, _ = _errors(synthetic_stop("reference", bias=0.3, seed=2))
+    assert worst > 0.05
+
+
+def test_anchoring_off_never_caps_a_wheel():
+    run = synthetic_stop("kalman", kalman=KalmanParams(anchor=False), bias=0.3, seed=2)
+    assert np.all(run["cap"] == 1.0) and np.all(run["anchor"] == -1)
+
+
+# ---------------------------------------------------------------------------------------
+# the kernel as plain Python
+
+
+_SCRIPT = """
+import json, sys
+sys.path.insert(0, {tests!r})
+from test_estimation import synthetic_stop
+out = {{}}
+for source in ("true", "reference", "kalman"):
+    run = synthetic_stop(source, bias=0.2, seed=7, manoeuvre=True, duration_s=1.3)
+    out[source] = [run["v_est"].tolist(), run["trust"].tolist(), run["cap"].tolist()]
+print(json.dumps(out))
+"""
+
+
+def test_plain_python_runs_the_same_law():
+    """``NUMBA_DISABLE_JIT=1`` (records read as ``rec["field"]``) gives the compiled
+    numbers: 1e-12 relative (compiled and interpreted libm calls may round differently)."""
+    tests = str(Path(__file__).parent)
+    script = _SCRIPT.format(tests=tests)
+    env = dict(os.environ, NUMBA_DISABLE_JIT="1")
+    plain = json.loads(subprocess.run([sys.executable, "-c", script], env=env, check=True,
+                                      capture_output=True, text=True).stdout)
+    for source in ("true", "reference", "kalman"):
+        run = synthetic_stop(source, bias=0.2, seed=7, manoeuvre=True, duration_s=1.3)
+        if source == "kalman":
+            assert np.any(run["anchor"] >= 0)  # the 1.3 s reach the first anchor
+        compiled = [run["v_est"], run["trust"], run["cap"]]
+        for a, b in zip(compiled, plain[source], strict=True):
+            np.testing.assert_allclose(a, np.array(b), rtol=1e-12, atol=1e-12)
+
+
+def test_the_loop_call_on_records_gives_the_class_result():
+    """The loop's call (records of estimator_records, est arrays of its own) is the
+    class's, bit for bit."""
+    rec = estimator_records("kalman", decel_max_mps2=12.0, accel_max_mps2=5.0,
+                            kalman=KalmanParams(), sample_time_s=H, wheel_x_m=X,
+                            wheel_y_m=Y, rear=REAR)
+    e = _estimator("kalman")
+    meas = np.zeros(4, MEASUREMENT)
+    imu = np.zeros(1, IMU_MEASUREMENT)
+    inputs = np.zeros(4, CONTROL_INPUT)
+    tel = np.zeros(4, TELEMETRY)
+    truth = np.zeros(4, CONTACT_OUT)
+    est = np.zeros(1, e.estimate.dtype)
+    est_wheels = np.zeros(4, e.wheels.dtype)
+    for k, (dt, speeds, accels, ax, pitch_rate) in enumerate(_rolling_trace(200, 8)):
+        meas["wheel_speed_mps"] = speeds
+        meas["wheel_accel_mps2"] = accels
+        imu[0]["ax_mps2"] = ax
+        imu[0]["pitch_rate_radps"] = pitch_rate
+        estimate(rec.params[0], rec.state[0], rec.wheels, k == 0, dt, truth, meas, imu,
+                 inputs, tel, est, est_wheels)
+        mine = meas["vehicle_speed_mps"].copy()
+        e.update(meas, imu=imu, inputs=inputs, telemetry=tel, truth=truth, dt_s=dt)
+        assert est.tobytes() == e.estimate.tobytes()
+        assert est_wheels.tobytes() == e.wheels.tobytes()
+        assert mine.tolist() == meas["vehicle_speed_mps"].tolist()
