@@ -342,9 +342,19 @@ def test_reference_is_the_plain_formula_bit_for_bit():
 # kalman: oracle, filterpy, Riccati
 
 
-def test_kalman_matches_the_plain_oracle_on_a_long_stop():
-    run = synthetic_stop("kalman", bias=0.25, seed=4, manoeuvre=True, record=True)
-    oracle = OracleKalman(KalmanParams(), X, Y, REAR)
+ORACLE_PARAMS = {
+    "default": KalmanParams(),
+    "unfiltered": KalmanParams(accel_filter_s=0.0, accel_tol_mps2=15.0, speed_tol_ratio=0.0,
+                               free_torque_nm=30.0, anchor_release_ratio=0.5,
+                               anchor_after_s=0.3, anchor_hold_s=0.005, anchor_max_s=0.05),
+}
+
+
+@pytest.mark.parametrize("name", sorted(ORACLE_PARAMS))
+def test_kalman_matches_the_plain_oracle_on_a_long_stop(name):
+    kp = ORACLE_PARAMS[name]
+    run = synthetic_stop("kalman", kalman=kp, bias=0.25, seed=4, manoeuvre=True, record=True)
+    oracle = OracleKalman(kp, X, Y, REAR)
     want = [oracle.step(s) for s in run["samples"]]
     got = run["outputs"]
     for key in ("anchor_wheel", "trusted_wheels", "torque_cap"):

@@ -62,7 +62,7 @@ least of:
   away): its wheel acceleration ``wheel_accel_mps2`` and the estimated vehicle acceleration
   ``a_corr - b``, both low-passed with ``accel_filter_s`` (first order, exact
   discretisation ``y += (1 - exp(-dt / tau)) (u - y)``, started at the first sample's
-  values; 0 = unfiltered), agree;
+  values, held when ``dt <= 0``; ``tau = 0``: unfiltered), agree;
 - ``r(max(0, v^- - z_i), speed_tol_mps + speed_tol_ratio v^-)``: its speed is not far
   below the predicted speed ``v^-`` (the same ``v^-`` for every wheel of a sample);
 - 0 when ``cos(delta_i) <`` :data:`~brakesim.estimation.geometry.COS_MIN`.
@@ -282,7 +282,7 @@ def estimate(p, s, wheels, first, dt_s, meas, imu, inputs, telemetry, est, est_w
             p["accel_noise_mps2"] * p["accel_noise_mps2"] * dt_s)
         pvb = pvb0 - dt_s * pbb
         pbb = pbb + p["bias_walk_mps2"] * p["bias_walk_mps2"] * dt_s
-        alpha = -math.expm1(-dt_s / tf) if (tf > 0.0 and dt_s > 0.0) else 1.0
+        alpha = 1.0 if tf <= 0.0 else (-math.expm1(-dt_s / tf) if dt_s > 0.0 else 0.0)
         a_vf = s["accel_filt_mps2"]
         a_vf = a_vf + alpha * ((a_corr - b) - a_vf)
         for i in range(nw):

@@ -103,7 +103,10 @@ class OracleKalman:
             FPF = matmul(FP, transpose(F))
             self.P = [[FPF[i][j] + Q[i][j] for j in range(2)] for i in range(2)]
             tf = p.accel_filter_s
-            alpha = 1.0 - math.exp(-dt / tf) if tf > 0.0 and dt > 0.0 else 1.0
+            if tf == 0.0:
+                alpha = 1.0  # unfiltered
+            else:
+                alpha = 1.0 - math.exp(-dt / tf) if dt > 0.0 else 0.0
             self.a_vehicle += alpha * ((a_corr - b) - self.a_vehicle)
             self.a_wheel = [self.a_wheel[i] + alpha * (s.wheel_accel[i] - self.a_wheel[i])
                             for i in range(n)]
