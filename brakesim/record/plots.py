@@ -71,6 +71,8 @@ def _estimate_row(fig: Any, grid: Any, share: Any, result: Any, t: np.ndarray) -
     error_pct = np.where(fast, 100.0 * error / np.where(fast, v, 1.0), np.nan)
     lines = ax_e.plot(t, error, color="tab:red", lw=1, label="$v_{est} - v$ [m/s]")
     ax_e.axhline(0.0, color="0.5", lw=0.8)
+    lo, hi = ax_e.get_ylim()
+    ax_e.set_ylim(lo, hi + 0.4 * (hi - lo))  # room for the legend above the lines
     ax_p = ax_e.twinx()
     lines += ax_p.plot(t, error_pct, color="tab:purple", lw=0.8, ls="--",
                        label=f"[% of $v$], $v$ > {ERROR_PCT_ABOVE_MPS:g} m/s")
