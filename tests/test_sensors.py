@@ -330,9 +330,15 @@ def _assert_close(got: list, want: list) -> None:
     np.testing.assert_allclose(a, b, rtol=RTOL, atol=ATOL)
 
 
-@pytest.mark.parametrize("jitter", [False, True])
-@pytest.mark.parametrize("given_angles", [True, False])
-@pytest.mark.parametrize("mode", sorted(MODES))
+#: the tone ring timed edge by edge: simulator angles with jittered sample times, and angles
+#: integrated here at a constant period (the other two combinations add nothing to it)
+TIMED = {name for name, (p, _) in MODES.items() if p.encoder_teeth and p.encoder_mode == "period"}
+ORACLE_CASES = [(mode, given, jitter) for mode in sorted(MODES)
+                for given in (True, False) for jitter in (False, True)
+                if mode not in TIMED or given == jitter]
+
+
+@pytest.mark.parametrize("mode, given_angles, jitter", ORACLE_CASES)
 def test_compiled_law_matches_the_plain_oracle(mode: str, given_angles: bool, jitter: bool):
     params, h = MODES[mode]
     rows = _stop(h, jitter)
@@ -378,6 +384,58 @@ def test_kernel_records_directly_give_the_class_results():
         assert meas.tolist() == [m[1:6] for m in want[k]]
 
 
+def test_loop_kernels_in_period_mode_give_the_class_results():
+    """The calls of a loop that steps the tone ring (tone_ring_step at the samples here,
+    measure_wheels, vehicle_speeds, slips) give what Sensors gives, bit for bit."""
+    params, h = MODES["production_noisy_estimated"]
+    rows = _stop(h, False)[:600]
+    want = run_sensor(Sensors(params, FRONT, sample_time_s=h), rows, True)
+    rec = sensor_records(params, h, 4)
+    p, s = rec.params[0], rec.state[0]
+    draws = NoiseDraws(params, 4)
+    table = np.zeros((64, draws.columns))
+    truth = np.zeros(4, dtype=CONTACT_OUT)
+    meas = np.zeros(4, dtype=MEASUREMENT)
+    radius = np.array(R)
+    for k, (t, w, v, ang, *_) in enumerate(rows):
+        if k % len(table) == 0:
+            draws.fill(table)
+        truth["omega_radps"] = w
+        truth["v_long_mps"] = v
+        first = s["first_sample"] != 0
+        dt = h if first else t - s["t_prev_s"]
+        angles = np.array(ang)
+        sensor_module.tone_ring_step(p, rec.wheels, rec.edges, rec.teeth, t, angles)
+        sensor_module.measure_wheels(p, s, rec.wheels, rec.ring, rec.edges, t, truth, angles,
+                                     table[k % len(table)], radius, meas)
+        sensor_module.vehicle_speeds(p, s, first, dt, truth, meas)
+        sensor_module.slips(p, meas)
+        assert meas.tolist() == [m[1:6] for m in want[k]]
+
+
+def test_measure_without_edges_counts_them():
+    """``measure`` (no tone-ring edges) reads a timed tone ring by counting its edges: the
+    class's results in count mode, bit for bit."""
+    params = SensorParams(encoder_teeth=48, encoder_window_s=0.005, seed=3,
+                          omega_noise_std_radps=0.2)
+    rows = _stop(H, False)[:300]
+    want = run_sensor(Sensors(dataclasses.replace(params, encoder_mode="count"), FRONT), rows,
+                      True)
+    rec = sensor_records(params, H, 4)
+    assert rec.params[0]["encoder_period"] == 1
+    draws = NoiseDraws(params, 4)
+    table = np.zeros((1, 4))
+    truth = np.zeros(4, dtype=CONTACT_OUT)
+    meas = np.zeros(4, dtype=MEASUREMENT)
+    for k, (t, w, v, ang, *_) in enumerate(rows):
+        draws.fill(table)
+        truth["omega_radps"] = w
+        truth["v_long_mps"] = v
+        sensor_module.measure(rec.params[0], rec.state[0], rec.wheels, rec.ring, t, truth,
+                              np.array(ang), table[0], np.array(R), meas)
+        assert meas.tolist() == [m[1:6] for m in want[k]]
+
+
 def test_noise_draws_are_the_seeded_gauss_sequence():
     p = SensorParams(omega_noise_std_radps=0.7, seed=11)
     table = np.zeros((5, 3))
@@ -395,7 +453,49 @@ def test_sensor_records_pack_the_parameters():
     assert row["encoder_window_samples"] == 1 and rec.ring.shape == (2, 2, 2)
     assert row["speed_estimated"] == 1 and row["sample_time_s"] == 0.002
     assert rec.state[0]["first_sample"] == 1
-    assert sensor_records(SensorParams(), H, 4).params[0]["encoder_pitch_rad"] == 0.0
+    assert row["encoder_period"] == 1 and row["encoder_window_time_s"] == 0.002
+    assert row["timer_resolution_s"] == 1e-6 and row["wheel_speed_min_mps"] == 0.0
+    # edges of a window and a period at 400 rad/s: 50 * 400 / (2 pi) * 0.004 = 12.7, + 2
+    assert rec.edges.shape == (2, 15) and rec.teeth.shape == (2, 51)
+    np.testing.assert_allclose(np.diff(rec.teeth, axis=1), 2 * math.pi / 50, rtol=1e-12)
+    ideal = sensor_records(SensorParams(), H, 4)
+    assert ideal.params[0]["encoder_pitch_rad"] == 0.0 and ideal.edges.shape == (4, 0)
+    q = sensor_records(PRESETS["production"], H, 1).params[0]
+    assert (q["accel_bias_mps2"], q["accel_noise_mps2"], q["gyro_noise_radps"]) == (
+        0.1, 0.05, 0.002)
+    assert (q["tooth_pitch_error"], q["wheel_speed_min_mps"]) == (0.002, 0.5)
+    assert sensor_records(SensorParams(encoder_teeth=50, encoder_mode="count"), H,
+                          1).params[0]["encoder_period"] == 0
+
+
+def test_tooth_pitch_errors_are_seeded_per_wheel_and_close_the_ring():
+    """Widths ``d (1 + e_j)``: their relative spread is the parameter (48 x 4 draws: within
+    25 %), they sum to 2 pi exactly, differ per wheel and per seed, repeat per seed."""
+    p = SensorParams(encoder_teeth=48, tooth_pitch_error=0.01, seed=5)
+    teeth = sensor_records(p, H, 4).teeth
+    assert (teeth[:, 0] == 0.0).all() and (teeth[:, -1] == 2 * math.pi).all()
+    e = np.diff(teeth, axis=1) / (2 * math.pi / 48) - 1.0
+    assert np.abs(e.mean(axis=1)).max() < 1e-12
+    assert e.std() == pytest.approx(0.01, rel=0.25)
+    assert not np.allclose(e[0], e[1])
+    np.testing.assert_array_equal(teeth, sensor_records(p, H, 4).teeth)
+    other = sensor_records(dataclasses.replace(p, seed=6), H, 4).teeth
+    assert not np.allclose(teeth, other)
+
+
+def test_presets():
+    assert PRESETS["ideal"] == SensorParams()
+    prod = PRESETS["production"]
+    assert prod.preset == "production" and prod.encoder_mode == "period"
+    assert (prod.encoder_teeth, prod.encoder_window_s, prod.timer_resolution_s) == (
+        48, 0.0, 1e-6)
+    assert (prod.tooth_pitch_error, prod.wheel_speed_min_mps, prod.omega_noise_std_radps) == (
+        0.002, 0.5, 0.0)
+    assert (prod.accel_bias_mps2, prod.accel_noise_mps2, prod.gyro_noise_radps) == (
+        0.1, 0.05, 0.002)
+    assert prod.speed_source == SensorParams().speed_source
+    # the name only records where the parameters started from
+    assert dataclasses.replace(SensorParams(), preset="production").encoder_teeth == 0
 
 
 _INTERPRETED = """
@@ -405,20 +505,21 @@ import numba
 from brakesim import sensors
 from test_sensors import FRONT, MODES, run_sensor, synthetic_stop
 assert not isinstance(sensors.measure, numba.core.dispatcher.Dispatcher)
-params, h = MODES["everything"]
+params, h = MODES[sys.argv[2]]
 rows = synthetic_stop(h, duration_s=0.4, jitter=True)
 out = run_sensor(sensors.Sensors(params, FRONT, sample_time_s=h), rows, False)
 print(json.dumps([[list(m) for m in ms] for ms in out]))
 """
 
 
-def test_numba_disable_jit_runs_the_same_law_as_plain_python():
+@pytest.mark.parametrize("mode", ["everything", "production_noisy_estimated"])
+def test_numba_disable_jit_runs_the_same_law_as_plain_python(mode):
     env = dict(os.environ, NUMBA_DISABLE_JIT="1")
     here = str(Path(__file__).parent)
-    done = subprocess.run([sys.executable, "-c", _INTERPRETED, here], env=env, check=True,
-                          capture_output=True, text=True, timeout=120)
+    done = subprocess.run([sys.executable, "-c", _INTERPRETED, here, mode], env=env,
+                          check=True, capture_output=True, text=True, timeout=120)
     interpreted = json.loads(done.stdout)
-    params, h = MODES["everything"]
+    params, h = MODES[mode]
     rows = synthetic_stop(h, duration_s=0.4, jitter=True)
     compiled = run_sensor(Sensors(params, FRONT, sample_time_s=h), rows, False)
     _assert_close(interpreted, compiled)

@@ -1,0 +1,263 @@
+"""The tone ring timed edge by edge (brakesim.sensors.tone_ring_step, measure_wheels).
+
+References and tolerances:
+
+- the plain-Python oracle ``tests/oracle/sensors.py`` (:class:`OracleToneRing`: every edge
+  angle in a sorted list, bisected; its own window search; the noise drawn from
+  ``random.Random``) on a long stop stepped at the physics rate, with lock-ups, a wheel
+  rolling backwards and standstill: the measured spin within 1e-12 relative, 1e-12 rad/s
+  absolute (both compute the same edge times with the same float operations; only the
+  search differs);
+- the timer-quantisation bound at a constant spin, derived below; every sample within it
+  (to 1e-9 relative, for the rounding of the edge times) and the worst sample over a sweep
+  of spins and phases within 5 % of it (the bound is tight);
+- the pitch-error pattern: at a constant spin the measured error repeats with the
+  revolution period (to 1e-9 rad/s), its spectrum (numpy's FFT) has its energy on the
+  harmonics of the revolution frequency (fraction >= 0.999), and its rms is that of the
+  per-tooth speeds ``omega / (1 + e_j)`` of the package's tooth table within 25 % (the
+  timing of the samples against the edges weighs the teeth unevenly); without pitch
+  errors the error is below the timer bound;
+- a locked wheel: below ``d / (t - t_lock)`` after the lock, then 0 below the minimum
+  speed.
+
+Timer bound. ``k`` nominal pitches ``d`` pass in ``T = k d / omega`` seconds between the
+first and the last edge used. Each edge time is quantised down, ``t_q = t - f`` with
+``0 <= f < res``, so the measured span is ``T_q = T - f_last + f_first``, ``|T_q - T| <
+res``, and ``omega_meas = k d / T_q = omega T / T_q`` gives::
+
+    omega_meas - omega < omega res / (T - res)   (T_q > T - res),
+    omega - omega_meas < omega res / (T + res)   (T_q < T + res),
+
+so ``|omega_meas - omega| < omega res / (T - res)``. A held value is such a measurement,
+and the bound ``d / (t_k - t_last)`` applied while no new edge has come is above
+``omega T / (T + res)`` (the next edge is less than ``T + res`` after ``t_last``). The
+upper extreme is approached when ``f_first -> 0`` and ``f_last -> res``: for a spin whose
+period is just under a whole number of ticks. With a window of ``W`` seconds, ``k >=
+max(1, floor(W omega / d))``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import random
+
+import numpy as np
+import pytest
+from oracle.sensors import OracleToneRing
+
+from brakesim.core.records import CONTACT_OUT, MEASUREMENT
+from brakesim.sensors import (
+    PRESETS,
+    NoiseDraws,
+    SensorParams,
+    measure_wheels,
+    sensor_records,
+    tone_ring_step,
+)
+
+H = 0.001  # controller period, s
+R = 0.3  # rolling radius, m
+
+
+def run_constant_spin(params: SensorParams, omega_radps: float, phases_rad, samples: int,
+                      dt_s: float = H):
+    """Measured spins (samples + 1, wheels) of wheels turning at ``omega`` from
+    ``phases``, the tone rings stepped every ``dt_s``, measured every ``H``; and the
+    records."""
+    n = len(phases_rad)
+    rec = sensor_records(params, H, n)
+    p, s = rec.params[0], rec.state[0]
+    truth = np.zeros(n, CONTACT_OUT)
+    truth["omega_radps"] = omega_radps
+    meas = np.zeros(n, MEASUREMENT)
+    noise, radius = np.zeros(n), np.full(n, R)
+    every = round(H / dt_s)
+    phases = np.asarray(phases_rad, dtype=float)
+    out = []
+    for k in range(samples * every + 1):
+        t = k * dt_s
+        angles = phases + omega_radps * t
+        tone_ring_step(p, rec.wheels, rec.edges, rec.teeth, t, angles)
+        if k % every == 0:
+            measure_wheels(p, s, rec.wheels, rec.ring, rec.edges, t, truth, angles, noise,
+                           radius, meas)
+            out.append(meas["omega_radps"].copy())
+    return np.array(out), rec
+
+
+def timer_bound(omega: float, teeth: int, window_s: float, res: float) -> float:
+    """``|omega| res / (T - res)`` with ``T = k d / |omega|``, ``k`` the fewest periods a
+    measurement spans (module docstring)."""
+    period = 2 * math.pi / teeth / abs(omega)
+    k = max(1, math.floor((window_s or H) / period))
+    return abs(omega) * res / (k * period - res)
+
+
+@pytest.mark.parametrize("teeth, window_s, spins", [
+    (48, 0.0, np.linspace(60.0, 110.0, 41)),  # one period per measurement
+    (48, 0.0, -np.linspace(60.0, 110.0, 11)),  # rolling backwards reads the same
+    (100, 0.005, np.linspace(200.0, 260.0, 21)),  # 19..20 periods per window
+])
+def test_constant_spin_is_exact_within_the_timer_bound(teeth, window_s, spins):
+    res = 1e-6
+    params = SensorParams(encoder_teeth=teeth, encoder_window_s=window_s,
+                          timer_resolution_s=res)
+    phases = 0.0123 + np.arange(8) * (2 * math.pi / teeth / 8)
+    worst = 0.0
+    for omega in spins:
+        out, _ = run_constant_spin(params, float(omega), phases, 500)
+        err = np.abs(out[20:] - abs(omega))  # after the first edge pairs
+        bound = timer_bound(omega, teeth, window_s, res)
+        assert err.max() <= bound * (1 + 1e-9), (omega, err.max(), bound)
+        worst = max(worst, err.max() / bound)
+    assert worst > 0.95  # nearly tight
+
+
+def test_edge_ring_keeps_the_newest_edges_above_its_design_spin():
+    """At 2000 rad/s (five times OMEGA_MAX_RADPS) the 10 ms window holds more edges than the
+    ring: the measurement spans the newest ``E - 1`` periods, within their timer bound."""
+    params = SensorParams(encoder_teeth=100, encoder_window_s=0.01, timer_resolution_s=1e-6)
+    out, rec = run_constant_spin(params, 2000.0, [0.1, 0.2], 100, dt_s=H / 4)
+    cap = rec.edges.shape[1]
+    assert 2000.0 * 100 / (2 * math.pi) * 0.01 > cap  # more edges per window than slots
+    span = (cap - 1) * (2 * math.pi / 100) / 2000.0
+    assert np.abs(out[20:] - 2000.0).max() <= 2000.0 * 1e-6 / (span - 1e-6) * (1 + 1e-9)
+
+
+def test_pitch_errors_repeat_once_per_revolution():
+    """48 teeth, 1 % pitch errors, a revolution every 80 ms = 80 samples, 1 ns timer (its
+    error, < 5e-5 rad/s, is far below the pattern): 4000 samples are 50 revolutions, so
+    the revolution harmonics are the FFT bins 0, 50, 100, ... The tooth frequency (48
+    f_rev, aliased by the 1 kHz sampling) is one of them: a pattern of 48 widths repeating
+    every revolution can only sit on harmonics of f_rev."""
+    period_s, n_teeth = 0.08, 48
+    omega = 2 * math.pi / period_s
+    params = SensorParams(encoder_teeth=n_teeth, timer_resolution_s=1e-9,
+                          tooth_pitch_error=0.01, seed=21)
+    out, rec = run_constant_spin(params, omega, [0.37], 4400)
+    err = out[400:4400, 0] - omega
+    per_rev = round(period_s / H)
+    np.testing.assert_allclose(err[per_rev:], err[:-per_rev], rtol=0, atol=1e-9)
+    spectrum = np.abs(np.fft.rfft(err)) ** 2
+    revolutions = len(err) // per_rev
+    assert spectrum[::revolutions].sum() >= 0.999 * spectrum.sum()
+    assert spectrum[revolutions] > 1e-3 * spectrum.sum()  # the fundamental is there
+    widths = np.diff(rec.teeth[0]) / (2 * math.pi / n_teeth)  # 1 + e_j, the table's data
+    pattern_rms = omega * np.std(1.0 / widths)
+    assert err.std() == pytest.approx(pattern_rms, rel=0.25)
+    ideal, _ = run_constant_spin(dataclasses.replace(params, tooth_pitch_error=0.0), omega,
+                                 [0.37], 600)
+    assert np.abs(ideal[100:, 0] - omega).max() < timer_bound(omega, n_teeth, 0.0, 1e-9)
+    assert err.std() > 1e3 * timer_bound(omega, n_teeth, 0.0, 1e-9)
+
+
+def test_a_locked_wheel_decays_to_zero():
+    """50 rad/s, then locked at t_lock: every reading after it is below
+    ``d / (t - t_lock)`` (the last edge came before the lock), and reads 0 once that is
+    below the minimum speed 0.5 m/s."""
+    n_teeth, t_lock = 48, 0.2005
+    d = 2 * math.pi / n_teeth
+    params = SensorParams(encoder_teeth=n_teeth, wheel_speed_min_mps=0.5)
+    rec = sensor_records(params, H, 1)
+    p, s = rec.params[0], rec.state[0]
+    truth, meas = np.zeros(1, CONTACT_OUT), np.zeros(1, MEASUREMENT)
+    readings = []
+    for k in range(1001):
+        t = k * H
+        angle = np.array([50.0 * min(t, t_lock)])
+        truth["omega_radps"] = 50.0 if t < t_lock else 0.0
+        tone_ring_step(p, rec.wheels, rec.edges, rec.teeth, t, angle)
+        measure_wheels(p, s, rec.wheels, rec.ring, rec.edges, t, truth, angle, np.zeros(1),
+                       np.full(1, R), meas)
+        readings.append((t, float(meas[0]["omega_radps"])))
+    after = [(t, w) for t, w in readings if t > t_lock]
+    assert all(w <= d / (t - t_lock) for t, w in after)
+    assert all(w == 0.0 for t, w in after if d / (t - t_lock) * R < 0.5)
+    assert any(w > 0.0 for t, w in after)  # it decays, it does not drop at once
+    assert readings[150][1] == pytest.approx(50.0, rel=2e-3)
+
+
+# --- the kernels against the oracle on a stop stepped at the physics rate ---------------
+
+DT = 0.00025  # physics step, s (4 per controller period)
+
+
+def physics_stop(duration_s: float = 3.6):
+    """Per physics step (t, spins, angles) of 4 wheels: a stop from 30 m/s at 9 m/s^2 with
+    slip cycles, each wheel locked alone once for 80 ms, all locked in 2.0..2.15 s, wheel 3
+    rolling back at 4 rad/s in 3.40..3.45 s (after the car stopped at 3.33 s). Angles:
+    trapezoid integral of the spin."""
+    rows = []
+    angles = [0.1, 2.0, 4.0, 5.5]
+    prev = None
+    for k in range(round(duration_s / DT)):
+        t = k * DT
+        v_car = max(0.0, 30.0 - 9.0 * t)
+        spins = []
+        for i in range(4):
+            slip = 0.125 * (1.0 - math.cos(2 * math.pi * (3.1 + 0.4 * i) * t + i))
+            if 0.5 + 0.35 * i <= t < 0.58 + 0.35 * i or 2.0 <= t < 2.15:
+                slip = 1.0
+            spins.append(v_car * (1.02 if i % 2 else 1.0) * (1.0 - slip) / R)
+        if 3.40 <= t < 3.45:
+            spins[3] = -4.0
+        if prev is not None:
+            angles = [a + 0.5 * (w + w0) * DT for a, w, w0 in zip(angles, spins, prev,
+                                                                    strict=True)]
+        prev = spins
+        rows.append((t, spins, list(angles)))
+    return rows
+
+
+CASES = {
+    "production_noisy": dataclasses.replace(PRESETS["production"], omega_noise_std_radps=0.4,
+                                            seed=8),
+    "pitch_w5ms_coarse_timer": SensorParams(
+        encoder_teeth=100, encoder_window_s=0.005, tooth_pitch_error=0.01,
+        timer_resolution_s=2e-5, wheel_speed_min_mps=0.3, seed=2),
+}
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_tone_ring_kernels_match_the_oracle_on_a_stop(name):
+    params = CASES[name]
+    rows = physics_stop()
+    every = round(H / DT)
+    rec = sensor_records(params, H, 4)
+    p, s = rec.params[0], rec.state[0]
+    draws = NoiseDraws(params, 4)
+    table = np.zeros((1, draws.columns))
+    truth, meas = np.zeros(4, CONTACT_OUT), np.zeros(4, MEASUREMENT)
+    radius = np.full(4, R)
+    oracle = OracleToneRing(params, H, rec.teeth.tolist())
+    gauss = random.Random(params.seed).gauss
+    imu_std = [params.accel_noise_mps2] * 3 + [params.gyro_noise_radps] * 3 \
+        if params.imu_noisy else []
+    got, want, truths = [], [], []
+    for k, (t, spins, angles) in enumerate(rows):
+        angles = np.array(angles)
+        tone_ring_step(p, rec.wheels, rec.edges, rec.teeth, t, angles)
+        oracle.step(t, angles.tolist())
+        if k % every:
+            continue
+        draws.fill(table)
+        truth["omega_radps"] = spins
+        measure_wheels(p, s, rec.wheels, rec.ring, rec.edges, t, truth, angles, table[0],
+                       radius, meas)
+        got.append(meas["omega_radps"].tolist())
+        row = []
+        noise = [gauss(0.0, params.omega_noise_std_radps) for _ in range(4)]
+        noise += [gauss(0.0, sd) for sd in imu_std]
+        for i in range(4):
+            w = oracle.rate(i, t, spins[i]) + noise[i]
+            row.append(0.0 if abs(w) * R < params.wheel_speed_min_mps else w)
+        want.append(row)
+        truths.append(spins)
+    got, want, truths = np.array(got), np.array(want), np.array(truths)
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+    # the comparison sees the ring at work: errors, lock decay, the minimum-speed cut,
+    # the backward roll read as a positive speed
+    assert np.abs(got - truths).max() > 1.0
+    assert (got == 0.0).sum() > 100 and (truths[:, 3] < 0).any()
+    assert got[truths[:, 3] < 0, 3].min() >= 0.0
