@@ -66,11 +66,13 @@ def check_recording(path: Path, result, rate_hz: float, control: tuple[str, ...]
     topics, metadata = read_mcap(path)
     expected = {"/vehicle", "/driver", "/tf", "/scene"} | {f"/wheel/{w}" for w in WHEELS}
     expected |= {f"/control/{w}" for w in control}
+    estimate = ("/estimate",) if result.estimate is not None else ()  # runs with controllers
+    expected |= set(estimate)
     assert set(topics) == expected
     keep = kept_indices(result, rate_hz)
     t_ns = np.round(result.time_s[keep] * 1e9)
     for topic in ["/vehicle", "/driver", *(f"/wheel/{w}" for w in WHEELS),
-                  *(f"/control/{w}" for w in control)]:
+                  *(f"/control/{w}" for w in control), *estimate]:
         msgs = topics[topic]
         assert len(msgs) == len(keep), topic
         log = np.array([m[0] for m in msgs], dtype=float)
