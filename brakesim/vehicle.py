@@ -293,14 +293,19 @@ class Vehicle:
         the world at the reference pose (None without the site)."""
         m = self.model
 
-        def optional_sensor(name: str) -> int:
+        def optional_sensor(name: str, kind: mujoco.mjtSensor, element: str) -> int:
             sid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, name)
-            return int(m.sensor_adr[sid]) if sid >= 0 else -1
+            if sid < 0:
+                return -1
+            if m.sensor_type[sid] != kind:
+                raise ValueError(f"{self.path}: sensor {name!r} must be an <{element}>")
+            return int(m.sensor_adr[sid])
 
         #: sensordata address of the 3-axis accelerometer ``imu_acc`` (-1: none)
-        self.imu_acc_adr = optional_sensor("imu_acc")
+        self.imu_acc_adr = optional_sensor(
+            "imu_acc", mujoco.mjtSensor.mjSENS_ACCELEROMETER, "accelerometer")
         #: sensordata address of the 3-axis gyro ``imu_gyro`` (-1: none)
-        self.imu_gyro_adr = optional_sensor("imu_gyro")
+        self.imu_gyro_adr = optional_sensor("imu_gyro", mujoco.mjtSensor.mjSENS_GYRO, "gyro")
         site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "imu")
         if site < 0:
             return None

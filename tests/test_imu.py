@@ -217,6 +217,14 @@ def test_a_model_without_the_imu(tmp_path):
     assert (v.wheels[0].x_m, v.wheels[0].y_m) == (0.0, 0.0)
 
 
+def test_an_imu_sensor_of_another_kind_is_refused(tmp_path):
+    path = tmp_path / "velocimeter.xml"
+    path.write_text((MODELS / "full_car.xml").read_text().replace(
+        '<accelerometer name="imu_acc" site="imu"/>', '<velocimeter name="imu_acc" site="imu"/>'))
+    with pytest.raises(ValueError, match="sensor 'imu_acc' must be an <accelerometer>"):
+        Vehicle(path)
+
+
 def test_a_rotated_imu_site_is_refused(tmp_path):
     path = tmp_path / "rotated.xml"
     path.write_text((MODELS / "full_car.xml").read_text().replace(
