@@ -60,8 +60,8 @@ def test_sensing_sweep_expands_to_its_ranges(expanded):
             assert isinstance(v, (int, float)) and rng["low"] <= v <= rng["high"], (key, v)
         teeth = p.overrides[TEETH]
         assert type(teeth) is int, teeth
-    # the random design spans its ranges (500 draws per surface: the extreme 10 % of each
-    # range is reached with probability 1 - 0.9^500)
+    # the random design spans its ranges (hundreds of draws: all of them miss the extreme
+    # 10 % of a range with probability 0.9^n, below 1e-13 for n = 300)
     for key, rng in params.items():
         values = [p.overrides[key] for p in expanded.points]
         span = rng["high"] - rng["low"]
@@ -95,9 +95,10 @@ SURFACES = ("dry_asphalt", "snow")
 
 
 def synthetic_table(n: int = 240, seed: int = 4) -> SweepTable:
-    """Rows of a sensing sweep with outcomes set here: a run locks when bias < -0.3 or
-    teeth < 40 (and at random elsewhere, 5 %), every 37th run diverged, every 53rd an
-    error (no KPIs); locked runs have a lower utilisation."""
+    """Rows of a sensing sweep with outcomes set here: a run locks two wheels (random
+    locked times) when bias < -0.3 or teeth < 40 (and at random elsewhere, 5 %), every
+    37th run diverged, every 53rd an error (no KPIs); locked runs have a lower
+    utilisation."""
     rng = random.Random(seed)
     rows = []
     for i in range(n):
@@ -111,9 +112,13 @@ def synthetic_table(n: int = 240, seed: int = 4) -> SweepTable:
             r.update(status="error", message="ValueError: boom")
         else:
             locked = r[BIAS] < -0.3 or r[TEETH] < 40 or rng.random() < 0.05
-            r.update(status="ok", message="", locked_wheels=rng.randint(1, 4) if locked else 0,
+            times = [rng.uniform(0.001, 3.0) if locked and k < 2 else 0.0 for k in range(4)]
+            rng.shuffle(times)
+            r.update(status="ok", message="", locked_wheels=sum(t > 0 for t in times),
                      adhesion_utilisation=(0.6 if locked else 0.9) + rng.uniform(-0.05, 0.05),
                      stopping_distance_m=rng.uniform(30, 200))
+            r.update({f"wheels.{w}.locked_time_s": t
+                      for w, t in zip(("FL", "FR", "RL", "RR"), times, strict=True)})
         rows.append(r)
     swept = ("road.surface", "v0_kmh", TEETH, "sensors.timer_resolution_s", BIAS)
     return SweepTable(rows=rows, columns=table_columns(rows, swept), swept=swept)
@@ -128,8 +133,10 @@ def outcome_of(r: dict) -> str:
 
 def test_lock_figure_draws_every_run_once_in_its_colour():
     """Each scatter panel holds, per outcome, exactly the runs of its surface row with that
-    outcome (counted from the collections' offsets), at their own x; the top row's share of
-    locked runs per bin equals numpy's histogram ratio; the legend gives the totals."""
+    outcome (counted from the collections' offsets), at their own x and at the longest
+    locked time of their wheels (the box map: at their bias); the failed runs all on one
+    line under the others; the top row's share of locked runs per bin equals numpy's
+    histogram ratio; the legend gives the totals."""
     import matplotlib.pyplot as plt
 
     table = synthetic_table()
@@ -147,10 +154,20 @@ def test_lock_figure_draws_every_run_once_in_its_colour():
                 got = drawn.get(outcome, np.zeros((0, 2)))
                 assert len(got) == len(mine), (surface, param, outcome)
                 assert sorted(got[:, 0]) == pytest.approx(sorted(r[param] for r in mine))
-            if j == ncols - 1:  # the box map: bias on y
-                ys = sorted(drawn["locked"][:, 1])
-                assert ys == pytest.approx(sorted(r[BIAS] for r in rows
-                                                  if outcome_of(r) == "locked"))
+                if j == ncols - 1:  # the box map: bias on y
+                    want = [r[BIAS] for r in mine]
+                elif outcome != "failed":
+                    want = [max(r[f"wheels.{w}.locked_time_s"] for w in ("FL", "FR", "RL", "RR"))
+                            for r in mine]
+                else:
+                    want = None
+                if want is not None:
+                    assert sorted(got[:, 1]) == pytest.approx(sorted(want))
+            if j < ncols - 1 and len(drawn.get("failed", [])):
+                failed_y = drawn["failed"][:, 1]
+                assert np.all(failed_y == failed_y[0])
+                assert failed_y[0] < min(drawn["not_locked"][:, 1].min(),
+                                         drawn["locked"][:, 1].min())
     # top row, v0 column: one line per surface, share locked in 10 equal bins
     v0 = np.array([r["v0_kmh"] for r in table.rows])
     for line, surface in zip(axes[0][0].get_lines(), SURFACES, strict=True):

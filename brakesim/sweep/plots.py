@@ -4,10 +4,11 @@
 ``locks.png`` (:func:`lock_figure`) has one column per swept numeric parameter (x). Its
 top row is the share of runs with a locked wheel in ten equal bins of x, one line per
 value of the sweep's category column (``road.surface``); below it, one row per category
-value, every run a point at (x, adhesion utilisation), coloured by its outcome
-(:func:`~brakesim.sweep.table.run_outcome`): no wheel locked (blue), a wheel locked
-(red), failed (black x: diverged, error ...), with the counts in the row's legend. Runs
-without a utilisation (the failed ones) sit on the dotted line under the others. The
+value, every run a point at (x, the longest time a wheel of the run was locked), coloured
+by its outcome (:func:`~brakesim.sweep.table.run_outcome`): no wheel locked (blue), a
+wheel locked (red), failed (black x: diverged, error ...), with the counts in the legend
+and in each row's label. Runs without a value (the failed ones) sit on a dotted line under
+the others. The
 sides of a safe box (:data:`~brakesim.sweep.table.SENSING_BOX`) are dashed lines, the
 region beyond them shaded. When the sweep varies both parameters of the box, a last
 column maps the runs over them (the box drawn), under the counts of
@@ -17,10 +18,11 @@ column maps the runs over them (the box drawn), under the counts of
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from brakesim.metrics import LOCK_SLIP, V_ON_MPS
 from brakesim.sweep.table import (
     OUTCOMES,
     SENSING_BOX,
@@ -137,16 +139,37 @@ def _locked_share(ax: Any, groups: dict[str, list[dict]], param: str) -> None:
     ax.set_ylim(-0.03, 1.03)
 
 
-def _outcome_scatter(ax: Any, rows: Sequence[dict], x: str, y: str, floor: float) -> None:
-    """Every row a point at (``x``, ``y``) (``floor`` without a ``y``), one collection per
-    outcome (``gid`` = the outcome)."""
-    for outcome in OUTCOMES:
+def longest_lock_s(row: dict) -> float | None:
+    """The longest time a wheel of the run spent locked [s] (the largest
+    ``wheels.<name>.locked_time_s``), ``None`` without any."""
+    times = [v for k, v in row.items()
+             if k.startswith("wheels.") and k.endswith(".locked_time_s") and is_number(v)]
+    return max(times) if times else None
+
+
+#: vertical axes of the scatter rows computed from a row: name -> (label, function)
+DERIVED = {"longest_lock_s": ("longest wheel lock [s]", longest_lock_s)}
+
+
+def _y_of(y: str) -> tuple[str, Callable[[dict], Any]]:
+    """The label and the value of vertical axis ``y``: a :data:`DERIVED` one or a column."""
+    if y in DERIVED:
+        return DERIVED[y]
+    return y, lambda r: r.get(y)
+
+
+def _outcome_scatter(ax: Any, rows: Sequence[dict], x: str, y: Callable[[dict], Any],
+                     floor: float) -> None:
+    """Every row a point at (``row[x]``, ``y(row)``) (``floor`` without a ``y``), one
+    collection per outcome (``gid`` = the outcome); the most numerous drawn first (under
+    the others), the failed last."""
+    by = {o: [r for r in rows if is_number(r.get(x)) and run_outcome(r) == o] for o in OUTCOMES}
+    for outcome in sorted(OUTCOMES, key=lambda o: (o == "failed", -len(by[o]))):
         _, colour, marker, size = OUTCOME_STYLE[outcome]
-        pts = [(r[x], r[y] if is_number(r.get(y)) else floor)
-               for r in rows if is_number(r.get(x)) and run_outcome(r) == outcome]
+        pts = [(r[x], y(r) if is_number(y(r)) else floor) for r in by[outcome]]
         if pts:
             ax.scatter(*zip(*pts, strict=True), s=size, c=colour, marker=marker, lw=0.8,
-                       alpha=0.5 if outcome == "not_locked" else 0.9, gid=outcome)
+                       alpha=0.5 if outcome == "not_locked" else 0.8, gid=outcome)
 
 
 def _shade_box(ax: Any, key: str, box: Sequence[Bound], vertical: bool = True) -> None:
@@ -207,10 +230,11 @@ def _box_summary(ax: Any, table: SweepTable, box: Sequence[Bound]) -> None:
     ax.set_axis_off()
 
 
-def lock_figure(table: SweepTable, y: str = "adhesion_utilisation",
+def lock_figure(table: SweepTable, y: str = "longest_lock_s",
                 box: Sequence[Bound] = SENSING_BOX) -> Any:
     """The figure of ``locks.png`` (see the module docstring), ``y`` on the vertical axis
-    of the scatter rows; ``None`` when no numeric parameter is swept or the table is empty.
+    of the scatter rows (a column, or one of :data:`DERIVED`); ``None`` when no numeric
+    parameter is swept or the table is empty.
 
     Every scatter point is in the collection of its outcome (``gid`` = the outcome, at most
     one collection per outcome and panel); ``fig.axes`` are row by row."""
@@ -229,30 +253,39 @@ def lock_figure(table: SweepTable, y: str = "adhesion_utilisation",
     box = [b for b in box if b.key in params]
     pair = list(dict.fromkeys(b.key for b in box))  # the box map: pair[1] on x, pair[0] on y
     mapped = len(pair) == 2
-    ys = [r[y] for r in table.rows if is_number(r.get(y))]
-    bottom, top = (min(ys), max(ys)) if ys else (0.0, 1.0)
-    floor = bottom - 0.08 * ((top - bottom) or 1.0)  # where runs without ``y`` are drawn
-    margin = 0.04 * ((top - bottom) or 1.0)
+    y_label, y_of = _y_of(y)
     ncols = len(params) + mapped
     fig, axes = plt.subplots(1 + len(names), ncols, squeeze=False, sharex="col",
                              figsize=(2.9 * ncols + 0.9 * mapped, 2.3 * (1 + len(names)) + 0.6),
                              gridspec_kw={"width_ratios": [1.0] * len(params) + [1.3] * mapped})
+    for i, name in enumerate(names, start=1):  # the row's own vertical range
+        ys = [y_of(r) for r in groups[name]]
+        known = [v for v in ys if is_number(v)]
+        bottom, top = (min(known), max(known)) if known else (0.0, 1.0)
+        height = (top - bottom) or 1.0
+        floor = bottom - 0.1 * height if len(known) < len(ys) else bottom  # runs without y
+        for j, param in enumerate(params):
+            _outcome_scatter(axes[i][j], groups[name], param, y_of, floor)
+            if floor < bottom:
+                axes[i][j].axhline(floor, color="0.6", ls=":", lw=0.8)
+            axes[i][j].set_ylim(floor - 0.05 * height, top + 0.05 * height)
+        counts = Counter(run_outcome(r) for r in groups[name])
+        axes[i][0].set_ylabel(f"{name}: {counts['locked']} of {len(groups[name])} locked\n"
+                              f"{y_label}", fontsize=8)
     for j, param in enumerate(params):
         _locked_share(axes[0][j], groups, param)
         axes[0][j].set_title(param, fontsize=8)
-        for i, name in enumerate(names, start=1):
-            ax = axes[i][j]
-            _outcome_scatter(ax, groups[name], param, y, floor)
-            ax.axhline(floor, color="0.6", ls=":", lw=0.8)
-            ax.set_ylim(floor - margin, top + margin)
         axes[0][j].set_xlim(*_span(table.rows, param))  # the column shares it
         for i in range(len(names) + 1):
             _shade_box(axes[i][j], param, box)
+        axes[-1][j].set_xlabel(param, fontsize=8)
+        _tiny_ticks(axes[-1][j], table.rows, param)
+    axes[0][0].set_ylabel("share of runs locked", fontsize=8)
     if mapped:
         _box_summary(axes[0][-1], table, box)
         for i, name in enumerate(names, start=1):
             ax = axes[i][-1]
-            _outcome_scatter(ax, groups[name], pair[1], pair[0], 0.0)
+            _outcome_scatter(ax, groups[name], pair[1], lambda r: r.get(pair[0]), 0.0)
             ax.set_xlim(*_span(table.rows, pair[1]))
             ax.set_ylim(*_span(table.rows, pair[0]))
             _shade_box(ax, pair[1], box)
@@ -260,22 +293,15 @@ def lock_figure(table: SweepTable, y: str = "adhesion_utilisation",
         axes[1][-1].set_title(f"{pair[0].rsplit('.', 1)[-1]} (y) against "
                               f"{pair[1].rsplit('.', 1)[-1]} (x)", fontsize=8)
         axes[-1][-1].set_xlabel(pair[1], fontsize=8)
-    axes[0][0].set_ylabel("share of runs locked", fontsize=8)
-    for i, name in enumerate(names, start=1):
-        counts = Counter(run_outcome(r) for r in groups[name])
-        axes[i][0].set_ylabel(f"{name}: {counts['locked']} of {len(groups[name])} locked\n{y}",
-                              fontsize=8)
-    for j, param in enumerate(params):
-        axes[-1][j].set_xlabel(param, fontsize=8)
-        _tiny_ticks(axes[-1][j], table.rows, param)
     _legend(fig, table.rows, axes[0][0].get_lines() if category else [])
     for ax in fig.axes:
         ax.grid(alpha=0.3)
         ax.tick_params(labelsize=7)
     total = Counter(run_outcome(r) for r in table.rows)
     fig.suptitle(f"where wheels lock: {total['locked']} of {len(table.rows)} runs with a "
-                 f"locked wheel, {total['failed']} failed"
-                 + (" (shaded: outside the safe box)" if box else ""), fontsize=10)
+                 f"locked wheel (slip > {LOCK_SLIP:g} above {V_ON_MPS:g} m/s), "
+                 f"{total['failed']} failed" + ("; shaded: outside the safe box" if box else ""),
+                 fontsize=10)
     fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.94))
     return fig
 

@@ -4,7 +4,7 @@
 # 1-20 us, accelerometer bias +-0.5 m/s^2 and noise up to 0.2 m/s^2. Where does a wheel
 # lock? `brakesim sweep` prints the locked runs inside and outside the safe box
 # (|bias| <= 0.3 m/s^2, >= 40 teeth) and draws them in locks.png.
-# 3 surfaces x 500 seeded random samples = 1500 stops.
+# 3 surfaces x 300 seeded random samples = 900 stops (a few minutes on two cores).
 name: sensing
 description: slip_pid on production sensing, dry/wet/snow, 60-130 km/h, teeth, pitch error, timer, IMU bias and noise
 base: ../dry_100kmh.yaml      # the headline ABS stop: slip_pid on four wheels, car_24k
@@ -14,7 +14,7 @@ set:
 grid:
   road.surface: [dry_asphalt, wet_asphalt, snow]
 random:
-  samples: 500
+  samples: 300
   seed: 2027
   params:
     v0_kmh: {low: 60, high: 130}
