@@ -90,10 +90,10 @@ def synthetic_stop(source: str, *, kalman: KalmanParams | None = None, bias: flo
     ``1 - slip``, plus N(0, 0.01) m/s, quantised to 0.02 m/s; wheel accelerations their
     backward difference. Accelerometer: ``a + bias + N(0, 0.05)``. Controllers count as
     active while braking above 2 m/s. With ``manoeuvre`` the front wheels steer
-    ``0.05 sin(2 pi t / 1.3)`` rad, the chassis yaws at ``0.1 sin(2 pi t / 0.9)`` rad/s and
-    pitches at ``-0.02 cos(2 pi t / 0.5)`` rad/s (the wheel speeds and the accelerometer
-    consistent with it). With ``record`` every sample's inputs (oracle ``Sample``) and
-    outputs are kept.
+    ``0.05 sin(2 pi t / 1.3)`` rad and the chassis moves along the attitude of
+    :func:`_attitude` (the gyro reads its body rates; the wheel speeds and the
+    accelerometer are consistent with it). With ``record`` every sample's inputs (oracle
+    ``Sample``) and outputs are kept.
     """
     rng = random.Random(seed)
     est_obj = _estimator(source, kalman=kalman)
@@ -111,7 +111,6 @@ def synthetic_stop(source: str, *, kalman: KalmanParams | None = None, bias: flo
     t_end = min(t_brake + v0 / -a_brake + 0.2, duration_s)
     out: dict = {k: [] for k in ("t", "v", "v_est", "bias", "anchor", "trusted", "trust",
                                  "cap", "samples", "outputs")}
-    theta = 0.0
     k = 0
     while k * H <= t_end:
         t = k * H
@@ -119,13 +118,10 @@ def synthetic_stop(source: str, *, kalman: KalmanParams | None = None, bias: flo
         v = max(0.0, v0 + a_brake * (t - t_brake)) if braking else v0
         a = a_brake if (braking and v > 0.0) else 0.0
         level = min(1.0, (t - t_brake) / 0.05) if braking else 0.0
-        steer = yaw = pitch_rate = 0.0
+        steer = theta = roll_rate = pitch_rate = yaw = 0.0
         if manoeuvre:
             steer = 0.05 * math.sin(2 * math.pi * t / 1.3)
-            yaw = 0.1 * math.sin(2 * math.pi * t / 0.9)
-            pitch_rate = -0.02 * math.cos(2 * math.pi * t / 0.5)
-        if k:
-            theta -= pitch_rate * H
+            theta, (roll_rate, pitch_rate, yaw) = _attitude(t)
         for i in range(n):
             d = steer if i < 2 else 0.0
             v_centre = (v - yaw * Y[i]) * math.cos(d) + yaw * X[i] * math.sin(d)
@@ -145,6 +141,7 @@ def synthetic_stop(source: str, *, kalman: KalmanParams | None = None, bias: flo
             c["demand_nm"] = FULL_NM[i] * level * cap[i]  # held since the previous sample
         prev_ws = meas["wheel_speed_mps"].copy()
         imu[0]["ax_mps2"] = a + G * math.sin(theta) + bias + rng.gauss(0.0, 0.05)
+        imu[0]["roll_rate_radps"] = roll_rate
         imu[0]["pitch_rate_radps"] = pitch_rate
         imu[0]["yaw_rate_radps"] = yaw
         if record:
@@ -154,7 +151,8 @@ def synthetic_stop(source: str, *, kalman: KalmanParams | None = None, bias: flo
                 steer=inputs["steer_rad"].tolist(),
                 applied=inputs["applied_torque_nm"].tolist(),
                 demand=inputs["demand_nm"].tolist(), active=tel["active"].tolist(),
-                ax=float(imu[0]["ax_mps2"]), pitch_rate=pitch_rate, yaw_rate=yaw))
+                ax=float(imu[0]["ax_mps2"]), pitch_rate=pitch_rate, yaw_rate=yaw,
+                roll_rate=roll_rate))
         est = est_obj.update(meas, imu=imu, inputs=inputs, telemetry=tel, truth=truth,
                              dt_s=H)[0]
         cap = est_obj.wheels["torque_cap"].tolist()
@@ -190,6 +188,28 @@ def synthetic_stop(source: str, *, kalman: KalmanParams | None = None, bias: flo
         k += 1
     return {key: np.array(val) if key not in ("samples", "outputs") else val
             for key, val in out.items()}
+
+
+def _attitude(t: float, yaw_rate: float = 0.0, roll: float = 0.0):
+    """A chassis' attitude at ``t`` and the gyro's body rates, level at ``t = 0``: pitch
+    nose up ``theta(t) = -0.01 (1 - cos(2 pi t / 0.5))`` rad, roll (right side down)
+    ``phi(t) = roll (1 - exp(-t / 0.3)) + 0.03 sin(2 pi t / 1.1)`` rad, heading rate
+    ``yaw_rate (1 - exp(-t / 0.3)) + 0.1 sin(2 pi t / 0.9)`` rad/s (a turn entered);
+    returns ``(theta, (p, q, r))`` with
+    ``p = phi' - psi' sin(th)``, ``q = th' cos(phi) + psi' cos(th) sin(phi)``,
+    ``r = -th' sin(phi) + psi' cos(th) cos(phi)`` for the nose-down pitch ``th = -theta``
+    (ZYX Euler angles)."""
+    w_th, w_phi, w_psi = 2 * math.pi / 0.5, 2 * math.pi / 1.1, 2 * math.pi / 0.9
+    th = 0.01 * (1.0 - math.cos(w_th * t))
+    th_dot = 0.01 * w_th * math.sin(w_th * t)
+    entry = -math.expm1(-t / 0.3)
+    phi = roll * entry + 0.03 * math.sin(w_phi * t)
+    phi_dot = roll * math.exp(-t / 0.3) / 0.3 + 0.03 * w_phi * math.cos(w_phi * t)
+    psi_dot = yaw_rate * entry + 0.1 * math.sin(w_psi * t)
+    p = phi_dot - psi_dot * math.sin(th)
+    q = th_dot * math.cos(phi) + psi_dot * math.cos(th) * math.sin(phi)
+    r = -th_dot * math.sin(phi) + psi_dot * math.cos(th) * math.cos(phi)
+    return -th, (p, q, r)
 
 
 def _errors(run: dict) -> tuple[float, float]:
@@ -451,6 +471,30 @@ def test_kalman_gain_converges_to_the_discrete_riccati_gain():
     s = e.records.state[0]["kalman"]
     np.testing.assert_allclose([s["gain_v"], s["gain_b"]], K, rtol=1e-9)
     assert K[1] < 0.0  # a wheel faster than the estimate lowers the bias
+
+
+def test_kalman_pitch_follows_the_attitude_of_a_rolled_yawing_chassis():
+    """A chassis entering a left turn (to 0.3 rad/s, rolled 0.05 rad, the roll and pitch
+    oscillating, :func:`_attitude`) for 3 s at 1 kHz: the estimated pitch follows the
+    analytic one within 3e-3 rad, the rectangle rule's bound: ``dt / 2`` times the total
+    variation of the pitch rate (~3 rad/s over the run) gives 1.5e-3, and as much again
+    through the roll's own error (~1e-3 rad, times r = 0.3 rad/s for 3 s). Integrating the
+    gyro's pitch rate alone would be off by ~0.04 rad (``r sin(phi) t``)."""
+    e = _estimator("kalman")
+    meas = np.zeros(4, MEASUREMENT)
+    meas["wheel_speed_mps"] = 15.0
+    imu = np.zeros(1, IMU_MEASUREMENT)
+    naive = worst = 0.0
+    for k in range(3001):
+        theta, (p, q, r) = _attitude(k * H, yaw_rate=0.3, roll=0.05)
+        imu[0]["roll_rate_radps"], imu[0]["pitch_rate_radps"] = p, q
+        imu[0]["yaw_rate_radps"] = r
+        if k:
+            naive -= q * H
+        est = e.update(meas, imu=imu, dt_s=H)[0]
+        worst = max(worst, abs(est["pitch_rad"] - theta))
+    assert worst < 3e-3, worst
+    assert abs(naive - theta) > 0.03
 
 
 # ---------------------------------------------------------------------------------------

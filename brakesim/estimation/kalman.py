@@ -6,21 +6,30 @@ inertial sensor's site), m/s, and ``b`` the accelerometer's bias, m/s^2. Covaria
 
 Pitch and the corrected acceleration
 ------------------------------------
-The gyro's pitch rate ``q`` is about +y (y left), so ``q > 0`` is nose DOWN. The pitch
-change since the first sample, positive nose up, is integrated (rectangle rule) as::
+The gyro reads the body rates ``p, q, r`` about +x, +y, +z (x forward, y left, z up), so
+``q > 0`` is nose DOWN. The attitude change since the first sample, roll ``phi`` (about
++x, right side down positive) and pitch ``theta`` (positive nose UP), is integrated from
+the Euler-angle kinematics (rectangle rule, the previous angles on the right)::
 
-    theta[0] = 0,   theta[k] = theta[k-1] - q[k] dt
+    phi[0] = theta[0] = 0
+    theta[k] = theta[k-1] - dt (q cos phi - r sin phi)
+    phi[k]   = phi[k-1]   + dt (p - (q sin phi + r cos phi) tan theta)
 
+(the nose-down pitch rate is ``q cos phi - r sin phi``: in a turn the rolled chassis'
+gyro sees part of the yaw rate about its y axis, ``r sin phi``, which is no pitching.)
 A chassis pitched nose up by ``theta`` has its x axis ``(cos theta, 0, sin theta)`` in
-the world; gravity ``(0, 0, -g)`` then has ``-g sin theta`` along it, and the
-accelerometer, which reads the specific force (acceleration minus gravity), reads
-``f_x = a_x + g sin(theta) + bias`` (``g`` = 9.80665 m/s^2). So the input is::
+the world (its roll does not tilt it); gravity ``(0, 0, -g)`` then has ``-g sin theta``
+along it, and the accelerometer, which reads the specific force (acceleration minus
+gravity), reads ``f_x = a_x + g sin(theta) + bias`` (``g`` = 9.80665 m/s^2). So the input
+is::
 
     a_corr = imu["ax_mps2"] - g sin(theta)
 
 and ``b`` absorbs both the sensor's bias and the static pitch the integral does not see.
-(In the stepping loop the accelerometer read at a sample is the previous physics step's,
-MuJoCo computing it in ``mj_step2``: one step old.)
+``a_corr`` is the acceleration along the chassis x axis; the speed's rate also has the
+term ``r v_y`` of a side-slipping car (``v_y`` the lateral speed), which is not known and
+not modelled. (In the stepping loop the accelerometer read at a sample is the previous
+physics step's, MuJoCo computing it in ``mj_step2``: one step old.)
 
 Predict (every sample but the first, ``dt = dt_s``)::
 
@@ -79,11 +88,13 @@ active (``telemetry[i]["active"]`` of the previous sample), one rear wheel (``re
 the rear wheels in turn, wheel order) is anchored: its ``torque_cap`` becomes
 ``anchor_torque_fraction`` (the loop multiplies its demand by it) until it has been trusted
 for ``anchor_hold_s`` without a break, or ``anchor_max_s`` passed, or no controller is
-active. For the anchored wheel the speed condition is waived (its release is what shows how
-far the estimate drifted) and its torque condition reads
+active. The anchored wheel's torque condition reads
 ``r(T_a, max(free_torque_nm, anchor_release_ratio T_a0))`` with ``T_a0`` its applied torque
-when the anchor began (the torque has come down). After an anchor the no-trust clock
-starts again from 0. ``anchor = False`` never anchors. ``est["anchor_wheel"]`` is the
+when the anchor began (its torque has come down); its other conditions are every wheel's.
+(The speed condition stays: a wheel deep in a slip cycle, its torque already released,
+has for an instant the car's acceleration on its way from falling to rising, and would
+otherwise be taken for free rolling far below the car's speed.) After an anchor the
+no-trust clock starts again from 0. ``anchor = False`` never anchors. ``est["anchor_wheel"]`` is the
 anchored wheel, -1 for none. The clocks add the samples' ``dt``.
 
 Reported: ``vehicle_speed_mps = v``, ``accel_mps2 = a_corr - b``, ``accel_bias_mps2 = b``,
@@ -117,8 +128,8 @@ class KalmanParams:
     """Parameters of the ``kalman`` speed estimator (the module docstring's law); the
     defaults suit a passenger car with 1 kHz sampling."""
 
-    speed_noise_mps: float = 0.1  # std of a fully trusted wheel's speed: R0 = this^2, m/s
-    accel_noise_mps2: float = 0.1  # acceleration error density, (m/s^2)/sqrt(Hz): Q_vv/dt
+    speed_noise_mps: float = 0.2  # std of a fully trusted wheel's speed: R0 = this^2, m/s
+    accel_noise_mps2: float = 0.05  # acceleration error density, (m/s^2)/sqrt(Hz): Q_vv/dt
     bias_walk_mps2: float = 0.01  # bias random walk, (m/s^2)/sqrt(s): Q_bb = this^2 dt
     init_speed_std_mps: float = 1.0  # std of v at the first sample, m/s
     init_bias_std_mps2: float = 0.5  # std of b at the first sample, m/s^2
@@ -126,8 +137,8 @@ class KalmanParams:
     demand_rate_max_nmps: float = 5000.0  # ... demand rise rate, N m/s
     accel_tol_mps2: float = 3.0  # ... |wheel - vehicle| acceleration (filtered), m/s^2
     accel_filter_s: float = 0.01  # time constant of those accelerations' filter, s; 0 = none
-    speed_tol_mps: float = 0.3  # ... shortfall of the wheel below the estimate: this ...
-    speed_tol_ratio: float = 0.02  # ... plus this times the estimate
+    speed_tol_mps: float = 0.1  # ... shortfall of the wheel below the estimate: this ...
+    speed_tol_ratio: float = 0.01  # ... plus this times the estimate
     anchor: bool = True  # re-anchor on a rear wheel when no wheel is trusted
     anchor_after_s: float = 0.4  # with no trusted wheel this long (a controller active)
     anchor_torque_fraction: float = 0.2  # the anchored wheel's torque cap, 0..1
@@ -178,6 +189,7 @@ STATE = np.dtype([
     ("bias_mps2", f8),  # x[1]: accelerometer bias
     ("p_vv", f8), ("p_vb", f8), ("p_bb", f8),  # covariance P
     ("pitch_rad", f8),  # theta, positive nose up, since the first sample
+    ("roll_rad", f8),  # phi, positive right side down, since the first sample
     ("accel_filt_mps2", f8),  # the low-passed estimated vehicle acceleration
     ("gain_v", f8), ("gain_b", f8),  # the gain K of the last scalar update (0: none yet)
     ("untrusted_s", f8),  # time since a wheel was last trusted (restarted by an anchor)
@@ -230,11 +242,9 @@ def _trust(p, s, i, c, w, ew, cos_d, dt_s, first, v_pred, a_vehicle):
         rate = (c["demand_nm"] - w["demand_prev_nm"]) / dt_s
     t = min(t, ramp(rate if rate > 0.0 else 0.0, p["demand_rate_max_nmps"]))
     t = min(t, ramp(abs(w["accel_filt_mps2"] - a_vehicle), p["accel_tol_mps2"]))
-    if not anchored:
-        short = v_pred - ew["speed_at_cog_mps"]
-        t = min(t, ramp(short if short > 0.0 else 0.0,
-                        p["speed_tol_mps"] + p["speed_tol_ratio"] * v_pred))
-    return t
+    short = v_pred - ew["speed_at_cog_mps"]
+    return min(t, ramp(short if short > 0.0 else 0.0,
+                       p["speed_tol_mps"] + p["speed_tol_ratio"] * v_pred))
 
 
 @jit
@@ -245,8 +255,21 @@ def estimate(p, s, wheels, first, dt_s, meas, imu, inputs, telemetry, est, est_w
     (``array[0]``), ``meas``, ``inputs``, ``telemetry``, ``est_wheels`` per-wheel arrays."""
     nw = meas.shape[0]
     r_z = imu["yaw_rate_radps"]
-    theta = 0.0 if first else s["pitch_rad"] - imu["pitch_rate_radps"] * dt_s
+    if first:
+        theta = 0.0
+        phi = 0.0
+    else:
+        theta = s["pitch_rad"]
+        phi = s["roll_rad"]
+        q = imu["pitch_rate_radps"]
+        r = imu["yaw_rate_radps"]
+        c_phi = math.cos(phi)
+        s_phi = math.sin(phi)
+        theta_new = theta - dt_s * (q * c_phi - r * s_phi)
+        phi = phi + dt_s * (imu["roll_rate_radps"] - (q * s_phi + r * c_phi) * math.tan(theta))
+        theta = theta_new
     s["pitch_rad"] = theta
+    s["roll_rad"] = phi
     a_corr = imu["ax_mps2"] - G_MPS2 * math.sin(theta)
     top = 0.0
     for i in range(nw):

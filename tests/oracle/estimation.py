@@ -63,6 +63,7 @@ class Sample:
     ax: float = 0.0
     pitch_rate: float = 0.0
     yaw_rate: float = 0.0
+    roll_rate: float = 0.0
 
 
 class OracleKalman:
@@ -76,9 +77,16 @@ class OracleKalman:
     def step(self, s: Sample) -> dict:
         p, n = self.p, self.n
         if s.first:
-            self.theta = 0.0
+            self.theta = self.phi = 0.0  # pitch (nose up), roll (right side down)
         else:
-            self.theta = self.theta - s.pitch_rate * s.dt
+            # Euler-angle rates of the body rates: nose-down pitch rate q cos(phi) -
+            # r sin(phi), roll rate p + (q sin(phi) + r cos(phi)) tan(nose-down pitch)
+            p_, q, r = s.roll_rate, s.pitch_rate, s.yaw_rate
+            nose_down_rate = q * math.cos(self.phi) - r * math.sin(self.phi)
+            roll_rate = p_ + (q * math.sin(self.phi) + r * math.cos(self.phi)) * math.tan(
+                -self.theta)
+            self.theta, self.phi = (self.theta - s.dt * nose_down_rate,
+                                    self.phi + s.dt * roll_rate)
         a_corr = s.ax - G * math.sin(self.theta)
         z = [to_reference(s.wheel_speed[i], s.yaw_rate, s.steer[i], self.x_m[i], self.y_m[i])
              for i in range(n)]
@@ -126,10 +134,9 @@ class OracleKalman:
                 torque_limit = max(torque_limit, p.anchor_release_ratio * self.anchor_torque)
             factors = [ramp(s.applied[i], torque_limit),
                        ramp(max(rates[i], 0.0), p.demand_rate_max_nmps),
-                       ramp(abs(self.a_wheel[i] - self.a_vehicle), p.accel_tol_mps2)]
-            if not anchored:
-                factors.append(ramp(max(v_pred - z[i], 0.0),
-                                    p.speed_tol_mps + p.speed_tol_ratio * v_pred))
+                       ramp(abs(self.a_wheel[i] - self.a_vehicle), p.accel_tol_mps2),
+                       ramp(max(v_pred - z[i], 0.0),
+                            p.speed_tol_mps + p.speed_tol_ratio * v_pred)]
             trust.append(min(factors))
         trusted = sum(1 for t in trust if t >= TRUSTED)
 
