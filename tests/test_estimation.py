@@ -497,6 +497,82 @@ def test_kalman_pitch_follows_the_attitude_of_a_rolled_yawing_chassis():
     assert abs(naive - theta) > 0.03
 
 
+def _rolling_estimator(kp: KalmanParams, v_mps: float = 20.0, samples: int = 300):
+    """A kalman estimator after ``samples`` of steady rolling at ``v_mps`` (every wheel
+    free, exact speeds), and its records to go on with."""
+    e = _estimator("kalman", kalman=kp)
+    meas = np.zeros(4, MEASUREMENT)
+    meas["wheel_speed_mps"] = v_mps
+    imu = np.zeros(1, IMU_MEASUREMENT)
+    inputs = np.zeros(4, CONTROL_INPUT)
+    tel = np.zeros(4, TELEMETRY)
+    for _ in range(samples):
+        e.update(meas, imu=imu, inputs=inputs, telemetry=tel, dt_s=H)
+    assert e.wheels["trust"].tolist() == [1.0] * 4
+    return e, meas, imu, inputs, tel
+
+
+@pytest.mark.parametrize(("condition", "value", "ramp_of"), [
+    # the documented ramps: full trust up to L, none from 2 L, 2 - x / L between
+    ("applied_torque_nm", 75.0, lambda kp, v: 2.0 - 75.0 / kp.free_torque_nm),
+    ("applied_torque_nm", 100.0, lambda kp, v: 0.0),
+    ("applied_torque_nm", 40.0, lambda kp, v: 1.0),
+    ("demand_nm", 7.5, lambda kp, v: 2.0 - 7500.0 / kp.demand_rate_max_nmps),  # in 1 ms
+    ("wheel_accel_mps2", -4.5, lambda kp, v: 2.0 - 4.5 / kp.accel_tol_mps2),
+    ("wheel_accel_mps2", 7.0, lambda kp, v: 0.0),
+    ("shortfall_mps", 0.45, lambda kp, v: 2.0 - 0.45 / (kp.speed_tol_mps + kp.speed_tol_ratio * v)),
+    ("shortfall_mps", -0.5, lambda kp, v: 1.0),  # faster than the estimate: no condition
+])
+def test_kalman_trust_rule(condition, value, ramp_of):
+    """One wheel (RL) departs from free rolling in one respect at one sample; its trust is
+    the documented ramp of that condition (unfiltered accelerations), the others stay 1."""
+    kp = KalmanParams(accel_filter_s=0.0)
+    e, meas, imu, inputs, tel = _rolling_estimator(kp)
+    s = e.records.state[0]["kalman"]
+    v_pred = float(s["v_mps"] + H * (0.0 - s["bias_mps2"]))  # a_corr = 0
+    if condition == "shortfall_mps":
+        meas[2]["wheel_speed_mps"] = v_pred - value
+    elif condition in ("applied_torque_nm", "demand_nm"):
+        inputs[2][condition] = value
+    else:
+        meas[2][condition] = value
+    e.update(meas, imu=imu, inputs=inputs, telemetry=tel, dt_s=H)
+    trust = e.wheels["trust"].tolist()
+    assert trust[2] == pytest.approx(ramp_of(kp, v_pred), abs=1e-9)
+    assert trust[:2] + trust[3:] == [1.0, 1.0, 1.0]
+
+
+def test_kalman_anchored_wheel_deep_in_slip_is_not_trusted():
+    """Every wheel braked hard and slipping for 0.4 s: RL (the first rear) is anchored
+    (cap 0.2). Its torque then falls below the release threshold and its acceleration is
+    the car's, but it is 40 % slow (the bottom of a slip cycle): no trust, and the
+    estimate is not pulled down (it stays within 0.1 m/s of the coasting speed)."""
+    kp = KalmanParams(accel_filter_s=0.0)
+    e, meas, imu, inputs, tel = _rolling_estimator(kp)
+    v = 20.0
+    inputs["applied_torque_nm"] = 1000.0
+    inputs["demand_nm"] = 1000.0
+    tel["active"] = 1
+    anchored_at = None
+    for k in range(700):
+        v -= 9.0 * H
+        imu[0]["ax_mps2"] = -9.0
+        meas["wheel_accel_mps2"] = -9.0
+        meas["wheel_speed_mps"] = 0.85 * v
+        if anchored_at is not None:
+            inputs[2]["applied_torque_nm"] = 100.0  # below 0.3 x 1000
+            meas[2]["wheel_speed_mps"] = 0.6 * v
+        est = e.update(meas, imu=imu, inputs=inputs, telemetry=tel, dt_s=H)[0]
+        if anchored_at is None and est["anchor_wheel"] >= 0:
+            anchored_at = k
+            assert est["anchor_wheel"] == 2
+            assert e.wheels["torque_cap"].tolist() == [1.0, 1.0, kp.anchor_torque_fraction, 1.0]
+        if anchored_at is not None:
+            assert e.wheels["trust"][2] == 0.0
+    assert anchored_at == pytest.approx(kp.anchor_after_s / H, abs=2)
+    assert abs(est["vehicle_speed_mps"] - v) < 0.1
+
+
 # ---------------------------------------------------------------------------------------
 # kalman: a stop with known truth
 
