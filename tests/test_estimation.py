@@ -18,6 +18,12 @@ References and tolerances:
 - Its gain against the steady-state gain from ``scipy.linalg.solve_discrete_are``: 1e-9
   relative after 20000 samples (the slower of the Riccati recursion's modes has decayed to
   ~1e-12 by then).
+- The pitch of a chassis entering a rolled, yawing turn against its analytic Euler
+  attitude: within the rectangle rule's bound, 3e-3 rad over 3 s (the gyro's pitch rate
+  alone would be 0.04 rad off).
+- The trust rule, one condition at a time, against its documented ramps (1e-9); an
+  anchored wheel deep in a slip cycle (its torque released, the car's acceleration, 40 %
+  slow) gets none.
 - Tracking of a synthetic stop with known truth (27.8 m/s, 0.7 s rolling, -9 m/s^2 to
   rest; accelerometer bias +-0.3 m/s^2 and noise 0.05 m/s^2; wheel slip 0.15 while braked,
   a rear wheel released when its torque cap is below 1; wheel speeds quantised to 0.02 m/s

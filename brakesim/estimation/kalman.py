@@ -54,7 +54,7 @@ Then ``v <- max(v, 0)``; every wheel's ``vehicle_speed_mps`` is that speed at it
 along its heading, ``(v - r_z y_i) cos(delta_i) + r_z x_i sin(delta_i)`` (>= 0).
 
 The first sample sets ``v = max_i z_i``, ``b = 0``,
-``P = diag(init_speed_std^2, init_bias_std^2)``, ``theta = 0`` and updates nothing.
+``P = diag(init_speed_std^2, init_bias_std^2)``, ``theta = phi = 0`` and updates nothing.
 
 Trust
 -----
@@ -94,8 +94,9 @@ when the anchor began (its torque has come down); its other conditions are every
 (The speed condition stays: a wheel deep in a slip cycle, its torque already released,
 has for an instant the car's acceleration on its way from falling to rising, and would
 otherwise be taken for free rolling far below the car's speed.) After an anchor the
-no-trust clock starts again from 0. ``anchor = False`` never anchors. ``est["anchor_wheel"]`` is the
-anchored wheel, -1 for none. The clocks add the samples' ``dt``.
+no-trust clock starts again from 0. ``anchor = False`` never anchors.
+``est["anchor_wheel"]`` is the anchored wheel, -1 for none. The clocks add the samples'
+``dt``.
 
 Reported: ``vehicle_speed_mps = v``, ``accel_mps2 = a_corr - b``, ``accel_bias_mps2 = b``,
 ``pitch_rad = theta`` (after the update).
