@@ -59,6 +59,25 @@ class ControlSeries:
 
 
 @dataclass(frozen=True)
+class EstimateSeries:
+    """What the sensors and the speed estimator reported (``/estimate``), one value per
+    logged step: each the latest controller sample's."""
+
+    speed_source: str  # "true", "reference" or "kalman" (brakesim.estimation)
+    vehicle_speed_mps: np.ndarray  # the estimated longitudinal speed of the chassis
+    accel_mps2: np.ndarray  # the estimated longitudinal acceleration (braking < 0)
+    accel_bias_mps2: np.ndarray  # the estimated accelerometer bias (0 if not estimated)
+    pitch_rad: np.ndarray  # the estimated pitch change, positive nose up
+    anchor_wheel: np.ndarray  # int: the wheel under-braked to re-anchor the estimate, -1
+    trusted_wheels: np.ndarray  # int: wheels whose speed the estimate used
+    trust: dict[str, np.ndarray]  # wheel -> 0..1, the weight of its speed in the estimate
+    torque_cap: dict[str, np.ndarray]  # wheel -> the factor on its demand (1 = none)
+    imu_ax_mps2: np.ndarray  # the accelerometer's x reading (specific force, with errors)
+    imu_yaw_rate_radps: np.ndarray  # the gyro's z reading
+    imu_pitch_rate_radps: np.ndarray  # the gyro's y reading (positive nose down)
+
+
+@dataclass(frozen=True)
 class Result:
     """A simulated stop. Build with :func:`brakesim.sim.simulate`."""
 
@@ -91,6 +110,7 @@ class Result:
     energy: dict = field(default_factory=dict)  # kinetic, brake and tyre dissipation [J]
     engine: str = "compiled"  # the loop that ran: "compiled", or "python" (see engine_reason)
     engine_reason: str = ""  # why the run needed the Python host loop ("" when compiled)
+    estimate: EstimateSeries | None = None  # the speed estimate (runs with controllers)
 
     @property
     def wheel_names(self) -> tuple[str, ...]:

@@ -248,6 +248,8 @@ def run_scenario(scenario: Scenario, out: str | Path | None = None, *, progress:
     summary = summarize(result)
     summary = {"scenario": s.name, "scenario_file": s.source, "model": s.model, **summary}
     summary["controllers"] = {w: c.kind for w, c in kwargs["controllers"].items()}
+    if kwargs["controllers"]:  # what the controllers measured with
+        summary["sensing"] = dataclasses.asdict(s.sensors)
     engine = getattr(result, "engine", None)
     if engine is not None:
         summary["engine"] = engine

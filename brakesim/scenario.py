@@ -26,7 +26,7 @@ import yaml
 
 from brakesim.actuator import EmbParams
 from brakesim.control.pid import PID_TUNINGS, PidParams
-from brakesim.sensors import SensorParams
+from brakesim.sensors import PRESETS, SensorParams
 from brakesim.tyre import SURFACES
 
 
@@ -196,7 +196,9 @@ class Scenario:
     actuator_per_wheel_keys: Mapping[str, tuple[str, ...]] = field(
         default_factory=dict, metadata={"loader": False})
     control: ControlSection = field(default_factory=ControlSection)
-    sensors: SensorParams = field(default_factory=SensorParams)  # what controllers measure
+    # what controllers measure: ``sensors.preset`` (production, the default, or ideal), with
+    # any field changed on top of it
+    sensors: SensorParams = field(default_factory=lambda: PRESETS["production"])
     sim: SimSection = field(default_factory=SimSection)
     outputs: OutputSection = field(default_factory=OutputSection)
     design: Mapping[str, Any] | None = None  # a `brakesim analyze` design (read by analyze)
@@ -399,6 +401,12 @@ def _build_dataclass(tp: Any, value: Any, path: str, lines: _Lines, base: Any = 
             raise ScenarioError(f"{lines.where(sub_of(key))}: {sub_of(key)}: unknown key; "
                                 f"allowed keys{owner} are {', '.join(sorted(names))}")
     hints = _hints(tp)
+    if tp is SensorParams and "preset" in value:  # the preset's values, then the keys given
+        name = value["preset"]
+        if name not in PRESETS:
+            raise ScenarioError(f"{lines.where(sub_of('preset'))}: {sub_of('preset')}: "
+                                f"expected one of {', '.join(PRESETS)}, got {name!r}")
+        base = PRESETS[name]
     controller = tp in (ControllerSpec, ControlSection)
     kwargs = {}
     defaults = base

@@ -150,13 +150,15 @@ from __future__ import annotations
 import math
 import random
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
 
 from brakesim.core.jit import jit
 from brakesim.core.records import CONTACT_OUT, MEASUREMENT
+from brakesim.estimation import SPEED_SOURCES as _SPEED_SOURCES
+from brakesim.estimation.kalman import KalmanParams
 
 f8, i8 = np.float64, np.int64
 
@@ -234,7 +236,8 @@ class WheelMeasurement(NamedTuple):
     front_slip: float  # slip of that front wheel
 
 
-SPEED_SOURCES: tuple[str, ...] = ("true", "estimated")
+#: the vehicle speeds the slip may be computed from (brakesim.estimation)
+SPEED_SOURCES: tuple[str, ...] = _SPEED_SOURCES
 ENCODER_MODES: tuple[str, ...] = ("period", "count")
 #: the names of :data:`PRESETS`
 PRESET_NAMES: tuple[str, ...] = ("ideal", "production")
@@ -250,7 +253,9 @@ class SensorParams:
     omega_noise_std_radps: float = 0.0  # std of Gaussian noise on the spin rate, rad/s
     encoder_teeth: int = 0  # teeth of the tone ring; 0 = no quantisation
     encoder_window_s: float = 0.0  # the processing window, s; 0 = one sample period
-    speed_source: str = "true"  # "true" | "estimated" vehicle speed for the slip
+    # the vehicle speed for the slip: "true" (the simulator's), "reference" (the
+    # slope-limited fastest wheel; "estimated" is its old name) or "kalman" (brakesim.estimation)
+    speed_source: str = "true"
     estimate_decel_max_mps2: float = 12.0  # a_dec: fastest fall of the speed estimate
     estimate_accel_max_mps2: float = 5.0  # a_acc: fastest rise of the speed estimate
     accel_filter_s: float = 0.0  # time constant of the wheel-acceleration filter, s
@@ -264,6 +269,7 @@ class SensorParams:
     accel_noise_mps2: float = 0.0  # std of the noise on each accelerometer axis, m/s^2
     gyro_noise_radps: float = 0.0  # std of the noise on each gyro axis, rad/s
     preset: str = "ideal"  # the PRESETS entry these parameters started from (a record)
+    kalman: KalmanParams = field(default_factory=KalmanParams)  # speed_source "kalman"'s
 
     def __post_init__(self) -> None:
         def bad(name: str, expected: str) -> ValueError:
@@ -320,7 +326,7 @@ PRESETS: dict[str, SensorParams] = {
         encoder_teeth=48, encoder_mode="period", encoder_window_s=0.0,
         timer_resolution_s=1e-6, tooth_pitch_error=0.002, wheel_speed_min_mps=0.5,
         accel_bias_mps2=0.1, accel_noise_mps2=0.05, gyro_noise_radps=0.002,
-        omega_noise_std_radps=0.0, preset="production"),
+        omega_noise_std_radps=0.0, speed_source="kalman", preset="production"),
 }
 assert tuple(PRESETS) == PRESET_NAMES
 
@@ -739,7 +745,7 @@ def sensor_records(params: SensorParams, sample_time_s: float, n_wheels: int) ->
     row["encoder_pitch_rad"] = 2.0 * math.pi / params.encoder_teeth if params.encoder_teeth \
         else 0.0
     row["encoder_window_samples"] = window
-    row["speed_estimated"] = 1 if params.speed_source == "estimated" else 0
+    row["speed_estimated"] = 1 if params.speed_source in ("estimated", "reference") else 0
     row["sample_time_s"] = float(sample_time_s)
     row["encoder_period"] = 1 if params.encoder_mode == "period" else 0
     row["encoder_window_time_s"] = float(window_s)

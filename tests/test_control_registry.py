@@ -62,7 +62,7 @@ def test_bank_dispatch_equals_each_controllers_own_update():
         meas = make_measurement(slip, 20.0 - 0.01 * k, t_dr, t_s=k * H,
                                 wheel_accel_mps2=-30.0 * np.sin(k / 20.0))
         m[0] = meas[1:6]
-        c[0] = (meas[0],) + meas[6:]
+        c[0] = (meas[0],) + meas[6:] + (0.0,)
         for i, ctrl in enumerate(own):
             u = registry.update(bank.codes[i], bank.params[i], bank.state[i], m[0], c[0],
                                 tel[0])
@@ -134,7 +134,7 @@ for kind in ORACLES:
     bank, why = registry.compile_bank([ctrl])
     m, c, tel = np.zeros(1, MEASUREMENT), np.zeros(1, CONTROL_INPUT), np.zeros(1, TELEMETRY)
     for meas in t._measurements(1500):
-        m[0] = meas[1:6]; c[0] = (meas[0],) + meas[6:]
+        m[0] = meas[1:6]; c[0] = (meas[0],) + meas[6:] + (0.0,)
         u = registry.update(bank.codes[0], bank.params[0], bank.state[0], m[0], c[0], tel[0])
         u_own = ctrl.update(meas)
         assert abs(u - ref.update(meas)) <= 1e-12 and u == u_own, (kind, meas.t_s)

@@ -1,6 +1,14 @@
 """Every shipped scenario (and the sensor variants of ``tests/data/generate_kpis.py``) gives
 the KPIs recorded in ``tests/data/kpis_before_core.json`` before the stepping loop was
-rebuilt: the rebuild changes structure, not behaviour.
+rebuilt: the rebuild changes structure, not behaviour. The table was written when the
+sensors were ideal unless told otherwise, so every case runs with
+``--set sensors.preset=ideal``; a variant with a toothed wheel was the edge counter then
+(``sensors.encoder_mode=count`` now). The ideal preset must give exactly those stops.
+
+The table is written by the generator run from the code before the rebuild (the commit it
+names) with the MuJoCo the tests install (``mujoco==4.2.0`` in the ``test`` extra): a MuJoCo
+release moves a long, sensitive stop (``mu_jump_dry_to_snow``: 14.06 s under 4.0, 14.11 s
+under 4.2), so the version is pinned for this comparison.
 
 Reference: that table, written by the generator from the code of the commit it names (not
 by the code under test). Tolerance: 1e-9 relative (1e-12 absolute for values that are 0),
@@ -42,6 +50,9 @@ def _differences(got, want, path=""):
 @pytest.mark.parametrize("name", sorted(TABLE))
 def test_kpis_unchanged(name):
     case = TABLE[name]
-    got = kpis(case["scenario"], case["overrides"])
+    overrides = ["sensors.preset=ideal", *case["overrides"]]
+    if any(o.startswith("sensors.encoder_teeth=") for o in overrides):
+        overrides.append("sensors.encoder_mode=count")
+    got = kpis(case["scenario"], overrides)
     diffs = list(_differences(got, case["kpis"]))
     assert not diffs, "\n".join(diffs)

@@ -397,7 +397,7 @@ class DelegatingSensors:
 def test_a_users_sensor_model_runs_in_the_host_loop_with_the_builtin_result():
     """Reference: the compiled run with brakesim's ideal sensors; a user's sensor class
     delegating to them gives the same series within 1e-9 (assert_close_result)."""
-    s = load_scenario(SC / "dry_100kmh.yaml", ["sim.duration_s=3"])
+    s = load_scenario(SC / "dry_100kmh.yaml", ["sim.duration_s=3", "sensors.preset=ideal"])
     builtin = sim.simulate(**prepare(s))
     own = sim.simulate(**{**prepare(s), "sensors": DelegatingSensors()})
     assert own.engine == "python" and "DelegatingSensors" in own.engine_reason

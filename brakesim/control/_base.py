@@ -90,7 +90,9 @@ class RecordController:
     def update(self, m: WheelMeasurement) -> float:
         """Brake torque demand for this sample, N m (>= 0, <= the driver's demand)."""
         self._measurement[0] = m[1:6]  # omega, wheel speed, vehicle speed, slip, accel
-        self._input[0] = (m[0],) + m[6:]  # t, driver, applied, steer, front omega, slip
+        # t, driver, applied, steer, front omega, front slip; the held demand (read by the
+        # speed estimator only) is not a controller's input
+        self._input[0] = (m[0],) + m[6:] + (0.0,)
         u = self._kernel(self.params_array, self.state_array, self._measurement,
                          self._input, self._telemetry)
         self._read_telemetry()

@@ -98,8 +98,8 @@ class _Stepper:
     def fill_noise(self) -> None:
         """The sensor's next table of noise draws."""
         r = self.p.run[0]
-        r["noise_first_sample"] = r["steps"] // r["control_every"]
-        self.p.noise.fill(self.p.control.noise_radps)
+        r["noise_first_sample"] = r["samples"]
+        self.p.noise.fill(self.p.control.noise_radps[:, :self.p.noise.columns])
         r["noise_rows"] = len(self.p.control.noise_radps)
 
     def emit(self, *, final: bool) -> None:
@@ -204,6 +204,7 @@ def run_host(p: PreparedRun, on_chunk=None) -> Outcome:
             if code >= 0:
                 return code
             mujoco.mj_step1(m, d)
+            loop.tone_rings(run, wheels, control, mj)
             loop.driver_demand(run, wheels, driver, mj.sensordata)
             if feedback and r["settled"]:
                 r["steer_rad"] = _feedback_steer(p, yaw_state)
@@ -215,6 +216,7 @@ def run_host(p: PreparedRun, on_chunk=None) -> Outcome:
                 loop.control_sample(run, wheels, control, mj, contact.out)
             loop.emb_input(run, wheels, mj)
             room = loop.log_row(run, wheels, mj, contact.out, control.telemetry, log)
+            loop.log_estimate(run, control, log)
             mujoco.mj_step2(m, d)
             r["t_s"] += r["dt_s"]
             loop.brake_mode(run, wheels, mj)
@@ -248,7 +250,7 @@ def _control_sample_python(p: PreparedRun) -> None:
     elif sample:
         loop.sense(p.run, wheels, control, p.mj, p.contact.arrays.out)
     loop.demands(p.run, wheels, control, sample)
-    if not sample:
+    if not sample or not p.run[0]["settled"]:  # the sensors also sample while settling
         return
     meas, inputs, tel = control.measurements, control.inputs, control.telemetry
     for i in p.python_controllers:
@@ -258,7 +260,9 @@ def _control_sample_python(p: PreparedRun) -> None:
             float(m["vehicle_speed_mps"]), float(m["slip"]), float(m["wheel_accel_mps2"]),
             float(u["driver_torque_nm"]), float(u["applied_torque_nm"]),
             float(u["steer_rad"]), float(u["front_omega_radps"]), float(u["front_slip"]))
-        wheels[i]["demand_nm"] = float(c.update(wm))
+        cap = float(control.estimate_wheels[i]["torque_cap"])  # re-anchoring the estimate
+        u = float(c.update(wm))
+        wheels[i]["demand_nm"] = u * cap if cap < 1.0 else u
         t = tel[i]
         t["mode"] = p.mode_index(i, str(c.state))
         t["active"] = 1 if c.active else 0

@@ -10,7 +10,7 @@ from brakesim.control import registry
 from brakesim.core import loop
 from brakesim.core.engine import Outcome
 from brakesim.core.jit import jit
-from brakesim.result import ControlSeries, Result, WheelSeries
+from brakesim.result import ControlSeries, EstimateSeries, Result, WheelSeries
 from brakesim.vehicle import euler_zyx, heading_velocity
 
 
@@ -18,7 +18,8 @@ def join(parts: list[loop.LogArrays]) -> loop.LogArrays:
     """One log of the parts handed over, in order."""
     if len(parts) == 1:
         return parts[0]
-    return loop.LogArrays(*(np.concatenate([p[k] for p in parts]) for k in range(4)))
+    return loop.LogArrays(*(np.concatenate([p[k] for p in parts])
+                           for k in range(len(loop.LogArrays._fields))))
 
 
 @jit
@@ -82,6 +83,22 @@ def _control_series(p, log) -> dict[str, ControlSeries]:
     return out
 
 
+def _estimate_series(p, log) -> EstimateSeries | None:
+    if not any(c is not None for c in p.controllers) or p.python_sensors:
+        return None
+    est, ew, imu = log.estimate, log.estimate_wheels, log.imu
+    names = p.vehicle.wheel_names
+    return EstimateSeries(
+        speed_source=p.speed_source, vehicle_speed_mps=est["vehicle_speed_mps"],
+        accel_mps2=est["accel_mps2"], accel_bias_mps2=est["accel_bias_mps2"],
+        pitch_rad=est["pitch_rad"], anchor_wheel=est["anchor_wheel"],
+        trusted_wheels=est["trusted_wheels"],
+        trust={n: ew[:, j]["trust"] for j, n in enumerate(names)},
+        torque_cap={n: ew[:, j]["torque_cap"] for j, n in enumerate(names)},
+        imu_ax_mps2=imu["ax_mps2"], imu_yaw_rate_radps=imu["yaw_rate_radps"],
+        imu_pitch_rate_radps=imu["pitch_rate_radps"])
+
+
 def build_result(p, log: loop.LogArrays, out, road) -> Result:
     """The Result of the rows ``log`` of the prepared run ``p`` that ended as ``out`` (an
     :class:`~brakesim.core.engine.Outcome`; None for a chunk while the run goes on: status
@@ -108,4 +125,5 @@ def build_result(p, log: loop.LogArrays, out, road) -> Result:
         control=_control_series(p, log), driver_brake=ch["driver_brake_nm"],
         driver_steer_rad=steer, surfaces=tuple(road.surfaces), geometry=p.vehicle.geometry(),
         road_regions=regions, status=out.status, message=out.message, steps=int(r["steps"]),
-        wall_time_s=out.wall_time_s, energy=energy, engine=p.engine, engine_reason=p.reason)
+        wall_time_s=out.wall_time_s, energy=energy, engine=p.engine, engine_reason=p.reason,
+        estimate=_estimate_series(p, log))

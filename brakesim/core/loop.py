@@ -5,23 +5,28 @@ One physics step of ``dt`` is, in this order (each phase one function below):
 1. :func:`begin_step`: the run's clock: end of settling, of the duration, of the driver's
    tables or of the sensor's noise draws (the caller refills them);
 2. ``mj_step1``: positions and velocities, fresh sensors;
-3. :func:`driver_demand`: the driver's torque per wheel and the road-wheel angle;
-4. :func:`tyre_forces`: the tyre-road contact of every wheel into ``xfrc_applied``
+3. :func:`tone_rings`: the wheel-speed sensors' tone rings see the edges that passed in the
+   step (:func:`brakesim.sensors.tone_ring_step`; settling included);
+4. :func:`driver_demand`: the driver's torque per wheel and the road-wheel angle;
+5. :func:`tyre_forces`: the tyre-road contact of every wheel into ``xfrc_applied``
    (:func:`brakesim.contact.contact_step`);
-5. :func:`control_sample`: at the controller period the sensors measure
-   (:func:`brakesim.sensors.measure`) and each wheel's controller
-   (:func:`brakesim.control.registry.update`) returns its demand; between samples the
-   demand is held, never above the driver's;
-6. :func:`emb_input`: select-low groups, then saturation and rate limit of the EMB input
+6. :func:`control_sample`: at the controller period the sensors measure the wheels and the
+   inertial sensor (:mod:`brakesim.sensors`), the speed estimator runs
+   (:func:`brakesim.estimation.estimate`), the slips follow, and each wheel's controller
+   (:func:`brakesim.control.registry.update`) returns its demand, times the estimator's
+   torque cap while it re-anchors on that wheel; between samples the demand is held,
+   never above the driver's. The sensors and the estimator also sample while the car
+   settles when the estimate or the tone ring needs a history (``RUN["sense_settling"]``);
+7. :func:`emb_input`: select-low groups, then saturation and rate limit of the EMB input
    into ``ctrl`` (MuJoCo adds the EMB's delay and lag as actuator dynamics);
-7. :func:`log_row`: every ``log_every``-th settled step, one row of the log;
-8. ``mj_step2``: actuation, acceleration, integration;
-9. :func:`brake_mode`: the brake work of the step, then the EMB's torque into the brake
+8. :func:`log_row`: every ``log_every``-th settled step, one row of the log;
+9. ``mj_step2``: actuation, acceleration, integration;
+10. :func:`brake_mode`: the brake work of the step, then the EMB's torque into the brake
    for the next step: against the spin in ``qfrc_applied`` while the wheel spins too fast
    to stop within a few steps (where MuJoCo's saturated friction constraint would
    transmit exactly that torque), as the joint's ``frictionloss`` nearer rest (so a locked
    wheel stays locked);
-10. :func:`end_tests`: the step count and the end of the run (stopped, bad acceleration,
+11. :func:`end_tests`: the step count and the end of the run (stopped, bad acceleration,
     runaway speed).
 
 :func:`run_steps` is that order, compiled whole, calling MuJoCo's C step
@@ -48,6 +53,9 @@ from brakesim.core.jit import drop_if_changed, jit
 #: the laws this module's compiled loop embeds: numba's cache of it is dropped when one changes
 EMBEDS = (
     "brakesim/contact.py", "brakesim/road.py", "brakesim/sensors.py", "brakesim/driver.py",
+    "brakesim/estimation/__init__.py", "brakesim/estimation/geometry.py",
+    "brakesim/estimation/reference.py", "brakesim/estimation/kalman.py",
+    "brakesim/estimation/true.py",
     "brakesim/tyre/burckhardt.py", "brakesim/tyre/magic_formula.py", "brakesim/tyre/table.py",
     "brakesim/core/mujoco_c.py", *registry.SOURCES,
 )
@@ -55,9 +63,11 @@ drop_if_changed(__file__, EMBEDS)
 
 from brakesim.contact import contact_step  # noqa: E402
 from brakesim.core.mujoco_c import mj_step1, mj_step2  # noqa: E402
-from brakesim.core.records import CONTACT_OUT, TELEMETRY  # noqa: E402
+from brakesim.core.records import (  # noqa: E402
+    CONTACT_OUT, ESTIMATE, ESTIMATE_WHEEL, IMU_MEASUREMENT, TELEMETRY)
 from brakesim.driver import heading_rad, pedal_level, steer_angle, yaw_hold_step  # noqa: E402
-from brakesim.sensors import measure  # noqa: E402
+from brakesim.estimation import estimate  # noqa: E402
+from brakesim.sensors import imu_measure, measure_wheels, slips, tone_ring_step  # noqa: E402
 
 f8, i8 = np.float64, np.int64
 
@@ -85,6 +95,11 @@ RUN = np.dtype([
     ("table_first_step", i8), ("table_rows", i8),  # settled step of table row 0, rows valid
     ("noise_first_sample", i8), ("noise_rows", i8),  # sample of noise row 0, rows valid
     ("noise", i8),  # 1: the sensors of the controllers add noise draws
+    ("samples", i8),  # sensor samples taken (settling included when sense_settling)
+    ("all_steps", i8),  # physics steps taken, settling included
+    ("sense_settling", i8),  # 1: the sensors and the estimator sample while settling too
+    ("tone_ring", i8),  # 1: the tone rings see their edges at every physics step
+    ("imu_acc_adr", i8), ("imu_gyro_adr", i8),  # the IMU's entries of sensordata (-1: none)
     ("n_logged", i8),  # rows in the log buffer
     ("steer_rad", f8),  # road-wheel angle of the steered wheels now, positive left
     ("speed_mps", f8),  # horizontal chassis speed after mj_step1
@@ -170,7 +185,9 @@ class ControlArrays(NamedTuple):
     sensor_state: np.ndarray  # (1,) brakesim.sensors.SENSOR_STATE
     sensor_wheels: np.ndarray  # (wheels,) brakesim.sensors.SENSOR_WHEEL_STATE
     encoder_ring: np.ndarray  # (wheels, window + 1, 2)
-    noise_radps: np.ndarray  # (rows, wheels) the sensor's draws, sample by sample
+    edges: np.ndarray  # (wheels, E) the tone rings' latest edge times
+    teeth: np.ndarray  # (wheels, N + 1) each tone ring's edge angles in a revolution
+    noise_radps: np.ndarray  # (rows, columns) the sensors' draws, sample by sample
     spin_angles_rad: np.ndarray  # (wheels,) scratch
     radius_m: np.ndarray  # (wheels,) rolling radius
     measurements: np.ndarray  # (wheels,) brakesim.core.records.MEASUREMENT
@@ -178,6 +195,12 @@ class ControlArrays(NamedTuple):
     state: np.ndarray  # (wheels,) brakesim.control.registry.CONTROLLER_STATE
     inputs: np.ndarray  # (wheels,) brakesim.core.records.CONTROL_INPUT
     telemetry: np.ndarray  # (wheels,) brakesim.core.records.TELEMETRY
+    imu: np.ndarray  # (1,) brakesim.core.records.IMU_MEASUREMENT
+    estimator_params: np.ndarray  # (1,) brakesim.estimation.ESTIMATOR_PARAMS
+    estimator_state: np.ndarray  # (1,) brakesim.estimation.ESTIMATOR_STATE
+    estimator_wheels: np.ndarray  # (wheels,) brakesim.estimation.ESTIMATOR_WHEEL
+    estimate: np.ndarray  # (1,) brakesim.core.records.ESTIMATE
+    estimate_wheels: np.ndarray  # (wheels,) brakesim.core.records.ESTIMATE_WHEEL
 
 
 class LogArrays(NamedTuple):
@@ -187,13 +210,17 @@ class LogArrays(NamedTuple):
     wheels: np.ndarray  # (rows, wheels) WHEEL_LOG
     contact: np.ndarray  # (rows, wheels) CONTACT_OUT
     control: np.ndarray  # (rows, wheels) TELEMETRY
+    imu: np.ndarray  # (rows,) IMU_MEASUREMENT: the inertial sensor's latest sample
+    estimate: np.ndarray  # (rows,) ESTIMATE: the speed estimate's latest sample
+    estimate_wheels: np.ndarray  # (rows, wheels) ESTIMATE_WHEEL
 
 
 def new_log(rows: int, n_wheels: int) -> LogArrays:
     """An empty log buffer (pages are touched only as rows are written)."""
     return LogArrays(np.empty(rows, CHASSIS_LOG), np.empty((rows, n_wheels), WHEEL_LOG),
                      np.empty((rows, n_wheels), CONTACT_OUT),
-                     np.zeros((rows, n_wheels), TELEMETRY))
+                     np.zeros((rows, n_wheels), TELEMETRY), np.zeros(rows, IMU_MEASUREMENT),
+                     np.zeros(rows, ESTIMATE), np.zeros((rows, n_wheels), ESTIMATE_WHEEL))
 
 
 @jit(inline=True)
@@ -203,16 +230,30 @@ def begin_step(run):
     r = run[0]
     dt = r["dt_s"]
     if r["settled"] == 0:
-        return SETTLE if r["t_s"] >= r["t_start_s"] - 0.5 * dt else -1
-    if r["t_s"] - r["t_start_s"] >= r["duration_s"] - 0.5 * dt:
-        return DURATION
-    if r["driver_tables"] != 0 and r["steps"] - r["table_first_step"] >= r["table_rows"]:
-        return TABLE_END
-    n = r["control_every"]
-    if (r["noise"] != 0 and r["steps"] % n == 0
-            and r["steps"] // n - r["noise_first_sample"] >= r["noise_rows"]):
+        if r["t_s"] >= r["t_start_s"] - 0.5 * dt:
+            return SETTLE
+    else:
+        if r["t_s"] - r["t_start_s"] >= r["duration_s"] - 0.5 * dt:
+            return DURATION
+        if r["driver_tables"] != 0 and r["steps"] - r["table_first_step"] >= r["table_rows"]:
+            return TABLE_END
+    if (r["noise"] != 0 and is_sample(run)
+            and r["samples"] - r["noise_first_sample"] >= r["noise_rows"]):
         return NOISE_END
     return -1
+
+
+@jit(inline=True)
+def tone_rings(run, wheels, control, mj):
+    """The edges every wheel's tone ring passed in the step, at every step (settling
+    included) when the ring is timed edge by edge."""
+    r = run[0]
+    if r["tone_ring"] == 0:
+        return
+    for i in range(wheels.shape[0]):
+        control.spin_angles_rad[i] = mj.qpos[wheels[i]["spin_qpos"]]
+    tone_ring_step(control.sensor_params[0], control.sensor_wheels, control.edges,
+                   control.teeth, r["t_s"], control.spin_angles_rad)
 
 
 @jit(inline=True)
@@ -274,19 +315,26 @@ def contact_done(run, bad, work):
 
 @jit(inline=True)
 def sense(run, wheels, control, mj, truth):
-    """The sensors' measurement of every wheel at this sample, and each controller's
-    inputs (:data:`brakesim.core.records.CONTROL_INPUT`)."""
+    """The sensors' measurement of every wheel and of the inertial sensor at this sample,
+    the speed estimate, the slips, and each controller's inputs
+    (:data:`brakesim.core.records.CONTROL_INPUT`)."""
     r = run[0]
     nw = wheels.shape[0]
     for i in range(nw):
         control.spin_angles_rad[i] = mj.qpos[wheels[i]["spin_qpos"]]
     row = 0
     if r["noise"] != 0:
-        row = r["steps"] // r["control_every"] - r["noise_first_sample"]
-    measure(control.sensor_params[0], control.sensor_state[0], control.sensor_wheels,
-            control.encoder_ring, r["t_s"], truth, control.spin_angles_rad,
-            control.noise_radps[row], control.radius_m, control.measurements)
+        row = r["samples"] - r["noise_first_sample"]
+    r["samples"] += 1
+    sp, ss = control.sensor_params[0], control.sensor_state[0]
+    first = ss["first_sample"] != 0
+    dt = sp["sample_time_s"] if first else r["t_s"] - ss["t_prev_s"]
+    noise = control.noise_radps[row]
     meas = control.measurements
+    measure_wheels(sp, ss, control.sensor_wheels, control.encoder_ring, control.edges,
+                   r["t_s"], truth, control.spin_angles_rad, noise, control.radius_m, meas)
+    imu_measure(sp, mj.sensordata, r["imu_acc_adr"], r["imu_gyro_adr"], noise, nw,
+                control.imu)
     for i in range(nw):
         c = control.inputs[i]
         w = wheels[i]
@@ -294,15 +342,28 @@ def sense(run, wheels, control, mj, truth):
         c["driver_torque_nm"] = w["driver_nm"]
         c["applied_torque_nm"] = mj.act[w["act_adr"]]
         c["steer_rad"] = r["steer_rad"] if w["steer_actuator"] >= 0 else 0.0
-        c["front_omega_radps"] = meas[w["front"]]["omega_radps"]
-        c["front_slip"] = meas[w["front"]]["slip"]
+        c["demand_nm"] = w["demand_nm"]
+    estimate(control.estimator_params[0], control.estimator_state[0],
+             control.estimator_wheels, first, dt, truth, meas, control.imu, control.inputs,
+             control.telemetry, control.estimate, control.estimate_wheels)
+    slips(sp, meas)
+    for i in range(nw):
+        c = control.inputs[i]
+        f = wheels[i]["front"]
+        c["front_omega_radps"] = meas[f]["omega_radps"]
+        c["front_slip"] = meas[f]["slip"]
 
 
 @jit(inline=True)
 def is_sample(run):
-    """Whether the controllers sample at this step (settled, at the controller period)."""
+    """Whether the sensors sample at this step: at the controller period once settled (the
+    controllers act then), and while settling when ``sense_settling``."""
     r = run[0]
-    return r["settled"] != 0 and r["has_control"] != 0 and r["steps"] % r["control_every"] == 0
+    if r["has_control"] == 0:
+        return False
+    if r["settled"] != 0:
+        return r["steps"] % r["control_every"] == 0
+    return r["sense_settling"] != 0 and r["all_steps"] % r["control_every"] == 0
 
 
 @jit(inline=True)
@@ -316,9 +377,11 @@ def demands(run, wheels, control, sample):
         if w["has_control"] == 0 or not settled:
             w["demand_nm"] = w["driver_nm"]
         elif sample:
-            w["demand_nm"] = registry.update(w["controller"], control.params[i],
-                                               control.state[i], control.measurements[i],
-                                               control.inputs[i], control.telemetry[i])
+            u = registry.update(w["controller"], control.params[i], control.state[i],
+                                control.measurements[i], control.inputs[i],
+                                control.telemetry[i])
+            cap = control.estimate_wheels[i]["torque_cap"]
+            w["demand_nm"] = u * cap if cap < 1.0 else u
         elif w["driver_nm"] < w["demand_nm"]:
             w["demand_nm"] = w["driver_nm"]
 
@@ -398,6 +461,20 @@ def log_row(run, wheels, mj, contact_out, telemetry, log):
 
 
 @jit(inline=True)
+def log_estimate(run, control, log):
+    """The inertial sensor's and the estimate's latest sample into the row
+    :func:`log_row` has just written (when it wrote one and the run has controllers)."""
+    r = run[0]
+    if r["has_control"] == 0 or r["settled"] == 0 or r["steps"] % r["log_every"] != 0:
+        return
+    k = r["n_logged"] - 1
+    log.imu[k] = control.imu[0]
+    log.estimate[k] = control.estimate[0]
+    for i in range(control.estimate_wheels.shape[0]):
+        log.estimate_wheels[k, i] = control.estimate_wheels[i]
+
+
+@jit(inline=True)
 def brake_mode(run, wheels, mj):
     """After ``mj_step2``, wheel by wheel: the brake work of the step, then the brake for
     the next one: ``qfrc_applied = -T sign(omega)`` while
@@ -433,6 +510,7 @@ def end_tests(run, mj):
     r = run[0]
     v = r["vel_adr"]  # the chassis velocity of mj_step1 (mj_step2 leaves it)
     r["speed_mps"] = math.hypot(mj.sensordata[v], mj.sensordata[v + 1])
+    r["all_steps"] += 1
     if r["settled"] == 0:
         return False
     r["steps"] += 1
@@ -466,12 +544,14 @@ def run_steps(model_address, data_address, max_steps, run, wheels, mj, contact, 
         if code >= 0:
             return code
         mj_step1(model_address, data_address)
+        tone_rings(run, wheels, control, mj)
         driver_demand(run, wheels, driver, mj.sensordata)
         if not tyre_forces(run, mj, contact):
             return TYRE_FAIL
         control_sample(run, wheels, control, mj, contact.out)
         emb_input(run, wheels, mj)
         room = log_row(run, wheels, mj, contact.out, control.telemetry, log)
+        log_estimate(run, control, log)
         mj_step2(model_address, data_address)
         r["t_s"] += r["dt_s"]
         brake_mode(run, wheels, mj)

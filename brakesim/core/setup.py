@@ -19,7 +19,9 @@ import brakesim.driver as drv
 from brakesim.contact import Contact, build_contact
 from brakesim.control import registry
 from brakesim.core import loop
-from brakesim.core.records import CONTROL_INPUT, MEASUREMENT, TELEMETRY
+from brakesim.core.records import (
+    CONTROL_INPUT, ESTIMATE, ESTIMATE_WHEEL, IMU_MEASUREMENT, MEASUREMENT, TELEMETRY)
+from brakesim.estimation import estimator_records
 from brakesim.sensors import NoiseDraws, SensorParams, Sensors, sensor_records
 
 #: the brake is an applied torque, not MuJoCo joint friction, while the wheel spins faster
@@ -70,6 +72,7 @@ class PreparedRun:
     noise: object = None  # NoiseDraws
     log: loop.LogArrays | None = None  # the log buffer (set by the caller)
     user_modes: dict = field(default_factory=dict)  # wheel -> mode names of a user controller
+    speed_source: str = "true"  # the vehicle-speed estimator the sensors feed
 
     def mode_index(self, wheel: int, name: str) -> int:
         """The telemetry code of a user controller's state ``name`` on ``wheel``."""
@@ -134,17 +137,39 @@ def _driver_arrays(brake, steer, n_wheels: int) -> loop.DriverArrays:
                              np.zeros((TABLE_ROWS, n_wheels)), np.zeros(TABLE_ROWS))
 
 
-def _control_arrays(sensors, bank, n_wheels: int, sample_time_s: float,
-                    radius_m: float):
-    # brakesim's sensor law runs for brakesim's Sensors; a user's model is called instead
-    params = sensors.params if type(sensors) is Sensors else SensorParams()
+def sensor_params(sensors) -> SensorParams:
+    """The parameters brakesim's sensor law runs with: those of brakesim's
+    :class:`~brakesim.sensors.Sensors`; a user's sensor model is called instead (ideal)."""
+    return sensors.params if type(sensors) is Sensors else SensorParams()
+
+
+def noisy(params: SensorParams) -> bool:
+    """Whether the sensors draw noise (the wheels' or the inertial sensor's)."""
+    return bool(params.omega_noise_std_radps or params.accel_noise_mps2
+                or params.gyro_noise_radps)
+
+
+def _control_arrays(params: SensorParams, vehicle, bank, sample_time_s: float):
+    n_wheels = len(vehicle.wheels)
     rec = sensor_records(params, sample_time_s, n_wheels)
-    rows = TABLE_ROWS if params.omega_noise_std_radps else 1
+    columns = NoiseDraws(params, n_wheels).columns
+    rows = TABLE_ROWS if noisy(params) else 1
+    est = estimator_records(
+        params.speed_source, decel_max_mps2=params.estimate_decel_max_mps2,
+        accel_max_mps2=params.estimate_accel_max_mps2,
+        kalman=params.kalman,
+        sample_time_s=sample_time_s, wheel_x_m=[w.x_m for w in vehicle.wheels],
+        wheel_y_m=[w.y_m for w in vehicle.wheels],
+        rear=[not w.is_front for w in vehicle.wheels])
+    estimate_wheels = np.zeros(n_wheels, ESTIMATE_WHEEL)
+    estimate_wheels["torque_cap"] = 1.0
     return loop.ControlArrays(
-        rec.params, rec.state, rec.wheels, rec.ring, np.zeros((rows, n_wheels)),
-        np.zeros(n_wheels), np.full(n_wheels, radius_m), np.zeros(n_wheels, MEASUREMENT),
+        rec.params, rec.state, rec.wheels, rec.ring, rec.edges, rec.teeth,
+        np.zeros((rows, max(columns, n_wheels + 6))), np.zeros(n_wheels),
+        np.full(n_wheels, vehicle.rolling_radius_m), np.zeros(n_wheels, MEASUREMENT),
         bank.params, bank.state, np.zeros(n_wheels, CONTROL_INPUT),
-        np.zeros(n_wheels, TELEMETRY))
+        np.zeros(n_wheels, TELEMETRY), np.zeros(1, IMU_MEASUREMENT), est.params, est.state,
+        est.wheels, np.zeros(1, ESTIMATE), estimate_wheels)
 
 
 def control_period_steps(controllers, dt: float) -> int:
@@ -198,9 +223,9 @@ def prepare_run(*, vehicle, tyre, road, contact_params, controllers, sensors, br
     bank, bank_reason = registry.compile_bank(ctrls, names)
     contact = build_contact(vehicle, d, tyre, road, contact_params)
     wheels = _wheel_records(vehicle, select_low, ctrls, bank)
-    control = _control_arrays(sensors, bank, len(names),
-                              getattr(sensors, "sample_time_s", n_ctrl * dt),
-                              vehicle.rolling_radius_m)
+    params = sensor_params(sensors)
+    control = _control_arrays(params, vehicle, bank,
+                              getattr(sensors, "sample_time_s", n_ctrl * dt))
     run = np.zeros(1, loop.RUN)
     r = run[0]
     for name in ("duration_s", "log_every", "stop_speed_mps", "stop_hold_s"):
@@ -219,7 +244,14 @@ def prepare_run(*, vehicle, tyre, road, contact_params, controllers, sensors, br
     brake_table = brake if brake is not None and not r["pedal"] else None
     steer_table = None if r["steering"] or getattr(base, "feedback", False) else base
     r["driver_tables"] = 1 if brake_table is not None or steer_table is not None else 0
-    r["noise"] = 1 if has_ctrl and control.sensor_params[0]["omega_noise_std_radps"] != 0 else 0
+    r["noise"] = 1 if has_ctrl and noisy(params) else 0
+    brakesim_sensors = has_ctrl and type(sensors) is Sensors
+    r["tone_ring"] = 1 if brakesim_sensors and params.encoder_teeth and \
+        params.encoder_mode == "period" else 0
+    r["sense_settling"] = 1 if brakesim_sensors and (
+        r["tone_ring"] or params.speed_source == "kalman") else 0
+    r["imu_acc_adr"] = vehicle.imu_acc_adr
+    r["imu_gyro_adr"] = vehicle.imu_gyro_adr
     r["v_limit_mps"] = 2.0 * stop["v0_mps"] + 10.0
     r["still_since_s"] = np.nan
     r["fail_wheel"] = -1
@@ -234,7 +266,8 @@ def prepare_run(*, vehicle, tyre, road, contact_params, controllers, sensors, br
         brake_table=brake_table, steer_table=steer_table, steer=steer, controllers=ctrls,
         sensors=sensors,
         python_sensors=sensors is not None and type(sensors) is not Sensors,
-        noise=NoiseDraws(sensors.params, len(names)) if r["noise"] else None)
+        noise=NoiseDraws(params, len(names)) if r["noise"] else None,
+        speed_source=params.speed_source)
     reason = _python_parts(contact, bank_reason, sensors, steer, m)
     if reason:
         prepared.engine, prepared.reason = "python", reason
