@@ -21,7 +21,14 @@ from brakesim.sweep import load_sweep, plot_table
 from brakesim.sweep import spec as spec_module
 from brakesim.sweep.plots import lock_figure
 from brakesim.sweep.sampling import override_texts
-from brakesim.sweep.table import SweepTable, format_table, lock_groups, lock_report, table_columns
+from brakesim.sweep.table import (
+    OUTCOMES,
+    SweepTable,
+    format_table,
+    lock_groups,
+    lock_report,
+    table_columns,
+)
 
 ROOT = Path(__file__).resolve().parent.parent
 SENSING = ROOT / "scenarios" / "sweeps" / "sensing.yaml"
@@ -92,13 +99,14 @@ def test_sensing_sweep_points_are_valid_scenarios(expanded):
 # --- synthetic tables --------------------------------------------------------------------
 
 SURFACES = ("dry_asphalt", "snow")
+KINDS = ("not_locked", "locked", "not_stopped", "failed")  # the outcomes a row can have
 
 
 def synthetic_table(n: int = 240, seed: int = 4) -> SweepTable:
     """Rows of a sensing sweep with outcomes set here: a run locks two wheels (random
     locked times) when bias < -0.3 or teeth < 40 (and at random elsewhere, 5 %), every
-    37th run diverged, every 53rd an error (no KPIs); locked runs have a lower
-    utilisation."""
+    29th has not stopped when it ends (no stopping distance), every 37th run diverged,
+    every 53rd an error (no KPIs); locked runs have a lower utilisation."""
     rng = random.Random(seed)
     rows = []
     for i in range(n):
@@ -114,9 +122,12 @@ def synthetic_table(n: int = 240, seed: int = 4) -> SweepTable:
             locked = r[BIAS] < -0.3 or r[TEETH] < 40 or rng.random() < 0.05
             times = [rng.uniform(0.001, 3.0) if locked and k < 2 else 0.0 for k in range(4)]
             rng.shuffle(times)
+            moving = i % 29 == 3  # braked, but still moving when the run ended
             r.update(status="ok", message="", locked_wheels=sum(t > 0 for t in times),
-                     adhesion_utilisation=(0.6 if locked else 0.9) + rng.uniform(-0.05, 0.05),
-                     stopping_distance_m=rng.uniform(30, 200))
+                     adhesion_utilisation=None if moving else
+                     (0.6 if locked else 0.9) + rng.uniform(-0.05, 0.05),
+                     v_brake_mps=r["v0_kmh"] / 3.6,
+                     stopping_distance_m=None if moving else rng.uniform(30, 200))
             r.update({f"wheels.{w}.locked_time_s": t
                       for w, t in zip(("FL", "FR", "RL", "RR"), times, strict=True)})
         rows.append(r)
@@ -128,6 +139,8 @@ def outcome_of(r: dict) -> str:
     """The test's own reading of a row (the table's rule, written again)."""
     if r["status"] != "ok":
         return "failed"
+    if r["stopping_distance_m"] is None:
+        return "not_stopped"
     return "locked" if r["locked_wheels"] > 0 else "not_locked"
 
 
@@ -149,7 +162,7 @@ def test_lock_figure_draws_every_run_once_in_its_colour():
         for j, param in enumerate([*params, TEETH]):
             ax = axes[i][j]
             drawn = {c.get_gid(): c.get_offsets() for c in ax.collections if c.get_gid()}
-            for outcome in ("not_locked", "locked", "failed"):
+            for outcome in KINDS:
                 mine = [r for r in rows if outcome_of(r) == outcome]
                 got = drawn.get(outcome, np.zeros((0, 2)))
                 assert len(got) == len(mine), (surface, param, outcome)
@@ -180,12 +193,14 @@ def test_lock_figure_draws_every_run_once_in_its_colour():
         assert line.get_ydata() == pytest.approx(hits[keep] / runs[keep])
         assert line.get_xdata() == pytest.approx(0.5 * (edges[:-1] + edges[1:])[keep])
     legend = " | ".join(t.get_text() for t in fig.legends[0].get_texts())
-    counts = {o: sum(outcome_of(r) == o for r in table.rows)
-              for o in ("not_locked", "locked", "failed")}
+    assert set(OUTCOMES) == set(KINDS)
+    counts = {o: sum(outcome_of(r) == o for r in table.rows) for o in KINDS}
+    assert min(counts.values()) > 0  # the synthetic table has every outcome
     diverged = sum(r["status"] == "diverged" for r in table.rows)
     errors = sum(r["status"] == "error" for r in table.rows)
     assert f"no wheel locked: {counts['not_locked']}" in legend
     assert f"a wheel locked: {counts['locked']}" in legend
+    assert f"not stopped at the end: {counts['not_stopped']}" in legend
     assert f"failed (diverged {diverged}, error {errors}): {counts['failed']}" in legend
     plt.close(fig)
 
@@ -219,15 +234,15 @@ def test_lock_report_counts_runs_by_the_sides_of_the_box_they_break():
     counts made here from the rows; the text carries each group's line; format_table
     prints it for a sweep of sensor parameters only."""
     table = synthetic_table()
-    expected: dict[str, tuple[int, int, int]] = {}
+    expected: dict[str, tuple[int, int, int, int]] = {}
     for name in {group_name(r) for r in table.rows}:
         rows = [r for r in table.rows if group_name(r) == name]
-        expected[name] = (len(rows), sum(outcome_of(r) == "locked" for r in rows),
-                          sum(outcome_of(r) == "failed" for r in rows))
+        expected[name] = (len(rows), *(sum(outcome_of(r) == o for r in rows)
+                                       for o in ("locked", "not_stopped", "failed")))
     assert len(expected) >= 5  # the synthetic table reaches every group but one or two
     groups = lock_groups(table)
     assert groups[0].name == "inside the box"
-    assert {g.name: (g.runs, g.locked, g.failed) for g in groups} == expected
+    assert {g.name: (g.runs, g.locked, g.not_stopped, g.failed) for g in groups} == expected
     for g in groups:
         for surface in SURFACES:
             rows = [r for r in table.rows
@@ -236,7 +251,8 @@ def test_lock_report_counts_runs_by_the_sides_of_the_box_they_break():
                                               len(rows))
     text = lock_report(table)
     for name, counts in expected.items():
-        pattern = rf"^\s+{re.escape(name)}\s+(\d+) runs, +(\d+) locked \(.*\), (\d+) failed;"
+        pattern = (rf"^\s+{re.escape(name)}\s+(\d+) runs, +(\d+) locked \(.*\), "
+                   r"(\d+) not stopped, (\d+) failed;")
         found = [m for m in map(lambda x: re.match(pattern, x), text.splitlines()) if m]
         assert len(found) == 1, (name, text)
         assert tuple(int(x) for x in found[0].groups()) == counts

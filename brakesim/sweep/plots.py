@@ -6,7 +6,8 @@ top row is the share of runs with a locked wheel in ten equal bins of x, one lin
 value of the sweep's category column (``road.surface``); below it, one row per category
 value, every run a point at (x, the longest time a wheel of the run was locked), coloured
 by its outcome (:func:`~brakesim.sweep.table.run_outcome`): no wheel locked (blue), a
-wheel locked (red), failed (black x: diverged, error ...), with the counts in the legend
+wheel locked (red), not stopped when the run ended (orange triangle), failed (black x:
+diverged, error ...), with the counts in the legend
 and in each row's label. Runs without a value (the failed ones) sit on a dotted line under
 the others. The
 sides of a safe box (:data:`~brakesim.sweep.table.SENSING_BOX`) are dashed lines, the
@@ -93,12 +94,16 @@ def plot_table(table: SweepTable, path: Path) -> Path | None:
 
 
 
-#: outcome -> (legend text, colour, marker, size); drawn in the order of ``OUTCOMES``
+#: outcome -> (legend text, colour, marker, size)
 OUTCOME_STYLE = {
     "not_locked": ("no wheel locked", "tab:blue", "o", 7),
     "locked": ("a wheel locked", "tab:red", "o", 12),
+    "not_stopped": ("not stopped at the end", "tab:orange", "v", 22),
     "failed": ("failed", "black", "x", 18),
 }
+#: colours of the top row's lines, one per category value (none of the outcomes')
+LINE_COLOURS = ("tab:green", "tab:purple", "tab:brown", "tab:olive", "tab:cyan", "tab:pink",
+                "tab:gray")
 #: bins of the top row's share of runs locked
 BINS = 10
 #: shading of the region outside the safe box
@@ -126,7 +131,7 @@ def _locked_share(ax: Any, groups: dict[str, list[dict]], param: str) -> None:
     xs = [r[param] for rows in groups.values() for r in rows if is_number(r.get(param))]
     lo, hi = min(xs), max(xs)
     width = (hi - lo) / BINS or 1.0
-    for name, rows in groups.items():
+    for k, (name, rows) in enumerate(groups.items()):
         runs, locked = [0] * BINS, [0] * BINS
         for r in rows:
             if is_number(r.get(param)):
@@ -135,7 +140,8 @@ def _locked_share(ax: Any, groups: dict[str, list[dict]], param: str) -> None:
                 locked[i] += run_outcome(r) == "locked"
         pts = [(lo + (i + 0.5) * width, locked[i] / runs[i]) for i in range(BINS) if runs[i]]
         if pts:
-            ax.plot(*zip(*pts, strict=True), marker="o", ms=3, lw=1.2, label=name)
+            ax.plot(*zip(*pts, strict=True), marker="o", ms=3, lw=1.2, label=name,
+                    color=LINE_COLOURS[k % len(LINE_COLOURS)])
     ax.set_ylim(-0.03, 1.03)
 
 
@@ -162,9 +168,10 @@ def _outcome_scatter(ax: Any, rows: Sequence[dict], x: str, y: Callable[[dict], 
                      floor: float) -> None:
     """Every row a point at (``row[x]``, ``y(row)``) (``floor`` without a ``y``), one
     collection per outcome (``gid`` = the outcome); the most numerous drawn first (under
-    the others), the failed last."""
+    the others), the runs that did not stop and the failed last."""
     by = {o: [r for r in rows if is_number(r.get(x)) and run_outcome(r) == o] for o in OUTCOMES}
-    for outcome in sorted(OUTCOMES, key=lambda o: (o == "failed", -len(by[o]))):
+    last = {"not_stopped": 1, "failed": 2}
+    for outcome in sorted(OUTCOMES, key=lambda o: (last.get(o, 0), -len(by[o]))):
         _, colour, marker, size = OUTCOME_STYLE[outcome]
         pts = [(r[x], y(r) if is_number(y(r)) else floor) for r in by[outcome]]
         if pts:
@@ -210,21 +217,23 @@ def _legend(fig: Any, rows: Sequence[dict], lines: Sequence[Any]) -> None:
 def _tiny_ticks(ax: Any, rows: Sequence[dict], key: str) -> None:
     """Engineering ticks (``20 µs``) on the x axis of a column of values all below 1e-3 in
     size (a unit from the key's suffix ``_s``, ``_m``)."""
-    from matplotlib.ticker import EngFormatter
+    from matplotlib.ticker import EngFormatter, MaxNLocator
 
     xs = [abs(r[key]) for r in rows if is_number(r.get(key))]
     if xs and 0.0 < max(xs) < 1e-3:
         unit = next((u for u in ("s", "m") if key.endswith(f"_{u}")), "")
         ax.xaxis.set_major_formatter(EngFormatter(unit=unit))
+        ax.xaxis.set_major_locator(MaxNLocator(4))
 
 
 def _box_summary(ax: Any, table: SweepTable, box: Sequence[Bound]) -> None:
     """The counts of :func:`~brakesim.sweep.table.lock_groups` as text, in place of a plot."""
     groups = lock_groups(table, box)
     width = max(len(g.name) for g in groups)
-    lines = [f"{'':<{width}}  runs locked failed"]
+    lines = [f"{'':<{width}}  runs locked no-stop failed"]
     for g in groups:
-        lines.append(f"{g.name:<{width}}  {g.runs:4d} {g.locked:6d} {g.failed:6d}")
+        lines.append(f"{g.name:<{width}}  {g.runs:4d} {g.locked:6d} {g.not_stopped:7d} "
+                     f"{g.failed:6d}")
     ax.text(0.0, 0.5, "\n".join(lines), transform=ax.transAxes, va="center", ha="left",
             fontsize=6.5, family="monospace")
     ax.set_axis_off()
@@ -300,8 +309,8 @@ def lock_figure(table: SweepTable, y: str = "longest_lock_s",
     total = Counter(run_outcome(r) for r in table.rows)
     fig.suptitle(f"where wheels lock: {total['locked']} of {len(table.rows)} runs with a "
                  f"locked wheel (slip > {LOCK_SLIP:g} above {V_ON_MPS:g} m/s), "
-                 f"{total['failed']} failed" + ("; shaded: outside the safe box" if box else ""),
-                 fontsize=10)
+                 f"{total['not_stopped']} not stopped, {total['failed']} failed"
+                 + ("; shaded: outside the safe box" if box else ""), fontsize=10)
     fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.94))
     return fig
 

@@ -7,8 +7,9 @@ row too (``status`` ``error``, ``diverged``, ``worker_failed`` ..., and its ``me
 The table is written as ``sweep.csv`` and, when pyarrow is installed, ``sweep.parquet``.
 
 Where wheels lock: every row has one outcome (:func:`run_outcome`): ``failed`` (status
-not ``ok``: diverged, error, ...), ``locked`` (``locked_wheels > 0``: a wheel at slip
-> 0.9 while the car is faster than the activation speed ``v_on`` = 2.5 m/s, see
+not ``ok``: diverged, error, ...), ``not_stopped`` (braked, but still moving when the run
+ended: no stopping distance), ``locked`` (``locked_wheels > 0``: a wheel at slip > 0.9
+while the car is faster than the activation speed ``v_on`` = 2.5 m/s, see
 :mod:`brakesim.metrics`) or ``not_locked``. :func:`lock_groups` and :func:`lock_report`
 count the outcomes of the runs inside a safe box of parameters (:data:`SENSING_BOX`:
 accelerometer bias within +-0.3 m/s^2 and at least 40 teeth on the tone ring) and of
@@ -134,14 +135,17 @@ def write_table(table: SweepTable, out_dir: Path) -> list[Path]:
 
 
 #: outcomes of a run, in the order reports and plots list them
-OUTCOMES = ("not_locked", "locked", "failed")
+OUTCOMES = ("not_locked", "locked", "not_stopped", "failed")
 
 
 def run_outcome(row: Mapping[str, Any]) -> str:
-    """``failed`` (status not ``ok``), ``locked`` (``locked_wheels > 0``) or
-    ``not_locked``."""
+    """``failed`` (status not ``ok``), ``not_stopped`` (braking began, ``v_brake_mps``,
+    but there is no ``stopping_distance_m``: the car still moved at the end), ``locked``
+    (``locked_wheels > 0``) or ``not_locked``, the first that applies."""
     if row.get("status") != "ok":
         return "failed"
+    if row.get("v_brake_mps") is not None and row.get("stopping_distance_m") is None:
+        return "not_stopped"
     return "locked" if (row.get("locked_wheels") or 0) > 0 else "not_locked"
 
 
@@ -189,6 +193,7 @@ class LockGroup:
     outside: tuple[str, ...]  # the ``Bound.outside`` names of the sides broken
     runs: int
     locked: int
+    not_stopped: int
     failed: int
     #: value of the category column -> (locked, runs); empty without a category
     by_category: Mapping[str, tuple[int, int]]
@@ -224,13 +229,15 @@ def lock_groups(table: SweepTable, box: Sequence[Bound] = SENSING_BOX) -> list[L
                       if str(r.get(category)) == v and o == "locked"),
                   sum(1 for r in rows if str(r.get(category)) == v)) for v in values}
         groups.append(LockGroup(outside=outside, runs=len(rows), locked=outcomes.count("locked"),
+                                not_stopped=outcomes.count("not_stopped"),
                                 failed=outcomes.count("failed"), by_category=by))
     return groups
 
 
 def lock_report(table: SweepTable, box: Sequence[Bound] = SENSING_BOX) -> str:
     """Where wheels lock, as text: one line per group of :func:`lock_groups` (runs, runs
-    with a locked wheel and their share, failed runs, and locked/runs per category);
+    with a locked wheel and their share, runs that did not stop, failed runs, and
+    locked/runs per category);
     ``""`` when no column of the table is a side of ``box``."""
     from brakesim.metrics import LOCK_SLIP, V_ON_MPS
 
@@ -245,7 +252,7 @@ def lock_report(table: SweepTable, box: Sequence[Bound] = SENSING_BOX) -> str:
     for g in groups:
         share = f"{100.0 * g.locked / g.runs:5.1f} %" if g.runs else "    - "
         text = (f"  {g.name:<{width}}  {g.runs:5d} runs, {g.locked:5d} locked ({share}), "
-                f"{g.failed} failed")
+                f"{g.not_stopped} not stopped, {g.failed} failed")
         if category:
             text += "; " + ", ".join(f"{v} {k}/{n}" for v, (k, n) in g.by_category.items())
         lines.append(text)
