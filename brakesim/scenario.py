@@ -401,6 +401,8 @@ def _build_dataclass(tp: Any, value: Any, path: str, lines: _Lines, base: Any = 
             raise ScenarioError(f"{lines.where(sub_of(key))}: {sub_of(key)}: unknown key; "
                                 f"allowed keys{owner} are {', '.join(sorted(names))}")
     hints = _hints(tp)
+    if tp is SensorParams and isinstance(value.get("speed_source"), bool):
+        value["speed_source"] = "true" if value["speed_source"] else "false"  # YAML's spelling
     if tp is SensorParams and "preset" in value:  # the preset's values, then the keys given
         name = value["preset"]
         if name not in PRESETS:

@@ -181,6 +181,7 @@ SENSOR_PARAMS = np.dtype([
     ("accel_bias_mps2", f8),  # added to the IMU's ax
     ("accel_noise_mps2", f8),  # std of the noise on each accelerometer axis
     ("gyro_noise_radps", f8),  # std of the noise on each gyro axis
+    ("encoder_extrapolate", i8),  # 1: a period's speed carried to the sample time
 ])
 
 #: the sensor's state of a run (one row)
@@ -204,6 +205,11 @@ SENSOR_WHEEL_STATE = np.dtype([
     ("edge_head", i8),  # index of the oldest one
     ("period_valid", i8),  # 1 once an edge pair has given a speed
     ("period_omega_radps", f8),  # the last speed from an edge pair (held), >= 0
+    ("period_t_mid_s", f8),  # the middle of the edges that gave it
+    ("period_t_last_s", f8),  # the last of those edges
+    ("period_accel_radps2", f8),  # its slope against the previous period's speed
+    ("period_span_s", f8),  # the mean edge period of the last measurement
+    ("smooth_radps", f8), ("smooth_t_s", f8), ("smooth_valid", i8),
 ])
 
 #: columns of the encoder ring ``ring[wheel, slot, :]``: edge count, time of the sample [s]
@@ -270,6 +276,9 @@ class SensorParams:
     gyro_noise_radps: float = 0.0  # std of the noise on each gyro axis, rad/s
     preset: str = "ideal"  # the PRESETS entry these parameters started from (a record)
     kalman: KalmanParams = field(default_factory=KalmanParams)  # speed_source "kalman"'s
+    # a decelerating wheel's period speed carried from the middle of its edges to the
+    # sample time with the slope of the last two periods (the lag of a slow tone ring)
+    encoder_extrapolate: int = 0
 
     def __post_init__(self) -> None:
         def bad(name: str, expected: str) -> ValueError:
@@ -326,7 +335,8 @@ PRESETS: dict[str, SensorParams] = {
         encoder_teeth=48, encoder_mode="period", encoder_window_s=0.0,
         timer_resolution_s=1e-6, tooth_pitch_error=0.002, wheel_speed_min_mps=0.5,
         accel_bias_mps2=0.1, accel_noise_mps2=0.05, gyro_noise_radps=0.002,
-        omega_noise_std_radps=0.0, speed_source="kalman", preset="production"),
+        omega_noise_std_radps=0.0, speed_source="kalman", encoder_extrapolate=True,
+        preset="production"),
 }
 assert tuple(PRESETS) == PRESET_NAMES
 
@@ -474,18 +484,39 @@ def period_rate(p, wheel, row, t_s, true_rate_radps):
     first = k if k >= 0 else 0
     t_first = row[(head + first) % cap]
     t_last = row[(head + n - 1) % cap]
-    if n - first >= 2 and t_last > t_first:
+    fresh = n - first >= 2 and t_last > t_first
+    if fresh and t_last != wheel["period_t_last_s"]:
         w = (n - 1 - first) * pitch / (t_last - t_first)
+        t_mid = 0.5 * (t_first + t_last)
+        if wheel["period_valid"] != 0 and t_mid > wheel["period_t_mid_s"]:
+            wheel["period_accel_radps2"] = (w - wheel["period_omega_radps"]) / (
+                t_mid - wheel["period_t_mid_s"])
         wheel["period_omega_radps"] = w
+        wheel["period_span_s"] = (t_last - t_first) / (n - 1 - first)
+        wheel["period_t_mid_s"] = t_mid
+        wheel["period_t_last_s"] = t_last
         wheel["period_valid"] = 1
-        return w
     if wheel["period_valid"] == 0:
         return true_rate_radps
     w = wheel["period_omega_radps"]
-    if t_s > t_last:
+    mode = p["encoder_extrapolate"]
+    if mode == 1 or mode == 2:
+        w += wheel["period_accel_radps2"] * (t_s - wheel["period_t_mid_s"])
+        if w < 0.0:
+            w = 0.0
+    if not fresh and t_s > t_last:
         bound = pitch / (t_s - t_last)
         if bound < w:
             w = bound
+    if mode >= 2:
+        if wheel["smooth_valid"] != 0:
+            tau = wheel["period_span_s"]
+            dt = t_s - wheel["smooth_t_s"]
+            if tau > 0.0 and dt > 0.0:
+                w = wheel["smooth_radps"] - math.expm1(-dt / tau) * (w - wheel["smooth_radps"])
+        wheel["smooth_radps"] = w
+        wheel["smooth_t_s"] = t_s
+        wheel["smooth_valid"] = 1
     return w
 
 
@@ -742,6 +773,7 @@ def sensor_records(params: SensorParams, sample_time_s: float, n_wheels: int) ->
                  "timer_resolution_s", "tooth_pitch_error", "wheel_speed_min_mps",
                  "accel_bias_mps2", "accel_noise_mps2", "gyro_noise_radps"):
         row[name] = float(getattr(params, name))
+    row["encoder_extrapolate"] = int(params.encoder_extrapolate)
     row["encoder_pitch_rad"] = 2.0 * math.pi / params.encoder_teeth if params.encoder_teeth \
         else 0.0
     row["encoder_window_samples"] = window
