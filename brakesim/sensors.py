@@ -790,33 +790,38 @@ def sensor_records(params: SensorParams, sample_time_s: float, n_wheels: int) ->
 
 
 class NoiseDraws:
-    """The sensors' Gaussian draws from ``random.Random(seed)``, one row per sample: the
-    wheels' ``gauss(0, omega_noise_std_radps)`` in wheel order (the sequence
-    :class:`Sensors` adds), then, when the IMU is noisy, its six already-scaled draws
-    (ax, ay, az: ``gauss(0, accel_noise_mps2)``; roll, pitch, yaw rate:
-    ``gauss(0, gyro_noise_radps)``)."""
+    """The sensors' Gaussian draws, one row per sample: the wheels'
+    ``random.Random(seed).gauss(0, omega_noise_std_radps)`` in wheel order (the sequence
+    :class:`Sensors` adds; zeros when that std is 0), then, when the IMU is noisy, its six
+    already-scaled draws from ``numpy.random.default_rng(seed)`` (ax, ay, az: std
+    ``accel_noise_mps2``; roll, pitch, yaw rate: std ``gyro_noise_radps``), drawn a table
+    at a time (one vectorised call: a thousand samples of six Python draws would cost more
+    than the step)."""
 
     def __init__(self, p: SensorParams, n_wheels: int) -> None:
         self._rng = random.Random(p.seed)
+        self._imu_rng = np.random.default_rng(p.seed)
         self._std = float(p.omega_noise_std_radps)
         self._n = n_wheels
         self._imu = p.imu_noisy
-        self._imu_std = (float(p.accel_noise_mps2),) * 3 + (float(p.gyro_noise_radps),) * 3
+        self._imu_std = np.array((float(p.accel_noise_mps2),) * 3
+                                 + (float(p.gyro_noise_radps),) * 3)
         #: the columns :meth:`fill` writes: the wheels', and the IMU's six when it is noisy
         self.columns = n_wheels + (IMU_NOISE_COLUMNS if self._imu else 0)
 
     def fill(self, table) -> None:
         """The next ``len(table)`` samples' draws into the first :attr:`columns` columns of
         ``table`` (samples x columns, or wider)."""
-        g = self._rng.gauss
-        std = self._std
-        n = self._n
-        cols = self.columns
-        for k in range(len(table)):
-            row = [g(0.0, std) for _ in range(n)]
-            if self._imu:
-                row.extend(g(0.0, s) for s in self._imu_std)
-            table[k, :cols] = row
+        n, rows = self._n, len(table)
+        if self._std:
+            g, std = self._rng.gauss, self._std
+            for k in range(rows):
+                table[k, :n] = [g(0.0, std) for _ in range(n)]
+        else:
+            table[:, :n] = 0.0
+        if self._imu:
+            table[:, n:n + IMU_NOISE_COLUMNS] = (
+                self._imu_rng.standard_normal((rows, IMU_NOISE_COLUMNS)) * self._imu_std)
 
 
 class Sensors:
