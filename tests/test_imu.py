@@ -288,19 +288,27 @@ def test_imu_measure_without_noise_or_sensors():
 
 
 def test_noise_draws_put_the_imu_after_each_samples_wheels():
-    """With IMU noise each row is the wheels' draws then ax, ay, az, roll, pitch, yaw rate
-    from one random.Random(seed); without it, the wheels' sequence alone (as before)."""
+    """Each row is the wheels' draws, the sequence of ``random.Random(seed).gauss(0, std)``
+    (exactly, as before the IMU existed), then ax, ay, az, roll, pitch, yaw rate. The IMU's
+    columns are zero-mean Gaussians of their std: over 20,000 samples the sample std is
+    within 3 % of it (the std of a sample std is std / sqrt(2 n) = 0.5 %) and the mean
+    within 5 standard errors of 0; the columns are uncorrelated (|r| < 0.05)."""
     p = SensorParams(omega_noise_std_radps=0.7, accel_noise_mps2=0.05, gyro_noise_radps=0.002,
                      seed=11)
     draws = NoiseDraws(p, 3)
     assert draws.columns == 3 + 6
-    table = np.full((4, 12), 5.0)  # wider than the draws: the rest is left alone
+    n = 20_000
+    table = np.full((n, 12), 5.0)  # wider than the draws: the rest is left alone
     draws.fill(table)
     g = random.Random(11).gauss
-    for row in table:
-        assert row[:9].tolist() == [g(0.0, 0.7) for _ in range(3)] + [
-            g(0.0, 0.05) for _ in range(3)] + [g(0.0, 0.002) for _ in range(3)]
-        assert row[9:].tolist() == [5.0] * 3
+    assert table[:, :3].ravel().tolist() == [g(0.0, 0.7) for _ in range(3 * n)]
+    assert (table[:, 9:] == 5.0).all()
+    imu = table[:, 3:9]
+    for k, std in enumerate((0.05,) * 3 + (0.002,) * 3):
+        assert abs(imu[:, k].std() / std - 1.0) < 0.03
+        assert abs(imu[:, k].mean()) < 5 * std / math.sqrt(n)
+    r = np.corrcoef(imu.T)
+    assert np.abs(r - np.eye(6)).max() < 0.05
     quiet = NoiseDraws(SensorParams(omega_noise_std_radps=0.7, seed=11), 3)
     assert quiet.columns == 3
     table = np.zeros((4, 3))
