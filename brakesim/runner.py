@@ -306,4 +306,17 @@ def format_summary(summary: dict) -> str:
             f"{w['locked_time_s']:10.3f}  {w['abs_activations']:11d}  "
             f"{f(w['slip_rms_error'], '12.4f')}"
         )
+    sensing, est = summary.get("sensing"), summary.get("speed_estimate")
+    if sensing:
+        teeth = sensing["encoder_teeth"]
+        lines.append(f"  sensing {sensing['preset']}: "
+                     + (f"{teeth}-tooth tone ring, " if teeth else "true wheel speeds, ")
+                     + f"vehicle speed {sensing['speed_source']}")
+    if est and est.get("max_error_rel") is not None:
+        line = (f"  speed estimate above {est['above_mps']:g} m/s: RMS error "
+                f"{100 * est['rms_error_rel']:.2f} %, max {100 * est['max_error_rel']:.2f} % "
+                f"({est['max_error_mps']:.3f} m/s)")
+        if est.get("anchor_events"):
+            line += f"; re-anchored {est['anchor_events']}x, {est['anchor_time_s']:.2f} s"
+        lines.append(line)
     return "\n".join(lines)
