@@ -105,7 +105,7 @@ KINDS = ("not_locked", "locked", "not_stopped", "failed")  # the outcomes a row 
 def synthetic_table(n: int = 240, seed: int = 4) -> SweepTable:
     """Rows of a sensing sweep with outcomes set here: a run locks two wheels (random
     locked times) when bias < -0.3 or teeth < 40 (and at random elsewhere, 5 %), every
-    29th has not stopped when it ends (no stopping distance), every 37th run diverged,
+    29th has not stopped when its 40 s end (no stopping distance), every 37th run diverged,
     every 53rd an error (no KPIs); locked runs have a lower utilisation."""
     rng = random.Random(seed)
     rows = []
@@ -126,13 +126,21 @@ def synthetic_table(n: int = 240, seed: int = 4) -> SweepTable:
             r.update(status="ok", message="", locked_wheels=sum(t > 0 for t in times),
                      adhesion_utilisation=None if moving else
                      (0.6 if locked else 0.9) + rng.uniform(-0.05, 0.05),
-                     v_brake_mps=r["v0_kmh"] / 3.6,
-                     stopping_distance_m=None if moving else rng.uniform(30, 200))
+                     v_brake_mps=r["v0_kmh"] / 3.6, sim_time_s=40.0,
+                     stopping_distance_m=None if moving else rng.uniform(30, 200),
+                     stopping_time_s=None if moving else rng.uniform(3.0, 20.0))
             r.update({f"wheels.{w}.locked_time_s": t
                       for w, t in zip(("FL", "FR", "RL", "RR"), times, strict=True)})
         rows.append(r)
     swept = ("road.surface", "v0_kmh", TEETH, "sensors.timer_resolution_s", BIAS)
     return SweepTable(rows=rows, columns=table_columns(rows, swept), swept=swept)
+
+
+def fraction(r: dict) -> float:
+    """The longest locked time of a wheel over the stopping time (the run's when it did
+    not stop), written here."""
+    lock = max(r[f"wheels.{w}.locked_time_s"] for w in ("FL", "FR", "RL", "RR"))
+    return lock / (r["stopping_time_s"] or r["sim_time_s"])
 
 
 def outcome_of(r: dict) -> str:
@@ -147,9 +155,10 @@ def outcome_of(r: dict) -> str:
 def test_lock_figure_draws_every_run_once_in_its_colour():
     """Each scatter panel holds, per outcome, exactly the runs of its surface row with that
     outcome (counted from the collections' offsets), at their own x and at the longest
-    locked time of their wheels (the box map: at their bias); the failed runs all on one
-    line under the others; the top row's share of locked runs per bin equals numpy's
-    histogram ratio; the legend gives the totals."""
+    locked time of their wheels over their stopping time (40 s, the run's time, when it
+    did not stop; the box map: at their bias); the failed runs all on one line under the
+    others; the top row's mean of that fraction per bin equals numpy's histogram ratio of
+    sums and counts; the legend gives the totals."""
     import matplotlib.pyplot as plt
 
     table = synthetic_table()
@@ -170,8 +179,7 @@ def test_lock_figure_draws_every_run_once_in_its_colour():
                 if j == ncols - 1:  # the box map: bias on y
                     want = [r[BIAS] for r in mine]
                 elif outcome != "failed":
-                    want = [max(r[f"wheels.{w}.locked_time_s"] for w in ("FL", "FR", "RL", "RR"))
-                            for r in mine]
+                    want = [fraction(r) for r in mine]
                 else:
                     want = None
                 if want is not None:
@@ -181,16 +189,16 @@ def test_lock_figure_draws_every_run_once_in_its_colour():
                 assert np.all(failed_y == failed_y[0])
                 assert failed_y[0] < min(drawn["not_locked"][:, 1].min(),
                                          drawn["locked"][:, 1].min())
-    # top row, v0 column: one line per surface, share locked in 10 equal bins
+    # top row, v0 column: one line per surface, the mean fraction in 10 equal bins of v0
+    # (over all runs, failed ones included in the range)
     v0 = np.array([r["v0_kmh"] for r in table.rows])
     for line, surface in zip(axes[0][0].get_lines(), SURFACES, strict=True):
-        rows = [r for r in table.rows if r["road.surface"] == surface]
+        rows = [r for r in table.rows if r["road.surface"] == surface and r["status"] == "ok"]
         x = np.array([r["v0_kmh"] for r in rows])
-        locked = np.array([outcome_of(r) == "locked" for r in rows])
         runs, edges = np.histogram(x, bins=10, range=(v0.min(), v0.max()))
-        hits, _ = np.histogram(x[locked], bins=edges)
+        sums, _ = np.histogram(x, bins=edges, weights=[fraction(r) for r in rows])
         keep = runs > 0
-        assert line.get_ydata() == pytest.approx(hits[keep] / runs[keep])
+        assert line.get_ydata() == pytest.approx(sums[keep] / runs[keep])
         assert line.get_xdata() == pytest.approx(0.5 * (edges[:-1] + edges[1:])[keep])
     legend = " | ".join(t.get_text() for t in fig.legends[0].get_texts())
     assert set(OUTCOMES) == set(KINDS)

@@ -1,19 +1,20 @@
 """``sweep.png``: stopping distance and adhesion utilisation against each swept parameter;
 ``locks.png``: where wheels lock.
 
-``locks.png`` (:func:`lock_figure`) has one column per swept numeric parameter (x). Its
-top row is the share of runs with a locked wheel in ten equal bins of x, one line per
-value of the sweep's category column (``road.surface``); below it, one row per category
-value, every run a point at (x, the longest time a wheel of the run was locked), coloured
-by its outcome (:func:`~brakesim.sweep.table.run_outcome`): no wheel locked (blue), a
-wheel locked (red), not stopped when the run ended (orange triangle), failed (black x:
-diverged, error ...), with the counts in the legend
-and in each row's label. Runs without a value (the failed ones) sit on a dotted line under
-the others. The
-sides of a safe box (:data:`~brakesim.sweep.table.SENSING_BOX`) are dashed lines, the
-region beyond them shaded. When the sweep varies both parameters of the box, a last
-column maps the runs over them (the box drawn), under the counts of
-:func:`~brakesim.sweep.table.lock_groups`.
+``locks.png`` (:func:`lock_figure`) has one column per swept numeric parameter (x). Below
+its top row, one row per value of the sweep's category column (``road.surface``): every
+run a point at (x, how much of the stop a wheel was locked: :func:`lock_fraction`, the
+longest lock over the stopping time), coloured by its outcome
+(:func:`~brakesim.sweep.table.run_outcome`): no wheel locked (blue), a wheel locked
+(red), not stopped when the run ended (orange triangle), failed (black x: diverged,
+error ...), with the counts in the legend and in each row's label; runs without a value
+(the failed ones) sit on a dotted line under the others. The top row is the mean of that
+value in ten equal bins of x, one line per category value: a short lock at the end of
+every stop and a wheel locked all the way read apart there, where a share of runs with
+a lock would count both. The sides of a safe box
+(:data:`~brakesim.sweep.table.SENSING_BOX`) are dashed lines, the region beyond them
+shaded. When the sweep varies both parameters of the box, a last column maps the runs
+over them (the box drawn), under the counts of :func:`~brakesim.sweep.table.lock_groups`.
 """
 
 from __future__ import annotations
@@ -104,7 +105,7 @@ OUTCOME_STYLE = {
 #: colours of the top row's lines, one per category value (none of the outcomes')
 LINE_COLOURS = ("tab:green", "tab:purple", "tab:brown", "tab:olive", "tab:cyan", "tab:pink",
                 "tab:gray")
-#: bins of the top row's share of runs locked
+#: bins of the top row's means
 BINS = 10
 #: shading of the region outside the safe box
 OUTSIDE = {"color": "tab:red", "alpha": 0.07, "lw": 0}
@@ -125,24 +126,24 @@ def _span(rows: Sequence[dict], key: str) -> tuple[float, float]:
     return lo - pad, hi + pad
 
 
-def _locked_share(ax: Any, groups: dict[str, list[dict]], param: str) -> None:
-    """Share of runs with a locked wheel in :data:`BINS` equal bins of ``param``, one
-    line per group."""
+def _binned_mean(ax: Any, groups: dict[str, list[dict]], param: str,
+                 y: Callable[[dict], Any]) -> None:
+    """The mean of ``y(row)`` over the runs with a value in :data:`BINS` equal bins of
+    ``param``, one line per group, at the bins' centres."""
     xs = [r[param] for rows in groups.values() for r in rows if is_number(r.get(param))]
     lo, hi = min(xs), max(xs)
     width = (hi - lo) / BINS or 1.0
     for k, (name, rows) in enumerate(groups.items()):
-        runs, locked = [0] * BINS, [0] * BINS
+        runs, total = [0] * BINS, [0.0] * BINS
         for r in rows:
-            if is_number(r.get(param)):
+            if is_number(r.get(param)) and is_number(y(r)):
                 i = min(int((r[param] - lo) / width), BINS - 1)
                 runs[i] += 1
-                locked[i] += run_outcome(r) == "locked"
-        pts = [(lo + (i + 0.5) * width, locked[i] / runs[i]) for i in range(BINS) if runs[i]]
+                total[i] += y(r)
+        pts = [(lo + (i + 0.5) * width, total[i] / runs[i]) for i in range(BINS) if runs[i]]
         if pts:
             ax.plot(*zip(*pts, strict=True), marker="o", ms=3, lw=1.2, label=name,
                     color=LINE_COLOURS[k % len(LINE_COLOURS)])
-    ax.set_ylim(-0.03, 1.03)
 
 
 def longest_lock_s(row: dict) -> float | None:
@@ -153,8 +154,18 @@ def longest_lock_s(row: dict) -> float | None:
     return max(times) if times else None
 
 
-#: vertical axes of the scatter rows computed from a row: name -> (label, function)
-DERIVED = {"longest_lock_s": ("longest wheel lock [s]", longest_lock_s)}
+def lock_fraction(row: dict) -> float | None:
+    """:func:`longest_lock_s` over the stopping time (over the run's time when it did not
+    stop): 0 no wheel locked, 1 a wheel locked all the way; ``None`` without either."""
+    lock = longest_lock_s(row)
+    time = next((row[k] for k in ("stopping_time_s", "sim_time_s")
+                 if is_number(row.get(k)) and row[k] > 0), None)
+    return None if lock is None or time is None else min(lock / time, 1.0)
+
+
+#: vertical axes of the figure computed from a row: name -> (label, function)
+DERIVED = {"longest_lock_s": ("longest wheel lock [s]", longest_lock_s),
+           "lock_fraction": ("longest wheel lock / stop time", lock_fraction)}
 
 
 def _y_of(y: str) -> tuple[str, Callable[[dict], Any]]:
@@ -239,10 +250,11 @@ def _box_summary(ax: Any, table: SweepTable, box: Sequence[Bound]) -> None:
     ax.set_axis_off()
 
 
-def lock_figure(table: SweepTable, y: str = "longest_lock_s",
+def lock_figure(table: SweepTable, y: str = "lock_fraction",
                 box: Sequence[Bound] = SENSING_BOX) -> Any:
     """The figure of ``locks.png`` (see the module docstring), ``y`` on the vertical axis
-    of the scatter rows (a column, or one of :data:`DERIVED`); ``None`` when no numeric
+    of the scatter rows and, as a mean per bin, of the top row (a column, or one of
+    :data:`DERIVED`); ``None`` when no numeric
     parameter is swept or the table is empty.
 
     Every scatter point is in the collection of its outcome (``gid`` = the outcome, at most
@@ -282,14 +294,17 @@ def lock_figure(table: SweepTable, y: str = "longest_lock_s",
         axes[i][0].set_ylabel(f"{name}: {counts['locked']} of {len(groups[name])} locked\n"
                               f"{y_label}", fontsize=8)
     for j, param in enumerate(params):
-        _locked_share(axes[0][j], groups, param)
+        _binned_mean(axes[0][j], groups, param, y_of)
         axes[0][j].set_title(param, fontsize=8)
         axes[0][j].set_xlim(*_span(table.rows, param))  # the column shares it
         for i in range(len(names) + 1):
             _shade_box(axes[i][j], param, box)
         axes[-1][j].set_xlabel(param, fontsize=8)
         _tiny_ticks(axes[-1][j], table.rows, param)
-    axes[0][0].set_ylabel("share of runs locked", fontsize=8)
+    axes[0][0].set_ylabel(f"mean per bin:\n{y_label}", fontsize=8)
+    if y == "lock_fraction":
+        for ax in axes[0]:
+            ax.set_ylim(-0.03, 1.03)
     if mapped:
         _box_summary(axes[0][-1], table, box)
         for i, name in enumerate(names, start=1):
