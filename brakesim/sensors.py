@@ -485,16 +485,17 @@ def period_rate(p, wheel, row, t_s, true_rate_radps):
     t_first = row[(head + first) % cap]
     t_last = row[(head + n - 1) % cap]
     fresh = n - first >= 2 and t_last > t_first
-    if fresh and t_last != wheel["period_t_last_s"]:
+    if fresh:  # the window's edges, at every sample (they change as the window moves)
         w = (n - 1 - first) * pitch / (t_last - t_first)
         t_mid = 0.5 * (t_first + t_last)
-        if wheel["period_valid"] != 0 and t_mid > wheel["period_t_mid_s"]:
-            wheel["period_accel_radps2"] = (w - wheel["period_omega_radps"]) / (
-                t_mid - wheel["period_t_mid_s"])
+        if t_last != wheel["period_t_last_s"]:  # a new edge: the slope since the last speed
+            if wheel["period_valid"] != 0 and t_mid > wheel["period_t_mid_s"]:
+                wheel["period_accel_radps2"] = (w - wheel["period_omega_radps"]) / (
+                    t_mid - wheel["period_t_mid_s"])
+            wheel["period_t_last_s"] = t_last
         wheel["period_omega_radps"] = w
         wheel["period_span_s"] = (t_last - t_first) / (n - 1 - first)
         wheel["period_t_mid_s"] = t_mid
-        wheel["period_t_last_s"] = t_last
         wheel["period_valid"] = 1
     if wheel["period_valid"] == 0:
         return true_rate_radps
