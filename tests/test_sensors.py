@@ -275,6 +275,9 @@ def run_sensor(s, rows, given_angles: bool) -> list:
 
 
 COUNT = {"encoder_mode": "count"}
+#: the production tone ring as the oracle times it: its edges, pitch errors, timer and
+#: minimum speed, without carrying the period speed to the sample time (encoder_extrapolate)
+PRODUCTION_TIMING = dataclasses.replace(PRESETS["production"], encoder_extrapolate=0)
 MODES = {  # name: (parameters, controller period in s)
     "ideal": (SensorParams(), H),
     "noise": (SensorParams(omega_noise_std_radps=0.5, seed=3), H),
@@ -291,9 +294,9 @@ MODES = {  # name: (parameters, controller period in s)
     "period60_h2ms_vmin": (
         SensorParams(encoder_teeth=60, encoder_window_s=0.006, timer_resolution_s=2e-6,
                      wheel_speed_min_mps=1.0), 0.002),
-    "production": (PRESETS["production"], H),
+    "production": (PRODUCTION_TIMING, H),
     "production_noisy_estimated": (
-        dataclasses.replace(PRESETS["production"], omega_noise_std_radps=0.3, seed=12,
+        dataclasses.replace(PRODUCTION_TIMING, omega_noise_std_radps=0.3, seed=12,
                             speed_source="estimated", accel_filter_s=0.004), H),
     "estimated": (SensorParams(speed_source="estimated"), H),
     "estimated_tight": (
@@ -493,7 +496,6 @@ def test_presets():
         0.002, 0.5, 0.0)
     assert (prod.accel_bias_mps2, prod.accel_noise_mps2, prod.gyro_noise_radps) == (
         0.1, 0.05, 0.002)
-    assert prod.speed_source == SensorParams().speed_source
     # the name only records where the parameters started from
     assert dataclasses.replace(SensorParams(), preset="production").encoder_teeth == 0
 

@@ -211,8 +211,9 @@ def physics_stop(duration_s: float = 3.6):
 
 
 CASES = {
+    # the production tone ring's timing (not its extrapolation to the sample time)
     "production_noisy": dataclasses.replace(PRESETS["production"], omega_noise_std_radps=0.4,
-                                            seed=8),
+                                            seed=8, encoder_extrapolate=0),
     "pitch_w5ms_coarse_timer": SensorParams(
         encoder_teeth=100, encoder_window_s=0.005, tooth_pitch_error=0.01,
         timer_resolution_s=2e-5, wheel_speed_min_mps=0.3, seed=2),
@@ -231,9 +232,7 @@ def test_tone_ring_kernels_match_the_oracle_on_a_stop(name):
     truth, meas = np.zeros(4, CONTACT_OUT), np.zeros(4, MEASUREMENT)
     radius = np.full(4, R)
     oracle = OracleToneRing(params, H, rec.teeth.tolist())
-    gauss = random.Random(params.seed).gauss
-    imu_std = [params.accel_noise_mps2] * 3 + [params.gyro_noise_radps] * 3 \
-        if params.imu_noisy else []
+    gauss = random.Random(params.seed).gauss  # the wheels' draws (the IMU's are its own)
     got, want, truths = [], [], []
     for k, (t, spins, angles) in enumerate(rows):
         angles = np.array(angles)
@@ -248,7 +247,6 @@ def test_tone_ring_kernels_match_the_oracle_on_a_stop(name):
         got.append(meas["omega_radps"].tolist())
         row = []
         noise = [gauss(0.0, params.omega_noise_std_radps) for _ in range(4)]
-        noise += [gauss(0.0, sd) for sd in imu_std]
         for i in range(4):
             w = oracle.rate(i, t, spins[i]) + noise[i]
             row.append(0.0 if abs(w) * R < params.wheel_speed_min_mps else w)

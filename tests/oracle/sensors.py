@@ -142,10 +142,7 @@ class OracleSensors:
         self._timed = params.encoder_teeth > 0 and params.encoder_mode == "period"
         self._ideal = (params.encoder_teeth == 0 and params.omega_noise_std_radps == 0.0
                        and params.wheel_speed_min_mps == 0.0)
-        imu_noisy = params.accel_noise_mps2 > 0 or params.gyro_noise_radps > 0
-        self._imu_std = ([params.accel_noise_mps2] * 3 + [params.gyro_noise_radps] * 3
-                         if imu_noisy else [])
-        self._estimated = params.speed_source == "estimated"
+        self._estimated = params.speed_source in ("estimated", "reference")
         self._accel_tf = params.accel_filter_s
         self.front_index: tuple[int, ...] = ()
         self.n_wheels = 0
@@ -281,7 +278,7 @@ class OracleSensors:
         radii_m: Sequence[float],
     ) -> list[float]:
         """Quantised, noisy spin rates, 0 below the minimum speed (module docstring,
-        steps 1 to 3); the IMU's draws follow each sample's wheels'."""
+        steps 1 to 3)."""
         n = self.n_wheels
         omegas = [0.0] * n
         rng = self._rng
@@ -304,13 +301,9 @@ class OracleSensors:
             elif self._pitch:
                 q = self._quantise(i, angles[i], t_s)
                 w = w if q != q else q  # NaN on the first sample: no edge history yet
-            if std or self._imu_std:
-                draw = rng.gauss(0.0, std)
-                if std:
-                    w += draw
+            if std:
+                w += rng.gauss(0.0, std)
             if v_min and abs(w) * radii_m[i] < v_min:
                 w = 0.0
             omegas[i] = w
-        for s in self._imu_std:
-            rng.gauss(0.0, s)
         return omegas
