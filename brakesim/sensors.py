@@ -119,11 +119,12 @@ Noise draws
 -----------
 :class:`NoiseDraws` fills a table, one row per sample: columns ``0..n-1`` are the wheels'
 spin-rate draws (``random.Random(seed).gauss(0, omega_noise_std_radps)``, wheels in
-order); when the IMU is noisy (``accel_noise_mps2 > 0 or gyro_noise_radps > 0``) six more
-columns follow in each row, drawn after that row's wheels from the same generator,
-already scaled: ``gauss(0, accel_noise_mps2)`` for ax, ay, az, ``gauss(0,
-gyro_noise_radps)`` for the roll, pitch, yaw rates. A table wider than its
-:attr:`NoiseDraws.columns` keeps its other columns.
+order; zeros when that std is 0, the same sequence whether the IMU is noisy or not);
+when the IMU is noisy (``accel_noise_mps2 > 0 or gyro_noise_radps > 0``) six more
+columns follow in each row, from their own ``numpy.random.default_rng(seed)``, already
+scaled: std ``accel_noise_mps2`` for ax, ay, az, ``gyro_noise_radps`` for the roll,
+pitch, yaw rates. A table wider than its :attr:`NoiseDraws.columns` keeps its other
+columns.
 
 Compiled API (what a stepping loop calls; every record is passed as ``array[0]`` or as the
 per-wheel array, so that writes land in the arrays)::
