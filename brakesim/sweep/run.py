@@ -145,7 +145,8 @@ def main(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return 130
     print(format_table(table))
-    files = [p.name for p in (out / "sweep.csv", out / "sweep.parquet", out / "sweep.png")
+    files = [p.name for p in (out / "sweep.csv", out / "sweep.parquet", out / "sweep.png",
+                              out / "locks.png")
              if p.is_file()]
     print(f"  outputs in {out}/ ({', '.join([*files, JOURNAL])})")
     return 0 if all(r.get("status") == "ok" for r in table.rows) else 1

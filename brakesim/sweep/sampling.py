@@ -16,6 +16,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import math
 import random
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -27,10 +28,28 @@ from brakesim.scenario import ScenarioError, load_scenario, scenario_to_dict
 MODEL_DEFAULT_KEYS = ("vehicle.mass_kg", "vehicle.cog_height_m", "vehicle.wheel_inertia_kgm2")
 
 
+def _yaml_float(x: float) -> str:
+    """A float as YAML 1.1 reads it back exactly: ``repr`` with a ``.`` in the mantissa
+    (PyYAML reads ``1e-06`` or ``1e+16`` as text, ``1.0e-06`` as the number)."""
+    text = repr(x)
+    if "e" in text and "." not in text.split("e")[0]:
+        mant, exp = text.split("e")
+        text = f"{mant}.0e{exp}"
+    return text
+
+
+def _yaml_value(v: Any) -> str:
+    if isinstance(v, float) and math.isfinite(v):
+        return _yaml_float(v)
+    if isinstance(v, list):
+        return "[" + ", ".join(_yaml_value(x) for x in v) + "]"
+    return json.dumps(v)
+
+
 def override_texts(overrides: Mapping[str, Any]) -> list[str]:
     """The ``key=value`` overrides of ``load_scenario`` for every item, in order (the value
-    as JSON, which is YAML: the loader reads it back exactly)."""
-    return [f"{k}={json.dumps(v)}" for k, v in overrides.items()]
+    as YAML the loader reads back exactly: JSON, with floats such as ``1.0e-06``)."""
+    return [f"{k}={_yaml_value(v)}" for k, v in overrides.items()]
 
 
 def _lookup(data: Mapping[str, Any], key: str) -> Any:
