@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from oracle.sensors import OracleSensors
+from oracle.sensors import OracleSensors, modelled
 
 from brakesim import sensors as sensor_module
 from brakesim.core.records import CONTACT_OUT, MEASUREMENT
@@ -276,8 +276,8 @@ def run_sensor(s, rows, given_angles: bool) -> list:
 
 COUNT = {"encoder_mode": "count"}
 #: the production tone ring as the oracle times it: its edges, pitch errors, timer and
-#: minimum speed, without carrying the period speed to the sample time (encoder_extrapolate)
-PRODUCTION_TIMING = dataclasses.replace(PRESETS["production"], encoder_extrapolate=0)
+#: minimum speed (no read-out filter between edges, the true vehicle speed)
+PRODUCTION_TIMING = modelled(PRESETS["production"])
 MODES = {  # name: (parameters, controller period in s)
     "ideal": (SensorParams(), H),
     "noise": (SensorParams(omega_noise_std_radps=0.5, seed=3), H),

@@ -44,7 +44,7 @@ import random
 
 import numpy as np
 import pytest
-from oracle.sensors import OracleToneRing
+from oracle.sensors import OracleToneRing, modelled
 
 from brakesim.core.records import CONTACT_OUT, MEASUREMENT
 from brakesim.sensors import (
@@ -211,9 +211,8 @@ def physics_stop(duration_s: float = 3.6):
 
 
 CASES = {
-    # the production tone ring's timing (not its extrapolation to the sample time)
-    "production_noisy": dataclasses.replace(PRESETS["production"], omega_noise_std_radps=0.4,
-                                            seed=8, encoder_extrapolate=0),
+    # the production tone ring's timing (not a read-out filter between edges)
+    "production_noisy": modelled(PRESETS["production"], omega_noise_std_radps=0.4, seed=8),
     "pitch_w5ms_coarse_timer": SensorParams(
         encoder_teeth=100, encoder_window_s=0.005, tooth_pitch_error=0.01,
         timer_resolution_s=2e-5, wheel_speed_min_mps=0.3, seed=2),

@@ -21,6 +21,20 @@ from collections.abc import Sequence
 
 from brakesim.sensors import SensorParams, WheelMeasurement, tooth_edges
 
+#: the SensorParams fields this oracle models beyond the edge counter's (the tone ring's
+#: edge timing, the minimum speed, the inertial sensor); :func:`modelled` keeps only them
+TIMING_FIELDS = ("encoder_teeth", "encoder_mode", "encoder_window_s", "timer_resolution_s",
+                 "tooth_pitch_error", "wheel_speed_min_mps", "accel_bias_mps2",
+                 "accel_noise_mps2", "gyro_noise_radps", "omega_noise_std_radps", "seed",
+                 "accel_filter_s", "slip_speed_min_mps")
+
+
+def modelled(params: SensorParams, **changes) -> SensorParams:
+    """``params``' fields of :data:`TIMING_FIELDS` (then ``changes``), every other field at
+    its default: the parameters of a preset as far as this oracle reproduces them."""
+    kept = {name: getattr(params, name) for name in TIMING_FIELDS}
+    return SensorParams(**{**kept, **changes})
+
 
 class OracleToneRing:
     """Tone rings of ``n`` wheels timed edge by edge, plain Python.
