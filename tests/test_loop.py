@@ -140,7 +140,9 @@ ORACLE_CASES = [
 @pytest.mark.parametrize("name,over", [c[1:] for c in ORACLE_CASES],
                          ids=[c[0] for c in ORACLE_CASES])
 def test_compiled_engine_agrees_with_the_oracle_loop(name, over):
-    s = load_scenario(SC / name, over)
+    # the oracle loop models the ideal sensors and the reference speed, not the tone ring,
+    # the inertial sensor and the Kalman estimate (their own oracles are in tests/oracle)
+    s = load_scenario(SC / name, ["sensors.preset=ideal", *over])
     ref = run_scenario_stop(s)
     fast = sim.simulate(**prepare(s))
     assert (fast.status, fast.message, fast.steps) == (ref.status, ref.message, ref.steps)
