@@ -7,7 +7,8 @@ compiled functions over the records :data:`SENSOR_PARAMS`, :data:`SENSOR_STATE`,
 angles (built fresh for a run by :func:`sensor_records`); :class:`Sensors` fills those
 records and calls them, and the compiled stepping loop calls them on its own copies.
 :data:`PRESETS` names two parameter sets: ``"ideal"`` (``SensorParams()``, the truth) and
-``"production"`` (a 48-tooth tone ring timed edge by edge, a biased, noisy IMU).
+``"production"`` (a 48-tooth tone ring timed edge by edge, read out with the
+``"carried"`` filter, a biased, noisy IMU, the ``kalman`` speed estimate).
 
 Wheel spin (in this order)
 --------------------------
@@ -40,6 +41,27 @@ Wheel spin (in this order)
      the newest ``E = ceil(N * OMEGA_MAX_RADPS / (2 pi) * (W + h)) + 2`` edges per wheel
      (every edge of a window at up to :data:`OMEGA_MAX_RADPS`, 400 rad/s: 480 km/h on a
      0.33 m wheel); above that the window loses its oldest edges, never the newest.
+     *Read-out between edges* (``encoder_filter``). ``"none"``: the held value above.
+     ``"carried"`` (what the production preset uses; a slow ring gives an edge every
+     10-40 ms below 5 m/s, and a held or stepping speed lags the wheel and kicks a slip
+     controller's derivative at each new edge): with ``omega_p`` the last period speed,
+     ``t_mid`` the middle of its edges, ``T`` their mean edge period and ``alpha`` its
+     slope against the previous period speed (taken at each new edge,
+     ``(omega_p - omega_p') / (t_mid - t_mid')``), the *carried* speed is::
+
+         x(t) = omega_p + alpha min(t - t_mid, H T)          (H = encoder_horizon)
+
+     and the reading ``y_k = max(0, min(x_k(t_k) + c_k, d / (t_k - t_e)))`` (``t_e`` the
+     latest edge; the bound while ``t_k > t_e``), with the correction::
+
+         c_k = c_{k-1} exp(-(t_k - t_{k-1}) / (B T)) + x_{k-1}(t_k) - x_k(t_k)
+         c_k <- y_k - x_k(t_k)                                (stored after the clamps)
+
+     (``B = encoder_blend``; ``x_{k-1}`` the carried law with the period values before
+     this sample's update, ``c = 0`` on the first reading). A constant deceleration is
+     followed without lag (``x`` is exact and no correction arises); a new period's
+     surprise ``x_{k-1}(t_k) - x_k(t_k)`` enters the reading continuously and decays in
+     ``B`` edge periods; a wheel slower than carried is caught by the bound.
      Timer quantisation bound at a constant spin: with ``k`` periods spanning ``T``
      seconds, ``|omega_meas - omega| < omega res / (T - res)``. :class:`Sensors`, called
      only at samples, runs :func:`tone_ring_step` once per call with the sample's angle:
@@ -182,7 +204,9 @@ SENSOR_PARAMS = np.dtype([
     ("accel_bias_mps2", f8),  # added to the IMU's ax
     ("accel_noise_mps2", f8),  # std of the noise on each accelerometer axis
     ("gyro_noise_radps", f8),  # std of the noise on each gyro axis
-    ("encoder_extrapolate", i8),  # 1: a period's speed carried to the sample time
+    ("encoder_filter", i8),  # 1: "carried" (the period speed carried and blended), 0: held
+    ("encoder_blend", f8),  # B: a new period's correction decays in B edge periods
+    ("encoder_horizon", f8),  # H: the slope carried at most H edge periods past t_mid
 ])
 
 #: the sensor's state of a run (one row)
@@ -210,7 +234,9 @@ SENSOR_WHEEL_STATE = np.dtype([
     ("period_t_last_s", f8),  # the last of those edges
     ("period_accel_radps2", f8),  # its slope against the previous period's speed
     ("period_span_s", f8),  # the mean edge period of the last measurement
-    ("smooth_radps", f8), ("smooth_t_s", f8), ("smooth_valid", i8),
+    ("carried_correction_radps", f8),  # c: output minus the carried speed (carried filter)
+    ("carried_t_s", f8),  # the sample c belongs to
+    ("carried_valid", i8),  # 1 once the carried filter has an output
 ])
 
 #: columns of the encoder ring ``ring[wheel, slot, :]``: edge count, time of the sample [s]
@@ -246,6 +272,8 @@ class WheelMeasurement(NamedTuple):
 #: the vehicle speeds the slip may be computed from (brakesim.estimation)
 SPEED_SOURCES: tuple[str, ...] = _SPEED_SOURCES
 ENCODER_MODES: tuple[str, ...] = ("period", "count")
+#: the period law's read-outs between edges (``encoder_filter``)
+ENCODER_FILTERS: tuple[str, ...] = ("none", "carried")
 #: the names of :data:`PRESETS`
 PRESET_NAMES: tuple[str, ...] = ("ideal", "production")
 #: the largest ``tooth_pitch_error`` accepted (a 20 % pitch error is no tone ring)
@@ -277,9 +305,11 @@ class SensorParams:
     gyro_noise_radps: float = 0.0  # std of the noise on each gyro axis, rad/s
     preset: str = "ideal"  # the PRESETS entry these parameters started from (a record)
     kalman: KalmanParams = field(default_factory=KalmanParams)  # speed_source "kalman"'s
-    # a decelerating wheel's period speed carried from the middle of its edges to the
-    # sample time with the slope of the last two periods (the lag of a slow tone ring)
-    encoder_extrapolate: int = 0
+    # the period law's read-out between edges: "none" (held) or "carried" (the period
+    # speed carried to the sample time with its slope, a new period blended in)
+    encoder_filter: str = "none"
+    encoder_blend: float = 0.5  # B: a new period's correction decays in B edge periods (-)
+    encoder_horizon: float = 2.0  # H: the slope is carried at most H edge periods (-)
 
     def __post_init__(self) -> None:
         def bad(name: str, expected: str) -> ValueError:
@@ -318,6 +348,12 @@ class SensorParams:
                 raise bad(name, f"a finite number >= 0 ({unit})")
         if not finite("accel_bias_mps2"):
             raise bad("accel_bias_mps2", "a finite number (m/s^2)")
+        if self.encoder_filter not in ENCODER_FILTERS:
+            raise bad("encoder_filter", "one of " + ", ".join(ENCODER_FILTERS))
+        if not (finite("encoder_blend") and self.encoder_blend > 0.0):
+            raise bad("encoder_blend", "a finite number > 0 (edge periods)")
+        if not (finite("encoder_horizon") and self.encoder_horizon >= 0.0):
+            raise bad("encoder_horizon", "a finite number >= 0 (edge periods)")
         if self.preset not in PRESET_NAMES:
             raise bad("preset", "one of " + ", ".join(PRESET_NAMES))
 
@@ -328,15 +364,16 @@ class SensorParams:
 
 
 #: named parameter sets: ``"ideal"`` (the truth) and ``"production"`` (a 48-tooth tone ring
-#: timed edge by edge on a 1 us timer with 0.2 % pitch errors, no reading below 0.5 m/s;
-#: an IMU with a 0.1 m/s^2 accelerometer bias and white noise)
+#: timed edge by edge on a 1 us timer with 0.2 % pitch errors, read out with the
+#: ``"carried"`` filter (B = 0.5, H = 2 edge periods), no reading below 0.5 m/s; an IMU with
+#: a 0.1 m/s^2 accelerometer bias and white noise; the ``kalman`` speed estimate)
 PRESETS: dict[str, SensorParams] = {
     "ideal": SensorParams(),
     "production": SensorParams(
         encoder_teeth=48, encoder_mode="period", encoder_window_s=0.0,
         timer_resolution_s=1e-6, tooth_pitch_error=0.002, wheel_speed_min_mps=0.5,
         accel_bias_mps2=0.1, accel_noise_mps2=0.05, gyro_noise_radps=0.002,
-        omega_noise_std_radps=0.0, speed_source="kalman", encoder_extrapolate=True,
+        omega_noise_std_radps=0.0, speed_source="kalman", encoder_filter="carried",
         preset="production"),
 }
 assert tuple(PRESETS) == PRESET_NAMES
@@ -467,12 +504,23 @@ def tone_ring_step(p, wheels, edges, teeth, t_s, angles_rad):
 
 
 @jit(inline=True)
+def _carried(p, wheel, t_s):
+    """The last period speed carried to ``t_s`` [s] with its slope:
+    ``omega_p + alpha min(t_s - t_mid, H T)`` (may be < 0)."""
+    h = t_s - wheel["period_t_mid_s"]
+    h_max = p["encoder_horizon"] * wheel["period_span_s"]
+    return wheel["period_omega_radps"] + wheel["period_accel_radps2"] * (
+        h if h < h_max else h_max)
+
+
+@jit(inline=True)
 def period_rate(p, wheel, row, t_s, true_rate_radps):
     """Edge-timing spin rate of one wheel at the sample at ``t_s`` [s] (module docstring):
     ``(n - 1) d / (t_last - t_first)`` over the edges in ``(t_s - W, t_s]`` and the latest
     one before; else the held value bounded by ``d / (t_s - t_last)``, or
-    ``true_rate_radps`` before any edge pair. ``row``: the wheel's edge ring, holding the
-    edges up to ``t_s``."""
+    ``true_rate_radps`` before any edge pair. With ``encoder_filter`` ``"carried"`` the
+    read-out is the carried, blended speed of the module docstring instead of the held
+    one. ``row``: the wheel's edge ring, holding the edges up to ``t_s``."""
     pitch = p["encoder_pitch_rad"]
     cap = row.shape[0]
     n, head = wheel["edges_held"], wheel["edge_head"]
@@ -486,6 +534,8 @@ def period_rate(p, wheel, row, t_s, true_rate_radps):
     t_first = row[(head + first) % cap]
     t_last = row[(head + n - 1) % cap]
     fresh = n - first >= 2 and t_last > t_first
+    carried = p["encoder_filter"] != 0
+    x_old = _carried(p, wheel, t_s) if carried and wheel["period_valid"] != 0 else 0.0
     if fresh:  # the window's edges, at every sample (they change as the window moves)
         w = (n - 1 - first) * pitch / (t_last - t_first)
         t_mid = 0.5 * (t_first + t_last)
@@ -500,26 +550,32 @@ def period_rate(p, wheel, row, t_s, true_rate_radps):
         wheel["period_valid"] = 1
     if wheel["period_valid"] == 0:
         return true_rate_radps
-    w = wheel["period_omega_radps"]
-    mode = p["encoder_extrapolate"]
-    if mode == 1 or mode == 2:
-        w += wheel["period_accel_radps2"] * (t_s - wheel["period_t_mid_s"])
-        if w < 0.0:
-            w = 0.0
-    if not fresh and t_s > t_last:
+    if not carried:
+        w = wheel["period_omega_radps"]
+        if not fresh and t_s > t_last:
+            bound = pitch / (t_s - t_last)
+            if bound < w:
+                w = bound
+        return w
+    x = _carried(p, wheel, t_s)
+    c = 0.0
+    if wheel["carried_valid"] != 0:
+        c = wheel["carried_correction_radps"]
+        dt = t_s - wheel["carried_t_s"]
+        if dt > 0.0:
+            c *= math.exp(-dt / (p["encoder_blend"] * wheel["period_span_s"]))
+        c += x_old - x
+    y = x + c
+    if t_s > t_last:
         bound = pitch / (t_s - t_last)
-        if bound < w:
-            w = bound
-    if mode >= 2:
-        if wheel["smooth_valid"] != 0:
-            tau = wheel["period_span_s"]
-            dt = t_s - wheel["smooth_t_s"]
-            if tau > 0.0 and dt > 0.0:
-                w = wheel["smooth_radps"] - math.expm1(-dt / tau) * (w - wheel["smooth_radps"])
-        wheel["smooth_radps"] = w
-        wheel["smooth_t_s"] = t_s
-        wheel["smooth_valid"] = 1
-    return w
+        if bound < y:
+            y = bound
+    if y < 0.0:
+        y = 0.0
+    wheel["carried_correction_radps"] = y - x
+    wheel["carried_t_s"] = t_s
+    wheel["carried_valid"] = 1
+    return y
 
 
 @jit(inline=True)
@@ -775,7 +831,9 @@ def sensor_records(params: SensorParams, sample_time_s: float, n_wheels: int) ->
                  "timer_resolution_s", "tooth_pitch_error", "wheel_speed_min_mps",
                  "accel_bias_mps2", "accel_noise_mps2", "gyro_noise_radps"):
         row[name] = float(getattr(params, name))
-    row["encoder_extrapolate"] = int(params.encoder_extrapolate)
+    row["encoder_filter"] = ENCODER_FILTERS.index(params.encoder_filter)
+    row["encoder_blend"] = float(params.encoder_blend)
+    row["encoder_horizon"] = float(params.encoder_horizon)
     row["encoder_pitch_rad"] = 2.0 * math.pi / params.encoder_teeth if params.encoder_teeth \
         else 0.0
     row["encoder_window_samples"] = window

@@ -269,7 +269,7 @@ def test_sources_codes_and_records():
 def test_default_kalman_params():
     p = KalmanParams()
     assert (p.anchor, p.anchor_after_s, p.anchor_torque_fraction, p.anchor_hold_s,
-            p.anchor_max_s) == (True, 0.4, 0.2, 0.015, 0.08)
+            p.anchor_max_s) == (False, 0.4, 0.2, 0.015, 0.08)
 
 
 @pytest.mark.parametrize(("field", "value", "message"), [
@@ -369,9 +369,9 @@ def test_reference_is_the_plain_formula_bit_for_bit():
 
 
 ORACLE_PARAMS = {
-    "default": KalmanParams(),
+    "anchored": KalmanParams(anchor=True),
     "unfiltered": KalmanParams(accel_filter_s=0.0, accel_tol_mps2=15.0, speed_tol_ratio=0.0,
-                               free_torque_nm=30.0, anchor_release_ratio=0.5,
+                               free_torque_nm=30.0, anchor=True, anchor_release_ratio=0.5,
                                anchor_after_s=0.3, anchor_hold_s=0.005, anchor_max_s=0.05),
 }
 
@@ -553,7 +553,7 @@ def test_kalman_anchored_wheel_deep_in_slip_is_not_trusted():
     (cap 0.2). Its torque then falls below the release threshold and its acceleration is
     the car's, but it is 40 % slow (the bottom of a slip cycle): no trust, and the
     estimate is not pulled down (it stays within 0.1 m/s of the coasting speed)."""
-    kp = KalmanParams(accel_filter_s=0.0)
+    kp = KalmanParams(accel_filter_s=0.0, anchor=True)
     e, meas, imu, inputs, tel = _rolling_estimator(kp)
     v = 20.0
     inputs["applied_torque_nm"] = 1000.0
@@ -583,9 +583,11 @@ def test_kalman_anchored_wheel_deep_in_slip_is_not_trusted():
 # kalman: a stop with known truth
 
 
+@pytest.mark.parametrize("anchor", [False, True])
 @pytest.mark.parametrize("bias", [0.3, -0.3])
-def test_kalman_tracks_a_synthetic_stop(bias):
-    run = synthetic_stop("kalman", bias=bias, seed=2)
+def test_kalman_tracks_a_synthetic_stop(bias, anchor):
+    kp = KalmanParams(anchor=anchor)
+    run = synthetic_stop("kalman", kalman=kp, bias=bias, seed=2)
     worst, rms = _errors(run)
     assert worst <= 0.02 and rms <= 0.01, (worst, rms)
     end_of_rolling = int(round(0.7 / H)) - 1
@@ -594,7 +596,9 @@ def test_kalman_tracks_a_synthetic_stop(bias):
     # accelerations stray from the vehicle's)
     assert np.mean(run["trusted"][:end_of_rolling] == 4) >= 0.99
     anchors = _anchors(run)
-    kp = KalmanParams()
+    if not anchor:
+        assert anchors == []
+        return
     assert [w for w, _, _ in anchors][:4] == [2, 3, 2, 3]  # the rear wheels in turn
     for wheel, start, length in anchors:
         assert length * H <= kp.anchor_max_s + 1e-9
@@ -625,9 +629,11 @@ _SCRIPT = """
 import json, sys
 sys.path.insert(0, {tests!r})
 from test_estimation import synthetic_stop
+from brakesim.estimation.kalman import KalmanParams
 out = {{}}
 for source in ("true", "reference", "kalman"):
-    run = synthetic_stop(source, bias=0.2, seed=7, manoeuvre=True, duration_s=1.3)
+    run = synthetic_stop(source, kalman=KalmanParams(anchor=True), bias=0.2, seed=7,
+                         manoeuvre=True, duration_s=1.3)
     out[source] = [run["v_est"].tolist(), run["trust"].tolist(), run["cap"].tolist()]
 print(json.dumps(out))
 """
@@ -642,7 +648,8 @@ def test_plain_python_runs_the_same_law():
     plain = json.loads(subprocess.run([sys.executable, "-c", script], env=env, check=True,
                                       capture_output=True, text=True).stdout)
     for source in ("true", "reference", "kalman"):
-        run = synthetic_stop(source, bias=0.2, seed=7, manoeuvre=True, duration_s=1.3)
+        run = synthetic_stop(source, kalman=KalmanParams(anchor=True), bias=0.2, seed=7,
+                             manoeuvre=True, duration_s=1.3)
         if source == "kalman":
             assert np.any(run["anchor"] >= 0)  # the 1.3 s reach the first anchor
         compiled = [run["v_est"], run["trust"], run["cap"]]

@@ -152,13 +152,15 @@ def test_pitch_errors_repeat_once_per_revolution():
     assert err.std() > 1e3 * timer_bound(omega, n_teeth, 0.0, 1e-9)
 
 
-def test_a_locked_wheel_decays_to_zero():
+@pytest.mark.parametrize("read_out", ["none", "carried"])
+def test_a_locked_wheel_decays_to_zero(read_out):
     """50 rad/s, then locked at t_lock: every reading after it is below
     ``d / (t - t_lock)`` (the last edge came before the lock), and reads 0 once that is
-    below the minimum speed 0.5 m/s."""
+    below the minimum speed 0.5 m/s; either read-out between edges."""
     n_teeth, t_lock = 48, 0.2005
     d = 2 * math.pi / n_teeth
-    params = SensorParams(encoder_teeth=n_teeth, wheel_speed_min_mps=0.5)
+    params = SensorParams(encoder_teeth=n_teeth, wheel_speed_min_mps=0.5,
+                          encoder_filter=read_out)
     rec = sensor_records(params, H, 1)
     p, s = rec.params[0], rec.state[0]
     truth, meas = np.zeros(1, CONTACT_OUT), np.zeros(1, MEASUREMENT)
@@ -213,6 +215,13 @@ def physics_stop(duration_s: float = 3.6):
 CASES = {
     # the production tone ring's timing (not a read-out filter between edges)
     "production_noisy": modelled(PRESETS["production"], omega_noise_std_radps=0.4, seed=8),
+    # the production read-out between edges (the carried filter) on that timing
+    "production_carried": modelled(PRESETS["production"], omega_noise_std_radps=0.4, seed=8,
+                                   encoder_filter="carried"),
+    "carried_w3ms_short_horizon": SensorParams(
+        encoder_teeth=60, encoder_window_s=0.003, tooth_pitch_error=0.005,
+        timer_resolution_s=1e-5, encoder_filter="carried", encoder_blend=1.5,
+        encoder_horizon=0.5, wheel_speed_min_mps=0.3, seed=3),
     "pitch_w5ms_coarse_timer": SensorParams(
         encoder_teeth=100, encoder_window_s=0.005, tooth_pitch_error=0.01,
         timer_resolution_s=2e-5, wheel_speed_min_mps=0.3, seed=2),
@@ -258,3 +267,69 @@ def test_tone_ring_kernels_match_the_oracle_on_a_stop(name):
     assert np.abs(got - truths).max() > 1.0
     assert (got == 0.0).sum() > 100 and (truths[:, 3] < 0).any()
     assert got[truths[:, 3] < 0, 3].min() >= 0.0
+
+
+# --- the carried read-out between edges -------------------------------------------------
+
+
+def _read_ring(params: SensorParams, spin, duration_s: float, dt: float = 1e-5):
+    """(sample times, true spins, readings) of one wheel whose spin is ``spin(t)``, the
+    angle integrated exactly enough (trapezoid at ``dt``), sampled every ``H``."""
+    rec = sensor_records(params, H, 1)
+    p, s = rec.params[0], rec.state[0]
+    truth, meas = np.zeros(1, CONTACT_OUT), np.zeros(1, MEASUREMENT)
+    every = round(H / dt)
+    angle, out = 0.0, []
+    for k in range(round(duration_s / dt) + 1):
+        t = k * dt
+        if k:
+            angle += 0.5 * (spin(t - dt) + spin(t)) * dt
+        if k % every:
+            continue
+        a = np.array([angle])
+        truth["omega_radps"] = spin(t)
+        tone_ring_step(p, rec.wheels, rec.edges, rec.teeth, t, a)
+        measure_wheels(p, s, rec.wheels, rec.ring, rec.edges, t, truth, a, np.zeros(1),
+                       np.full(1, R), meas)
+        out.append((t, spin(t), float(meas[0]["omega_radps"])))
+    return np.array(out).T
+
+
+def test_carried_reading_follows_a_constant_deceleration():
+    """A spin falling at a constant 60 rad/s^2 from 40 to 4 rad/s (edges 3.3 ms .. 33 ms
+    apart on 48 teeth), exact edge times: the period speed is the spin at its edges'
+    middle and two of them give the exact slope, so the carried reading equals the spin
+    wherever the carry is not cut by the horizon (here 10 edge periods), to 0.01 rad/s:
+    the ring times an edge linearly in angle within a sample (1 ms), ``60 f (1 - f)
+    (1 ms)^2 / 2 <= 7.5e-6`` rad, i.e. up to 2e-6 s at 4 rad/s, 6e-5 of a 33 ms period,
+    and the slope of two such periods is carried over up to 50 ms (about 5e-3 rad/s);
+    the held reading lags by about half an edge period times 60 rad/s^2 (> 0.4 rad/s at
+    the end)."""
+    spin = lambda t: 40.0 - 60.0 * t  # noqa: E731
+    base = SensorParams(encoder_teeth=48, timer_resolution_s=0.0, encoder_horizon=10.0)
+    t, true, carried = _read_ring(dataclasses.replace(base, encoder_filter="carried"), spin,
+                                  0.6)
+    _, _, held = _read_ring(base, spin, 0.6)
+    late = t > 0.1  # past the first edge pairs
+    assert np.abs(carried[late] - true[late]).max() < 0.01
+    assert (held[late] - true[late]).max() > 0.4
+
+
+def test_carried_reading_has_no_steps_where_the_held_one_jumps():
+    """A wheel at 3-6 m/s (10-20 rad/s: an edge every 13-26 ms) swinging through a slip
+    cycle, ``omega = 15 + 5 sin(2 pi 4 t)``: the held reading steps at every edge, the
+    carried one moves continuously: its largest change between two samples is below a
+    third of the held reading's (a new period's surprise enters over B = 0.5 edge
+    periods, 7-13 samples, the first taking 1 - exp(-1/6.5) = 14 % of it), its error
+    never above the held reading's worst, and it never goes below 0."""
+    spin = lambda t: 15.0 + 5.0 * math.sin(2 * math.pi * 4.0 * t)  # noqa: E731
+    base = SensorParams(encoder_teeth=48, timer_resolution_s=1e-6)
+    t, true, carried = _read_ring(dataclasses.replace(base, encoder_filter="carried"), spin,
+                                  1.0)
+    _, _, held = _read_ring(base, spin, 1.0)
+    late = t > 0.1
+    step_c = np.abs(np.diff(carried[late])).max()
+    step_h = np.abs(np.diff(held[late])).max()
+    assert step_c < step_h / 3.0, (step_c, step_h)
+    assert np.abs(carried - true)[late].max() <= np.abs(held - true)[late].max()
+    assert carried.min() >= 0.0

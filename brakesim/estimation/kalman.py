@@ -94,7 +94,9 @@ when the anchor began (its torque has come down); its other conditions are every
 (The speed condition stays: a wheel deep in a slip cycle, its torque already released,
 has for an instant the car's acceleration on its way from falling to rising, and would
 otherwise be taken for free rolling far below the car's speed.) After an anchor the
-no-trust clock starts again from 0. ``anchor = False`` never anchors.
+no-trust clock starts again from 0. ``anchor = False`` (the default) never anchors: on
+the shipped stops the estimate keeps within 2 % without it, and an anchor costs stopping
+distance (0.5-2 %: the EMB takes its torque back at 5000 N m/s after a 10 ms delay).
 ``est["anchor_wheel"]`` is the anchored wheel, -1 for none. The clocks add the samples'
 ``dt``.
 
@@ -140,7 +142,8 @@ class KalmanParams:
     accel_filter_s: float = 0.01  # time constant of those accelerations' filter, s; 0 = none
     speed_tol_mps: float = 0.1  # ... shortfall of the wheel below the estimate: this ...
     speed_tol_ratio: float = 0.01  # ... plus this times the estimate
-    anchor: bool = True  # re-anchor on a rear wheel when no wheel is trusted
+    anchor: bool = False  # re-anchor on a rear wheel when no wheel is trusted (off: it costs
+    # stopping distance and the estimate holds its 2 % without it on the shipped stops)
     anchor_after_s: float = 0.4  # with no trusted wheel this long (a controller active)
     anchor_torque_fraction: float = 0.2  # the anchored wheel's torque cap, 0..1
     anchor_release_ratio: float = 0.3  # its torque counts as released below this x T_a0

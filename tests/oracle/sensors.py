@@ -55,6 +55,13 @@ class OracleToneRing:
         self.prev: list[tuple[float, float] | None] = [None] * n
         self.edges: list[list[float]] = [[] for _ in range(n)]
         self.held: list[float | None] = [None] * n
+        # the carried read-out (encoder_filter "carried"): per wheel the period values
+        # [t_mid, mean edge period, slope, last edge used] and the correction (c, t)
+        self.carried = params.encoder_filter == "carried"
+        self.blend = params.encoder_blend
+        self.horizon = params.encoder_horizon
+        self.period: list[list[float]] = [[0.0, 0.0, 0.0, -1.0] for _ in range(n)]
+        self.correction: list[tuple[float, float] | None] = [None] * n
         # every edge angle of revolutions lo_rev .. lo_rev + len // N - 1, sorted
         self._angles: list[list[float]] = [[] for _ in range(n)]
         self._lo_rev = [0] * n
@@ -93,16 +100,48 @@ class OracleToneRing:
                     self.edges[i].append(t)
             self.prev[i] = (t_s, a1)
 
+    def _carry(self, i: int, t_s: float) -> float:
+        """The held period speed plus its slope times ``min(t - t_mid, H T)``."""
+        t_mid, span, slope, _ = self.period[i]
+        return self.held[i] + slope * min(t_s - t_mid, self.horizon * span)
+
     def rate(self, i: int, t_s: float, true_rate: float) -> float:
         """Wheel ``i``'s speed from its edges at the sample ``t_s``: the edges in
         ``(t_s - W, t_s]`` and the latest before, ``(n - 1) d / span``; else the last such
-        value bounded by ``d / (t_s - t_last)``; the true rate before any."""
+        value bounded by ``d / (t_s - t_last)``; the true rate before any. Carried: that
+        speed carried with its slope (taken at each new last edge), a new period's
+        difference blended in with ``exp(-dt / (B T))``, bounded, ``>= 0``."""
         ev = self.edges[i]
         start = max(0, bisect.bisect_right(ev, t_s - self.window) - 1)
         used = ev[start:]
+        before = self._carry(i, t_s) if self.carried and self.held[i] is not None else 0.0
         if len(used) >= 2 and used[-1] > used[0]:
-            self.held[i] = (len(used) - 1) * self.pitch / (used[-1] - used[0])
-            return self.held[i]
+            w = (len(used) - 1) * self.pitch / (used[-1] - used[0])
+            t_mid = (used[0] + used[-1]) / 2.0
+            period = self.period[i]
+            if used[-1] != period[3]:
+                if self.held[i] is not None and t_mid > period[0]:
+                    period[2] = (w - self.held[i]) / (t_mid - period[0])
+                period[3] = used[-1]
+            period[0] = t_mid
+            period[1] = (used[-1] - used[0]) / (len(used) - 1)
+            self.held[i] = w
+            if not self.carried:
+                return w
+        if self.carried and self.held[i] is not None:
+            now = self._carry(i, t_s)
+            c = 0.0
+            if self.correction[i] is not None:
+                c0, t0 = self.correction[i]
+                c = c0 * math.exp(-(t_s - t0) / (self.blend * self.period[i][1])) \
+                    if t_s > t0 else c0
+                c += before - now
+            y = now + c
+            if t_s > ev[-1]:
+                y = min(y, self.pitch / (t_s - ev[-1]))
+            y = max(y, 0.0)
+            self.correction[i] = (y - now, t_s)
+            return y
         if self.held[i] is None:
             return true_rate
         if t_s > ev[-1]:
