@@ -114,7 +114,7 @@ def test_registered_and_dispatched_like_every_kind():
     m, ci, tel = np.zeros(1, MEASUREMENT), np.zeros(1, CONTROL_INPUT), np.zeros(1, TELEMETRY)
     for k in range(600):
         x = meas(0.1 if (k // 50) % 2 else 0.4)
-        m[0], ci[0] = x[1:6], (x[0],) + x[6:]
+        m[0], ci[0] = x[1:6], (x[0],) + x[6:] + (0.0,)
         u = registry.update(bank.codes[0], bank.params[0], bank.state[0], m[0], ci[0], tel[0])
         assert u == own.update(x)
         assert registry.mode_names("bang_bang")[tel[0]["mode"]] == own.state

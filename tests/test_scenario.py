@@ -25,7 +25,7 @@ from brakesim.scenario import (
     scenario_from_dict,
     scenario_to_dict,
 )
-from brakesim.sensors import SensorParams
+from brakesim.sensors import PRESETS, SensorParams
 from brakesim.tyre import SURFACES
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -55,7 +55,8 @@ def test_defaults_are_the_documented_ones():
         70.0, 0.010, 5000.0)
     assert (s.control.kind, s.control.params, s.control.rear) == ("none", None, None)
     assert s.actuator == EmbParams() and s.actuator_per_wheel == {}
-    assert s.sensors == SensorParams()
+    assert s.sensors == PRESETS["production"]  # a scenario measures as a car does
+    assert SensorParams() == PRESETS["ideal"]  # the Python default is the truth
     assert s.control.sample_time_s == 0.001
     assert (s.sim.dt_s, s.sim.settle_s, s.sim.stop_speed_mps) == (0.001, 0.5, 0.01)
     assert (s.driver.brake.profile, s.driver.brake.level) == ("step", 1.0)
@@ -298,7 +299,9 @@ def test_sections_are_the_components_own_configs(tmp_path):
     s = load_scenario(path)
     assert s.actuator == EmbParams(delay_s=0.02)
     assert s.actuator_per_wheel == {"RL": EmbParams(delay_s=0.02, max_torque_nm=900.0)}
-    assert s.sensors == SensorParams(encoder_teeth=48, accel_filter_s=0.004)
+    # the keys given change the default preset (production)
+    assert s.sensors == dataclasses.replace(PRESETS["production"], encoder_teeth=48,
+                                            accel_filter_s=0.004)
     # pid changes start from the kind's own default tuning
     default = SlipPidParams()
     assert s.control.params == dataclasses.replace(
@@ -318,7 +321,8 @@ def test_old_sensor_noise_key_is_read(tmp_path):
     """``sensors.omega_noise_radps`` of older files is ``omega_noise_std_radps``."""
     old = load_scenario(write(tmp_path, "sensors:\n  omega_noise_radps: 0.3\n  seed: 2\n"))
     new = load_scenario(write(tmp_path, "sensors:\n  omega_noise_std_radps: 0.3\n  seed: 2\n"))
-    assert old.sensors == new.sensors == SensorParams(omega_noise_std_radps=0.3, seed=2)
+    assert old.sensors == new.sensors == dataclasses.replace(
+        PRESETS["production"], omega_noise_std_radps=0.3, seed=2)
     over = load_scenario(write(tmp_path, "name: t\n"), ["sensors.omega_noise_radps=0.5"])
     assert over.sensors.omega_noise_std_radps == 0.5
     path = write(tmp_path, "sensors:\n  omega_noise_radps: 0.3\n  omega_noise_std_radps: 0.3\n")
@@ -395,3 +399,20 @@ def test_per_wheel_emb_reaches_the_vehicle(tmp_path):
     bad = load_scenario(write(tmp_path, "actuator:\n  per_wheel:\n    XX: {delay_s: 0.02}\n"))
     with pytest.raises(ScenarioError, match="actuator.per_wheel: no wheel 'XX' on this model"):
         prepare(bad)
+
+
+def test_sensor_preset_then_the_keys_given(tmp_path):
+    """``sensors.preset`` picks the base (production by default), the other keys change it;
+    a wrong preset name is refused with the file, the line and the names allowed."""
+    ideal = load_scenario(write(tmp_path, "sensors:\n  preset: ideal\n  encoder_teeth: 60\n"))
+    assert ideal.sensors == dataclasses.replace(PRESETS["ideal"], encoder_teeth=60)
+    prod = load_scenario(write(tmp_path, "name: t\n"), ["sensors.preset=production"])
+    assert prod.sensors == PRESETS["production"]
+    over = load_scenario(write(tmp_path, "sensors: {encoder_teeth: 60}\n"),
+                         ["sensors.preset=ideal"])
+    assert over.sensors == dataclasses.replace(PRESETS["ideal"], encoder_teeth=60)
+    true = load_scenario(write(tmp_path, "name: t\n"), ["sensors.speed_source=true"])
+    assert true.sensors.speed_source == "true"  # YAML's boolean read as the source's name
+    path = write(tmp_path, "name: t\nsensors:\n  preset: prototype\n")
+    msg = error_of(path)
+    assert msg.startswith(f"{path}:3: sensors.preset: expected one of ideal, production"), msg

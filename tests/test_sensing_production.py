@@ -1,0 +1,93 @@
+"""ABS on what a car can measure: the shipped stops with production sensing (the default).
+
+References, not the code under test: the utilisation floors a brake-control engineer holds
+an ABS to (MFDD / (peak_mu g); 0.75 is ECE R13's), the same stop with ideal sensors (the
+truth fed to the same controllers), and the true vehicle speed the estimate is compared
+with. Tolerances are the acceptance figures themselves: no wheel locked above v_on
+(slip > 0.9 while v > 2.5 m/s, 0 s), production within 2 % of ideal in stopping distance
+and utilisation, the speed estimate within 2 % (max) and 1 % (RMS) of the true speed above
+5 m/s with an accelerometer bias of +-0.3 m/s^2.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from brakesim.runner import run_scenario
+from brakesim.scenario import load_scenario
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+
+#: shipped ABS stop -> utilisation floor with production sensing
+FLOORS = {
+    "dry_100kmh": 0.95,
+    "wet_100kmh": 0.95,
+    "snow_100kmh": 0.95,
+    "cobblestone_100kmh": 0.78,
+    "dry_100kmh_magic_formula": 0.92,
+    "braking_in_turn": 0.85,
+    "split_mu": None,  # no floor: a split-mu stop is judged by its locks and its heading
+}
+#: every shipped stop with a controller, for the speed estimate
+ESTIMATED = (*FLOORS, "ice_50kmh", "mu_jump_dry_to_snow", "quarter_car_dry_100kmh",
+             "rear_relative_slip_front_pid", "bang_bang_dry_100kmh")
+
+_RUNS: dict = {}
+
+
+def summary(name: str, *overrides: str) -> dict:
+    key = (name, overrides)
+    if key not in _RUNS:
+        s = load_scenario(SCENARIOS / f"{name}.yaml", list(overrides))
+        _RUNS[key] = run_scenario(s, None, progress=False, outputs=False).summary
+    return _RUNS[key]
+
+
+@pytest.mark.parametrize("name", sorted(FLOORS))
+def test_production_sensing_holds_the_limit(name):
+    prod = summary(name)
+    ideal = summary(name, "sensors.preset=ideal")
+    assert prod["sensing"]["preset"] == "production"
+    assert prod["sensing"]["speed_source"] == "kalman" and prod["engine"] == "compiled"
+    assert prod["status"] == "ok", prod["message"]
+    floor = FLOORS[name]
+    if floor is not None:
+        assert prod["adhesion_utilisation"] >= floor
+    for wheel, w in prod["wheels"].items():
+        assert w["locked_time_s"] == 0.0, wheel
+    ratio = prod["stopping_distance_m"] / ideal["stopping_distance_m"]
+    assert abs(ratio - 1.0) <= 0.02, ratio
+    if ideal["adhesion_utilisation"] is not None:
+        assert prod["adhesion_utilisation"] >= 0.98 * ideal["adhesion_utilisation"]
+
+
+@pytest.mark.parametrize("bias", [-0.3, 0.3])
+@pytest.mark.parametrize("name", ESTIMATED)
+def test_speed_estimate_within_two_percent_with_a_biased_accelerometer(name, bias):
+    est = summary(name, f"sensors.accel_bias_mps2={bias}")["speed_estimate"]
+    assert est["speed_source"] == "kalman"
+    assert est["max_error_rel"] <= 0.02
+    assert est["rms_error_rel"] <= 0.01
+
+
+@pytest.mark.parametrize("kind", ["slip_pid", "deceleration", "rule_based", "bang_bang"])
+def test_every_controller_runs_on_production_sensing(kind):
+    k = summary("dry_100kmh_no_abs", f"control.kind={kind}")
+    assert k["sensing"]["preset"] == "production" and k["engine"] == "compiled"
+    assert k["status"] == "ok", k["message"]
+    assert k["stopping_distance_m"] is not None
+    assert all(w["abs_activations"] >= 1 for w in k["wheels"].values())
+
+
+def test_rear_relative_slip_runs_on_production_sensing():
+    k = summary("rear_relative_slip_front_pid")
+    assert k["controllers"]["RL"] == "relative_slip" and k["engine"] == "compiled"
+    assert k["status"] == "ok" and k["stopping_distance_m"] is not None
+
+
+def test_ideal_preset_is_the_truth():
+    k = summary("dry_100kmh", "sensors.preset=ideal")
+    assert k["sensing"]["preset"] == "ideal"
+    assert k["sensing"]["speed_source"] == "true" and k["sensing"]["encoder_teeth"] == 0
