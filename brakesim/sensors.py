@@ -89,9 +89,35 @@ Wheel spin (in this order)
 Derived signals
 ---------------
 - ``wheel_speed_mps = omega_meas * r``.
-- ``wheel_accel_mps2``: backward difference ``(omega_meas[k] - omega_meas[k-1]) r / dt``
-  of the measured wheel speed (0 on the first sample), optionally low-pass filtered with
-  ``accel_filter_s`` (first order, exact discretisation); braking gives ``< 0``.
+- ``wheel_accel_mps2`` (braking gives ``< 0``), optionally low-pass filtered with
+  ``accel_filter_s`` (first order, exact discretisation):
+
+  - ``accel_baseline_s = 0`` (the default): the backward difference
+    ``(omega_meas[k] - omega_meas[k-1]) r / dt`` of the measured wheel speed (0 on the
+    first sample).
+  - ``accel_baseline_s = A > 0`` with a timed tone ring (what the production preset uses,
+    ``A`` = 20 ms): the *edge-baseline* acceleration. The backward difference of a tone
+    ring's speed at 1 kHz sees every tooth's pitch error (0.2 % of 27.8 m/s within 1.6 ms:
+    some 5 g of noise at 100 km/h), which a threshold ABS (``rule_based``, in g) takes for
+    wheel deceleration. Instead, at each new newest edge ``t_L`` (edges ``t_L, t_{L-1},
+    ...`` of the edge ring), with ``K`` the least ``k >= 1`` for which
+    ``t_L - t_{L-2k} >= A`` (the most the ring holds, ``(E - 1) // 2``, if none)::
+
+        omega_1 = K d / (t_L - t_{L-K}),   omega_0 = K d / (t_{L-K} - t_{L-2K})
+        a = (omega_1 - omega_0) / ((t_L - t_{L-2K}) / 2)
+
+    two K-edge mean speeds, each the speed at the middle of its edges under a constant
+    acceleration, so ``a`` is exact on a constant deceleration (exact timer, no pitch
+    error). A pitch error ``sigma`` gives ``a`` a standard deviation of about
+    ``sqrt(2) sigma v / (sqrt(K) A / 2)`` at speed ``v`` (some 0.3 g at 100 km/h, ``K = 7``),
+    and the baseline's middle lags the newest edge by ``A / 2`` (more below
+    ``d r / (A / 2)``, where ``K = 1``: 1.3 m/s at 20 ms). The value is held between edges,
+    except that when the reading is cut by the bound ``d / (t_k - t_L)`` (no edge came when
+    one was due: the wheel is slowing or locking) it is at most the slope from
+    ``(t_mid_1, omega_1)`` (``t_mid_1`` the middle of ``omega_1``'s edges) to that
+    reading, ``(y_k - omega_1) / (t_k - t_mid_1)``. Until three edges exist the backward
+    difference is used. The edge ring holds every edge of ``A`` (and of a controller period
+    more) at :data:`OMEGA_MAX_RADPS`.
 - ``vehicle_speed_mps``: ``speed_source = "true"`` passes the simulator's speed at each
   wheel centre; ``"estimated"`` uses one reference speed for all wheels from the wheel
   speeds, the classic production-ABS estimator (e.g. Bosch Automotive Handbook,
@@ -207,6 +233,7 @@ SENSOR_PARAMS = np.dtype([
     ("encoder_filter", i8),  # 1: "carried" (the period speed carried and blended), 0: held
     ("encoder_blend", f8),  # B: a new period's correction decays in B edge periods
     ("encoder_horizon", f8),  # H: the slope carried at most H edge periods past t_mid
+    ("accel_baseline_s", f8),  # A: the edge-baseline wheel acceleration's span; 0 = none
 ])
 
 #: the sensor's state of a run (one row)
@@ -237,6 +264,12 @@ SENSOR_WHEEL_STATE = np.dtype([
     ("carried_correction_radps", f8),  # c: output minus the carried speed (carried filter)
     ("carried_t_s", f8),  # the sample c belongs to
     ("carried_valid", i8),  # 1 once the carried filter has an output
+    ("period_bounded", i8),  # 1 when this sample's reading was cut to d / (t - t_last)
+    ("edge_accel_valid", i8),  # 1 once the edge-baseline acceleration has a value
+    ("edge_accel_radps2", f8),  # the edge-baseline acceleration of the spin (held)
+    ("edge_accel_t_last_s", f8),  # the newest edge it was taken at
+    ("edge_accel_omega_radps", f8),  # the newer of its two K-edge speeds
+    ("edge_accel_t_mid_s", f8),  # the middle of that speed's edges
 ])
 
 #: columns of the encoder ring ``ring[wheel, slot, :]``: edge count, time of the sample [s]
@@ -278,6 +311,8 @@ ENCODER_FILTERS: tuple[str, ...] = ("none", "carried")
 PRESET_NAMES: tuple[str, ...] = ("ideal", "production")
 #: the largest ``tooth_pitch_error`` accepted (a 20 % pitch error is no tone ring)
 TOOTH_PITCH_ERROR_MAX = 0.2
+#: the longest ``accel_baseline_s`` accepted, s (it sizes the edge ring)
+ACCEL_BASELINE_MAX_S = 0.2
 
 
 @dataclass(frozen=True, slots=True)
@@ -310,6 +345,9 @@ class SensorParams:
     encoder_filter: str = "none"
     encoder_blend: float = 0.5  # B: a new period's correction decays in B edge periods (-)
     encoder_horizon: float = 2.0  # H: the slope is carried at most H edge periods (-)
+    # A: the wheel acceleration of a timed tone ring from two K-edge speeds spanning at
+    # least A seconds together (module docstring); 0 = the backward difference of the reading
+    accel_baseline_s: float = 0.0
 
     def __post_init__(self) -> None:
         def bad(name: str, expected: str) -> ValueError:
@@ -354,6 +392,9 @@ class SensorParams:
             raise bad("encoder_blend", "a finite number > 0 (edge periods)")
         if not (finite("encoder_horizon") and self.encoder_horizon >= 0.0):
             raise bad("encoder_horizon", "a finite number >= 0 (edge periods)")
+        if not (finite("accel_baseline_s") and 0.0 <= self.accel_baseline_s
+                <= ACCEL_BASELINE_MAX_S):
+            raise bad("accel_baseline_s", f"a number in [0, {ACCEL_BASELINE_MAX_S}] (s)")
         if self.preset not in PRESET_NAMES:
             raise bad("preset", "one of " + ", ".join(PRESET_NAMES))
 
@@ -365,7 +406,8 @@ class SensorParams:
 
 #: named parameter sets: ``"ideal"`` (the truth) and ``"production"`` (a 48-tooth tone ring
 #: timed edge by edge on a 1 us timer with 0.2 % pitch errors, read out with the
-#: ``"carried"`` filter (B = 0.5, H = 2 edge periods), no reading below 0.5 m/s; an IMU with
+#: ``"carried"`` filter (B = 0.5, H = 2 edge periods), its wheel acceleration from edges over a
+#: 20 ms baseline, no reading below 0.5 m/s; an IMU with
 #: a 0.1 m/s^2 accelerometer bias and white noise; the ``kalman`` speed estimate)
 PRESETS: dict[str, SensorParams] = {
     "ideal": SensorParams(),
@@ -374,7 +416,7 @@ PRESETS: dict[str, SensorParams] = {
         timer_resolution_s=1e-6, tooth_pitch_error=0.002, wheel_speed_min_mps=0.5,
         accel_bias_mps2=0.1, accel_noise_mps2=0.05, gyro_noise_radps=0.002,
         omega_noise_std_radps=0.0, speed_source="kalman", encoder_filter="carried",
-        preset="production"),
+        accel_baseline_s=0.02, preset="production"),
 }
 assert tuple(PRESETS) == PRESET_NAMES
 
@@ -548,6 +590,7 @@ def period_rate(p, wheel, row, t_s, true_rate_radps):
         wheel["period_span_s"] = (t_last - t_first) / (n - 1 - first)
         wheel["period_t_mid_s"] = t_mid
         wheel["period_valid"] = 1
+    wheel["period_bounded"] = 0
     if wheel["period_valid"] == 0:
         return true_rate_radps
     if not carried:
@@ -556,6 +599,7 @@ def period_rate(p, wheel, row, t_s, true_rate_radps):
             bound = pitch / (t_s - t_last)
             if bound < w:
                 w = bound
+                wheel["period_bounded"] = 1
         return w
     x = _carried(p, wheel, t_s)
     c = 0.0
@@ -570,6 +614,7 @@ def period_rate(p, wheel, row, t_s, true_rate_radps):
         bound = pitch / (t_s - t_last)
         if bound < y:
             y = bound
+            wheel["period_bounded"] = 1
     if y < 0.0:
         y = 0.0
     wheel["carried_correction_radps"] = y - x
@@ -579,9 +624,53 @@ def period_rate(p, wheel, row, t_s, true_rate_radps):
 
 
 @jit(inline=True)
-def wheel_accelerations(p, wheels, first, dt, radius_m, meas):
+def edge_acceleration(p, wheel, row, t_s, reading_radps):
+    """The edge-baseline acceleration of one wheel's spin at the sample at ``t_s`` [s]
+    (module docstring, *Derived signals*), into ``wheel["edge_accel_radps2"]`` (rad/s^2).
+
+    At a new newest edge ``t_L``: ``K`` the least ``k >= 1`` with
+    ``t_L - t_{L-2k} >= A`` (``A = accel_baseline_s``; the most the ring holds if none),
+    ``omega_1 = K d / (t_L - t_{L-K})``, ``omega_0 = K d / (t_{L-K} - t_{L-2K})`` and
+    ``a = (omega_1 - omega_0) / ((t_L - t_{L-2K}) / 2)``; held between edges, except that a
+    reading cut by the bound ``d / (t_s - t_L)`` (``reading_radps``, ``period_bounded``)
+    gives ``min(a, (reading - omega_1) / (t_s - t_mid_1))``. Needs three edges; until then
+    ``edge_accel_valid`` stays 0. ``row``: the wheel's edge ring."""
+    n = wheel["edges_held"]
+    if n < 3:
+        return
+    cap = row.shape[0]
+    head = wheel["edge_head"]
+    t_last = row[(head + n - 1) % cap]
+    if t_last != wheel["edge_accel_t_last_s"] or wheel["edge_accel_valid"] == 0:
+        wheel["edge_accel_t_last_s"] = t_last
+        k_max = (n - 1) // 2
+        base = p["accel_baseline_s"]
+        k = 1
+        while k < k_max and t_last - row[(head + n - 1 - 2 * k) % cap] < base:
+            k += 1
+        t_k = row[(head + n - 1 - k) % cap]
+        t_2k = row[(head + n - 1 - 2 * k) % cap]
+        if t_last > t_k and t_k > t_2k:
+            pitch = p["encoder_pitch_rad"]
+            w1 = k * pitch / (t_last - t_k)
+            w0 = k * pitch / (t_k - t_2k)
+            wheel["edge_accel_radps2"] = (w1 - w0) / (0.5 * (t_last - t_2k))
+            wheel["edge_accel_omega_radps"] = w1
+            wheel["edge_accel_t_mid_s"] = 0.5 * (t_last + t_k)
+            wheel["edge_accel_valid"] = 1
+    if wheel["edge_accel_valid"] != 0 and wheel["period_bounded"] != 0:
+        h = t_s - wheel["edge_accel_t_mid_s"]
+        if h > 0.0:
+            a = (reading_radps - wheel["edge_accel_omega_radps"]) / h
+            if a < wheel["edge_accel_radps2"]:
+                wheel["edge_accel_radps2"] = a
+
+
+@jit(inline=True)
+def wheel_accelerations(p, wheels, first, dt, radius_m, meas, edge_based):
     """``a_k = (omega_k - omega_{k-1}) r / dt`` of the measured spin (0 on the first sample
-    or when ``dt <= 0``), low-passed ``a_k = a_{k-1} + (1 - exp(-dt / tau)) (raw - a_{k-1})``
+    or when ``dt <= 0``), or with ``edge_based`` the edge-baseline acceleration times ``r``
+    once it has a value, low-passed ``a_k = a_{k-1} + (1 - exp(-dt / tau)) (raw - a_{k-1})``
     when ``tau = accel_filter_s > 0``; into ``meas[i]["wheel_accel_mps2"]``."""
     tf = p["accel_filter_s"]
     alpha = -math.expm1(-dt / tf) if (tf > 0.0 and not first and dt > 0.0) else 0.0
@@ -590,11 +679,16 @@ def wheel_accelerations(p, wheels, first, dt, radius_m, meas):
         w = meas[i]["omega_radps"]
         if first or dt <= 0.0:
             acc = 0.0
-        elif tf > 0.0:
-            a = wheel["accel_mps2"]
-            acc = a + alpha * ((w - wheel["omega_prev_radps"]) * radius_m[i] / dt - a)
         else:
-            acc = (w - wheel["omega_prev_radps"]) * radius_m[i] / dt
+            if edge_based and wheel["edge_accel_valid"] != 0:
+                raw = wheel["edge_accel_radps2"] * radius_m[i]
+            else:
+                raw = (w - wheel["omega_prev_radps"]) * radius_m[i] / dt
+            if tf > 0.0:
+                a = wheel["accel_mps2"]
+                acc = a + alpha * (raw - a)
+            else:
+                acc = raw
         meas[i]["wheel_accel_mps2"] = acc
         wheel["accel_mps2"] = acc
         wheel["omega_prev_radps"] = w
@@ -609,11 +703,14 @@ def _wheel_signals(p, s, wheels, ring, edges, t_s, truth, spin_angles_rad, noise
     pitch = p["encoder_pitch_rad"]
     std = p["omega_noise_std_radps"]
     v_min = p["wheel_speed_min_mps"]
+    edge_based = timed and pitch > 0.0 and p["accel_baseline_s"] > 0.0
     for i in range(meas.shape[0]):
         w = truth[i]["omega_radps"]
         if pitch > 0.0:
             if timed:
                 w = period_rate(p, wheels[i], edges[i], t_s, w)
+                if edge_based:
+                    edge_acceleration(p, wheels[i], edges[i], t_s, w)
             else:
                 w = encoder_rate(p, wheels[i], ring[i], t_s, spin_angles_rad[i], w)
         if std != 0.0:
@@ -622,7 +719,7 @@ def _wheel_signals(p, s, wheels, ring, edges, t_s, truth, spin_angles_rad, noise
             w = 0.0
         meas[i]["omega_radps"] = w
         meas[i]["wheel_speed_mps"] = w * radius_m[i]
-    wheel_accelerations(p, wheels, first, dt, radius_m, meas)
+    wheel_accelerations(p, wheels, first, dt, radius_m, meas, edge_based)
     s["t_prev_s"] = t_s
     s["first_sample"] = 0
 
@@ -783,11 +880,14 @@ class SensorRecords:
 
 
 def edge_ring_size(params: SensorParams, sample_time_s: float) -> int:
-    """``E``: edge times held per wheel, every edge of a processing window (and of one
-    controller period more) at :data:`OMEGA_MAX_RADPS`, plus 2; 0 without a tone ring."""
+    """``E``: edge times held per wheel, every edge of a processing window (or of the
+    acceleration's baseline ``accel_baseline_s``, the longer; and of one controller period
+    more) at :data:`OMEGA_MAX_RADPS`, plus 2; 0 without a tone ring."""
     if not params.encoder_teeth:
         return 0
     window_s = params.encoder_window_s if params.encoder_window_s > 0.0 else sample_time_s
+    if params.encoder_mode == "period" and params.accel_baseline_s > window_s:
+        window_s = params.accel_baseline_s
     per_s = params.encoder_teeth * OMEGA_MAX_RADPS / (2.0 * math.pi)
     return math.ceil(per_s * (window_s + sample_time_s)) + 2
 
@@ -834,6 +934,7 @@ def sensor_records(params: SensorParams, sample_time_s: float, n_wheels: int) ->
     row["encoder_filter"] = ENCODER_FILTERS.index(params.encoder_filter)
     row["encoder_blend"] = float(params.encoder_blend)
     row["encoder_horizon"] = float(params.encoder_horizon)
+    row["accel_baseline_s"] = float(params.accel_baseline_s)
     row["encoder_pitch_rad"] = 2.0 * math.pi / params.encoder_teeth if params.encoder_teeth \
         else 0.0
     row["encoder_window_samples"] = window

@@ -18,7 +18,10 @@ References and tolerances:
   timing of the samples against the edges weighs the teeth unevenly); without pitch
   errors the error is below the timer bound;
 - a locked wheel: below ``d / (t - t_lock)`` after the lock, then 0 below the minimum
-  speed.
+  speed;
+- the edge-baseline wheel acceleration: the analytic deceleration of a constant-rate stop
+  (0.05 m/s^2), the pitch-error rms bound derived in its test (2x margin), a lock seen
+  within 10 ms (below -5 g).
 
 Timer bound. ``k`` nominal pitches ``d`` pass in ``T = k d / omega`` seconds between the
 first and the last edge used. Each edge time is quantised down, ``t_q = t - f`` with
@@ -272,9 +275,11 @@ def test_tone_ring_kernels_match_the_oracle_on_a_stop(name):
 # --- the carried read-out between edges -------------------------------------------------
 
 
-def _read_ring(params: SensorParams, spin, duration_s: float, dt: float = 1e-5):
+def _read_ring(params: SensorParams, spin, duration_s: float, dt: float = 1e-5,
+               accel: bool = False):
     """(sample times, true spins, readings) of one wheel whose spin is ``spin(t)``, the
-    angle integrated exactly enough (trapezoid at ``dt``), sampled every ``H``."""
+    angle integrated exactly enough (trapezoid at ``dt``), sampled every ``H``; with
+    ``accel`` the measured wheel accelerations [m/s^2] too."""
     rec = sensor_records(params, H, 1)
     p, s = rec.params[0], rec.state[0]
     truth, meas = np.zeros(1, CONTACT_OUT), np.zeros(1, MEASUREMENT)
@@ -291,7 +296,8 @@ def _read_ring(params: SensorParams, spin, duration_s: float, dt: float = 1e-5):
         tone_ring_step(p, rec.wheels, rec.edges, rec.teeth, t, a)
         measure_wheels(p, s, rec.wheels, rec.ring, rec.edges, t, truth, a, np.zeros(1),
                        np.full(1, R), meas)
-        out.append((t, spin(t), float(meas[0]["omega_radps"])))
+        out.append((t, spin(t), float(meas[0]["omega_radps"]))
+                   + ((float(meas[0]["wheel_accel_mps2"]),) if accel else ()))
     return np.array(out).T
 
 
@@ -333,3 +339,65 @@ def test_carried_reading_has_no_steps_where_the_held_one_jumps():
     assert step_c < step_h / 3.0, (step_c, step_h)
     assert np.abs(carried - true)[late].max() <= np.abs(held - true)[late].max()
     assert carried.min() >= 0.0
+
+
+# --- the edge-baseline wheel acceleration ----------------------------------------------
+
+
+def test_edge_baseline_acceleration_is_exact_on_a_constant_deceleration():
+    """A spin falling at a constant 60 rad/s^2 (18 m/s^2 at r = 0.3 m) from 90 to 4 rad/s,
+    exact edge times, no pitch error, A = 20 ms: two K-edge mean speeds are the spin at
+    their middles, so the acceleration is -18 m/s^2 at every sample once three edges
+    exist, to 0.05 m/s^2 (the ring times an edge linearly in angle within a 1 ms sample:
+    up to 2e-6 s at 4 rad/s on a baseline of at least two 33 ms periods, 6e-5 relative
+    of the speeds' difference, about 1e-3 m/s^2; the carried reading follows the spin, so
+    the bound ``d / (t - t_last)`` never cuts it). The backward difference of the same
+    reading is off by more than 1 m/s^2."""
+    spin = lambda t: 90.0 - 60.0 * t  # noqa: E731
+    base = SensorParams(encoder_teeth=48, timer_resolution_s=0.0, encoder_filter="carried")
+    edge = dataclasses.replace(base, accel_baseline_s=0.02)
+    t, _, _, acc = _read_ring(edge, spin, 1.4, accel=True)
+    _, _, _, diff = _read_ring(base, spin, 1.4, accel=True)
+    late = t > 0.1
+    assert np.abs(acc[late] + 18.0).max() < 0.05
+    assert np.abs(diff[late] + 18.0).max() > 1.0
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_edge_baseline_acceleration_holds_its_pitch_error_bound(seed):
+    """A constant 92.6 rad/s (27.8 m/s, 100 km/h on r = 0.3 m: an edge every 1.41 ms) on
+    the production tone ring (0.2 % pitch errors, 1 us timer). The backward difference
+    of the reading sees each tooth's error within a sample: its rms is above 2 m/s^2.
+    The edge-baseline acceleration (A = 20 ms: K = 8 edges per speed) has the error of
+    two means of K pitch errors over A / 2: rms about ``sqrt(2) sigma v / (sqrt(K) A /
+    2)`` = 1.4 m/s^2 for the error's std sigma = 0.002; the test allows 2x that (the
+    tooth table is one draw of 48 errors) and requires the edge-baseline rms to be below
+    a third of the backward difference's."""
+    v = 27.8
+    spin = lambda t: v / R  # noqa: E731
+    prod = dataclasses.replace(PRESETS["production"], seed=seed)
+    t, _, _, acc = _read_ring(prod, spin, 0.6, accel=True)
+    _, _, _, diff = _read_ring(dataclasses.replace(prod, accel_baseline_s=0.0), spin, 0.6,
+                               accel=True)
+    late = t > 0.1
+    rms = float(np.sqrt(np.mean(acc[late] ** 2)))
+    rms_diff = float(np.sqrt(np.mean(diff[late] ** 2)))
+    k = math.ceil(0.02 / 2 / (2 * math.pi / 48 / (v / R)))
+    bound = 2.0 * math.sqrt(2.0) * 0.002 * v / (math.sqrt(k) * 0.01)
+    assert rms_diff > 2.0, rms_diff
+    assert rms < bound, (rms, bound)
+    assert rms < rms_diff / 3.0, (rms, rms_diff)
+
+
+def test_edge_baseline_acceleration_sees_a_wheel_lock():
+    """A wheel at 60 rad/s that stops dead at t = 0.3 s (the angle then constant): no edge
+    comes, the reading is cut by ``d / (t - t_last)``, and the acceleration, held at 0
+    from the edges, must follow the slope to that bound: below -5 g (-49 m/s^2) within
+    10 ms of the lock (by then the bound is at most d / 10 ms = 13 rad/s, 47 rad/s below
+    the last speed, over at most 10 ms + A / 4 = 15 ms from that speed's middle: a slope
+    below -3000 rad/s^2 = -940 m/s^2)."""
+    spin = lambda t: 60.0 if t < 0.3 else 0.0  # noqa: E731
+    prod = dataclasses.replace(PRESETS["production"], tooth_pitch_error=0.0)
+    t, _, _, acc = _read_ring(prod, spin, 0.4, accel=True)
+    assert np.abs(acc[(t > 0.1) & (t < 0.3)]).max() < 1.0
+    assert acc[(t > 0.3) & (t <= 0.31)].min() < -49.0

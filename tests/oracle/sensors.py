@@ -26,7 +26,7 @@ from brakesim.sensors import SensorParams, WheelMeasurement, tooth_edges
 TIMING_FIELDS = ("encoder_teeth", "encoder_mode", "encoder_window_s", "timer_resolution_s",
                  "tooth_pitch_error", "wheel_speed_min_mps", "accel_bias_mps2",
                  "accel_noise_mps2", "gyro_noise_radps", "omega_noise_std_radps", "seed",
-                 "accel_filter_s", "slip_speed_min_mps")
+                 "accel_filter_s", "slip_speed_min_mps", "accel_baseline_s")
 
 
 def modelled(params: SensorParams, **changes) -> SensorParams:
@@ -34,6 +34,15 @@ def modelled(params: SensorParams, **changes) -> SensorParams:
     its default: the parameters of a preset as far as this oracle reproduces them."""
     kept = {name: getattr(params, name) for name in TIMING_FIELDS}
     return SensorParams(**{**kept, **changes})
+
+
+def edge_ring_capacity(teeth: int, window_s: float, baseline_s: float,
+                       sample_time_s: float) -> int:
+    """The edges the package's ring holds per wheel (its documented size): every edge of
+    the longer of the window and the acceleration's baseline, plus one controller period,
+    at 400 rad/s, plus 2. The edge-baseline acceleration can use no older edge."""
+    span = max(window_s, baseline_s)
+    return math.ceil(teeth * 400.0 / (2.0 * math.pi) * (span + sample_time_s)) + 2
 
 
 class OracleToneRing:
@@ -51,6 +60,7 @@ class OracleToneRing:
         self.pitch = 2.0 * math.pi / self.n_teeth
         self.res = params.timer_resolution_s
         self.window = params.encoder_window_s if params.encoder_window_s > 0 else sample_time_s
+        self.sample_time_s = sample_time_s
         n = len(self.teeth)
         self.prev: list[tuple[float, float] | None] = [None] * n
         self.edges: list[list[float]] = [[] for _ in range(n)]
@@ -62,6 +72,11 @@ class OracleToneRing:
         self.horizon = params.encoder_horizon
         self.period: list[list[float]] = [[0.0, 0.0, 0.0, -1.0] for _ in range(n)]
         self.correction: list[tuple[float, float] | None] = [None] * n
+        # the edge-baseline acceleration (accel_baseline_s > 0): per wheel None or
+        # [acceleration, newest edge, omega_1, t_mid_1]; whether the reading was bounded
+        self.baseline = params.accel_baseline_s
+        self.accel: list[list[float] | None] = [None] * n
+        self.bounded = [False] * n
         # every edge angle of revolutions lo_rev .. lo_rev + len // N - 1, sorted
         self._angles: list[list[float]] = [[] for _ in range(n)]
         self._lo_rev = [0] * n
@@ -106,6 +121,38 @@ class OracleToneRing:
         return self.held[i] + slope * min(t_s - t_mid, self.horizon * span)
 
     def rate(self, i: int, t_s: float, true_rate: float) -> float:
+        """:meth:`_rate`, then (``accel_baseline_s > 0``) the edge-baseline acceleration."""
+        y, self.bounded[i] = self._rate(i, t_s, true_rate)
+        if self.baseline > 0:
+            self._accelerate(i, t_s, y)
+        return y
+
+    def _accelerate(self, i: int, t_s: float, y: float) -> None:
+        """Two K-edge speeds over the newest ``2 K + 1`` edges, ``K`` the least spanning
+        ``accel_baseline_s`` (or the most the edges allow), their difference over the time
+        between their middles; at a bounded reading at most the slope from the newer one's
+        middle to the reading."""
+        ev = self.edges[i]
+        if len(ev) < 3:
+            return
+        cap = edge_ring_capacity(self.n_teeth, self.window, self.baseline, self.sample_time_s)
+        held = min(len(ev), cap)
+        st = self.accel[i]
+        if st is None or ev[-1] != st[1]:
+            k_max = (held - 1) // 2
+            k = next((k for k in range(1, k_max + 1)
+                      if ev[-1] - ev[-1 - 2 * k] >= self.baseline), k_max)
+            t2, t1, t0 = ev[-1], ev[-1 - k], ev[-1 - 2 * k]
+            if t2 > t1 > t0:
+                w1, w0 = k * self.pitch / (t2 - t1), k * self.pitch / (t1 - t0)
+                st = [(w1 - w0) / ((t2 - t0) / 2.0), t2, w1, (t2 + t1) / 2.0]
+            elif st is not None:
+                st[1] = ev[-1]
+            self.accel[i] = st
+        if st is not None and self.bounded[i] and t_s > st[3]:
+            st[0] = min(st[0], (y - st[2]) / (t_s - st[3]))
+
+    def _rate(self, i: int, t_s: float, true_rate: float) -> tuple[float, bool]:
         """Wheel ``i``'s speed from its edges at the sample ``t_s``: the edges in
         ``(t_s - W, t_s]`` and the latest before, ``(n - 1) d / span``; else the last such
         value bounded by ``d / (t_s - t_last)``; the true rate before any. Carried: that
@@ -127,7 +174,7 @@ class OracleToneRing:
             period[1] = (used[-1] - used[0]) / (len(used) - 1)
             self.held[i] = w
             if not self.carried:
-                return w
+                return w, False
         if self.carried and self.held[i] is not None:
             now = self._carry(i, t_s)
             c = 0.0
@@ -137,16 +184,17 @@ class OracleToneRing:
                     if t_s > t0 else c0
                 c += before - now
             y = now + c
-            if t_s > ev[-1]:
-                y = min(y, self.pitch / (t_s - ev[-1]))
+            bounded = t_s > ev[-1] and self.pitch / (t_s - ev[-1]) < y
+            if bounded:
+                y = self.pitch / (t_s - ev[-1])
             y = max(y, 0.0)
             self.correction[i] = (y - now, t_s)
-            return y
+            return y, bounded
         if self.held[i] is None:
-            return true_rate
-        if t_s > ev[-1]:
-            return min(self.held[i], self.pitch / (t_s - ev[-1]))
-        return self.held[i]
+            return true_rate, False
+        if t_s > ev[-1] and self.pitch / (t_s - ev[-1]) < self.held[i]:
+            return self.pitch / (t_s - ev[-1]), True
+        return self.held[i], False
 
 
 def imu_reading(params: SensorParams, sensordata, acc_adr: int, gyro_adr: int, noise_row,
@@ -286,14 +334,16 @@ class OracleSensors:
         prev = self._omega_prev
         if first or dt <= 0.0:
             accels = [0.0] * n
-        elif self._accel_tf > 0.0:
-            alpha = -math.expm1(-dt / self._accel_tf)
-            accels = [
-                a + alpha * ((omegas[i] - prev[i]) * radii_m[i] / dt - a)
-                for i, a in enumerate(accels)
-            ]
         else:
-            accels = [(omegas[i] - prev[i]) * radii_m[i] / dt for i in range(n)]
+            raw = [(omegas[i] - prev[i]) * radii_m[i] / dt for i in range(n)]
+            if self._timed and p.accel_baseline_s > 0:  # the edge-baseline acceleration
+                raw = [raw[i] if self._ring.accel[i] is None
+                       else self._ring.accel[i][0] * radii_m[i] for i in range(n)]
+            if self._accel_tf > 0.0:
+                alpha = -math.expm1(-dt / self._accel_tf)
+                accels = [a + alpha * (raw[i] - a) for i, a in enumerate(accels)]
+            else:
+                accels = raw
         self._accel = accels
         self._omega_prev = list(omegas)  # a copy: the caller may reuse its list
         # vehicle speed
