@@ -124,10 +124,11 @@ def synthetic_stop(source: str, *, kalman: KalmanParams | None = None, bias: flo
         v = max(0.0, v0 + a_brake * (t - t_brake)) if braking else v0
         a = a_brake if (braking and v > 0.0) else 0.0
         level = min(1.0, (t - t_brake) / 0.05) if braking else 0.0
-        steer = theta = roll_rate = pitch_rate = yaw = 0.0
+        steer = theta = phi = psi_dot = roll_rate = pitch_rate = yaw = 0.0
         if manoeuvre:
             steer = 0.05 * math.sin(2 * math.pi * t / 1.3)
             theta, (roll_rate, pitch_rate, yaw) = _attitude(t)
+            _, phi, psi_dot = _attitude_angles(t)
         for i in range(n):
             d = steer if i < 2 else 0.0
             v_centre = (v - yaw * Y[i]) * math.cos(d) + yaw * X[i] * math.sin(d)
@@ -146,7 +147,12 @@ def synthetic_stop(source: str, *, kalman: KalmanParams | None = None, bias: flo
             c["steer_rad"] = d
             c["demand_nm"] = FULL_NM[i] * level * cap[i]  # held since the previous sample
         prev_ws = meas["wheel_speed_mps"].copy()
-        imu[0]["ax_mps2"] = a + G * math.sin(theta) + bias + rng.gauss(0.0, 0.05)
+        # the specific force of a chassis with no side slip (heading-frame accelerations
+        # a along the heading, psi' v across it) on its pitched, rolled axes
+        imu[0]["ax_mps2"] = (a * math.cos(theta) + G * math.sin(theta) + bias
+                             + rng.gauss(0.0, 0.05))
+        imu[0]["ay_mps2"] = (psi_dot * v * math.cos(phi) - a * math.sin(phi) * math.sin(theta)
+                             + G * math.sin(phi) * math.cos(theta))
         imu[0]["roll_rate_radps"] = roll_rate
         imu[0]["pitch_rate_radps"] = pitch_rate
         imu[0]["yaw_rate_radps"] = yaw
@@ -157,7 +163,8 @@ def synthetic_stop(source: str, *, kalman: KalmanParams | None = None, bias: flo
                 steer=inputs["steer_rad"].tolist(),
                 applied=inputs["applied_torque_nm"].tolist(),
                 demand=inputs["demand_nm"].tolist(), active=tel["active"].tolist(),
-                ax=float(imu[0]["ax_mps2"]), pitch_rate=pitch_rate, yaw_rate=yaw,
+                ax=float(imu[0]["ax_mps2"]), ay=float(imu[0]["ay_mps2"]),
+                pitch_rate=pitch_rate, yaw_rate=yaw,
                 roll_rate=roll_rate))
         est = est_obj.update(meas, imu=imu, inputs=inputs, telemetry=tel, truth=truth,
                              dt_s=H)[0]
@@ -190,10 +197,19 @@ def synthetic_stop(source: str, *, kalman: KalmanParams | None = None, bias: flo
                 "P": [[float(ks["p_vv"]), float(ks["p_vb"])],
                       [float(ks["p_vb"]), float(ks["p_bb"])]],
                 "gain": [float(ks["gain_v"]), float(ks["gain_b"])],
+                "vy_mps": float(ks["vy_mps"]),
             })
         k += 1
     return {key: np.array(val) if key not in ("samples", "outputs") else val
             for key, val in out.items()}
+
+
+def _attitude_angles(t: float, yaw_rate: float = 0.0, roll: float = 0.0):
+    """:func:`_attitude`'s pitch (nose up), roll and heading rate at ``t``."""
+    w_th, w_phi, w_psi = 2 * math.pi / 0.5, 2 * math.pi / 1.1, 2 * math.pi / 0.9
+    entry = -math.expm1(-t / 0.3)
+    return (-0.01 * (1.0 - math.cos(w_th * t)), roll * entry + 0.03 * math.sin(w_phi * t),
+            yaw_rate * entry + 0.1 * math.sin(w_psi * t))
 
 
 def _attitude(t: float, yaw_rate: float = 0.0, roll: float = 0.0):
@@ -386,7 +402,7 @@ def test_kalman_matches_the_plain_oracle_on_a_long_stop(name):
     for key in ("anchor_wheel", "trusted_wheels", "torque_cap"):
         assert [g[key] for g in got] == [w[key] for w in want], key
     for key in ("vehicle_speed_mps", "accel_mps2", "accel_bias_mps2", "pitch_rad", "trust",
-                "speed_at_cog_mps", "wheel_vehicle_speed_mps", "P", "gain"):
+                "speed_at_cog_mps", "wheel_vehicle_speed_mps", "P", "gain", "vy_mps"):
         a = np.array([g[key] for g in got])
         b = np.array([w[key] for w in want])
         scale = np.abs(b).max()
@@ -399,6 +415,7 @@ def test_kalman_matches_the_plain_oracle_on_a_long_stop(name):
     assert np.any((trust > 0.05) & (trust < 0.95))
     assert np.any(run["trusted"] == 4) and np.any(run["trusted"] == 0)
     assert np.abs([w["pitch_rad"] for w in want]).max() > 1e-3
+    assert np.abs([w["vy_mps"] for w in want]).max() > 1e-4  # the lateral speed moves
 
 
 def _rolling_trace(n_samples: int, seed: int):
@@ -414,9 +431,10 @@ def _rolling_trace(n_samples: int, seed: int):
 
 
 def test_kalman_filter_is_filterpys_with_every_wheel_trusted():
-    """F = [[1, -dt], [0, 1]], B = [dt, 0]', u = ax - g sin(theta) (theta integrated here
-    from the pitch rate), H = [1, 0], Q = diag(accel_noise^2 dt, bias_walk^2 dt),
-    R = speed_noise^2 (trust 1); four ``update`` calls per sample, one per wheel."""
+    """F = [[1, -dt], [0, 1]], B = [dt, 0]', u = (ax - g sin(theta)) / cos(theta) (theta
+    integrated here from the pitch rate; no roll, no yaw, so no lateral speed), H = [1, 0],
+    Q = diag(accel_noise^2 dt, bias_walk^2 dt), R = speed_noise^2 (trust 1); four ``update``
+    calls per sample, one per wheel."""
     from filterpy.kalman import KalmanFilter  # here: the plain-Python run imports this file
 
     kp = KalmanParams()
@@ -442,7 +460,7 @@ def test_kalman_filter_is_filterpys_with_every_wheel_trusted():
             kf.F = np.array([[1.0, -dt], [0.0, 1.0]])
             kf.B = np.array([[dt], [0.0]])
             kf.Q = np.diag([kp.accel_noise_mps2 ** 2 * dt, kp.bias_walk_mps2 ** 2 * dt])
-            kf.predict(u=ax - G * math.sin(theta))
+            kf.predict(u=(ax - G * math.sin(theta)) / math.cos(theta))
             for z in speeds:
                 kf.update(z)
         s = e.records.state[0]["kalman"]
@@ -501,6 +519,84 @@ def test_kalman_pitch_follows_the_attitude_of_a_rolled_yawing_chassis():
         worst = max(worst, abs(est["pitch_rad"] - theta))
     assert worst < 3e-3, worst
     assert abs(naive - theta) > 0.03
+
+
+def _side_slip_run(kp: KalmanParams) -> tuple[float, float]:
+    """A car braking at 5 m/s^2 from 20 m/s while yawing at 0.4 rad/s and sliding sideways,
+    ``w(t) = -1.5 sin(pi t / 2)`` m/s, for 2 s (no roll, no pitch, no bias, every wheel
+    braked hard: none trusted). The accelerometer reads the heading-frame accelerations
+    ``a_x = u' - psi' w``, ``a_y = w' + psi' u`` exactly. Returns the largest errors of the
+    estimated ``u`` and ``w`` (m/s)."""
+    e = _estimator("kalman", kalman=kp)
+    meas = np.zeros(4, MEASUREMENT)
+    imu = np.zeros(1, IMU_MEASUREMENT)
+    inputs = np.zeros(4, CONTROL_INPUT)
+    inputs["applied_torque_nm"] = 1000.0
+    r = 0.4
+    worst_u = worst_w = 0.0
+    for k in range(2001):
+        t = k * H
+        u = 20.0 - 5.0 * t
+        w = -1.5 * math.sin(math.pi * t / 2.0)
+        w_dot = -1.5 * math.pi / 2.0 * math.cos(math.pi * t / 2.0)
+        imu[0]["ax_mps2"] = -5.0 - r * w
+        imu[0]["ay_mps2"] = w_dot + r * u
+        imu[0]["yaw_rate_radps"] = r
+        # the wheels 30 % slow (exact at the first sample, which sets the speed)
+        meas["wheel_speed_mps"] = [(u - r * y) * (1.0 if k == 0 else 0.7) for y in Y]
+        e.update(meas, imu=imu, inputs=inputs, dt_s=H)
+        s = e.records.state[0]["kalman"]
+        assert e.wheels["trust"].tolist() == [0.0] * 4 or k == 0
+        worst_u = max(worst_u, abs(s["v_mps"] - u))
+        worst_w = max(worst_w, abs(s["vy_mps"] - w))
+    return worst_u, worst_w
+
+
+def test_kalman_lateral_speed_follows_a_side_slipping_car():
+    """The accelerometer of a side-slipping, yawing car reads ``a_x = u' - psi' w``: the
+    lateral speed ``w`` (integrated from ``a_y - psi' u``) puts back ``psi' w``. Without a
+    leak (1e6 s) ``u`` and ``w`` are within 5e-3 m/s of the truth (the rectangle rule:
+    ``dt / 2`` times the variation of the rates, ~1e-3 m/s, and its product with the
+    other speed's error); with the default 20 s leak ``w`` loses at most
+    ``int |w| dt / tau`` = 1.5 (4 / pi) / 20 = 0.095 m/s and ``u`` at most
+    ``psi' 2 s 0.095`` = 0.076 m/s (both bounded by 0.1); without the lateral speed
+    (``lateral_leak_s = 0``) ``u`` is off by ``psi' int w dt`` = 0.4 1.5 (4 / pi) = 0.76
+    m/s at the end (more than 0.5)."""
+    u_err, w_err = _side_slip_run(KalmanParams(lateral_leak_s=1e6))
+    assert u_err < 5e-3 and w_err < 5e-3, (u_err, w_err)
+    u_err, w_err = _side_slip_run(KalmanParams())
+    assert u_err < 0.1 and w_err < 0.1, (u_err, w_err)
+    u_err, w_err = _side_slip_run(KalmanParams(lateral_leak_s=0.0))
+    assert u_err > 0.5 and w_err > 1.0, (u_err, w_err)
+
+
+def test_kalman_bias_learns_only_while_no_wheel_is_braked():
+    """Rolling with exact wheel speeds and a 0.2 m/s^2 accelerometer bias: the bias estimate
+    moves while every applied torque is at most ``bias_torque_nm``, and stays exactly
+    where it was (with its variance) from the sample a wheel's torque exceeds it, while
+    the speed is still updated by the trusted wheels."""
+    kp = KalmanParams(free_torque_nm=80.0)
+    e = _estimator("kalman", kalman=kp)
+    meas = np.zeros(4, MEASUREMENT)
+    meas["wheel_speed_mps"] = 20.0
+    imu = np.zeros(1, IMU_MEASUREMENT)
+    imu[0]["ax_mps2"] = 0.2
+    inputs = np.zeros(4, CONTROL_INPUT)
+    inputs["applied_torque_nm"] = kp.bias_torque_nm  # at the limit: still learning
+    for _ in range(300):
+        e.update(meas, imu=imu, inputs=inputs, dt_s=H)
+    s = e.records.state[0]["kalman"]
+    b0, pbb0 = float(s["bias_mps2"]), float(s["p_bb"])
+    assert b0 > 0.05
+    inputs[0]["applied_torque_nm"] = kp.bias_torque_nm + 1.0  # one wheel braked
+    pvv = float(s["p_vv"])
+    for _ in range(200):
+        e.update(meas, imu=imu, inputs=inputs, dt_s=H)
+        assert e.wheels["trust"].tolist() == [1.0] * 4
+        assert s["bias_mps2"] == b0 and s["gain_b"] == 0.0
+    assert s["p_bb"] == pbb0 + 200 * kp.bias_walk_mps2 ** 2 * H or math.isclose(
+        s["p_bb"], pbb0 + 200 * kp.bias_walk_mps2 ** 2 * H, rel_tol=1e-12)
+    assert s["gain_v"] > 0.0 and s["p_vv"] != pvv
 
 
 def _rolling_estimator(kp: KalmanParams, v_mps: float = 20.0, samples: int = 300):

@@ -11,8 +11,9 @@ source         what it is                                                   modu
 ``true``       the simulator's own wheel-centre speeds                      ``true``
 ``reference``  production ABS's slope-limited fastest wheel (alias          ``reference``
                ``estimated``)
-``kalman``     accelerometer + pitch-corrected bias, updated by the wheels  ``kalman``
-               that can be free rolling, re-anchored on a rear wheel
+``kalman``     accelerometer (attitude-corrected, with the lateral speed)   ``kalman``
+               and its bias, updated by the wheels that can be free
+               rolling, optionally re-anchored on a rear wheel
 ============== ============================================================ ==============
 
 Compiled API (the stepping loop calls it at a sample after the wheels are measured, before

@@ -7,11 +7,12 @@ The velocity of the wheel centre along the wheel's heading is::
 
     v_w = (v_x - r_z y_i) cos(delta_i) + (v_y + r_z x_i) sin(delta_i)
 
-with ``(v_x, v_y)`` the reference point's velocity. ``v_y`` is not measured; it is taken
-as 0 both ways, so a side-slipping car (``v_y != 0``) puts an error ``v_y sin(delta_i)``
-on the steered wheels (none on a wheel with ``delta_i = 0``). Inverted for ``v_x``::
+with ``(v_x, v_y)`` the reference point's velocity. ``v_y`` is not measured: an estimator
+passes its own estimate of it (:mod:`brakesim.estimation.kalman`) or 0, and an error in it
+puts ``v_y sin(delta_i)`` on the steered wheels (none on a wheel with ``delta_i = 0``).
+Inverted for ``v_x``::
 
-    v_x = (v_w - r_z x_i sin(delta_i)) / cos(delta_i) + r_z y_i
+    v_x = (v_w - (v_y + r_z x_i) sin(delta_i)) / cos(delta_i) + r_z y_i
 
 which needs ``cos(delta_i)`` away from 0: below :data:`COS_MIN` (a road wheel turned more
 than 84 degrees) the wheel's speed is not used by the estimators that bring it to the
@@ -28,14 +29,14 @@ COS_MIN = 0.1
 
 
 @jit(inline=True)
-def speed_at_reference(v_wheel_mps, yaw_rate_radps, cos_d, sin_d, x_m, y_m):
-    """``v_x = (v_w - r_z x sin(delta)) / cos(delta) + r_z y`` (``v_y = 0``), m/s;
+def speed_at_reference(v_wheel_mps, yaw_rate_radps, cos_d, sin_d, x_m, y_m, v_y_mps):
+    """``v_x = (v_w - (v_y + r_z x) sin(delta)) / cos(delta) + r_z y``, m/s;
     ``cos(delta)`` below :data:`COS_MIN` is taken as :data:`COS_MIN`."""
     c = cos_d if cos_d > COS_MIN else COS_MIN
-    return (v_wheel_mps - yaw_rate_radps * x_m * sin_d) / c + yaw_rate_radps * y_m
+    return (v_wheel_mps - (v_y_mps + yaw_rate_radps * x_m) * sin_d) / c + yaw_rate_radps * y_m
 
 
 @jit(inline=True)
-def speed_at_wheel(v_ref_mps, yaw_rate_radps, cos_d, sin_d, x_m, y_m):
-    """``v_w = (v_x - r_z y) cos(delta) + r_z x sin(delta)`` (``v_y = 0``), m/s."""
-    return (v_ref_mps - yaw_rate_radps * y_m) * cos_d + yaw_rate_radps * x_m * sin_d
+def speed_at_wheel(v_ref_mps, yaw_rate_radps, cos_d, sin_d, x_m, y_m, v_y_mps):
+    """``v_w = (v_x - r_z y) cos(delta) + (v_y + r_z x) sin(delta)``, m/s."""
+    return (v_ref_mps - yaw_rate_radps * y_m) * cos_d + (v_y_mps + yaw_rate_radps * x_m) * sin_d

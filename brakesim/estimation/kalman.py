@@ -1,8 +1,10 @@
 """``kalman``: the vehicle speed from the accelerometer, corrected by the trusted wheels.
 
 State ``x = [v, b]``: ``v`` the longitudinal speed of the chassis reference point (the
-inertial sensor's site), m/s, and ``b`` the accelerometer's bias, m/s^2. Covariance
-``P`` (2 x 2, symmetric).
+inertial sensor's site) along its heading, m/s, and ``b`` the accelerometer's bias, m/s^2.
+Covariance ``P`` (2 x 2, symmetric). Beside the filter, ``w`` (``vy_mps``), the reference
+point's lateral speed (positive left), integrated from the accelerometer and entering the
+filter as a known input.
 
 Pitch and the corrected acceleration
 ------------------------------------
@@ -17,23 +19,32 @@ the Euler-angle kinematics (rectangle rule, the previous angles on the right)::
 
 (the nose-down pitch rate is ``q cos phi - r sin phi``: in a turn the rolled chassis'
 gyro sees part of the yaw rate about its y axis, ``r sin phi``, which is no pitching.)
-A chassis pitched nose up by ``theta`` has its x axis ``(cos theta, 0, sin theta)`` in
-the world (its roll does not tilt it); gravity ``(0, 0, -g)`` then has ``-g sin theta``
-along it, and the accelerometer, which reads the specific force (acceleration minus
-gravity), reads ``f_x = a_x + g sin(theta) + bias`` (``g`` = 9.80665 m/s^2). So the input
-is::
+The speeds are those of the heading frame (x along the chassis' heading, level; y left,
+level). In it the chassis' x axis is ``(cos theta, 0, sin theta)`` and its y axis
+``(-sin phi sin theta, cos phi, sin phi cos theta)``; the accelerometer reads the specific
+force (acceleration minus gravity ``(0, 0, -g)``, ``g`` = 9.80665 m/s^2) on them, so with
+the vertical acceleration taken as 0 the heading-frame accelerations are::
 
-    a_corr = imu["ax_mps2"] - g sin(theta)
+    a_corr = (imu["ax_mps2"] - g sin(theta)) / cos(theta)
+    a_lat  = (imu["ay_mps2"] - g sin(phi) cos(theta) + a_corr sin(phi) sin(theta)) / cos(phi)
 
-and ``b`` absorbs both the sensor's bias and the static pitch the integral does not see.
-``a_corr`` is the acceleration along the chassis x axis; the speed's rate also has the
-term ``r v_y`` of a side-slipping car (``v_y`` the lateral speed), which is not known and
-not modelled. (In the stepping loop the accelerometer read at a sample is the previous
-physics step's, MuJoCo computing it in ``mj_step2``: one step old.)
+(``b`` absorbs both the sensor's bias and the static pitch the integral does not see), and
+the heading turns at ``psi' = (q sin(phi) + r cos(phi)) / cos(theta)``. A car that slides
+sideways while it yaws has ``v' = a_corr + psi' w`` (the accelerometer's ``a_x`` is
+``v' - psi' w``: taking ``w = 0`` integrates ``psi' w``, 0.6 m/s^2 in a braked curve), and
+``w' = a_lat - psi' v``. ``w`` is integrated with the previous sample's speeds (rectangle
+rule) and leaks to 0 with the time constant ``lateral_leak_s`` (against the drift of an
+offset in ``a_lat``)::
+
+    w[0] = 0,   w[k] = w[k-1] + dt (a_lat - psi' v[k-1] - w[k-1] / lateral_leak_s)
+
+``lateral_leak_s = 0``: ``w = 0`` throughout. (In the stepping loop the accelerometer read
+at a sample is the previous physics step's, MuJoCo computing it in ``mj_step2``: one step
+old.)
 
 Predict (every sample but the first, ``dt = dt_s``)::
 
-    v <- v + dt (a_corr - b),   b <- b                  (F = [[1, -dt], [0, 1]], B = [dt, 0])
+    v <- v + dt (a_corr - b + psi' w[k-1]),   b <- b    (F = [[1, -dt], [0, 1]], B = [dt, 0])
     P <- F P F' + Q,            Q = diag(accel_noise^2 dt, bias_walk^2 dt)
 
 ``accel_noise_mps2`` is the density of the acceleration error, (m/s^2)/sqrt(Hz): with no
@@ -43,15 +54,23 @@ seconds; ``bias_walk_mps2`` the bias' random walk, (m/s^2)/sqrt(s).
 Wheel speeds as measurements
 ----------------------------
 Wheel ``i``'s measured speed ``meas[i]["wheel_speed_mps"]`` brought to the reference point
-with the yaw rate and its steering angle (:func:`~brakesim.estimation.geometry.speed_at_reference`,
-lateral speed taken as 0) is ``z_i``, reported as ``speed_at_cog_mps``. Sequential scalar
-updates in wheel order, ``H = [1, 0]``, ``R_i = speed_noise^2 / trust_i``, skipped when
-``trust_i <`` :data:`TRUST_MIN`::
+with the yaw rate ``r``, its steering angle and the lateral speed ``w[k]``
+(:func:`~brakesim.estimation.geometry.speed_at_reference`) is ``z_i``, reported as
+``speed_at_cog_mps``. Sequential scalar updates in wheel order, ``H = [1, 0]``,
+``R_i = speed_noise^2 / trust_i``, skipped when ``trust_i <`` :data:`TRUST_MIN`::
 
     S = P_vv + R_i,  K = [P_vv, P_vb] / S,  x <- x + K (z_i - v),  P <- (I - K H) P
 
+The bias learns only while no wheel brakes: at a sample where some wheel's applied torque
+exceeds ``bias_torque_nm``, ``K = [P_vv / S, 0]`` (a braked wheel runs at a slip, slower
+than the car: a wheel trusted on its way into a stop, or in a release, would otherwise
+teach the bias its shortfall, which the accelerometer then integrates for the rest of the
+stop), and ``P`` follows the Joseph form ``(I - K H) P (I - K H)' + K R_i K'``, which for
+this ``K`` is ``P_vv <- (1 - K_v) P_vv``, ``P_vb <- (1 - K_v) P_vb``, ``P_bb`` unchanged:
+the same expressions as above with ``K_b = 0``.
+
 Then ``v <- max(v, 0)``; every wheel's ``vehicle_speed_mps`` is that speed at its centre
-along its heading, ``(v - r_z y_i) cos(delta_i) + r_z x_i sin(delta_i)`` (>= 0).
+along its heading, ``(v - r y_i) cos(delta_i) + (w + r x_i) sin(delta_i)`` (>= 0).
 
 The first sample sets ``v = max_i z_i``, ``b = 0``,
 ``P = diag(init_speed_std^2, init_bias_std^2)``, ``theta = phi = 0`` and updates nothing.
@@ -142,6 +161,9 @@ class KalmanParams:
     accel_filter_s: float = 0.01  # time constant of those accelerations' filter, s; 0 = none
     speed_tol_mps: float = 0.1  # ... shortfall of the wheel below the estimate: this ...
     speed_tol_ratio: float = 0.01  # ... plus this times the estimate
+    lateral_leak_s: float = 20.0  # time constant of the lateral speed's leak to 0, s; 0 = no
+    # lateral speed (v_y = 0)
+    bias_torque_nm: float = 5.0  # the bias learns only while no wheel's torque exceeds this
     anchor: bool = False  # re-anchor on a rear wheel when no wheel is trusted (off: it costs
     # stopping distance and the estimate holds its 2 % without it on the shipped stops)
     anchor_after_s: float = 0.4  # with no trusted wheel this long (a controller active)
@@ -165,6 +187,8 @@ class KalmanParams:
             ("accel_filter_s", finite_non_negative, non_negative + " (s)"),
             ("speed_tol_mps", finite_positive, positive + " (m/s)"),
             ("speed_tol_ratio", finite_non_negative, non_negative),
+            ("lateral_leak_s", finite_non_negative, non_negative + " (s)"),
+            ("bias_torque_nm", finite_non_negative, non_negative + " (N m)"),
             ("anchor", lambda v, _: isinstance(v, bool), "true or false"),
             ("anchor_after_s", finite_positive, positive + " (s)"),
             ("anchor_torque_fraction", lambda v, _: 0.0 <= v <= 1.0, "a number in [0, 1]"),
@@ -183,6 +207,7 @@ PARAMS = np.dtype([
     ("init_speed_std_mps", f8), ("init_bias_std_mps2", f8),
     ("free_torque_nm", f8), ("demand_rate_max_nmps", f8), ("accel_tol_mps2", f8),
     ("accel_filter_s", f8), ("speed_tol_mps", f8), ("speed_tol_ratio", f8),
+    ("lateral_leak_s", f8), ("bias_torque_nm", f8),
     ("anchor", i8), ("anchor_after_s", f8), ("anchor_torque_fraction", f8),
     ("anchor_release_ratio", f8), ("anchor_hold_s", f8), ("anchor_max_s", f8),
 ])
@@ -191,6 +216,7 @@ PARAMS = np.dtype([
 STATE = np.dtype([
     ("v_mps", f8),  # x[0]: speed of the reference point
     ("bias_mps2", f8),  # x[1]: accelerometer bias
+    ("vy_mps", f8),  # lateral speed of the reference point (an input of the filter)
     ("p_vv", f8), ("p_vb", f8), ("p_bb", f8),  # covariance P
     ("pitch_rad", f8),  # theta, positive nose up, since the first sample
     ("roll_rad", f8),  # phi, positive right side down, since the first sample
@@ -274,12 +300,26 @@ def estimate(p, s, wheels, first, dt_s, meas, imu, inputs, telemetry, est, est_w
         theta = theta_new
     s["pitch_rad"] = theta
     s["roll_rad"] = phi
-    a_corr = imu["ax_mps2"] - G_MPS2 * math.sin(theta)
+    c_th = math.cos(theta)
+    s_th = math.sin(theta)
+    c_ph = math.cos(phi)
+    s_ph = math.sin(phi)
+    a_corr = (imu["ax_mps2"] - G_MPS2 * s_th) / c_th
+    # the heading rate, and the lateral speed integrated with the previous sample's speeds
+    psi_dot = (imu["pitch_rate_radps"] * s_ph + r_z * c_ph) / c_th
+    tau_y = p["lateral_leak_s"]
+    vy_prev = 0.0 if first else s["vy_mps"]
+    if first or tau_y <= 0.0:
+        vy = 0.0
+    else:
+        ay_corr = (imu["ay_mps2"] - G_MPS2 * s_ph * c_th + a_corr * s_ph * s_th) / c_ph
+        vy = vy_prev + dt_s * (ay_corr - psi_dot * s["v_mps"] - vy_prev / tau_y)
+    s["vy_mps"] = vy
     top = 0.0
     for i in range(nw):
         d = inputs[i]["steer_rad"]
         z = speed_at_reference(meas[i]["wheel_speed_mps"], r_z, math.cos(d), math.sin(d),
-                               wheels[i]["x_m"], wheels[i]["y_m"])
+                               wheels[i]["x_m"], wheels[i]["y_m"], vy)
         est_wheels[i]["speed_at_cog_mps"] = z
         if i == 0 or z > top:
             top = z
@@ -303,7 +343,7 @@ def estimate(p, s, wheels, first, dt_s, meas, imu, inputs, telemetry, est, est_w
             wheels[i]["kalman"]["accel_filt_mps2"] = meas[i]["wheel_accel_mps2"]
     else:
         b = s["bias_mps2"]
-        v = s["v_mps"] + dt_s * (a_corr - b)
+        v = s["v_mps"] + dt_s * (a_corr - b + psi_dot * vy_prev)
         pvv0, pvb0, pbb = s["p_vv"], s["p_vb"], s["p_bb"]
         pvv = pvv0 - dt_s * pvb0 - dt_s * (pvb0 - dt_s * pbb) + (
             p["accel_noise_mps2"] * p["accel_noise_mps2"] * dt_s)
@@ -373,6 +413,10 @@ def estimate(p, s, wheels, first, dt_s, meas, imu, inputs, telemetry, est, est_w
     # the trusted wheels' speeds, one scalar update each
     if not first:
         r0 = p["speed_noise_mps"] * p["speed_noise_mps"]
+        learn = True
+        for i in range(nw):
+            if inputs[i]["applied_torque_nm"] > p["bias_torque_nm"]:
+                learn = False
         for i in range(nw):
             t = est_wheels[i]["trust"]
             if t < TRUST_MIN:
@@ -380,7 +424,7 @@ def estimate(p, s, wheels, first, dt_s, meas, imu, inputs, telemetry, est, est_w
             y = est_wheels[i]["speed_at_cog_mps"] - v
             sv = pvv + r0 / t
             kv = pvv / sv
-            kb = pvb / sv
+            kb = pvb / sv if learn else 0.0
             v = v + kv * y
             b = b + kb * y
             pbb = pbb - kb * pvb
@@ -398,7 +442,7 @@ def estimate(p, s, wheels, first, dt_s, meas, imu, inputs, telemetry, est, est_w
     for i in range(nw):
         d = inputs[i]["steer_rad"]
         vw = speed_at_wheel(v, r_z, math.cos(d), math.sin(d), wheels[i]["x_m"],
-                            wheels[i]["y_m"])
+                            wheels[i]["y_m"], vy)
         meas[i]["vehicle_speed_mps"] = vw if vw > 0.0 else 0.0
     est["vehicle_speed_mps"] = v
     est["accel_mps2"] = a_corr - b

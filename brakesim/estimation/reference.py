@@ -19,8 +19,8 @@ Reported: ``vehicle_speed_mps = v_ref``; ``accel_mps2 = (v_ref[k] - v_ref[k-1]) 
 Trust is 1 for the wheel ``v_ref`` equals (the first of the fastest, when the slope limits
 did not act), 0 for the others (all 0 while a limit acts); ``trusted_wheels`` counts the
 ones. Torque caps are 1. ``speed_at_cog_mps`` is each wheel speed brought to the reference
-point with the yaw rate and steering (:mod:`brakesim.estimation.geometry`), for the log:
-the law above does not use it.
+point with the yaw rate and steering, lateral speed 0 (:mod:`brakesim.estimation.geometry`),
+for the log: the law above does not use it.
 """
 
 from __future__ import annotations
@@ -82,7 +82,7 @@ def estimate(p, s, wheels, first, dt_s, meas, imu, inputs, est, est_wheels):
         ew["torque_cap"] = 1.0
         ew["speed_at_cog_mps"] = speed_at_reference(
             meas[i]["wheel_speed_mps"], r_z, math.cos(d), math.sin(d), wheels[i]["x_m"],
-            wheels[i]["y_m"])
+            wheels[i]["y_m"], 0.0)
     est["vehicle_speed_mps"] = v_ref
     est["accel_mps2"] = 0.0 if (first or dt <= 0.0) else (v_ref - v_prev) / dt
     est["accel_bias_mps2"] = 0.0

@@ -46,7 +46,7 @@ def estimate(s, wheels, first, dt_s, truth, meas, imu, inputs, est, est_wheels):
         ew["torque_cap"] = 1.0
         ew["speed_at_cog_mps"] = speed_at_reference(
             meas[i]["wheel_speed_mps"], r_z, math.cos(d), math.sin(d), wheels[i]["x_m"],
-            wheels[i]["y_m"])
+            wheels[i]["y_m"], 0.0)
     v_mean = total / nw
     accel = 0.0 if (first or dt_s <= 0.0) else (v_mean - s["v_prev_mps"]) / dt_s
     s["v_prev_mps"] = v_mean

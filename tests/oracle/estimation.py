@@ -2,8 +2,11 @@
 
 Written from the laws in the docstrings of ``brakesim/estimation/kalman.py`` and
 ``reference.py``, with lists and ``math`` only: the Kalman filter as 2 x 2 matrix
-products (``P <- F P F' + Q``, ``K = P H' / (H P H' + R)``, ``P <- (I - K H) P``), the trust
-rule and the anchoring as plain conditions. It imports no law from the package, only the
+products (``P <- F P F' + Q``, ``K = P H' / (H P H' + R)``, ``P <- (I - K H) P``; with the
+bias not learning, the gain ``K = [K_v, 0]`` and the Joseph form
+``P <- (I - K H) P (I - K H)' + K R K'``), the heading-frame kinematics of the speeds
+(``u' = a_x - b + psi' w``, ``w' = a_y - psi' u - w / tau``) from the chassis' attitude, the
+trust rule and the anchoring as plain conditions. It imports no law from the package, only the
 parameter dataclass :class:`~brakesim.estimation.kalman.KalmanParams` (data).
 """
 
@@ -38,14 +41,15 @@ def ramp(x: float, limit: float) -> float:
     return 2.0 - x / limit
 
 
-def to_reference(v_wheel: float, r_z: float, delta: float, x: float, y: float) -> float:
-    """``v_w = (v_x - r_z y) cos d + (v_y + r_z x) sin d`` solved for ``v_x`` at ``v_y = 0``."""
+def to_reference(v_wheel: float, r_z: float, delta: float, x: float, y: float,
+                 v_y: float) -> float:
+    """``v_w = (v_x - r_z y) cos d + (v_y + r_z x) sin d`` solved for ``v_x``."""
     c = max(math.cos(delta), COS_MIN)
-    return (v_wheel - r_z * x * math.sin(delta)) / c + r_z * y
+    return (v_wheel - (v_y + r_z * x) * math.sin(delta)) / c + r_z * y
 
 
-def to_wheel(v_x: float, r_z: float, delta: float, x: float, y: float) -> float:
-    return (v_x - r_z * y) * math.cos(delta) + r_z * x * math.sin(delta)
+def to_wheel(v_x: float, r_z: float, delta: float, x: float, y: float, v_y: float) -> float:
+    return (v_x - r_z * y) * math.cos(delta) + (v_y + r_z * x) * math.sin(delta)
 
 
 @dataclass
@@ -61,6 +65,7 @@ class Sample:
     demand: list[float]
     active: list[int]  # telemetry["active"] of the previous sample
     ax: float = 0.0
+    ay: float = 0.0
     pitch_rate: float = 0.0
     yaw_rate: float = 0.0
     roll_rate: float = 0.0
@@ -76,6 +81,7 @@ class OracleKalman:
 
     def step(self, s: Sample) -> dict:
         p, n = self.p, self.n
+        w_prev = 0.0 if s.first else self.vy  # the lateral speed of the previous sample
         if s.first:
             self.theta = self.phi = 0.0  # pitch (nose up), roll (right side down)
         else:
@@ -87,9 +93,23 @@ class OracleKalman:
                 -self.theta)
             self.theta, self.phi = (self.theta - s.dt * nose_down_rate,
                                     self.phi + s.dt * roll_rate)
-        a_corr = s.ax - G * math.sin(self.theta)
-        z = [to_reference(s.wheel_speed[i], s.yaw_rate, s.steer[i], self.x_m[i], self.y_m[i])
-             for i in range(n)]
+        # the chassis x axis is (cos th, 0, sin th) in the heading frame (th nose up), its y
+        # axis (-sin ph sin th, cos ph, sin ph cos th): gravity's share and the heading-frame
+        # accelerations a_x, a_y (vertical acceleration taken as 0) from the specific force
+        th, ph = self.theta, self.phi
+        a_corr = (s.ax - G * math.sin(th)) / math.cos(th)
+        a_lat = (s.ay - G * math.sin(ph) * math.cos(th)
+                 + a_corr * math.sin(ph) * math.sin(th)) / math.cos(ph)
+        # heading rate psi' from the body rates (Euler-angle kinematics)
+        psi_rate = (s.pitch_rate * math.sin(ph) + s.yaw_rate * math.cos(ph)) / math.cos(th)
+        tau = p.lateral_leak_s
+        if s.first or tau == 0.0:
+            self.vy = 0.0
+        else:
+            w = self.vy
+            self.vy = w + s.dt * (a_lat - psi_rate * self.x[0] - w / tau)
+        z = [to_reference(s.wheel_speed[i], s.yaw_rate, s.steer[i], self.x_m[i], self.y_m[i],
+                          self.vy) for i in range(n)]
         dt = s.dt
         if s.first:
             self.x = [max(z), 0.0]
@@ -106,7 +126,7 @@ class OracleKalman:
             F = [[1.0, -dt], [0.0, 1.0]]
             Q = [[p.accel_noise_mps2 ** 2 * dt, 0.0], [0.0, p.bias_walk_mps2 ** 2 * dt]]
             v, b = self.x
-            self.x = [v + dt * (a_corr - b), b]
+            self.x = [v + dt * (a_corr - b + psi_rate * w_prev), b]
             FP = matmul(F, self.P)
             FPF = matmul(FP, transpose(F))
             self.P = [[FPF[i][j] + Q[i][j] for j in range(2)] for i in range(2)]
@@ -167,17 +187,23 @@ class OracleKalman:
         caps = [p.anchor_torque_fraction if i == self.anchor else 1.0 for i in range(n)]
 
         if not s.first:
+            learn = all(t <= p.bias_torque_nm for t in s.applied)
             for i in range(n):
                 if trust[i] < TRUST_MIN:
                     continue
                 R = p.speed_noise_mps ** 2 / trust[i]
                 PHt = [self.P[0][0], self.P[1][0]]
                 S = PHt[0] + R
-                K = [PHt[0] / S, PHt[1] / S]
+                K = [PHt[0] / S, PHt[1] / S] if learn else [PHt[0] / S, 0.0]
                 innovation = z[i] - self.x[0]
                 self.x = [self.x[0] + K[0] * innovation, self.x[1] + K[1] * innovation]
                 I_KH = [[1.0 - K[0], 0.0], [-K[1], 1.0]]
-                self.P = matmul(I_KH, self.P)
+                if learn:
+                    self.P = matmul(I_KH, self.P)
+                else:  # Joseph form: the gain is not the optimal one
+                    joseph = matmul(matmul(I_KH, self.P), transpose(I_KH))
+                    self.P = [[joseph[a][c] + K[a] * R * K[c] for c in range(2)]
+                              for a in range(2)]
                 self.gain = K
         self.x[0] = max(self.x[0], 0.0)
         v, b = self.x
@@ -186,9 +212,10 @@ class OracleKalman:
             "pitch_rad": self.theta, "anchor_wheel": self.anchor, "trusted_wheels": trusted,
             "trust": trust, "torque_cap": caps, "speed_at_cog_mps": z,
             "wheel_vehicle_speed_mps": [
-                max(0.0, to_wheel(v, s.yaw_rate, s.steer[i], self.x_m[i], self.y_m[i]))
+                max(0.0, to_wheel(v, s.yaw_rate, s.steer[i], self.x_m[i], self.y_m[i],
+                                  self.vy))
                 for i in range(n)],
-            "P": [row[:] for row in self.P], "gain": list(self.gain),
+            "P": [row[:] for row in self.P], "gain": list(self.gain), "vy_mps": self.vy,
         }
 
 
