@@ -118,19 +118,12 @@ Derived signals
     reading, ``(y_k - omega_1) / (t_k - t_mid_1)``. Until three edges exist the backward
     difference is used. The edge ring holds every edge of ``A`` (and of a controller period
     more) at :data:`OMEGA_MAX_RADPS`.
-- ``vehicle_speed_mps``: ``speed_source = "true"`` passes the simulator's speed at each
-  wheel centre; ``"estimated"`` uses one reference speed for all wheels from the wheel
-  speeds, the classic production-ABS estimator (e.g. Bosch Automotive Handbook,
-  "reference speed")::
-
-      v_ref[k] = min( max( max_i(omega_meas_i r_i), v_ref[k-1] - a_dec dt ),
-                      v_ref[k-1] + a_acc dt )
-
-  It follows the fastest wheel, but cannot fall faster than ``a_dec``
-  (``estimate_decel_max_mps2``, a bit above what the tyres can give) nor rise faster
-  than ``a_acc`` (``estimate_accel_max_mps2``). When all wheels slip it extrapolates
-  with slope ``-a_dec``; it does not know the yaw rate (on a curve the outer wheels are
-  faster). ``v_ref[0]`` is the fastest wheel speed of the first sample.
+- ``vehicle_speed_mps``: the speed estimator's (:mod:`brakesim.estimation`, the law
+  ``speed_source`` names: ``"true"`` the simulator's speed at each wheel centre,
+  ``"reference"`` (``"estimated"``) the slope-limited fastest wheel with
+  ``estimate_decel_max_mps2`` and ``estimate_accel_max_mps2``, ``"kalman"`` the
+  accelerometer updated by the free-rolling wheels with the ``kalman`` parameters); the
+  sensors do not hold a law of their own for it.
 - ``slip = (v - omega_meas r) / max(v, slip_speed_min_mps)`` with ``v`` the speed above.
 - ``front_omega_radps``, ``front_slip``: those of wheel ``front_index[i]`` (for a front
   wheel, its own).
@@ -183,12 +176,10 @@ per-wheel array, so that writes land in the arrays)::
     measure_wheels(rec.params[0], rec.state[0], rec.wheels, rec.ring, rec.edges, t_s,
                    truth, spin_angles_rad, noise_row, radius_m, meas) # at every sample
     imu_measure(rec.params[0], sensordata, acc_adr, gyro_adr, noise_row, n_wheels, imu)
-    ... the vehicle speed into meas["vehicle_speed_mps"] ...
+    brakesim.estimation.estimate(...)        # the vehicle speed into meas["vehicle_speed_mps"]
     slips(rec.params[0], meas)
 
-and :func:`measure` (``measure_wheels``, the reference speed or the true one, the slips)
-for a loop that has no tone-ring edges: it reads an encoder by counting its edges (the
-``"count"`` law) whatever ``encoder_mode`` says. ``truth`` is a
+``truth`` is a
 :data:`~brakesim.core.records.CONTACT_OUT` array (n,), ``spin_angles_rad``, ``noise_row``
 (this sample's row of a :class:`NoiseDraws` table) and ``radius_m`` float64 arrays, and
 ``meas`` a :data:`~brakesim.core.records.MEASUREMENT` array (n,) written in place.
@@ -205,8 +196,17 @@ from typing import NamedTuple
 import numpy as np
 
 from brakesim.core.jit import jit
-from brakesim.core.records import CONTACT_OUT, MEASUREMENT
+from brakesim.core.records import (
+    CONTACT_OUT,
+    CONTROL_INPUT,
+    ESTIMATE,
+    ESTIMATE_WHEEL,
+    IMU_MEASUREMENT,
+    MEASUREMENT,
+    TELEMETRY,
+)
 from brakesim.estimation import SPEED_SOURCES as _SPEED_SOURCES
+from brakesim.estimation import estimate, estimator_records
 from brakesim.estimation.kalman import KalmanParams
 
 f8, i8 = np.float64, np.int64
@@ -216,7 +216,6 @@ SENSOR_PARAMS = np.dtype([
     ("omega_noise_std_radps", f8),  # std of the Gaussian noise on the spin rate
     ("encoder_pitch_rad", f8),  # 2 pi / teeth; 0 = no tone ring
     ("encoder_window_samples", i8),  # W >= 1: the edge-counting window, in samples
-    ("speed_estimated", i8),  # 1: the reference-speed estimate, 0: the true speed
     ("estimate_decel_max_mps2", f8),  # a_dec: fastest fall of the estimate
     ("estimate_accel_max_mps2", f8),  # a_acc: fastest rise of the estimate
     ("accel_filter_s", f8),  # time constant of the wheel-acceleration filter; 0 = none
@@ -240,7 +239,6 @@ SENSOR_PARAMS = np.dtype([
 SENSOR_STATE = np.dtype([
     ("first_sample", i8),  # 1 until the first sample has been measured
     ("t_prev_s", f8),  # time of the previous sample
-    ("v_ref_mps", f8),  # the reference-speed estimate
 ])
 
 #: the sensor's state of one wheel (one row per wheel)
@@ -746,34 +744,6 @@ def measure_wheels(p, s, wheels, ring, edges, t_s, truth, spin_angles_rad, noise
 
 
 @jit(inline=True)
-def vehicle_speeds(p, s, first, dt, truth, meas):
-    """The true wheel-centre speed, or the reference speed
-    ``v_k = max(0, min(max(max_i v_wheel_i, v_{k-1} - a_dec dt), v_{k-1} + a_acc dt))``
-    (``v_0`` the fastest wheel speed) for every wheel; into ``meas[i]["vehicle_speed_mps"]``."""
-    nw = meas.shape[0]
-    if p["speed_estimated"] != 0:
-        top = meas[0]["wheel_speed_mps"]
-        for i in range(1, nw):
-            if meas[i]["wheel_speed_mps"] > top:
-                top = meas[i]["wheel_speed_mps"]
-        if first:
-            v_ref = top
-        else:
-            v_ref = s["v_ref_mps"]
-            lo = v_ref - p["estimate_decel_max_mps2"] * dt
-            hi = v_ref + p["estimate_accel_max_mps2"] * dt
-            v_ref = lo if top < lo else (hi if top > hi else top)
-        if v_ref < 0.0:
-            v_ref = 0.0
-        s["v_ref_mps"] = v_ref
-        for i in range(nw):
-            meas[i]["vehicle_speed_mps"] = v_ref
-    else:
-        for i in range(nw):
-            meas[i]["vehicle_speed_mps"] = truth[i]["v_long_mps"]
-
-
-@jit(inline=True)
 def slips(p, meas):
     """``lambda = (v - omega r) / max(v, v_min)`` of every wheel, positive braking."""
     vmin = p["slip_speed_min_mps"]
@@ -782,44 +752,12 @@ def slips(p, meas):
         meas[i]["slip"] = (v - meas[i]["wheel_speed_mps"]) / (v if v > vmin else vmin)
 
 
-@jit(inline=True)
-def _measure_all(p, s, wheels, ring, edges, t_s, truth, spin_angles_rad, noise_row,
-                 radius_m, meas, timed):
-    """The wheels, the vehicle speed (reference or true) and the slips of one sample."""
-    first, dt = _sample_step(p, s, t_s)
-    _wheel_signals(p, s, wheels, ring, edges, t_s, truth, spin_angles_rad, noise_row,
-                   radius_m, meas, timed)
-    vehicle_speeds(p, s, first, dt, truth, meas)
-    slips(p, meas)
-
-
-@jit
-def measure(p, s, wheels, ring, t_s, truth, spin_angles_rad, noise_radps, radius_m, meas):
-    """Every wheel's measurement at the sample at ``t_s`` [s], for a loop without tone-ring
-    edges: :func:`measure_wheels` with the edge counter for an encoder (whatever
-    ``encoder_mode`` says), the vehicle speed (:func:`vehicle_speeds`) and the slips.
-
-    Arguments as for :func:`measure_wheels` without ``edges``; writes every field of
-    ``meas`` and advances the state.
-    """
-    _measure_all(p, s, wheels, ring, np.empty((meas.shape[0], 0)), t_s, truth,
-                 spin_angles_rad, noise_radps, radius_m, meas, False)
-
-
-@jit
-def measure_sample(p, s, wheels, ring, edges, t_s, truth, spin_angles_rad, noise_row,
-                   radius_m, meas):
-    """:func:`measure` with the tone rings' ``edges``, each encoder read by its
-    ``encoder_mode``'s law (what :class:`Sensors` calls)."""
-    _measure_all(p, s, wheels, ring, edges, t_s, truth, spin_angles_rad, noise_row,
-                 radius_m, meas, p["encoder_period"] != 0)
-
-
 @jit
 def integrate_spin_angles(p, s, wheels, t_s, truth, spin_angles_rad):
     """Spin angles from the true rates when the simulator gives none (rectangle rule):
     ``theta_k = theta_{k-1} + omega_k dt`` (``theta_0 = 0``), into ``spin_angles_rad`` (n,)
-    and ``wheels[i]["angle_rad"]``. Call before :func:`measure` of the same sample."""
+    and ``wheels[i]["angle_rad"]``. Call before :func:`measure_wheels` of the same
+    sample."""
     first, dt = _sample_step(p, s, t_s)
     for i in range(wheels.shape[0]):
         angle = wheels[i]["angle_rad"] + (0.0 if first else truth[i]["omega_radps"] * dt)
@@ -938,7 +876,6 @@ def sensor_records(params: SensorParams, sample_time_s: float, n_wheels: int) ->
     row["encoder_pitch_rad"] = 2.0 * math.pi / params.encoder_teeth if params.encoder_teeth \
         else 0.0
     row["encoder_window_samples"] = window
-    row["speed_estimated"] = 1 if params.speed_source in ("estimated", "reference") else 0
     row["sample_time_s"] = float(sample_time_s)
     row["encoder_period"] = 1 if params.encoder_mode == "period" else 0
     row["encoder_window_time_s"] = float(window_s)
@@ -992,9 +929,18 @@ class Sensors:
     (``front_index[i] == i`` for a front wheel), given here or to :meth:`measure`;
     ``Sensors()`` is the ideal sensor. ``sample_time_s`` is the controller
     period, used for the encoder window; the actual ``dt`` between calls comes from
-    ``t_s``. The measurement is :func:`measure_sample` on this object's own records,
-    after :func:`tone_ring_step` with the sample's angles when the tone ring is timed
-    (the angle taken as linear in time between two samples).
+    ``t_s``. A sample is :func:`tone_ring_step` with the sample's angles when the tone ring
+    is timed (the angle taken as linear in time between two samples),
+    :func:`measure_wheels`, the speed estimator :func:`brakesim.estimation.estimate` (its
+    records from :func:`brakesim.estimation.estimator_records` with ``speed_source``,
+    ``estimate_decel_max_mps2``, ``estimate_accel_max_mps2`` and ``kalman`` of the
+    parameters) and :func:`slips`, on this object's own records: the stepping loop's calls.
+
+    The estimator's wheel geometry: ``wheel_x_m``, ``wheel_y_m`` (each wheel centre from
+    the reference point, chassis frame x forward, y left, m) and ``rear`` (rear-wheel
+    flags), per wheel in the order of ``front_index``; unknown here, they default to 0 and
+    to ``False`` (only ``kalman`` reads them: the yaw rate's share of a wheel speed and the
+    re-anchoring wheels).
     """
 
     def __init__(
@@ -1003,6 +949,9 @@ class Sensors:
         front_index: Sequence[int] | None = None,
         *,
         sample_time_s: float = 0.001,
+        wheel_x_m: Sequence[float] | None = None,
+        wheel_y_m: Sequence[float] | None = None,
+        rear: Sequence[bool] | None = None,
     ) -> None:
         if params is None:
             params = SensorParams()
@@ -1010,6 +959,9 @@ class Sensors:
             raise ValueError(f"sample_time_s: expected a number > 0 (s), got {sample_time_s!r}")
         self.params = params
         self.sample_time_s = sample_time_s
+        self._geometry = (None if wheel_x_m is None else tuple(float(x) for x in wheel_x_m),
+                          None if wheel_y_m is None else tuple(float(y) for y in wheel_y_m),
+                          None if rear is None else tuple(bool(r) for r in rear))
         self.front_index: tuple[int, ...] = ()
         self.n_wheels = 0
         self._front_src: object = None
@@ -1024,6 +976,9 @@ class Sensors:
                 raise ValueError(
                     f"front_index[{i}]: expected a wheel index in 0..{n - 1}, got {f!r}"
                 )
+        for name, seq in zip(("wheel_x_m", "wheel_y_m", "rear"), self._geometry, strict=True):
+            if seq is not None and len(seq) != n:
+                raise ValueError(f"{name}: expected {n} entries (one per wheel), got {seq!r}")
         self.front_index = tuple(int(f) for f in front_index)
         self._front_src = front_index
         if n != self.n_wheels:
@@ -1034,15 +989,31 @@ class Sensors:
         """Forget the history (angles, edges, filters, speed estimate) and re-seed the
         noise."""
         n = self.n_wheels
-        self.records = sensor_records(self.params, self.sample_time_s, n)
-        self._draws = NoiseDraws(self.params, n)
+        p = self.params
+        self.records = sensor_records(p, self.sample_time_s, n)
+        self._draws = NoiseDraws(p, n)
         self._noise = np.zeros((1, self._draws.columns))
-        self._noisy = bool(self.params.omega_noise_std_radps) or self.params.imu_noisy
-        self._timed = bool(self.params.encoder_teeth) and self.params.encoder_mode == "period"
+        self._noisy = bool(p.omega_noise_std_radps) or p.imu_noisy
+        self._timed = bool(p.encoder_teeth) and p.encoder_mode == "period"
         self._truth = np.zeros(n, dtype=CONTACT_OUT)
         self._angles = np.zeros(n)
         self._radii = np.zeros(n)
         self._meas = np.zeros(n, dtype=MEASUREMENT)
+        self._imu = np.zeros(1, dtype=IMU_MEASUREMENT)
+        self._inputs = np.zeros(n, dtype=CONTROL_INPUT)
+        self._telemetry = np.zeros(n, dtype=TELEMETRY)
+        self.estimate = np.zeros(1, dtype=ESTIMATE)  #: the estimator's latest sample
+        self.estimate_wheels = np.zeros(n, dtype=ESTIMATE_WHEEL)  #: each wheel's part in it
+        self.estimator = None
+        if n:
+            x, y, rear = self._geometry
+            self.estimator = estimator_records(
+                p.speed_source, decel_max_mps2=p.estimate_decel_max_mps2,
+                accel_max_mps2=p.estimate_accel_max_mps2, kalman=p.kalman,
+                sample_time_s=self.sample_time_s,
+                wheel_x_m=x if x is not None else (0.0,) * n,
+                wheel_y_m=y if y is not None else (0.0,) * n,
+                rear=rear if rear is not None else (False,) * n)
 
     def measure(
         self,
@@ -1055,6 +1026,7 @@ class Sensors:
         steering_rad: Sequence[float],
         spin_angles_rad: Sequence[float] | None = None,
         front_index: Sequence[int] | None = None,
+        imu: Sequence[float] | None = None,
     ) -> tuple[WheelMeasurement, ...]:
         """Measurements of every wheel at time ``t_s`` from the simulator's truth.
 
@@ -1064,7 +1036,11 @@ class Sensors:
         torque (N m), road-wheel steering angle (rad, positive left), and optionally the
         true wheel spin angle (rad) for the encoder (integrated from the spin rate when
         not given). ``front_index`` may be given here instead of to the constructor (it
-        is validated once per new sequence object).
+        is validated once per new sequence object). ``imu``: this sample's inertial
+        reading for the speed estimator, the six fields of
+        :data:`~brakesim.core.records.IMU_MEASUREMENT` in order (ax, ay, az [m/s^2], roll,
+        pitch, yaw rate [rad/s]; e.g. from :func:`imu_measure`), zeros when not given. The
+        estimator sees the actuator torque as each wheel's torque and as its demand.
         """
         if front_index is not None and front_index is not self._front_src:
             self._set_front_index(front_index)
@@ -1080,6 +1056,8 @@ class Sensors:
         truth["v_long_mps"] = vehicle_speeds_mps
         self._radii[:] = radii_m
         t_s = float(t_s)
+        first = s["first_sample"] != 0
+        dt = p["sample_time_s"] if first else t_s - s["t_prev_s"]
         if self.params.encoder_teeth:
             if spin_angles_rad is None:
                 integrate_spin_angles(p, s, rec.wheels, t_s, truth, self._angles)
@@ -1089,9 +1067,22 @@ class Sensors:
                 tone_ring_step(p, rec.wheels, rec.edges, rec.teeth, t_s, self._angles)
         if self._noisy:
             self._draws.fill(self._noise)
-        measure_sample(p, s, rec.wheels, rec.ring, rec.edges, t_s, truth, self._angles,
-                       self._noise[0], self._radii, self._meas)
-        rows = self._meas.tolist()  # (omega, wheel speed, vehicle speed, slip, accel)
+        meas = self._meas
+        measure_wheels(p, s, rec.wheels, rec.ring, rec.edges, t_s, truth, self._angles,
+                       self._noise[0], self._radii, meas)
+        if imu is not None:
+            self._imu[0] = tuple(float(x) for x in imu)
+        inputs = self._inputs
+        inputs["t_s"] = t_s
+        inputs["driver_torque_nm"] = driver_torques_nm
+        inputs["applied_torque_nm"] = applied_torques_nm
+        inputs["demand_nm"] = applied_torques_nm
+        inputs["steer_rad"] = steering_rad
+        est = self.estimator
+        estimate(est.params[0], est.state[0], est.wheels, first, dt, truth, meas, self._imu,
+                 inputs, self._telemetry, self.estimate, self.estimate_wheels)
+        slips(p, meas)
+        rows = meas.tolist()  # (omega, wheel speed, vehicle speed, slip, accel)
         wm = WheelMeasurement
         return tuple([
             wm(t_s, *rows[i], driver_torques_nm[i], applied_torques_nm[i], steering_rad[i],

@@ -2,8 +2,9 @@
 
 References: the truth fed in, the one-tooth-per-window bound of an edge counter, the
 parameter std for the noise, and the closed-form slopes of the rate-limited estimator.
-The compiled law (:func:`brakesim.sensors.measure_sample` after
-:func:`brakesim.sensors.tone_ring_step`, through :class:`Sensors`) is also compared with
+The compiled law (:func:`brakesim.sensors.tone_ring_step`,
+:func:`~brakesim.sensors.measure_wheels`, the speed estimator and
+:func:`~brakesim.sensors.slips`, through :class:`Sensors`) is also compared with
 the plain-Python oracle ``tests/oracle/sensors.py`` on a long synthetic stop with lock-ups,
 in every sensor mode (the edge counter, the tone ring timed edge by edge with pitch errors,
 the production preset): 1e-12 relative, 1e-12 absolute (m/s, rad/s, m/s^2, slip),
@@ -30,7 +31,16 @@ import pytest
 from oracle.sensors import OracleSensors, modelled
 
 from brakesim import sensors as sensor_module
-from brakesim.core.records import CONTACT_OUT, MEASUREMENT
+from brakesim.core.records import (
+    CONTACT_OUT,
+    CONTROL_INPUT,
+    ESTIMATE,
+    ESTIMATE_WHEEL,
+    IMU_MEASUREMENT,
+    MEASUREMENT,
+    TELEMETRY,
+)
+from brakesim.estimation import estimate, estimator_records
 from brakesim.sensors import PRESETS, NoiseDraws, SensorParams, Sensors, sensor_records
 
 H = 0.001
@@ -364,79 +374,88 @@ def test_oracle_comparison_sees_every_mode_at_work():
         assert np.abs(other - ideal).max() > 1e-3, mode
 
 
-def test_kernel_records_directly_give_the_class_results():
-    """The stepping loop's call (records, CONTACT_OUT truth, a row of a NoiseDraws table)
-    gives what Sensors gives, bit for bit (the same code)."""
-    params, h = MODES["everything"]
-    rows = _stop(h, False)[:400]
-    want = run_sensor(Sensors(params, FRONT, sample_time_s=h), rows, True)
+def _loop_calls(params: SensorParams, h: float, rows, wheel_x_m=Z, wheel_y_m=Z,
+                rear=(False,) * 4):
+    """The stepping loop's calls on fresh records (tone_ring_step at the samples here,
+    measure_wheels, brakesim.estimation.estimate, slips; CONTACT_OUT truth, rows of a
+    NoiseDraws table, the rows' torques and steering as the inputs, the applied torque as
+    the demand, zero IMU reading and telemetry), each sample's MEASUREMENT rows."""
     rec = sensor_records(params, h, 4)
-    assert rec.ring.shape == (4, 11, 2) and rec.params[0]["encoder_window_samples"] == 10
-    draws = NoiseDraws(params, 4)
-    table = np.zeros((64, 4))
-    truth = np.zeros(4, dtype=CONTACT_OUT)
-    meas = np.zeros(4, dtype=MEASUREMENT)
-    radius = np.array(R)
-    for k, (t, w, v, ang, *_) in enumerate(rows):
-        if k % len(table) == 0:
-            draws.fill(table)
-        truth["omega_radps"] = w
-        truth["v_long_mps"] = v
-        sensor_module.measure(rec.params[0], rec.state[0], rec.wheels, rec.ring, t, truth,
-                              np.array(ang), table[k % len(table)], radius, meas)
-        assert meas.tolist() == [m[1:6] for m in want[k]]
-
-
-def test_loop_kernels_in_period_mode_give_the_class_results():
-    """The calls of a loop that steps the tone ring (tone_ring_step at the samples here,
-    measure_wheels, vehicle_speeds, slips) give what Sensors gives, bit for bit."""
-    params, h = MODES["production_noisy_estimated"]
-    rows = _stop(h, False)[:600]
-    want = run_sensor(Sensors(params, FRONT, sample_time_s=h), rows, True)
-    rec = sensor_records(params, h, 4)
+    est = estimator_records(
+        params.speed_source, decel_max_mps2=params.estimate_decel_max_mps2,
+        accel_max_mps2=params.estimate_accel_max_mps2, kalman=params.kalman,
+        sample_time_s=h, wheel_x_m=wheel_x_m, wheel_y_m=wheel_y_m, rear=rear)
     p, s = rec.params[0], rec.state[0]
     draws = NoiseDraws(params, 4)
     table = np.zeros((64, draws.columns))
     truth = np.zeros(4, dtype=CONTACT_OUT)
     meas = np.zeros(4, dtype=MEASUREMENT)
+    imu, inputs = np.zeros(1, IMU_MEASUREMENT), np.zeros(4, CONTROL_INPUT)
+    tel, out, out_w = np.zeros(4, TELEMETRY), np.zeros(1, ESTIMATE), np.zeros(4, ESTIMATE_WHEEL)
     radius = np.array(R)
-    for k, (t, w, v, ang, *_) in enumerate(rows):
+    got = []
+    for k, (t, w, v, ang, drv, app, steer) in enumerate(rows):
         if k % len(table) == 0:
             draws.fill(table)
         truth["omega_radps"] = w
         truth["v_long_mps"] = v
+        inputs["t_s"], inputs["driver_torque_nm"] = t, drv
+        inputs["applied_torque_nm"], inputs["demand_nm"], inputs["steer_rad"] = app, app, steer
         first = s["first_sample"] != 0
         dt = h if first else t - s["t_prev_s"]
         angles = np.array(ang)
         sensor_module.tone_ring_step(p, rec.wheels, rec.edges, rec.teeth, t, angles)
         sensor_module.measure_wheels(p, s, rec.wheels, rec.ring, rec.edges, t, truth, angles,
                                      table[k % len(table)], radius, meas)
-        sensor_module.vehicle_speeds(p, s, first, dt, truth, meas)
+        estimate(est.params[0], est.state[0], est.wheels, first, dt, truth, meas, imu, inputs,
+                 tel, out, out_w)
         sensor_module.slips(p, meas)
-        assert meas.tolist() == [m[1:6] for m in want[k]]
+        got.append(meas.tolist())
+    return got
 
 
-def test_measure_without_edges_counts_them():
-    """``measure`` (no tone-ring edges) reads a timed tone ring by counting its edges: the
-    class's results in count mode, bit for bit."""
-    params = SensorParams(encoder_teeth=48, encoder_window_s=0.005, seed=3,
-                          omega_noise_std_radps=0.2)
-    rows = _stop(H, False)[:300]
-    want = run_sensor(Sensors(dataclasses.replace(params, encoder_mode="count"), FRONT), rows,
-                      True)
-    rec = sensor_records(params, H, 4)
-    assert rec.params[0]["encoder_period"] == 1
-    draws = NoiseDraws(params, 4)
-    table = np.zeros((1, 4))
-    truth = np.zeros(4, dtype=CONTACT_OUT)
-    meas = np.zeros(4, dtype=MEASUREMENT)
-    for k, (t, w, v, ang, *_) in enumerate(rows):
-        draws.fill(table)
-        truth["omega_radps"] = w
-        truth["v_long_mps"] = v
-        sensor_module.measure(rec.params[0], rec.state[0], rec.wheels, rec.ring, t, truth,
-                              np.array(ang), table[0], np.array(R), meas)
-        assert meas.tolist() == [m[1:6] for m in want[k]]
+@pytest.mark.parametrize("mode", ["everything", "production_noisy_estimated", "production",
+                                  "encoder48"])
+def test_loop_kernels_give_the_class_results(mode):
+    """The calls of the stepping loop give what Sensors gives, bit for bit (the same
+    kernels: the class holds no law of its own), in count and period mode, with the true,
+    the reference and (production) the kalman speed."""
+    params, h = MODES[mode]
+    if mode == "production":
+        params = PRESETS["production"]
+    rows = _stop(h, False)[:600]
+    want = run_sensor(Sensors(params, FRONT, sample_time_s=h), rows, True)
+    got = _loop_calls(params, h, rows)
+    for k in range(len(rows)):
+        assert got[k] == [m[1:6] for m in want[k]]
+
+
+def test_sensors_speed_is_the_estimators():
+    """Sensors' vehicle speed comes from brakesim.estimation with the parameters' source
+    and the given wheel geometry and IMU reading: a kalman estimate on production sensing
+    with an accelerometer reading of -8 m/s^2 while the wheels decelerate at 8 m/s^2
+    stays within 1 % of the wheels' speed (they are free rolling: no torque), and a
+    constant +3 m/s^2 reading with wheels at a constant speed (the reading is wrong) pulls
+    the estimate above the wheels (the Kalman filter weighs both: the estimate must
+    differ from the wheels', which it would not if the IMU were ignored); the geometry is
+    checked for length."""
+    prod = PRESETS["production"]
+    geo = dict(wheel_x_m=(1.3, 1.3, -1.4, -1.4), wheel_y_m=(0.8, -0.8, 0.8, -0.8),
+               rear=(False, False, True, True))
+    s = Sensors(prod, FRONT, **geo)
+    for k in range(800):
+        v = 25.0 - 8.0 * k * H
+        out = s.measure(k * H, [v / r for r in R], R, Z, Z, Z, Z,
+                        imu=(-8.0 + prod.accel_bias_mps2, 0.0, 9.81, 0.0, 0.0, 0.0))
+    assert out[0].vehicle_speed_mps == pytest.approx(v, rel=0.01)
+    assert s.estimate[0]["vehicle_speed_mps"] == pytest.approx(v, rel=0.01)
+    s = Sensors(prod, FRONT, **geo)
+    for k in range(300):
+        out = s.measure(k * H, [20.0 / r for r in R], R, Z, Z, Z, Z,
+                        imu=(3.0, 0.0, 9.81, 0.0, 0.0, 0.0))
+    assert out[0].vehicle_speed_mps > 20.0 + 1e-3
+    with pytest.raises(ValueError, match="wheel_x_m"):
+        Sensors(prod, FRONT, wheel_x_m=(0.0, 0.0))
 
 
 def test_noise_draws_are_the_seeded_gauss_sequence():
@@ -454,7 +473,7 @@ def test_sensor_records_pack_the_parameters():
     row = rec.params[0]
     assert row["encoder_pitch_rad"] == 2.0 * math.pi / 50
     assert row["encoder_window_samples"] == 1 and rec.ring.shape == (2, 2, 2)
-    assert row["speed_estimated"] == 1 and row["sample_time_s"] == 0.002
+    assert row["sample_time_s"] == 0.002
     assert rec.state[0]["first_sample"] == 1
     assert row["encoder_period"] == 1 and row["encoder_window_time_s"] == 0.002
     assert row["timer_resolution_s"] == 1e-6 and row["wheel_speed_min_mps"] == 0.0
@@ -506,7 +525,7 @@ sys.path.insert(0, sys.argv[1])
 import numba
 from brakesim import sensors
 from test_sensors import FRONT, MODES, run_sensor, synthetic_stop
-assert not isinstance(sensors.measure, numba.core.dispatcher.Dispatcher)
+assert not isinstance(sensors.measure_wheels, numba.core.dispatcher.Dispatcher)
 params, h = MODES[sys.argv[2]]
 rows = synthetic_stop(h, duration_s=0.4, jitter=True)
 out = run_sensor(sensors.Sensors(params, FRONT, sample_time_s=h), rows, False)
