@@ -405,13 +405,14 @@ class SensorParams:
 #: named parameter sets: ``"ideal"`` (the truth) and ``"production"`` (a 48-tooth tone ring
 #: timed edge by edge on a 1 us timer with 0.2 % pitch errors, read out with the
 #: ``"carried"`` filter (B = 0.5, H = 2 edge periods), its wheel acceleration from edges over a
-#: 20 ms baseline, no reading below 0.5 m/s; an IMU with
+#: 20 ms baseline, no reading below 0.1 m/s (an active Hall or MR sensor's limit, about
+#: 0.1 m/s: 0.5 m/s read a slowing wheel as locked); an IMU with
 #: a 0.1 m/s^2 accelerometer bias and white noise; the ``kalman`` speed estimate)
 PRESETS: dict[str, SensorParams] = {
     "ideal": SensorParams(),
     "production": SensorParams(
         encoder_teeth=48, encoder_mode="period", encoder_window_s=0.0,
-        timer_resolution_s=1e-6, tooth_pitch_error=0.002, wheel_speed_min_mps=0.5,
+        timer_resolution_s=1e-6, tooth_pitch_error=0.002, wheel_speed_min_mps=0.1,
         accel_bias_mps2=0.1, accel_noise_mps2=0.05, gyro_noise_radps=0.002,
         omega_noise_std_radps=0.0, speed_source="kalman", encoder_filter="carried",
         accel_baseline_s=0.02, preset="production"),

@@ -485,7 +485,7 @@ def test_sensor_records_pack_the_parameters():
     q = sensor_records(PRESETS["production"], H, 1).params[0]
     assert (q["accel_bias_mps2"], q["accel_noise_mps2"], q["gyro_noise_radps"]) == (
         0.1, 0.05, 0.002)
-    assert (q["tooth_pitch_error"], q["wheel_speed_min_mps"]) == (0.002, 0.5)
+    assert (q["tooth_pitch_error"], q["wheel_speed_min_mps"]) == (0.002, 0.1)
     assert sensor_records(SensorParams(encoder_teeth=50, encoder_mode="count"), H,
                           1).params[0]["encoder_period"] == 0
 
@@ -512,7 +512,7 @@ def test_presets():
     assert (prod.encoder_teeth, prod.encoder_window_s, prod.timer_resolution_s) == (
         48, 0.0, 1e-6)
     assert (prod.tooth_pitch_error, prod.wheel_speed_min_mps, prod.omega_noise_std_radps) == (
-        0.002, 0.5, 0.0)
+        0.002, 0.1, 0.0)
     assert (prod.accel_bias_mps2, prod.accel_noise_mps2, prod.gyro_noise_radps) == (
         0.1, 0.05, 0.002)
     # the name only records where the parameters started from

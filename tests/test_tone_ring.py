@@ -216,11 +216,13 @@ def physics_stop(duration_s: float = 3.6):
 
 
 CASES = {
-    # the production tone ring's timing (not a read-out filter between edges)
-    "production_noisy": modelled(PRESETS["production"], omega_noise_std_radps=0.4, seed=8),
+    # the production tone ring's timing (not a read-out filter between edges), with noise
+    # and a minimum speed of 0.5 m/s (the noise, 0.12 m/s, cannot then read below 0)
+    "production_noisy": modelled(PRESETS["production"], omega_noise_std_radps=0.4, seed=8,
+                                 wheel_speed_min_mps=0.5),
     # the production read-out between edges (the carried filter) on that timing
     "production_carried": modelled(PRESETS["production"], omega_noise_std_radps=0.4, seed=8,
-                                   encoder_filter="carried"),
+                                   wheel_speed_min_mps=0.5, encoder_filter="carried"),
     "carried_w3ms_short_horizon": SensorParams(
         encoder_teeth=60, encoder_window_s=0.003, tooth_pitch_error=0.005,
         timer_resolution_s=1e-5, encoder_filter="carried", encoder_blend=1.5,
