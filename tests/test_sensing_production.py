@@ -83,7 +83,9 @@ def test_every_controller_runs_on_production_sensing(kind):
 
 def test_rear_relative_slip_runs_on_production_sensing():
     k = summary("rear_relative_slip_front_pid")
-    assert k["controllers"]["RL"] == "relative_slip" and k["engine"] == "compiled"
+    rear = [w for w in k["controllers"] if w.startswith("R")]
+    assert rear and all(k["controllers"][w] == "relative_slip" for w in rear)
+    assert k["engine"] == "compiled"
     assert k["status"] == "ok" and k["stopping_distance_m"] is not None
 
 
