@@ -5,6 +5,10 @@ of the tyre on the road at the start of braking); the floors on adhesion utilisa
 (MFDD / (peak_mu g)) and distance are those brake-control engineers hold an ABS to
 (0.75 is the regulatory floor of ECE R13 annex 6). Runs are deterministic; tolerances are
 the floors themselves.
+
+These are the controllers' own promises under the chapter's assumption that the slip is
+measured (``sensors.preset=ideal``); what they keep on the tone ring, the IMU and the
+speed estimate a car has is ``tests/test_sensing_production.py``.
 """
 
 from pathlib import Path
@@ -22,7 +26,7 @@ G = 9.81
 
 
 def run(name, *overrides):
-    s = load_scenario(SCENARIOS / f"{name}.yaml", overrides)
+    s = load_scenario(SCENARIOS / f"{name}.yaml", ["sensors.preset=ideal", *overrides])
     result = simulate(**prepare(s))
     return s, result, summarize(result)
 
