@@ -233,6 +233,10 @@ SENSOR_PARAMS = np.dtype([
     ("encoder_blend", f8),  # B: a new period's correction decays in B edge periods
     ("encoder_horizon", f8),  # H: the slope carried at most H edge periods past t_mid
     ("accel_baseline_s", f8),  # A: the edge-baseline wheel acceleration's span; 0 = none
+    ("encoder_teeth", i8),  # N: teeth of the tone ring (0: none)
+    ("edge_ring_size", i8),  # E: edge-time slots at the start of each row of the edge ring
+    ("tooth_learning_revs", f8),  # L: the learned widths' forgetting horizon, revs; 0 = off
+    ("tooth_learning_gate", f8),  # g: learn only when T_rev changed by at most g T_rev
 ])
 
 #: the sensor's state of a run (one row)
@@ -268,6 +272,8 @@ SENSOR_WHEEL_STATE = np.dtype([
     ("edge_accel_t_last_s", f8),  # the newest edge it was taken at
     ("edge_accel_omega_radps", f8),  # the newer of its two K-edge speeds
     ("edge_accel_t_mid_s", f8),  # the middle of that speed's edges
+    ("edge_count", i8),  # edges this wheel's tone ring has emitted (the newest: count - 1)
+    ("tooth_width_sum", f8),  # the sum of the learned widths (1 but for the learning's drift)
 ])
 
 #: columns of the encoder ring ``ring[wheel, slot, :]``: edge count, time of the sample [s]
@@ -346,6 +352,12 @@ class SensorParams:
     # A: the wheel acceleration of a timed tone ring from two K-edge speeds spanning at
     # least A seconds together (module docstring); 0 = the backward difference of the reading
     accel_baseline_s: float = 0.0
+    # L: tooth-error learning of a timed tone ring (module docstring), the learned widths'
+    # forgetting horizon in revolutions (>= 1); 0 = off (the nominal pitch)
+    tooth_learning_revs: float = 0.0
+    # g: a width is learned only while the revolution time changed by at most g of itself
+    # over the last revolution (the wheel near a constant speed) (-)
+    tooth_learning_gate: float = 0.005
 
     def __post_init__(self) -> None:
         def bad(name: str, expected: str) -> ValueError:
@@ -393,6 +405,12 @@ class SensorParams:
         if not (finite("accel_baseline_s") and 0.0 <= self.accel_baseline_s
                 <= ACCEL_BASELINE_MAX_S):
             raise bad("accel_baseline_s", f"a number in [0, {ACCEL_BASELINE_MAX_S}] (s)")
+        if not (finite("tooth_learning_revs") and (self.tooth_learning_revs == 0.0
+                                                   or self.tooth_learning_revs >= 1.0)):
+            raise bad("tooth_learning_revs", "0 (off) or a number >= 1 (revolutions)")
+        if not (finite("tooth_learning_gate") and self.tooth_learning_gate > 0.0):
+            raise bad("tooth_learning_gate", "a finite number > 0 (relative change of a "
+                      "revolution's time)")
         if self.preset not in PRESET_NAMES:
             raise bad("preset", "one of " + ", ".join(PRESET_NAMES))
 
@@ -406,7 +424,8 @@ class SensorParams:
 #: timed edge by edge on a 1 us timer with 0.2 % pitch errors, read out with the
 #: ``"carried"`` filter (B = 0.5, H = 2 edge periods), its wheel acceleration from edges over a
 #: 20 ms baseline, no reading below 0.1 m/s (an active Hall or MR sensor's limit, about
-#: 0.1 m/s: 0.5 m/s read a slowing wheel as locked); an IMU with
+#: 0.1 m/s: 0.5 m/s read a slowing wheel as locked), each tooth's width learned (forgetting
+#: horizon 20 revolutions, gate 0.5 % per revolution); an IMU with
 #: a 0.1 m/s^2 accelerometer bias and white noise; the ``kalman`` speed estimate)
 PRESETS: dict[str, SensorParams] = {
     "ideal": SensorParams(),
@@ -415,7 +434,7 @@ PRESETS: dict[str, SensorParams] = {
         timer_resolution_s=1e-6, tooth_pitch_error=0.002, wheel_speed_min_mps=0.1,
         accel_bias_mps2=0.1, accel_noise_mps2=0.05, gyro_noise_radps=0.002,
         omega_noise_std_radps=0.0, speed_source="kalman", encoder_filter="carried",
-        accel_baseline_s=0.02, preset="production"),
+        accel_baseline_s=0.02, tooth_learning_revs=20.0, preset="production"),
 }
 assert tuple(PRESETS) == PRESET_NAMES
 
@@ -485,15 +504,72 @@ def _edges_at_or_below(teeth, theta):
 
 
 @jit(inline=True)
-def _push_edge(wheel, row, t_edge_s):
-    """One edge time into a wheel's row of the edge ring (the oldest dropped when full)."""
-    cap = row.shape[0]
+def _push_edge(wheel, row, cap, t_edge_s):
+    """One edge time into a wheel's row of the edge ring (its first ``cap`` slots; the
+    oldest dropped when full), counted in ``edge_count``."""
     n, head = wheel["edges_held"], wheel["edge_head"]
     row[(head + n) % cap] = t_edge_s
     if n < cap:
         wheel["edges_held"] = n + 1
     else:
         wheel["edge_head"] = (head + 1) % cap
+    wheel["edge_count"] += 1
+
+
+@jit(inline=True)
+def _edge_angle(p, wheel, row, c0, c1):
+    """The angle [rad] the ring turns from edge ``c0`` to edge ``c1 >= c0`` (edge counts):
+    ``(c1 - c0) d`` with the nominal pitch; with tooth learning
+    ``2 pi sum_{c0 < c <= c1} f[c mod N] / sum(f)`` (``f`` the learned widths, in the
+    row after the edge times)."""
+    if p["tooth_learning_revs"] <= 0.0:
+        return (c1 - c0) * p["encoder_pitch_rad"]
+    n_teeth = p["encoder_teeth"]
+    base = p["edge_ring_size"]
+    total = 0.0
+    for c in range(c0 + 1, c1 + 1):
+        total += row[base + c % n_teeth]
+    return 2.0 * math.pi * total / wheel["tooth_width_sum"]
+
+
+@jit(inline=True)
+def _learn_tooth(p, wheel, row):
+    """Tooth-error learning at a wheel's newest edge ``c`` (module docstring): the period
+    ``P = t_c - t_{c-1}`` against the revolution ``T_1 = t_c - t_{c-N}``, corrected to
+    first order for the acceleration of the two revolutions' mean speeds (``T_0 =
+    t_{c-N} - t_{c-2N}``), into the width of tooth ``c mod N`` with the gain
+    ``1 / min(k + 1, L)`` (``k`` its updates so far), when ``|T_1 - T_0| <= g T_1``.
+    Needs ``2 N + 1`` edges held."""
+    n_teeth = p["encoder_teeth"]
+    n = wheel["edges_held"]
+    if n < 2 * n_teeth + 1:
+        return
+    cap = p["edge_ring_size"]
+    head = wheel["edge_head"]
+    t_c = row[(head + n - 1) % cap]
+    t_p = row[(head + n - 2) % cap]
+    t_1 = row[(head + n - 1 - n_teeth) % cap]
+    t_0 = row[(head + n - 1 - 2 * n_teeth) % cap]
+    rev1 = t_c - t_1
+    rev0 = t_1 - t_0
+    period = t_c - t_p
+    if not (period > 0.0 and rev1 > period and rev0 > 0.0):
+        return
+    if abs(rev1 - rev0) > p["tooth_learning_gate"] * rev1:
+        return
+    # alpha / omega_1 from the revolutions' mean speeds 2 pi / T at their middles
+    rel_accel = (1.0 - rev1 / rev0) / (0.5 * (t_c - t_0))
+    ratio = period / rev1 * (1.0 + rel_accel * 0.5 * (t_p - t_1))  # t_mid_j - t_mid_1
+    j = (wheel["edge_count"] - 1) % n_teeth
+    k_col = cap + n_teeth + j
+    k = row[k_col]
+    revs = p["tooth_learning_revs"]
+    gain = 1.0 / (k + 1.0) if k + 1.0 < revs else 1.0 / revs
+    old = row[cap + j]
+    new = old + gain * (ratio - old)
+    row[cap + j] = new
+    row[k_col] = k + 1.0
+    wheel["tooth_width_sum"] += new - old
 
 
 @jit
@@ -509,10 +585,11 @@ def tone_ring_step(p, wheels, edges, teeth, t_s, angles_rad):
     angle within the step, quantised down to ``timer_resolution_s``. The first call only
     stores the angles and the time. Does nothing without a tone ring.
     """
-    cap = edges.shape[1]
+    cap = p["edge_ring_size"]
     if p["encoder_pitch_rad"] <= 0.0 or cap == 0:
         return
     res = p["timer_resolution_s"]
+    learn = p["tooth_learning_revs"] > 0.0
     n_teeth = teeth.shape[1] - 1
     for i in range(wheels.shape[0]):
         w = wheels[i]
@@ -531,6 +608,8 @@ def tone_ring_step(p, wheels, edges, teeth, t_s, angles_rad):
             q_hi = _edges_at_or_below(ring_teeth, a1 if up else a0)
             crossed = q_hi - q_lo
             rev = ring_teeth[n_teeth]
+            if crossed > cap:  # more edges than the ring holds: counted, not timed
+                w["edge_count"] += crossed - cap
             for k in range(crossed - cap if crossed > cap else 0, crossed):
                 q = q_lo + 1 + k if up else q_hi - k
                 e = (q // n_teeth) * rev + ring_teeth[q % n_teeth]
@@ -539,7 +618,9 @@ def tone_ring_step(p, wheels, edges, teeth, t_s, angles_rad):
                 t = t0 + f * (t_s - t0)
                 if res > 0.0:
                     t = math.floor(t / res) * res
-                _push_edge(w, edges[i], t)
+                _push_edge(w, edges[i], cap, t)
+                if learn:
+                    _learn_tooth(p, w, edges[i])
         w["tone_angle_rad"] = a1
         w["tone_t_s"] = t_s
 
@@ -562,11 +643,11 @@ def period_rate(p, wheel, row, t_s, true_rate_radps):
     ``true_rate_radps`` before any edge pair. With ``encoder_filter`` ``"carried"`` the
     read-out is the carried, blended speed of the module docstring instead of the held
     one. ``row``: the wheel's edge ring, holding the edges up to ``t_s``."""
-    pitch = p["encoder_pitch_rad"]
-    cap = row.shape[0]
+    cap = p["edge_ring_size"]
     n, head = wheel["edges_held"], wheel["edge_head"]
     if n == 0:
         return wheel["period_omega_radps"] if wheel["period_valid"] != 0 else true_rate_radps
+    c_last = wheel["edge_count"] - 1  # the newest edge's count; ring slot k has c_last-n+1+k
     cut = t_s - p["encoder_window_time_s"]
     k = n - 1
     while k >= 0 and row[(head + k) % cap] > cut:
@@ -578,7 +659,7 @@ def period_rate(p, wheel, row, t_s, true_rate_radps):
     carried = p["encoder_filter"] != 0
     x_old = _carried(p, wheel, t_s) if carried and wheel["period_valid"] != 0 else 0.0
     if fresh:  # the window's edges, at every sample (they change as the window moves)
-        w = (n - 1 - first) * pitch / (t_last - t_first)
+        w = _edge_angle(p, wheel, row, c_last - (n - 1 - first), c_last) / (t_last - t_first)
         t_mid = 0.5 * (t_first + t_last)
         if t_last != wheel["period_t_last_s"]:  # a new edge: the slope since the last speed
             if wheel["period_valid"] != 0 and t_mid > wheel["period_t_mid_s"]:
@@ -595,7 +676,7 @@ def period_rate(p, wheel, row, t_s, true_rate_radps):
     if not carried:
         w = wheel["period_omega_radps"]
         if not fresh and t_s > t_last:
-            bound = pitch / (t_s - t_last)
+            bound = _edge_angle(p, wheel, row, c_last, c_last + 1) / (t_s - t_last)
             if bound < w:
                 w = bound
                 wheel["period_bounded"] = 1
@@ -610,7 +691,7 @@ def period_rate(p, wheel, row, t_s, true_rate_radps):
         c += x_old - x
     y = x + c
     if t_s > t_last:
-        bound = pitch / (t_s - t_last)
+        bound = _edge_angle(p, wheel, row, c_last, c_last + 1) / (t_s - t_last)
         if bound < y:
             y = bound
             wheel["period_bounded"] = 1
@@ -637,7 +718,7 @@ def edge_acceleration(p, wheel, row, t_s, reading_radps):
     n = wheel["edges_held"]
     if n < 3:
         return
-    cap = row.shape[0]
+    cap = p["edge_ring_size"]
     head = wheel["edge_head"]
     t_last = row[(head + n - 1) % cap]
     if t_last != wheel["edge_accel_t_last_s"] or wheel["edge_accel_valid"] == 0:
@@ -650,9 +731,9 @@ def edge_acceleration(p, wheel, row, t_s, reading_radps):
         t_k = row[(head + n - 1 - k) % cap]
         t_2k = row[(head + n - 1 - 2 * k) % cap]
         if t_last > t_k and t_k > t_2k:
-            pitch = p["encoder_pitch_rad"]
-            w1 = k * pitch / (t_last - t_k)
-            w0 = k * pitch / (t_k - t_2k)
+            c = wheel["edge_count"] - 1
+            w1 = _edge_angle(p, wheel, row, c - k, c) / (t_last - t_k)
+            w0 = _edge_angle(p, wheel, row, c - 2 * k, c - k) / (t_k - t_2k)
             wheel["edge_accel_radps2"] = (w1 - w0) / (0.5 * (t_last - t_2k))
             wheel["edge_accel_omega_radps"] = w1
             wheel["edge_accel_t_mid_s"] = 0.5 * (t_last + t_k)
@@ -814,21 +895,34 @@ class SensorRecords:
     state: np.ndarray  # SENSOR_STATE (1,)
     wheels: np.ndarray  # SENSOR_WHEEL_STATE (n,)
     ring: np.ndarray  # float64 (n, W + 1, 2): edge-counter (edge count, time) records
-    edges: np.ndarray  # float64 (n, E): the tone rings' latest edge times [s] (E = 0: none)
+    # float64 (n, E) the tone rings' latest edge times [s] (E = 0: none); with tooth
+    # learning (n, E + 2 N): then the N learned widths (fractions of a revolution, by edge
+    # count mod N) and their N update counts
+    edges: np.ndarray
     teeth: np.ndarray  # float64 (n, N + 1): each tone ring's edge angles in a revolution
+
+
+def tooth_learning(params: SensorParams) -> bool:
+    """Whether the tone ring learns its teeth's widths (timed, ``tooth_learning_revs > 0``)."""
+    return bool(params.encoder_teeth) and params.encoder_mode == "period" and \
+        params.tooth_learning_revs > 0.0
 
 
 def edge_ring_size(params: SensorParams, sample_time_s: float) -> int:
     """``E``: edge times held per wheel, every edge of a processing window (or of the
     acceleration's baseline ``accel_baseline_s``, the longer; and of one controller period
-    more) at :data:`OMEGA_MAX_RADPS`, plus 2; 0 without a tone ring."""
+    more) at :data:`OMEGA_MAX_RADPS`, plus 2, and with tooth learning at least ``2 N + 1``
+    (two revolutions); 0 without a tone ring."""
     if not params.encoder_teeth:
         return 0
     window_s = params.encoder_window_s if params.encoder_window_s > 0.0 else sample_time_s
     if params.encoder_mode == "period" and params.accel_baseline_s > window_s:
         window_s = params.accel_baseline_s
     per_s = params.encoder_teeth * OMEGA_MAX_RADPS / (2.0 * math.pi)
-    return math.ceil(per_s * (window_s + sample_time_s)) + 2
+    size = math.ceil(per_s * (window_s + sample_time_s)) + 2
+    if tooth_learning(params):
+        size = max(size, 2 * params.encoder_teeth + 1)
+    return size
 
 
 def tooth_edges(params: SensorParams, n_wheels: int) -> np.ndarray:
@@ -880,11 +974,21 @@ def sensor_records(params: SensorParams, sample_time_s: float, n_wheels: int) ->
     row["sample_time_s"] = float(sample_time_s)
     row["encoder_period"] = 1 if params.encoder_mode == "period" else 0
     row["encoder_window_time_s"] = float(window_s)
+    size = edge_ring_size(params, sample_time_s)
+    row["encoder_teeth"] = params.encoder_teeth
+    row["edge_ring_size"] = size
+    learn = tooth_learning(params)
+    row["tooth_learning_revs"] = float(params.tooth_learning_revs) if learn else 0.0
+    row["tooth_learning_gate"] = float(params.tooth_learning_gate)
     state = np.zeros(1, dtype=SENSOR_STATE)
     state[0]["first_sample"] = 1
-    return SensorRecords(p, state, np.zeros(n_wheels, dtype=SENSOR_WHEEL_STATE),
-                         np.zeros((n_wheels, window + 1, 2)),
-                         np.zeros((n_wheels, edge_ring_size(params, sample_time_s))),
+    wheels = np.zeros(n_wheels, dtype=SENSOR_WHEEL_STATE)
+    n_teeth = params.encoder_teeth
+    edges = np.zeros((n_wheels, size + (2 * n_teeth if learn else 0)))
+    if learn:
+        edges[:, size:size + n_teeth] = 1.0 / n_teeth
+        wheels["tooth_width_sum"] = np.full(n_teeth, 1.0 / n_teeth).sum()
+    return SensorRecords(p, state, wheels, np.zeros((n_wheels, window + 1, 2)), edges,
                          tooth_edges(params, n_wheels))
 
 
