@@ -357,7 +357,7 @@ class SensorParams:
     tooth_learning_revs: float = 0.0
     # g: a width is learned only while the revolution time changed by at most g of itself
     # over the last revolution (the wheel near a constant speed) (-)
-    tooth_learning_gate: float = 0.005
+    tooth_learning_gate: float = 0.001
 
     def __post_init__(self) -> None:
         def bad(name: str, expected: str) -> ValueError:
@@ -425,7 +425,7 @@ class SensorParams:
 #: ``"carried"`` filter (B = 0.5, H = 2 edge periods), its wheel acceleration from edges over a
 #: 20 ms baseline, no reading below 0.1 m/s (an active Hall or MR sensor's limit, about
 #: 0.1 m/s: 0.5 m/s read a slowing wheel as locked), each tooth's width learned (forgetting
-#: horizon 20 revolutions, gate 0.5 % per revolution); an IMU with
+#: horizon 20 revolutions, gate 0.1 % per revolution); an IMU with
 #: a 0.1 m/s^2 accelerometer bias and white noise; the ``kalman`` speed estimate)
 PRESETS: dict[str, SensorParams] = {
     "ideal": SensorParams(),
@@ -538,11 +538,12 @@ def _learn_tooth(p, wheel, row):
     ``P = t_c - t_{c-1}`` against the revolution ``T_1 = t_c - t_{c-N}``, corrected to
     first order for the acceleration of the two revolutions' mean speeds (``T_0 =
     t_{c-N} - t_{c-2N}``), into the width of tooth ``c mod N`` with the gain
-    ``1 / min(k + 1, L)`` (``k`` its updates so far), when ``|T_1 - T_0| <= g T_1``.
-    Needs ``2 N + 1`` edges held."""
+    ``1 / min(k + 1, L)`` (``k`` its updates so far), when the last three revolutions
+    agree, ``|T_1 - T_0| <= g T_1`` and ``|T_0 - T_{-1}| <= g T_1`` (``T_{-1} = t_{c-2N}
+    - t_{c-3N}``). Needs ``3 N + 1`` edges held."""
     n_teeth = p["encoder_teeth"]
     n = wheel["edges_held"]
-    if n < 2 * n_teeth + 1:
+    if n < 3 * n_teeth + 1:
         return
     cap = p["edge_ring_size"]
     head = wheel["edge_head"]
@@ -555,7 +556,10 @@ def _learn_tooth(p, wheel, row):
     period = t_c - t_p
     if not (period > 0.0 and rev1 > period and rev0 > 0.0):
         return
-    if abs(rev1 - rev0) > p["tooth_learning_gate"] * rev1:
+    gate = p["tooth_learning_gate"] * rev1
+    if abs(rev1 - rev0) > gate:
+        return
+    if abs(rev0 - (t_0 - row[(head + n - 1 - 3 * n_teeth) % cap])) > gate:
         return
     # alpha / omega_1 from the revolutions' mean speeds 2 pi / T at their middles
     rel_accel = (1.0 - rev1 / rev0) / (0.5 * (t_c - t_0))
@@ -911,8 +915,8 @@ def tooth_learning(params: SensorParams) -> bool:
 def edge_ring_size(params: SensorParams, sample_time_s: float) -> int:
     """``E``: edge times held per wheel, every edge of a processing window (or of the
     acceleration's baseline ``accel_baseline_s``, the longer; and of one controller period
-    more) at :data:`OMEGA_MAX_RADPS`, plus 2, and with tooth learning at least ``2 N + 1``
-    (two revolutions); 0 without a tone ring."""
+    more) at :data:`OMEGA_MAX_RADPS`, plus 2, and with tooth learning at least ``3 N + 1``
+    (three revolutions); 0 without a tone ring."""
     if not params.encoder_teeth:
         return 0
     window_s = params.encoder_window_s if params.encoder_window_s > 0.0 else sample_time_s
@@ -921,7 +925,7 @@ def edge_ring_size(params: SensorParams, sample_time_s: float) -> int:
     per_s = params.encoder_teeth * OMEGA_MAX_RADPS / (2.0 * math.pi)
     size = math.ceil(per_s * (window_s + sample_time_s)) + 2
     if tooth_learning(params):
-        size = max(size, 2 * params.encoder_teeth + 1)
+        size = max(size, 3 * params.encoder_teeth + 1)
     return size
 
 
