@@ -24,6 +24,10 @@ References and tolerances:
 - The trust rule, one condition at a time, against its documented ramps (1e-9); an
   anchored wheel deep in a slip cycle (its torque released, the car's acceleration, 40 %
   slow) gets none.
+- The wheels out-voting a locked-out estimate: started 1 m/s above free-rolling wheels
+  (every wheel rejected without the rule), it is back within 0.05 m/s within 0.15 s
+  (derived in the test); wheels braked at a steady slip on ice, free by every other
+  condition, do not out-vote it (the estimate within 0.01 m/s of the exact coast).
 - Tracking of a synthetic stop with known truth (27.8 m/s, 0.7 s rolling, -9 m/s^2 to
   rest; accelerometer bias +-0.3 m/s^2 and noise 0.05 m/s^2; wheel slip 0.15 while braked,
   a rear wheel released when its torque cap is below 1; wheel speeds quantised to 0.02 m/s
@@ -85,7 +89,7 @@ def _estimator(source: str, **kw) -> Estimator:
 
 def synthetic_stop(source: str, *, kalman: KalmanParams | None = None, bias: float = 0.3,
                    seed: int = 1, manoeuvre: bool = False, record: bool = False,
-                   duration_s: float = math.inf) -> dict:
+                   duration_s: float = math.inf, glitch_mps: float = 0.0) -> dict:
     """A stop from 27.8 m/s: 0.7 s rolling, then -9 m/s^2 to rest, 0.2 s standing (or
     the first ``duration_s``).
 
@@ -98,8 +102,9 @@ def synthetic_stop(source: str, *, kalman: KalmanParams | None = None, bias: flo
     active while braking above 2 m/s. With ``manoeuvre`` the front wheels steer
     ``0.05 sin(2 pi t / 1.3)`` rad and the chassis moves along the attitude of
     :func:`_attitude` (the gyro reads its body rates; the wheel speeds and the
-    accelerometer are consistent with it). With ``record`` every sample's inputs (oracle
-    ``Sample``) and outputs are kept.
+    accelerometer are consistent with it). ``glitch_mps`` is added to every wheel speed of
+    the first sample (the estimate starts that far above the car). With ``record`` every
+    sample's inputs (oracle ``Sample``) and outputs are kept.
     """
     rng = random.Random(seed)
     est_obj = _estimator(source, kalman=kalman)
@@ -136,6 +141,8 @@ def synthetic_stop(source: str, *, kalman: KalmanParams | None = None, bias: flo
             tau = 0.005 if target < slip[i] else 0.010
             slip[i] += (target - slip[i]) * -math.expm1(-H / tau)
             ws = 0.02 * round((v_centre * (1.0 - slip[i]) + rng.gauss(0.0, 0.01)) / 0.02)
+            if k == 0:
+                ws += glitch_mps
             meas[i]["omega_radps"] = ws / 0.3
             meas[i]["wheel_speed_mps"] = ws
             meas[i]["wheel_accel_mps2"] = 0.0 if prev_ws is None else (ws - prev_ws[i]) / H
@@ -198,6 +205,8 @@ def synthetic_stop(source: str, *, kalman: KalmanParams | None = None, bias: flo
                       [float(ks["p_vb"]), float(ks["p_bb"])]],
                 "gain": [float(ks["gain_v"]), float(ks["gain_b"])],
                 "vy_mps": float(ks["vy_mps"]),
+                "outvote_s": float(ks["outvote_s"]),
+                "recoveries": int(ks["recoveries"]),
             })
         k += 1
     return {key: np.array(val) if key not in ("samples", "outputs") else val
@@ -295,6 +304,8 @@ def test_default_kalman_params():
     ("free_torque_nm", 0.0, "a finite number > 0 (N m), got 0.0"),
     ("accel_filter_s", -0.1, "a finite number >= 0 (s), got -0.1"),
     ("anchor", 1, "true or false, got 1"),
+    ("recover", 0, "true or false, got 0"),
+    ("recover_after_s", -0.01, "a finite number >= 0 (s), got -0.01"),
     ("anchor_torque_fraction", 1.5, "a number in [0, 1], got 1.5"),
     ("anchor_release_ratio", 0.1, "a number in [anchor_torque_fraction = 0.2, 1], got 0.1"),
     ("anchor_hold_s", 0.1, "a number in [0, anchor_max_s = 0.08] (s), got 0.1"),
@@ -386,6 +397,7 @@ def test_reference_is_the_plain_formula_bit_for_bit():
 
 ORACLE_PARAMS = {
     "anchored": KalmanParams(anchor=True),
+    "recovering": KalmanParams(anchor=True, recover_after_s=0.03),
     "unfiltered": KalmanParams(accel_filter_s=0.0, accel_tol_mps2=15.0, speed_tol_ratio=0.0,
                                free_torque_nm=30.0, anchor=True, anchor_release_ratio=0.5,
                                anchor_after_s=0.3, anchor_hold_s=0.005, anchor_max_s=0.05),
@@ -395,14 +407,17 @@ ORACLE_PARAMS = {
 @pytest.mark.parametrize("name", sorted(ORACLE_PARAMS))
 def test_kalman_matches_the_plain_oracle_on_a_long_stop(name):
     kp = ORACLE_PARAMS[name]
-    run = synthetic_stop("kalman", kalman=kp, bias=0.25, seed=4, manoeuvre=True, record=True)
+    glitch = 1.0 if name == "recovering" else 0.0  # the estimate starts 1 m/s high
+    run = synthetic_stop("kalman", kalman=kp, bias=0.25, seed=4, manoeuvre=True, record=True,
+                         glitch_mps=glitch)
     oracle = OracleKalman(kp, X, Y, REAR)
     want = [oracle.step(s) for s in run["samples"]]
     got = run["outputs"]
-    for key in ("anchor_wheel", "trusted_wheels", "torque_cap"):
+    for key in ("anchor_wheel", "trusted_wheels", "torque_cap", "recoveries"):
         assert [g[key] for g in got] == [w[key] for w in want], key
     for key in ("vehicle_speed_mps", "accel_mps2", "accel_bias_mps2", "pitch_rad", "trust",
-                "speed_at_cog_mps", "wheel_vehicle_speed_mps", "P", "gain", "vy_mps"):
+                "speed_at_cog_mps", "wheel_vehicle_speed_mps", "P", "gain", "vy_mps",
+                "outvote_s"):
         a = np.array([g[key] for g in got])
         b = np.array([w[key] for w in want])
         scale = np.abs(b).max()
@@ -416,6 +431,10 @@ def test_kalman_matches_the_plain_oracle_on_a_long_stop(name):
     assert np.any(run["trusted"] == 4) and np.any(run["trusted"] == 0)
     assert np.abs([w["pitch_rad"] for w in want]).max() > 1e-3
     assert np.abs([w["vy_mps"] for w in want]).max() > 1e-4  # the lateral speed moves
+    if name == "recovering":  # the wheels out-voted the estimate they started under
+        assert want[-1]["recoveries"] >= 1 and max(w["outvote_s"] for w in want) >= 0.03
+    else:
+        assert want[-1]["recoveries"] == 0
 
 
 def _rolling_trace(n_samples: int, seed: int):
@@ -673,6 +692,60 @@ def test_kalman_anchored_wheel_deep_in_slip_is_not_trusted():
             assert e.wheels["trust"][2] == 0.0
     assert anchored_at == pytest.approx(kp.anchor_after_s / H, abs=2)
     assert abs(est["vehicle_speed_mps"] - v) < 0.1
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_kalman_wheels_outvote_a_locked_out_estimate(seed):
+    """A lock-out reproduced: the synthetic stop's rolling (27.8 m/s, every wheel free, the
+    accelerometer biased 0.3 m/s^2) with every wheel reading 1 m/s high at the first
+    sample, so that the estimate starts 1 m/s above the car and the wheels. Without the
+    out-vote (``recover=False``) the speed condition rejects every wheel at every sample
+    and the estimate is still more than 0.9 m/s off at 0.69 s (it coasts on the
+    unlearnt bias). With it, the estimate is back within 0.05 m/s of the truth within
+    0.15 s and stays there: the glitch puts a 1000 m/s^2 spike on the wheels'
+    backward-difference accelerations, which the 10 ms filter brings under
+    ``accel_tol_mps2`` in some 40 ms (the quantisation's noise on them can reset the clock
+    for some 30 ms more), then the wheels must agree with each other, and not with the
+    estimate, for ``recover_after_s`` = 0.05 s."""
+    locked = synthetic_stop("kalman", kalman=KalmanParams(recover=False), bias=0.3,
+                            seed=seed, duration_s=0.69, glitch_mps=1.0)
+    assert np.all(locked["trusted"][1:] == 0)
+    assert locked["v_est"][-1] - locked["v"][-1] > 0.9
+    run = synthetic_stop("kalman", bias=0.3, seed=seed, duration_s=0.69, glitch_mps=1.0)
+    err = np.abs(run["v_est"] - run["v"])
+    back = int(np.argmax(err < 0.05))
+    assert 0 < back <= 0.15 / H, back
+    assert err[back:].max() < 0.05
+    assert np.all(run["trusted"][1:back] == 0)  # locked out until the wheels out-voted it
+
+
+def test_kalman_wheels_at_a_steady_slip_on_ice_do_not_outvote_it():
+    """Ice: every wheel held at 17 % slip by 40 N m (below ``free_torque_nm``, the tyre's
+    whole force on ice), the car at -0.5 m/s^2, the wheels at -0.415 m/s^2 (the same
+    slip), their speeds agreeing exactly, for 2 s after rolling at 14 m/s. The wheels are
+    free by the torque, demand and acceleration conditions but they brake (above
+    ``bias_torque_nm``): no out-vote, and the estimate coasts on the (exact)
+    accelerometer, within 0.01 m/s. With ``bias_torque_nm`` = 50 N m they would count as
+    unbraked and pull the estimate down to the slipping wheels (17 % low)."""
+    for limit, fooled in ((KalmanParams().bias_torque_nm, False), (50.0, True)):
+        kp = KalmanParams(bias_torque_nm=limit)
+        e, meas, imu, inputs, tel = _rolling_estimator(kp, v_mps=14.0)
+        s = e.records.state[0]["kalman"]
+        inputs["applied_torque_nm"] = 40.0
+        inputs["demand_nm"] = 40.0
+        tel["active"] = 1
+        v = 14.0
+        for _ in range(2000):
+            v -= 0.5 * H
+            imu[0]["ax_mps2"] = -0.5
+            meas["wheel_speed_mps"] = 0.83 * v
+            meas["wheel_accel_mps2"] = 0.83 * -0.5
+            est = e.update(meas, imu=imu, inputs=inputs, telemetry=tel, dt_s=H)[0]
+            if not fooled:
+                assert s["recoveries"] == 0
+                assert abs(est["vehicle_speed_mps"] - v) < 0.01
+        if fooled:
+            assert s["recoveries"] >= 1 and est["vehicle_speed_mps"] < 0.85 * v
 
 
 # ---------------------------------------------------------------------------------------

@@ -99,6 +99,36 @@ A wheel counts as *trusted* (``trusted_wheels``, the anchoring clocks) when its 
 at least :data:`TRUSTED`. Before braking all four wheels are trusted, so the bias is learnt
 while the car rolls.
 
+The wheels out-vote the estimate
+--------------------------------
+The speed condition cannot tell an estimate that drifted above the car from wheels that
+slip: once the estimate is more than ``2 (speed_tol_mps + speed_tol_ratio v^-)`` above every
+wheel it rejects them all, and the estimate coasts on the accelerometer for good (locked
+out: the controllers, seeing a large slip, release, the wheels roll free below it). But
+wheels can only all be slow together by braking: when no wheel brakes and every wheel
+rolls free, their common speed is the car's. So, with ``recover`` (the default), at a sample
+where
+
+- every wheel is *free and unbraked*: its trust but for the speed condition is 1 (torque,
+  demand rate, acceleration; ``cos(delta_i) >= COS_MIN``) and its applied torque at most
+  ``bias_torque_nm`` (no wheel brakes: on ice a wheel held at a large slip needs only some
+  50 N m, below ``free_torque_nm``, but not 5 N m), and
+- their speeds agree, ``max_i z_i - min_i z_i <= L_v``, ``L_v = speed_tol_mps +
+  speed_tol_ratio v^-``, and
+- the estimate is off their mean ``zbar = sum_i z_i / n`` by more than that tolerance,
+  ``|zbar - v^-| > L_v``,
+
+the out-vote clock ``outvote_s`` adds the sample's ``dt`` (any other sample, and the first,
+set it to 0: a spike of the readings does not move the estimate). When ``outvote_s >=
+recover_after_s`` (and ``> 0``) the wheels out-vote the estimate: the speed condition is
+dropped at this sample (every wheel's trust is the rest of the rule, 1) and, before the
+updates, ``P_vv <- P_vv + (zbar - v^-)^2`` (a
+process-noise step the size of the disagreement: the estimate, not the wheels, was wrong),
+so that the updates bring it to the wheels within the sample (and the bias, through
+``P_vb``, takes its share when it may learn). ``recoveries`` counts those samples. (In a
+slip cycle a released wheel spins up, its acceleration not the car's, and a wheel still
+braking keeps the clock at 0.)
+
 Re-anchoring
 ------------
 While every wheel is braked the estimate coasts on the accelerometer. As production ABS
@@ -163,7 +193,11 @@ class KalmanParams:
     speed_tol_ratio: float = 0.01  # ... plus this times the estimate
     lateral_leak_s: float = 20.0  # time constant of the lateral speed's leak to 0, s; 0 = no
     # lateral speed (v_y = 0)
-    bias_torque_nm: float = 5.0  # the bias learns only while no wheel's torque exceeds this
+    bias_torque_nm: float = 5.0  # a wheel brakes above this torque, N m: the bias learns
+    # only while no wheel brakes, and the wheels out-vote the estimate only then
+    recover: bool = True  # the wheels out-vote an estimate they all disagree with
+    recover_after_s: float = 0.05  # ... after agreeing (free, unbraked, not with it) this
+    # long, s
     anchor: bool = False  # re-anchor on a rear wheel when no wheel is trusted (off: it costs
     # stopping distance and the estimate holds its 2 % without it on the shipped stops)
     anchor_after_s: float = 0.4  # with no trusted wheel this long (a controller active)
@@ -189,6 +223,8 @@ class KalmanParams:
             ("speed_tol_ratio", finite_non_negative, non_negative),
             ("lateral_leak_s", finite_non_negative, non_negative + " (s)"),
             ("bias_torque_nm", finite_non_negative, non_negative + " (N m)"),
+            ("recover", lambda v, _: isinstance(v, bool), "true or false"),
+            ("recover_after_s", finite_non_negative, non_negative + " (s)"),
             ("anchor", lambda v, _: isinstance(v, bool), "true or false"),
             ("anchor_after_s", finite_positive, positive + " (s)"),
             ("anchor_torque_fraction", lambda v, _: 0.0 <= v <= 1.0, "a number in [0, 1]"),
@@ -201,13 +237,15 @@ class KalmanParams:
         ))
 
 
-#: ``kalman``'s constants: the :class:`KalmanParams` fields by name (``anchor`` 0/1)
+#: ``kalman``'s constants: the :class:`KalmanParams` fields by name (``anchor``,
+#: ``recover`` 0/1)
 PARAMS = np.dtype([
     ("speed_noise_mps", f8), ("accel_noise_mps2", f8), ("bias_walk_mps2", f8),
     ("init_speed_std_mps", f8), ("init_bias_std_mps2", f8),
     ("free_torque_nm", f8), ("demand_rate_max_nmps", f8), ("accel_tol_mps2", f8),
     ("accel_filter_s", f8), ("speed_tol_mps", f8), ("speed_tol_ratio", f8),
     ("lateral_leak_s", f8), ("bias_torque_nm", f8),
+    ("recover", i8), ("recover_after_s", f8),
     ("anchor", i8), ("anchor_after_s", f8), ("anchor_torque_fraction", f8),
     ("anchor_release_ratio", f8), ("anchor_hold_s", f8), ("anchor_max_s", f8),
 ])
@@ -228,6 +266,8 @@ STATE = np.dtype([
     ("anchor_trusted_s", f8),  # time the anchored wheel has been trusted without a break
     ("anchor_torque_nm", f8),  # T_a0: its applied torque when the anchor began
     ("anchors", i8),  # anchors begun so far (picks the next rear wheel)
+    ("outvote_s", f8),  # time the free, unbraked wheels have agreed, but not with v
+    ("recoveries", i8),  # samples at which the wheels out-voted the estimate
 ])
 
 #: ``kalman``'s state of one wheel
@@ -256,8 +296,8 @@ def ramp(x, limit):
 
 
 @jit(inline=True)
-def _trust(p, s, i, c, w, ew, cos_d, dt_s, first, v_pred, a_vehicle):
-    """Wheel ``i``'s trust (the module docstring's rule)."""
+def _free(p, s, i, c, w, cos_d, dt_s, first, a_vehicle):
+    """Wheel ``i``'s trust but for the speed condition (the module docstring's rule)."""
     if cos_d < COS_MIN:
         return 0.0
     anchored = s["anchor_wheel"] == i
@@ -271,10 +311,7 @@ def _trust(p, s, i, c, w, ew, cos_d, dt_s, first, v_pred, a_vehicle):
     if not first and dt_s > 0.0:
         rate = (c["demand_nm"] - w["demand_prev_nm"]) / dt_s
     t = min(t, ramp(rate if rate > 0.0 else 0.0, p["demand_rate_max_nmps"]))
-    t = min(t, ramp(abs(w["accel_filt_mps2"] - a_vehicle), p["accel_tol_mps2"]))
-    short = v_pred - ew["speed_at_cog_mps"]
-    return min(t, ramp(short if short > 0.0 else 0.0,
-                       p["speed_tol_mps"] + p["speed_tol_ratio"] * v_pred))
+    return min(t, ramp(abs(w["accel_filt_mps2"] - a_vehicle), p["accel_tol_mps2"]))
 
 
 @jit
@@ -339,6 +376,8 @@ def estimate(p, s, wheels, first, dt_s, meas, imu, inputs, telemetry, est, est_w
         s["anchor_trusted_s"] = 0.0
         s["anchor_torque_nm"] = 0.0
         s["anchors"] = 0
+        s["outvote_s"] = 0.0
+        s["recoveries"] = 0
         for i in range(nw):
             wheels[i]["kalman"]["accel_filt_mps2"] = meas[i]["wheel_accel_mps2"]
     else:
@@ -358,17 +397,43 @@ def estimate(p, s, wheels, first, dt_s, meas, imu, inputs, telemetry, est, est_w
             w["accel_filt_mps2"] = af + alpha * (meas[i]["wheel_accel_mps2"] - af)
     s["accel_filt_mps2"] = a_vf
 
-    # trust of every wheel, from the predicted speed and the anchor of the previous sample
-    trusted = 0
+    # trust of every wheel, from the predicted speed and the anchor of the previous sample;
+    # the wheels out-vote the estimate when they all agree and it does not
+    tol = p["speed_tol_mps"] + p["speed_tol_ratio"] * v
+    agree = not first
+    lo = hi = est_wheels[0]["speed_at_cog_mps"]
+    mean = 0.0
     for i in range(nw):
         c = inputs[i]
         w = wheels[i]["kalman"]
-        t = _trust(p, s, i, c, w, est_wheels[i], math.cos(c["steer_rad"]), dt_s, first, v,
-                   a_vf)
+        f = _free(p, s, i, c, w, math.cos(c["steer_rad"]), dt_s, first, a_vf)
+        est_wheels[i]["trust"] = f
+        if f < 1.0 or c["applied_torque_nm"] > p["bias_torque_nm"]:
+            agree = False
+        z = est_wheels[i]["speed_at_cog_mps"]
+        lo = min(lo, z)
+        hi = max(hi, z)
+        mean += z
+        w["demand_prev_nm"] = c["demand_nm"]
+    mean /= nw
+    if agree and hi - lo <= tol and abs(mean - v) > tol:
+        s["outvote_s"] += dt_s
+    else:
+        s["outvote_s"] = 0.0
+    outvoted = (p["recover"] != 0 and s["outvote_s"] > 0.0
+                and s["outvote_s"] >= p["recover_after_s"])
+    if outvoted:
+        pvv += (mean - v) * (mean - v)
+        s["recoveries"] += 1
+    trusted = 0
+    for i in range(nw):
+        t = est_wheels[i]["trust"]
+        if not outvoted:
+            short = v - est_wheels[i]["speed_at_cog_mps"]
+            t = min(t, ramp(short if short > 0.0 else 0.0, tol))
         est_wheels[i]["trust"] = t
         if t >= TRUSTED:
             trusted += 1
-        w["demand_prev_nm"] = c["demand_nm"]
 
     # the anchor: its clocks, its end, a new one
     if not first:

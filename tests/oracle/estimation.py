@@ -6,8 +6,9 @@ products (``P <- F P F' + Q``, ``K = P H' / (H P H' + R)``, ``P <- (I - K H) P``
 bias not learning, the gain ``K = [K_v, 0]`` and the Joseph form
 ``P <- (I - K H) P (I - K H)' + K R K'``), the heading-frame kinematics of the speeds
 (``u' = a_x - b + psi' w``, ``w' = a_y - psi' u - w / tau``) from the chassis' attitude, the
-trust rule and the anchoring as plain conditions. It imports no law from the package, only the
-parameter dataclass :class:`~brakesim.estimation.kalman.KalmanParams` (data).
+trust rule, the wheels out-voting the estimate (a process-noise step ``Q_vv`` of the
+disagreement) and the anchoring as plain conditions. It imports no law from the package,
+only the parameter dataclass :class:`~brakesim.estimation.kalman.KalmanParams` (data).
 """
 
 from __future__ import annotations
@@ -143,21 +144,39 @@ class OracleKalman:
         self.demand_prev = list(s.demand)
         v_pred = self.x[0]
 
-        trust = []
+        speed_tol = p.speed_tol_mps + p.speed_tol_ratio * v_pred
+        free, speed_factor = [], []
         for i in range(n):
+            speed_factor.append(ramp(max(v_pred - z[i], 0.0), speed_tol))
             if math.cos(s.steer[i]) < COS_MIN:
-                trust.append(0.0)
+                free.append(0.0)
                 continue
             anchored = i == self.anchor
             torque_limit = p.free_torque_nm
             if anchored:
                 torque_limit = max(torque_limit, p.anchor_release_ratio * self.anchor_torque)
-            factors = [ramp(s.applied[i], torque_limit),
-                       ramp(max(rates[i], 0.0), p.demand_rate_max_nmps),
-                       ramp(abs(self.a_wheel[i] - self.a_vehicle), p.accel_tol_mps2),
-                       ramp(max(v_pred - z[i], 0.0),
-                            p.speed_tol_mps + p.speed_tol_ratio * v_pred)]
-            trust.append(min(factors))
+            free.append(min(ramp(s.applied[i], torque_limit),
+                            ramp(max(rates[i], 0.0), p.demand_rate_max_nmps),
+                            ramp(abs(self.a_wheel[i] - self.a_vehicle), p.accel_tol_mps2)))
+        # the wheels out-vote the estimate: all free (full trust but for the speed), none
+        # braking, agreeing within the speed tolerance, the estimate off their mean by more
+        # than it, for recover_after_s
+        z_mean = sum(z) / n
+        if s.first:
+            self.outvote = 0.0
+            self.recoveries = 0
+        elif (all(f == 1.0 for f in free) and all(t <= p.bias_torque_nm for t in s.applied)
+              and max(z) - min(z) <= speed_tol and abs(z_mean - v_pred) > speed_tol):
+            self.outvote += dt
+        else:
+            self.outvote = 0.0
+        outvoted = p.recover and self.outvote > 0.0 and self.outvote >= p.recover_after_s
+        if outvoted:
+            self.P[0][0] += (z_mean - v_pred) ** 2  # Q_vv of the disagreement
+            self.recoveries += 1
+            trust = list(free)
+        else:
+            trust = [min(free[i], speed_factor[i]) for i in range(n)]
         trusted = sum(1 for t in trust if t >= TRUSTED)
 
         if not s.first:
@@ -216,6 +235,7 @@ class OracleKalman:
                                   self.vy))
                 for i in range(n)],
             "P": [row[:] for row in self.P], "gain": list(self.gain), "vy_mps": self.vy,
+            "outvote_s": self.outvote, "recoveries": self.recoveries,
         }
 
 
