@@ -7,8 +7,9 @@ compiled functions over the records :data:`SENSOR_PARAMS`, :data:`SENSOR_STATE`,
 angles (built fresh for a run by :func:`sensor_records`); :class:`Sensors` fills those
 records and calls them, and the compiled stepping loop calls them on its own copies.
 :data:`PRESETS` names two parameter sets: ``"ideal"`` (``SensorParams()``, the truth) and
-``"production"`` (a 48-tooth tone ring timed edge by edge, read out with the
-``"carried"`` filter, a biased, noisy IMU, the ``kalman`` speed estimate).
+``"production"`` (a 48-tooth tone ring timed edge by edge, its teeth's widths learned,
+read out with the ``"carried"`` filter, a biased, noisy IMU, the ``kalman`` speed
+estimate).
 
 Wheel spin (in this order)
 --------------------------
@@ -33,7 +34,7 @@ Wheel spin (in this order)
          omega = (n_edges - 1) d / (t_last - t_first)          (n_edges >= 2)
 
      with the *nominal* pitch (the ECU does not know the pitch errors, so they show as a
-     pattern repeating once per revolution). With fewer than two edges (or two in one
+     pattern repeating once per revolution), or the learned widths (below). With fewer than two edges (or two in one
      timer tick) the previous value is held, bounded by ``d / (t_k - t_last_edge)`` (the
      speed the next edge would at most give, so a locked wheel's reading decays to 0);
      before the first edge pair exists the true rate is reported (as the count mode does
@@ -62,6 +63,37 @@ Wheel spin (in this order)
      followed without lag (``x`` is exact and no correction arises); a new period's
      surprise ``x_{k-1}(t_k) - x_k(t_k)`` enters the reading continuously and decays in
      ``B`` edge periods; a wheel slower than carried is caught by the bound.
+     *Tooth-error learning* (``tooth_learning_revs = L > 0``; the production preset, ``L`` =
+     20): the ECU counts edges, so it knows each edge's tooth as its count modulo ``N``
+     (relative to the first edge; no absolute reference). Each wheel keeps ``N`` learned
+     widths ``f_j`` (fractions of a revolution, initially ``1 / N``). At each edge ``c``,
+     once ``3 N + 1`` edges exist, with ``T_1 = t_c - t_{c-N}``, ``T_0 = t_{c-N} -
+     t_{c-2N}``, ``T_{-1} = t_{c-2N} - t_{c-3N}``, and only when the three revolutions
+     agree, ``|T_1 - T_0| <= g T_1`` and ``|T_0 - T_{-1}| <= g T_1`` (``g =
+     tooth_learning_gate``, 0.1 %: the wheel near a constant speed; three revolutions, as
+     two agree at an ABS cycle's turning point), the tooth of the edge ``e = c - N`` a
+     revolution back is learned from its period ``P = t_e - t_{e-1}`` and the revolution
+     centred on it, ``T_e = t_{e+h} - t_{e+h-N}`` (``h = N // 2``), so that the gated
+     revolutions hold the period's past and future (the onset of a deceleration is seen
+     before it reaches the period)::
+
+         rho = (1 - T_1 / T_0) / ((t_c - t_{c-2N}) / 2)              (alpha / omega)
+         r = (P / T_e) (1 + rho ((t_e + t_{e-1}) - (t_{e+h} + t_{e+h-N})) / 2)
+         f_j <- f_j + (r - f_j) / min(k_j + 1, L)        (j = e mod N, k_j its updates so far)
+
+     (``P / T_e`` is ``f_j`` times the ratio of the revolution's mean speed to the
+     period's; the bracket corrects that to first order with the acceleration of the two
+     last revolutions' mean speeds, ``2 pi / T`` at their middles: exact on a constant
+     acceleration, and pitch-free as whole revolutions are). The period speed, the
+     edge-baseline acceleration and the bound ``d / (t - t_last)`` then use the learned
+     angle ``2 pi sum f_j / sum f`` of their periods instead of ``k d`` (the bound: the
+     next tooth's); ``sum f`` in tooth order, taken afresh at each update. A wheel turning
+     back emits edges of the teeth in reverse and shifts the count against the teeth (a
+     passive sensor cannot tell); the table then relearns at the forgetting rate. A speed
+     oscillating with the revolution's period is indistinguishable from pitch errors (the
+     gate passes what repeats every revolution). Storage: the row of the edge ring holds
+     ``E`` edge times, then the ``N`` widths and their ``N`` update counts
+     (:attr:`SensorRecords.edges`); ``E`` is at least ``3 N + 1``.
      Timer quantisation bound at a constant spin: with ``k`` periods spanning ``T``
      seconds, ``|omega_meas - omega| < omega res / (T - res)``. :class:`Sensors`, called
      only at samples, runs :func:`tone_ring_step` once per call with the sample's angle:
@@ -273,7 +305,7 @@ SENSOR_WHEEL_STATE = np.dtype([
     ("edge_accel_omega_radps", f8),  # the newer of its two K-edge speeds
     ("edge_accel_t_mid_s", f8),  # the middle of that speed's edges
     ("edge_count", i8),  # edges this wheel's tone ring has emitted (the newest: count - 1)
-    ("tooth_width_sum", f8),  # the sum of the learned widths (1 but for the learning's drift)
+    ("tooth_width_sum", f8),  # the sum of the learned widths in tooth order (about 1)
 ])
 
 #: columns of the encoder ring ``ring[wheel, slot, :]``: edge count, time of the sample [s]
@@ -535,45 +567,54 @@ def _edge_angle(p, wheel, row, c0, c1):
 @jit(inline=True)
 def _learn_tooth(p, wheel, row):
     """Tooth-error learning at a wheel's newest edge ``c`` (module docstring): the period
-    ``P = t_c - t_{c-1}`` against the revolution ``T_1 = t_c - t_{c-N}``, corrected to
-    first order for the acceleration of the two revolutions' mean speeds (``T_0 =
-    t_{c-N} - t_{c-2N}``), into the width of tooth ``c mod N`` with the gain
-    ``1 / min(k + 1, L)`` (``k`` its updates so far), when the last three revolutions
-    agree, ``|T_1 - T_0| <= g T_1`` and ``|T_0 - T_{-1}| <= g T_1`` (``T_{-1} = t_{c-2N}
-    - t_{c-3N}``). Needs ``3 N + 1`` edges held."""
+    ``P = t_e - t_{e-1}`` of the edge ``e = c - N`` one revolution back against the
+    revolution centred on it, ``T_e = t_{e+h} - t_{e+h-N}`` (``h = N // 2``), corrected to
+    first order for the acceleration of the last two revolutions' mean speeds
+    (``T_1 = t_c - t_{c-N}``, ``T_0 = t_{c-N} - t_{c-2N}``), into the width of tooth
+    ``e mod N`` with the gain ``1 / min(k + 1, L)`` (``k`` its updates so far), when the
+    last three revolutions agree, ``|T_1 - T_0| <= g T_1`` and ``|T_0 - T_{-1}| <= g T_1``
+    (``T_{-1} = t_{c-2N} - t_{c-3N}``). Needs ``3 N + 1`` edges held."""
     n_teeth = p["encoder_teeth"]
     n = wheel["edges_held"]
     if n < 3 * n_teeth + 1:
         return
     cap = p["edge_ring_size"]
     head = wheel["edge_head"]
-    t_c = row[(head + n - 1) % cap]
-    t_p = row[(head + n - 2) % cap]
-    t_1 = row[(head + n - 1 - n_teeth) % cap]
-    t_0 = row[(head + n - 1 - 2 * n_teeth) % cap]
+    newest = head + n - 1  # slot of edge c (mod cap); edge c - m at newest - m
+    t_c = row[newest % cap]
+    t_1 = row[(newest - n_teeth) % cap]
+    t_0 = row[(newest - 2 * n_teeth) % cap]
     rev1 = t_c - t_1
     rev0 = t_1 - t_0
-    period = t_c - t_p
-    if not (period > 0.0 and rev1 > period and rev0 > 0.0):
-        return
     gate = p["tooth_learning_gate"] * rev1
-    if abs(rev1 - rev0) > gate:
+    if not (rev1 > 0.0 and abs(rev1 - rev0) <= gate
+            and abs(rev0 - (t_0 - row[(newest - 3 * n_teeth) % cap])) <= gate):
         return
-    if abs(rev0 - (t_0 - row[(head + n - 1 - 3 * n_teeth) % cap])) > gate:
+    half = n_teeth // 2
+    t_e = t_1  # edge e = c - N
+    t_p = row[(newest - n_teeth - 1) % cap]
+    t_a = row[(newest - n_teeth + half) % cap]  # edge e + h
+    t_b = row[(newest - 2 * n_teeth + half) % cap]  # edge e + h - N
+    period = t_e - t_p
+    rev = t_a - t_b
+    if not (period > 0.0 and rev > period):
         return
-    # alpha / omega_1 from the revolutions' mean speeds 2 pi / T at their middles
+    # alpha / omega at the centred revolution's middle, from the revolutions' mean speeds
+    # 2 pi / T at their middles (the two last revolutions)
     rel_accel = (1.0 - rev1 / rev0) / (0.5 * (t_c - t_0))
-    ratio = period / rev1 * (1.0 + rel_accel * 0.5 * (t_p - t_1))  # t_mid_j - t_mid_1
-    j = (wheel["edge_count"] - 1) % n_teeth
+    ratio = period / rev * (1.0 + rel_accel * 0.5 * ((t_e + t_p) - (t_a + t_b)))
+    j = (wheel["edge_count"] - 1 - n_teeth) % n_teeth
     k_col = cap + n_teeth + j
     k = row[k_col]
     revs = p["tooth_learning_revs"]
     gain = 1.0 / (k + 1.0) if k + 1.0 < revs else 1.0 / revs
     old = row[cap + j]
-    new = old + gain * (ratio - old)
-    row[cap + j] = new
+    row[cap + j] = old + gain * (ratio - old)
     row[k_col] = k + 1.0
-    wheel["tooth_width_sum"] += new - old
+    total = 0.0  # the sum afresh, in tooth order (no drift of a running sum)
+    for q in range(n_teeth):
+        total += row[cap + q]
+    wheel["tooth_width_sum"] = total
 
 
 @jit
@@ -991,7 +1032,7 @@ def sensor_records(params: SensorParams, sample_time_s: float, n_wheels: int) ->
     edges = np.zeros((n_wheels, size + (2 * n_teeth if learn else 0)))
     if learn:
         edges[:, size:size + n_teeth] = 1.0 / n_teeth
-        wheels["tooth_width_sum"] = np.full(n_teeth, 1.0 / n_teeth).sum()
+        wheels["tooth_width_sum"] = sum([1.0 / n_teeth] * n_teeth)  # in tooth order
     return SensorRecords(p, state, wheels, np.zeros((n_wheels, window + 1, 2)), edges,
                          tooth_edges(params, n_wheels))
 

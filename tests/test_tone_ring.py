@@ -188,17 +188,28 @@ def test_a_locked_wheel_decays_to_zero(read_out):
 DT = 0.00025  # physics step, s (4 per controller period)
 
 
-def physics_stop(duration_s: float = 3.6):
+def physics_stop(duration_s: float = 3.6, roll_s: float = 0.0):
     """Per physics step (t, spins, angles) of 4 wheels: a stop from 30 m/s at 9 m/s^2 with
     slip cycles, each wheel locked alone once for 80 ms, all locked in 2.0..2.15 s, wheel 3
     rolling back at 4 rad/s in 3.40..3.45 s (after the car stopped at 3.33 s). Angles:
-    trapezoid integral of the spin."""
+    trapezoid integral of the spin. ``roll_s`` > 0: first ``roll_s`` of free rolling
+    slowing at 0.3 m/s^2 from 30 m/s (the stop's times then count from its end)."""
     rows = []
     angles = [0.1, 2.0, 4.0, 5.5]
     prev = None
-    for k in range(round(duration_s / DT)):
-        t = k * DT
-        v_car = max(0.0, 30.0 - 9.0 * t)
+    for k in range(round((duration_s + roll_s) / DT)):
+        t_all = k * DT
+        if t_all < roll_s:
+            v_roll = 30.0 - 0.3 * t_all
+            spins = [v_roll * (1.02 if i % 2 else 1.0) / R for i in range(4)]
+            if prev is not None:
+                angles = [a + 0.5 * (w + w0) * DT for a, w, w0 in zip(angles, spins, prev,
+                                                                        strict=True)]
+            prev = spins
+            rows.append((t_all, spins, list(angles)))
+            continue
+        t = t_all - roll_s
+        v_car = max(0.0, 30.0 - 0.3 * roll_s - 9.0 * t)
         spins = []
         for i in range(4):
             slip = 0.125 * (1.0 - math.cos(2 * math.pi * (3.1 + 0.4 * i) * t + i))
@@ -211,7 +222,7 @@ def physics_stop(duration_s: float = 3.6):
             angles = [a + 0.5 * (w + w0) * DT for a, w, w0 in zip(angles, spins, prev,
                                                                     strict=True)]
         prev = spins
-        rows.append((t, spins, list(angles)))
+        rows.append((t_all, spins, list(angles)))
     return rows
 
 
@@ -227,16 +238,23 @@ CASES = {
         encoder_teeth=60, encoder_window_s=0.003, tooth_pitch_error=0.005,
         timer_resolution_s=1e-5, encoder_filter="carried", encoder_blend=1.5,
         encoder_horizon=0.5, wheel_speed_min_mps=0.3, seed=3),
+    # the production tone ring learning its teeth (after 0.8 s of rolling), carried
+    "production_learning": modelled(PRESETS["production"], omega_noise_std_radps=0.4, seed=8,
+                                    wheel_speed_min_mps=0.5, encoder_filter="carried"),
     "pitch_w5ms_coarse_timer": SensorParams(
         encoder_teeth=100, encoder_window_s=0.005, tooth_pitch_error=0.01,
         timer_resolution_s=2e-5, wheel_speed_min_mps=0.3, seed=2),
 }
 
 
+#: the cases stopped after a rolling lead-in [s]
+ROLL_S = {"production_learning": 0.8}
+
+
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_tone_ring_kernels_match_the_oracle_on_a_stop(name):
     params = CASES[name]
-    rows = physics_stop()
+    rows = physics_stop(roll_s=ROLL_S.get(name, 0.0))
     every = round(H / DT)
     rec = sensor_records(params, H, 4)
     p, s = rec.params[0], rec.state[0]
@@ -272,6 +290,11 @@ def test_tone_ring_kernels_match_the_oracle_on_a_stop(name):
     assert np.abs(got - truths).max() > 1.0
     assert (got == 0.0).sum() > 100 and (truths[:, 3] < 0).any()
     assert got[truths[:, 3] < 0, 3].min() >= 0.0
+    if name in ROLL_S:  # the teeth were learned, as the oracle learned them
+        e, n = int(p["edge_ring_size"]), params.encoder_teeth
+        assert rec.edges[:, e + n:].min() >= 5
+        np.testing.assert_allclose(rec.edges[:, e:e + n], oracle.widths, rtol=1e-12, atol=0)
+        assert np.abs(rec.edges[:, e:e + n] * n - 1).max() > 1e-3
 
 
 # --- the carried read-out between edges -------------------------------------------------
@@ -403,3 +426,148 @@ def test_edge_baseline_acceleration_sees_a_wheel_lock():
     t, _, _, acc = _read_ring(prod, spin, 0.4, accel=True)
     assert np.abs(acc[(t > 0.1) & (t < 0.3)]).max() < 1.0
     assert acc[(t > 0.3) & (t <= 0.31)].min() < -49.0
+
+
+# --- tooth-error learning ---------------------------------------------------------------
+
+
+def _learned(rec, wheel: int):
+    """(learned widths f / sum f, raw widths f, update counts) of one wheel, by edge count
+    mod N (the layout of SensorRecords.edges)."""
+    e, n = int(rec.params[0]["edge_ring_size"]), int(rec.params[0]["encoder_teeth"])
+    f = rec.edges[wheel, e:e + n]
+    return (f / rec.wheels[wheel]["tooth_width_sum"], f.copy(),
+            rec.edges[wheel, e + n:e + 2 * n].copy())
+
+
+def _true_shares(rec, wheel: int, phase_rad: float):
+    """The true width of the tooth whose period ends at edge count ``c`` (slot ``c mod
+    N``), as a fraction of a revolution, read from the tooth table: the first edge the
+    ring emits is the first edge angle above the starting phase."""
+    teeth = rec.teeth[wheel]
+    n = len(teeth) - 1
+    widths = np.diff(teeth) / (2 * math.pi)  # widths[m]: the period ending at edge m + 1
+    q0 = int(np.searchsorted(teeth[:n], phase_rad % (2 * math.pi), side="right"))
+    return np.array([widths[(q0 + s - 1) % n] for s in range(n)])
+
+
+LEARN = SensorParams(encoder_teeth=48, tooth_pitch_error=0.01, timer_resolution_s=1e-6,
+                     tooth_learning_revs=20.0, seed=7)
+
+
+def test_learned_widths_converge_at_a_constant_spin():
+    """92.6 rad/s (100 km/h on 0.3 m: a revolution T = 67.9 ms, an edge every 1.41 ms),
+    1 % pitch errors, 1 s: learning starts after three revolutions and each tooth is
+    learned once per revolution (>= 10 updates). Each update's share
+    ``r = (P_q / T_q) (1 + rho (t_{c-1} - t_{c-N}) / 2)`` has, at a constant spin, the
+    edges' quantisation as its only error: ``|P_q - P|, |T_q - T| < res`` give
+    ``|P_q / T_q - f| < res (1 + f) / (T - res)``, and the acceleration term (zero in
+    truth) is ``|1 - T_1q / T_0q| / T`` times at most ``T / 2``: below ``res / (T - res)``
+    relative, so ``|r - f| < b = res (1 + 2 f) / (T - 2 res)``. The running mean and the
+    forgetting average are convex combinations of updates, so every learned width is
+    within ``b`` of its tooth after the first update (no dependence on the start), and the
+    normalised share ``f / sum f`` within ``b (1 + N f) / (1 - N b)``. With an exact timer
+    the widths are the tooth table's to 1e-12. The nominal ``1 / N`` is off by far more
+    (the pattern, 10x the bound)."""
+    omega, phase = 92.6, 0.0123
+    for res in (1e-6, 0.0):
+        params = dataclasses.replace(LEARN, timer_resolution_s=res)
+        _, rec = run_constant_spin(params, omega, [phase], 1000)
+        shares, raw, counts = _learned(rec, 0)
+        true = _true_shares(rec, 0, phase)
+        assert counts.min() >= 10
+        period = 2 * math.pi / omega
+        f = true.max()
+        b = res * (1 + 2 * f) / (period - 2 * res)
+        if res:
+            assert np.abs(raw - true).max() < b
+            assert np.abs(shares - true).max() < b * (1 + 48 * f) / (1 - 48 * b)
+        else:
+            np.testing.assert_allclose(shares, true, rtol=1e-12, atol=0)
+        assert np.abs(1 / 48 - true).max() > 10 * b
+
+
+def test_learned_widths_take_the_pitch_pattern_out_of_the_speed():
+    """The same spin and ring (1 us timer), read edge by edge: once learned (after 1 s),
+    every sample's error is below the timer bound ``omega res / (T - res)`` plus the
+    learning's bound of the test above (``omega b (1 + N f) / (1 - N b) / f_min``), and its
+    rms below the timer bound itself; the nominal pitch's error carries the pattern (rms
+    above 5x the timer bound)."""
+    omega, phase, res = 92.6, 0.0123, 1e-6
+    out, rec = run_constant_spin(LEARN, omega, [phase], 1600)
+    off, _ = run_constant_spin(dataclasses.replace(LEARN, tooth_learning_revs=0.0), omega,
+                               [phase], 1600)
+    true = _true_shares(rec, 0, phase)
+    bound = timer_bound(omega, 48, 0.0, res)
+    period = 2 * math.pi / omega
+    b = res * (1 + 2 * true.max()) / (period - 2 * res)
+    learn_bound = omega * b * (1 + 48 * true.max()) / (1 - 48 * b) / true.min()
+    err = out[1000:, 0] - omega
+    err_off = off[1000:, 0] - omega
+    assert np.abs(err).max() < bound + learn_bound
+    assert np.sqrt(np.mean(err ** 2)) < bound
+    assert np.sqrt(np.mean(err_off ** 2)) > 5 * bound
+
+
+def test_learning_does_not_drift_under_a_constant_deceleration():
+    """Learned at 92.6 rad/s for 1 s (exact timer, 1 % pitch errors; the shares then the
+    table's to 1e-12), then decelerating at a constant ``alpha`` from t = 1 s. A share is
+    learned from the period one revolution back against the revolution centred on it,
+    only when the last three revolutions agree (gate g = 0.1 %), corrected to first order
+    for the revolutions' acceleration: exact on a constant acceleration. Only the updates
+    whose three revolutions hold the onset (at most 3 per tooth) see a changing
+    acceleration; each is off by at most the speed change over a revolution,
+    ``alpha T / omega`` relative, weighted ``1 / L``: a transient below ``3 alpha T /
+    (omega L)``. After it the updates are exact, so the error can only decay, by
+    ``(1 - 1 / L)`` per update: at the end it is below that decay of the error 4
+    revolutions after the onset (+1e-12), which any drift (a systematic error in the
+    updates) would exceed.
+
+    (a) 60 rad/s^2 (18 m/s^2): the revolution time grows 4 % per revolution, and the
+    gate shuts within ``sqrt(2 g T omega / alpha)`` = 15 ms of the onset (less than a
+    revolution: at most one update per tooth), while the period and the revolution
+    centred on it are still before the onset (their factor exact); only the correction,
+    from the last two revolutions (the newest holding the onset), errs, by at most
+    ``|1 - T_1 / T_0| / T_0 |t_mid_P - t_mid_rev|`` <= ``g (1 + 2 g) f`` (the gate bounds
+    ``|T_1 - T_0|``, the middles are at most a period ``f T`` apart): weighted ``1 / L``,
+    and doubled by the sum the shares are normalised with, every share within
+    ``2 g (1 + 2 g) f_max / L`` = 2e-6 of its tooth, for good. (b) 0.4 rad/s^2 for 3 s, inside the
+    gate (3e-4 per revolution): more than 40 updates per tooth, within the transient bound
+    (9e-6) throughout, decaying as stated."""
+    omega0, phase, revs = 92.6, 0.0123, LEARN.tooth_learning_revs
+    params = dataclasses.replace(LEARN, timer_resolution_s=0.0)
+    period_rev = 2 * math.pi / omega0
+    for alpha, duration_s in ((60.0, 1.0), (0.4, 3.0)):
+        rec = sensor_records(params, H, 1)
+        p, s = rec.params[0], rec.state[0]
+        truth, meas = np.zeros(1, CONTACT_OUT), np.zeros(1, MEASUREMENT)
+        dt, t_brake = 1e-4, 1.0
+        true = _true_shares(rec, 0, phase)
+        errors, after = [], None
+        for k in range(round((t_brake + duration_s) / dt) + 1):
+            t = k * dt
+            tb = max(0.0, t - t_brake)
+            angle = np.array([phase + omega0 * t - 0.5 * alpha * tb * tb])
+            truth["omega_radps"] = omega0 - alpha * tb
+            tone_ring_step(p, rec.wheels, rec.edges, rec.teeth, t, angle)
+            if k % 10 == 0:
+                measure_wheels(p, s, rec.wheels, rec.ring, rec.edges, t, truth, angle,
+                               np.zeros(1), np.full(1, R), meas)
+                shares, _, counts = _learned(rec, 0)
+                errors.append(np.abs(shares / true - 1).max())
+                if after is None and t >= t_brake + 4 * period_rev:
+                    after = (errors[-1], counts.min())
+            if k == round(t_brake / dt):
+                assert errors[-1] < 1e-12 and counts.min() >= 10
+                errors = []
+        shares, _, counts = _learned(rec, 0)
+        if alpha > 1.0:
+            g = params.tooth_learning_gate
+            assert max(errors) < 2 * g * (1 + 2 * g) * true.max() / revs
+            assert counts.min() == after[1]  # shut
+        else:
+            transient = 3 * alpha * period_rev / (omega0 * revs)
+            assert counts.min() >= after[1] + 40
+            assert max(errors) < transient
+            assert errors[-1] <= (1 - 1 / revs) ** (counts.min() - after[1]) * after[0] + 1e-12
+            assert after[0] > 1e-8  # the transient is there: the decay is measured

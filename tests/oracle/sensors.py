@@ -4,7 +4,8 @@ The implementation ``brakesim.sensors.Sensors.measure`` had before the law was c
 (deques of edge counts, lists, ``random.Random`` draws inline), kept as an independent
 reference for ``tests/test_sensors.py``, with the tone ring timed edge by edge
 (:class:`OracleToneRing`: a sorted list of every edge angle, bisected, instead of the
-package's modular search) and the inertial sensor (:func:`imu_reading`). Same constructor
+package's modular search; each tooth's learned width from the full list of edges, by
+its index, instead of a ring) and the inertial sensor (:func:`imu_reading`). Same constructor
 and ``measure``/``reset`` as :class:`brakesim.sensors.Sensors`; the parameters, the
 returned :class:`~brakesim.sensors.WheelMeasurement` and the teeth's edge angles
 (``brakesim.sensors.tooth_edges``, the per-wheel draw of the pitch errors) are the
@@ -26,7 +27,8 @@ from brakesim.sensors import SensorParams, WheelMeasurement, tooth_edges
 TIMING_FIELDS = ("encoder_teeth", "encoder_mode", "encoder_window_s", "timer_resolution_s",
                  "tooth_pitch_error", "wheel_speed_min_mps", "accel_bias_mps2",
                  "accel_noise_mps2", "gyro_noise_radps", "omega_noise_std_radps", "seed",
-                 "accel_filter_s", "slip_speed_min_mps", "accel_baseline_s")
+                 "accel_filter_s", "slip_speed_min_mps", "accel_baseline_s",
+                 "tooth_learning_revs", "tooth_learning_gate")
 
 
 def modelled(params: SensorParams, **changes) -> SensorParams:
@@ -37,12 +39,14 @@ def modelled(params: SensorParams, **changes) -> SensorParams:
 
 
 def edge_ring_capacity(teeth: int, window_s: float, baseline_s: float,
-                       sample_time_s: float) -> int:
+                       sample_time_s: float, learning: bool = False) -> int:
     """The edges the package's ring holds per wheel (its documented size): every edge of
     the longer of the window and the acceleration's baseline, plus one controller period,
-    at 400 rad/s, plus 2. The edge-baseline acceleration can use no older edge."""
+    at 400 rad/s, plus 2; with tooth learning at least three revolutions' edges, 3 N + 1.
+    The edge-baseline acceleration can use no older edge."""
     span = max(window_s, baseline_s)
-    return math.ceil(teeth * 400.0 / (2.0 * math.pi) * (span + sample_time_s)) + 2
+    size = math.ceil(teeth * 400.0 / (2.0 * math.pi) * (span + sample_time_s)) + 2
+    return max(size, 3 * teeth + 1) if learning else size
 
 
 class OracleToneRing:
@@ -77,6 +81,13 @@ class OracleToneRing:
         self.baseline = params.accel_baseline_s
         self.accel: list[list[float] | None] = [None] * n
         self.bounded = [False] * n
+        # tooth-error learning (tooth_learning_revs > 0): per wheel the learned width of
+        # each tooth (a fraction of a revolution; the tooth of edge m is m mod N, m its
+        # index in the wheel's edge list) and how often it was learned
+        self.learn_revs = params.tooth_learning_revs
+        self.learn_gate = params.tooth_learning_gate
+        self.widths = [[1.0 / self.n_teeth] * self.n_teeth for _ in range(n)]
+        self.updates = [[0] * self.n_teeth for _ in range(n)]
         # every edge angle of revolutions lo_rev .. lo_rev + len // N - 1, sorted
         self._angles: list[list[float]] = [[] for _ in range(n)]
         self._lo_rev = [0] * n
@@ -113,7 +124,49 @@ class OracleToneRing:
                     if self.res > 0:
                         t = math.floor(t / self.res) * self.res
                     self.edges[i].append(t)
+                    if self.learn_revs > 0:
+                        self._learn(i)
             self.prev[i] = (t_s, a1)
+
+    def _learn(self, i: int) -> None:
+        """At wheel ``i``'s newest edge, when the last three revolution times differ by at
+        most the gate times the last: the tooth of the edge a revolution back, its period's
+        time over that of the revolution centred on it (from half a revolution before to
+        half a revolution after), scaled by the speed ratio of the period's middle to that
+        revolution's middle, the ratio taken from the line through the last two
+        revolutions' mean speeds; a running mean up to L updates, then forgetting."""
+        ev, n = self.edges[i], self.n_teeth
+        if len(ev) < 3 * n + 1:
+            return
+        revs = [ev[-1 - q * n] - ev[-1 - (q + 1) * n] for q in range(3)]  # T1, T0, T-1
+        limit = self.learn_gate * revs[0]
+        if not (revs[0] > 0 and abs(revs[0] - revs[1]) <= limit
+                and abs(revs[1] - revs[2]) <= limit):
+            return
+        e = len(ev) - 1 - n  # the edge a revolution back
+        lo, hi = e + n // 2 - n, e + n // 2  # the revolution centred on its period
+        period, rev = ev[e] - ev[e - 1], ev[hi] - ev[lo]
+        if not (period > 0 and rev > period):
+            return
+        mid1, mid0 = (ev[-1] + ev[-1 - n]) / 2, (ev[-1 - n] + ev[-1 - 2 * n]) / 2
+        w1, w0 = 2 * math.pi / revs[0], 2 * math.pi / revs[1]
+        slope = (w1 - w0) / (mid1 - mid0)  # the speed's slope, rad/s^2
+        mid_p, mid_rev = (ev[e] + ev[e - 1]) / 2, (ev[hi] + ev[lo]) / 2
+        share = period / rev * (1 + slope * (mid_p - mid_rev) / w1)
+        j = e % n
+        k = self.updates[i][j]
+        gain = 1 / (k + 1) if k + 1 < self.learn_revs else 1 / self.learn_revs
+        self.widths[i][j] += gain * (share - self.widths[i][j])
+        self.updates[i][j] = k + 1
+
+    def _angle(self, i: int, first: int, last: int) -> float:
+        """The angle from edge ``first`` to edge ``last`` of wheel ``i`` (indices in its
+        edge list): ``last - first`` nominal pitches, or the learned teeth's shares."""
+        if self.learn_revs <= 0:
+            return (last - first) * self.pitch
+        widths = self.widths[i]
+        return 2 * math.pi * sum(widths[m % self.n_teeth] for m in range(first + 1, last + 1)) \
+            / sum(widths)
 
     def _carry(self, i: int, t_s: float) -> float:
         """The held period speed plus its slope times ``min(t - t_mid, H T)``."""
@@ -135,7 +188,8 @@ class OracleToneRing:
         ev = self.edges[i]
         if len(ev) < 3:
             return
-        cap = edge_ring_capacity(self.n_teeth, self.window, self.baseline, self.sample_time_s)
+        cap = edge_ring_capacity(self.n_teeth, self.window, self.baseline, self.sample_time_s,
+                                 self.learn_revs > 0)
         held = min(len(ev), cap)
         st = self.accel[i]
         if st is None or ev[-1] != st[1]:
@@ -144,7 +198,9 @@ class OracleToneRing:
                       if ev[-1] - ev[-1 - 2 * k] >= self.baseline), k_max)
             t2, t1, t0 = ev[-1], ev[-1 - k], ev[-1 - 2 * k]
             if t2 > t1 > t0:
-                w1, w0 = k * self.pitch / (t2 - t1), k * self.pitch / (t1 - t0)
+                last = len(ev) - 1
+                w1 = self._angle(i, last - k, last) / (t2 - t1)
+                w0 = self._angle(i, last - 2 * k, last - k) / (t1 - t0)
                 st = [(w1 - w0) / ((t2 - t0) / 2.0), t2, w1, (t2 + t1) / 2.0]
             elif st is not None:
                 st[1] = ev[-1]
@@ -162,8 +218,9 @@ class OracleToneRing:
         start = max(0, bisect.bisect_right(ev, t_s - self.window) - 1)
         used = ev[start:]
         before = self._carry(i, t_s) if self.carried and self.held[i] is not None else 0.0
+        nxt = self._angle(i, len(ev) - 1, len(ev)) if ev else self.pitch  # the next tooth
         if len(used) >= 2 and used[-1] > used[0]:
-            w = (len(used) - 1) * self.pitch / (used[-1] - used[0])
+            w = self._angle(i, start, len(ev) - 1) / (used[-1] - used[0])
             t_mid = (used[0] + used[-1]) / 2.0
             period = self.period[i]
             if used[-1] != period[3]:
@@ -184,16 +241,16 @@ class OracleToneRing:
                     if t_s > t0 else c0
                 c += before - now
             y = now + c
-            bounded = t_s > ev[-1] and self.pitch / (t_s - ev[-1]) < y
+            bounded = t_s > ev[-1] and nxt / (t_s - ev[-1]) < y
             if bounded:
-                y = self.pitch / (t_s - ev[-1])
+                y = nxt / (t_s - ev[-1])
             y = max(y, 0.0)
             self.correction[i] = (y - now, t_s)
             return y, bounded
         if self.held[i] is None:
             return true_rate, False
-        if t_s > ev[-1] and self.pitch / (t_s - ev[-1]) < self.held[i]:
-            return self.pitch / (t_s - ev[-1]), True
+        if t_s > ev[-1] and nxt / (t_s - ev[-1]) < self.held[i]:
+            return nxt / (t_s - ev[-1]), True
         return self.held[i], False
 
 
