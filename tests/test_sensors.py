@@ -214,6 +214,11 @@ def test_estimate_rise_is_rate_limited_and_never_above_fastest_wheel() -> None:
         ({"accel_noise_mps2": -0.1}, "accel_noise_mps2"),
         ({"gyro_noise_radps": math.nan}, "gyro_noise_radps"),
         ({"preset": "race"}, "preset"),
+        ({"tooth_learning_revs": 0.5}, "tooth_learning_revs"),
+        ({"tooth_learning_revs": -1.0}, "tooth_learning_revs"),
+        ({"tooth_learning_revs": float("nan")}, "tooth_learning_revs"),
+        ({"tooth_learning_gate": 0.0}, "tooth_learning_gate"),
+        ({"tooth_learning_gate": float("inf")}, "tooth_learning_gate"),
     ],
 )
 def test_invalid_sensor_params(kwargs: dict, field: str) -> None:
@@ -488,6 +493,25 @@ def test_sensor_records_pack_the_parameters():
     assert (q["tooth_pitch_error"], q["wheel_speed_min_mps"]) == (0.002, 0.1)
     assert sensor_records(SensorParams(encoder_teeth=50, encoder_mode="count"), H,
                           1).params[0]["encoder_period"] == 0
+    assert row["tooth_learning_revs"] == 0.0 and row["edge_ring_size"] == 15
+
+
+def test_sensor_records_hold_the_learned_teeth_after_the_edge_times():
+    """With tooth learning a row of the edge ring is E edge times (E at least three
+    revolutions, 3 N + 1), then N widths at 1 / N and N update counts at 0; the width sum
+    is 1 (to rounding); off (or counted edges) the ring is the plain one."""
+    p = SensorParams(encoder_teeth=50, tooth_learning_revs=8.0, tooth_learning_gate=0.002)
+    rec = sensor_records(p, H, 3)
+    row = rec.params[0]
+    e = row["edge_ring_size"]
+    assert e == 151 and row["encoder_teeth"] == 50 and rec.edges.shape == (3, 151 + 100)
+    assert (row["tooth_learning_revs"], row["tooth_learning_gate"]) == (8.0, 0.002)
+    assert (rec.edges[:, e:e + 50] == 1 / 50).all() and (rec.edges[:, e + 50:] == 0).all()
+    assert rec.wheels["tooth_width_sum"] == pytest.approx(1.0, abs=1e-15)
+    counted = sensor_records(dataclasses.replace(p, encoder_mode="count"), H, 3)
+    assert counted.params[0]["tooth_learning_revs"] == 0.0
+    assert counted.edges.shape == sensor_records(
+        dataclasses.replace(p, encoder_mode="count", tooth_learning_revs=0.0), H, 3).edges.shape
 
 
 def test_tooth_pitch_errors_are_seeded_per_wheel_and_close_the_ring():
@@ -515,6 +539,8 @@ def test_presets():
         0.002, 0.1, 0.0)
     assert (prod.accel_bias_mps2, prod.accel_noise_mps2, prod.gyro_noise_radps) == (
         0.1, 0.05, 0.002)
+    assert (prod.tooth_learning_revs, prod.tooth_learning_gate) == (20.0, 0.001)
+    assert SensorParams().tooth_learning_revs == 0.0  # off unless asked for
     # the name only records where the parameters started from
     assert dataclasses.replace(SensorParams(), preset="production").encoder_teeth == 0
 
