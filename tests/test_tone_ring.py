@@ -459,11 +459,13 @@ def test_learned_widths_converge_at_a_constant_spin():
     """92.6 rad/s (100 km/h on 0.3 m: a revolution T = 67.9 ms, an edge every 1.41 ms),
     1 % pitch errors, 1 s: learning starts after three revolutions and each tooth is
     learned once per revolution (>= 10 updates). Each update's share
-    ``r = (P_q / T_q) (1 + rho (t_{c-1} - t_{c-N}) / 2)`` has, at a constant spin, the
-    edges' quantisation as its only error: ``|P_q - P|, |T_q - T| < res`` give
+    ``r = (P_q / T_q) (1 + rho dt_mid)`` (the period against the revolution centred on
+    it, ``dt_mid`` their middles' distance) has, at a constant spin, the edges'
+    quantisation as its only error: ``|P_q - P|, |T_q - T| < res`` give
     ``|P_q / T_q - f| < res (1 + f) / (T - res)``, and the acceleration term (zero in
-    truth) is ``|1 - T_1q / T_0q| / T`` times at most ``T / 2``: below ``res / (T - res)``
-    relative, so ``|r - f| < b = res (1 + 2 f) / (T - 2 res)``. The running mean and the
+    truth) is ``|1 - T_1q / T_0q| / T`` (below ``2 res / (T - res) / T``) times
+    ``|dt_mid|`` (below a period ``f T``): below ``2 f res / (T - res)`` relative, so
+    ``|r - f| < b = res (1 + 2 f) / (T - 2 res)``. The running mean and the
     forgetting average are convex combinations of updates, so every learned width is
     within ``b`` of its tooth after the first update (no dependence on the start), and the
     normalised share ``f / sum f`` within ``b (1 + N f) / (1 - N b)``. With an exact timer
