@@ -314,13 +314,10 @@ def _free(p, s, i, c, w, cos_d, dt_s, first, a_vehicle):
     return min(t, ramp(abs(w["accel_filt_mps2"] - a_vehicle), p["accel_tol_mps2"]))
 
 
-@jit
-def estimate(p, s, wheels, first, dt_s, meas, imu, inputs, telemetry, est, est_wheels):
-    """One sample of ``kalman`` (the module docstring): ``p``, ``s`` :data:`PARAMS` /
-    :data:`STATE` records, ``wheels`` the estimator's per-wheel records (fields ``x_m``,
-    ``y_m``, ``rear`` and ``kalman``, a :data:`WHEEL`), ``imu`` and ``est`` records
-    (``array[0]``), ``meas``, ``inputs``, ``telemetry``, ``est_wheels`` per-wheel arrays."""
-    nw = meas.shape[0]
+@jit(inline=True)
+def _attitude(p, s, first, dt_s, imu):
+    """Pitch and roll integrated, the corrected acceleration, the heading rate and the
+    lateral speed (written to ``s``): returns ``theta, a_corr, psi_dot, vy, vy_prev``."""
     r_z = imu["yaw_rate_radps"]
     if first:
         theta = 0.0
@@ -352,14 +349,29 @@ def estimate(p, s, wheels, first, dt_s, meas, imu, inputs, telemetry, est, est_w
         ay_corr = (imu["ay_mps2"] - G_MPS2 * s_ph * c_th + a_corr * s_ph * s_th) / c_ph
         vy = vy_prev + dt_s * (ay_corr - psi_dot * s["v_mps"] - vy_prev / tau_y)
     s["vy_mps"] = vy
+    return theta, a_corr, psi_dot, vy, vy_prev
+
+
+@jit(inline=True)
+def _speeds_at_reference(wheels, meas, inputs, r_z, vy, est_wheels):
+    """Every wheel's ``z_i`` (``speed_at_cog_mps``); returns the largest."""
     top = 0.0
-    for i in range(nw):
+    for i in range(meas.shape[0]):
         d = inputs[i]["steer_rad"]
         z = speed_at_reference(meas[i]["wheel_speed_mps"], r_z, math.cos(d), math.sin(d),
                                wheels[i]["x_m"], wheels[i]["y_m"], vy)
         est_wheels[i]["speed_at_cog_mps"] = z
         if i == 0 or z > top:
             top = z
+    return top
+
+
+@jit(inline=True)
+def _predict(p, s, wheels, first, dt_s, meas, a_corr, psi_dot, vy_prev, top):
+    """The first sample's start or the prediction, and the accelerations' filters:
+    returns ``v, b, pvv, pvb, pbb, a_vf`` (``v^-``, ``b``, ``P^-``, the filtered vehicle
+    acceleration)."""
+    nw = meas.shape[0]
     tf = p["accel_filter_s"]
     if first:
         v = top
@@ -396,9 +408,15 @@ def estimate(p, s, wheels, first, dt_s, meas, imu, inputs, telemetry, est, est_w
             af = w["accel_filt_mps2"]
             w["accel_filt_mps2"] = af + alpha * (meas[i]["wheel_accel_mps2"] - af)
     s["accel_filt_mps2"] = a_vf
+    return v, b, pvv, pvb, pbb, a_vf
 
-    # trust of every wheel, from the predicted speed and the anchor of the previous sample;
-    # the wheels out-vote the estimate when they all agree and it does not
+
+@jit(inline=True)
+def _trust(p, s, wheels, first, dt_s, inputs, est_wheels, v, pvv, a_vf):
+    """Every wheel's trust (``est_wheels[i]["trust"]``) from the predicted speed ``v`` and
+    the anchor of the previous sample, the out-vote clock and its ``P_vv`` step: returns
+    ``pvv, trusted``."""
+    nw = est_wheels.shape[0]
     tol = p["speed_tol_mps"] + p["speed_tol_ratio"] * v
     agree = not first
     lo = hi = est_wheels[0]["speed_at_cog_mps"]
@@ -434,8 +452,14 @@ def estimate(p, s, wheels, first, dt_s, meas, imu, inputs, telemetry, est, est_w
         est_wheels[i]["trust"] = t
         if t >= TRUSTED:
             trusted += 1
+    return pvv, trusted
 
-    # the anchor: its clocks, its end, a new one
+
+@jit(inline=True)
+def _anchor(p, s, wheels, first, dt_s, inputs, telemetry, est_wheels, trusted):
+    """The anchor's clocks, its end, a new one; every wheel's ``torque_cap``: returns the
+    anchored wheel (-1 for none)."""
+    nw = est_wheels.shape[0]
     if not first:
         active = False
         for i in range(telemetry.shape[0]):
@@ -474,8 +498,14 @@ def estimate(p, s, wheels, first, dt_s, meas, imu, inputs, telemetry, est, est_w
     a = s["anchor_wheel"]
     for i in range(nw):
         est_wheels[i]["torque_cap"] = p["anchor_torque_fraction"] if i == a else 1.0
+    return a
 
-    # the trusted wheels' speeds, one scalar update each
+
+@jit(inline=True)
+def _update(p, s, first, inputs, est_wheels, v, b, pvv, pvb, pbb):
+    """The trusted wheels' speeds, one scalar update each (none at the first sample), then
+    ``v >= 0``; the state written to ``s``: returns ``v, b``."""
+    nw = est_wheels.shape[0]
     if not first:
         r0 = p["speed_noise_mps"] * p["speed_noise_mps"]
         learn = True
@@ -504,7 +534,24 @@ def estimate(p, s, wheels, first, dt_s, meas, imu, inputs, telemetry, est, est_w
     s["p_vv"] = pvv
     s["p_vb"] = pvb
     s["p_bb"] = pbb
-    for i in range(nw):
+    return v, b
+
+
+@jit
+def estimate(p, s, wheels, first, dt_s, meas, imu, inputs, telemetry, est, est_wheels):
+    """One sample of ``kalman`` (the module docstring): ``p``, ``s`` :data:`PARAMS` /
+    :data:`STATE` records, ``wheels`` the estimator's per-wheel records (fields ``x_m``,
+    ``y_m``, ``rear`` and ``kalman``, a :data:`WHEEL`), ``imu`` and ``est`` records
+    (``array[0]``), ``meas``, ``inputs``, ``telemetry``, ``est_wheels`` per-wheel arrays."""
+    r_z = imu["yaw_rate_radps"]
+    theta, a_corr, psi_dot, vy, vy_prev = _attitude(p, s, first, dt_s, imu)
+    top = _speeds_at_reference(wheels, meas, inputs, r_z, vy, est_wheels)
+    v, b, pvv, pvb, pbb, a_vf = _predict(p, s, wheels, first, dt_s, meas, a_corr, psi_dot,
+                                         vy_prev, top)
+    pvv, trusted = _trust(p, s, wheels, first, dt_s, inputs, est_wheels, v, pvv, a_vf)
+    a = _anchor(p, s, wheels, first, dt_s, inputs, telemetry, est_wheels, trusted)
+    v, b = _update(p, s, first, inputs, est_wheels, v, b, pvv, pvb, pbb)
+    for i in range(meas.shape[0]):
         d = inputs[i]["steer_rad"]
         vw = speed_at_wheel(v, r_z, math.cos(d), math.sin(d), wheels[i]["x_m"],
                             wheels[i]["y_m"], vy)
