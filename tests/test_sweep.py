@@ -87,7 +87,10 @@ def test_locked_dry_stop_between_ideal_and_locked_distance(local):
                 and x["status"] == "ok"}
         assert rows["slip_pid"]["stopping_distance_m"] < rows["none"]["stopping_distance_m"]
         assert rows["slip_pid"]["locked_wheels"] == 0
-        assert rows["slip_pid"]["wheels.FL.max_slip"] < 0.3
+        # production sensing: the wheel cycles to slips of 0.6-0.7 between v_on and
+        # ~4 m/s (a 48-tooth ring's edges come 10-15 ms apart there; README, results),
+        # never to a lock; with ideal sensors the peak stays below 0.3
+        assert rows["slip_pid"]["wheels.FL.max_slip"] < 0.75
 
 
 def test_resume_skips_finished_ids(local, tmp_path):
