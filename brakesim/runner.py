@@ -112,12 +112,23 @@ def _controller_mapping(spec: ControllerSpec, emb: EmbParams) -> dict[str, Any]:
     return params
 
 
+def reads_imu(s: Scenario) -> bool:
+    """Whether a scenario's sensing reads the inertial sensor: some wheel has a controller
+    and the vehicle speed is the Kalman estimate (the only law that reads it)."""
+    kinds = {s.control.kind, *(c.kind for c in s.control.per_wheel.values())}
+    if s.control.rear is not None:
+        kinds.add(s.control.rear.kind)
+    return s.sensors.speed_source == "kalman" and kinds != {"none"}
+
+
 def build_vehicle(s: Scenario) -> Vehicle:
-    """The compiled vehicle of a scenario (model, timestep, overrides, actuators)."""
+    """The compiled vehicle of a scenario (model, timestep, overrides, actuators; the
+    inertial sensor's accelerometer and gyro only when the sensing reads them,
+    :func:`reads_imu`)."""
     overrides = VehicleOverrides(**dataclasses.asdict(s.vehicle))
-    probe = Vehicle(_model_path(s), dt_s=s.sim.dt_s, overrides=overrides)
+    probe = Vehicle(_model_path(s), dt_s=s.sim.dt_s, overrides=overrides, imu=False)
     return Vehicle(_model_path(s), dt_s=s.sim.dt_s, overrides=overrides,
-                   actuators=_actuators(s, probe.wheel_names))
+                   actuators=_actuators(s, probe.wheel_names), imu=reads_imu(s))
 
 
 def prepare(s: Scenario, *, vehicle: Vehicle | None = None) -> dict[str, Any]:

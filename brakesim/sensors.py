@@ -287,6 +287,7 @@ SENSOR_WHEEL_STATE = np.dtype([
     ("tone_started", i8),  # 1 once tone_ring_step has seen this wheel
     ("tone_angle_rad", f8),  # spin angle at the previous tone_ring_step
     ("tone_t_s", f8),  # time of the previous tone_ring_step
+    ("tone_q", i8),  # the index of the last edge at or below that step's angle
     ("edges_held", i8),  # edge times held in this wheel's row of the edge ring, <= E
     ("edge_head", i8),  # index of the oldest one
     ("period_valid", i8),  # 1 once an edge pair has given a speed
@@ -512,9 +513,12 @@ def encoder_rate(p, wheel, ring, t_s, angle_rad, true_rate_radps):
 
 
 @jit(inline=True)
-def _edges_at_or_below(teeth, theta):
+def _edges_at_or_below(teeth, theta, hint):
     """``c(theta)``: the index of the last edge at or below ``theta`` [rad], counting edge
-    ``q`` at ``(q // N) 2 pi + teeth[q % N]`` (``teeth`` one wheel's (N + 1,) row)."""
+    ``q`` at ``(q // N) 2 pi + teeth[q % N]`` (``teeth`` one wheel's (N + 1,) row). ``hint``
+    (an edge index, e.g. the previous step's answer) is tried first: when ``theta`` lies
+    between its edge and the next, it is the answer (the same comparisons the search
+    ends on), so a step that passes no edge costs no search."""
     n = teeth.shape[0] - 1
     rev = teeth[n]
     m = math.floor(theta / rev)
@@ -525,6 +529,9 @@ def _edges_at_or_below(teeth, theta):
     elif phi >= rev:
         m += 1
         phi -= rev
+    lo = hint - int(m) * n
+    if 0 <= lo < n and teeth[lo] <= phi < teeth[lo + 1]:
+        return hint
     lo, hi = 0, n  # teeth[lo] <= phi < teeth[hi]
     while hi - lo > 1:
         mid = (lo + hi) // 2
@@ -643,14 +650,18 @@ def tone_ring_step(p, wheels, edges, teeth, t_s, angles_rad):
             w["tone_started"] = 1
             w["tone_angle_rad"] = a1
             w["tone_t_s"] = t_s
+            w["tone_q"] = _edges_at_or_below(teeth[i], a1, 0)
             continue
         a0 = w["tone_angle_rad"]
         t0 = w["tone_t_s"]
         if a1 != a0:
             ring_teeth = teeth[i]
             up = a1 > a0
-            q_lo = _edges_at_or_below(ring_teeth, a0 if up else a1)
-            q_hi = _edges_at_or_below(ring_teeth, a1 if up else a0)
+            q0 = w["tone_q"]  # c(a0), from the previous step
+            q1 = _edges_at_or_below(ring_teeth, a1, q0)
+            w["tone_q"] = q1
+            q_lo = q0 if up else q1
+            q_hi = q1 if up else q0
             crossed = q_hi - q_lo
             rev = ring_teeth[n_teeth]
             if crossed > cap:  # more edges than the ring holds: counted, not timed

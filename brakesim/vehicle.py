@@ -118,6 +118,10 @@ class Vehicle:
         actuators: one :class:`EmbParams` for all wheels, or a mapping wheel -> params.
         dt_s: physics timestep (default: the model's).
         overrides: mass / CoG / inertia changes.
+        imu: False compiles the model without its ``imu_acc`` and ``imu_gyro`` sensors
+            (the site stays): an accelerometer makes MuJoCo compute every body's
+            acceleration after each step (+12 % of a bare full-car step); runs whose
+            sensing does not read it need not pay (the physics is bit-identical).
     """
 
     def __init__(
@@ -127,6 +131,7 @@ class Vehicle:
         actuators: EmbParams | dict[str, EmbParams] | None = None,
         dt_s: float | None = None,
         overrides: VehicleOverrides | None = None,
+        imu: bool = True,
     ) -> None:
         self.path = resolve_model(model)
         try:
@@ -154,6 +159,11 @@ class Vehicle:
 
         self._apply_actuators(spec, actuators)
         self._apply_overrides(spec, overrides or VehicleOverrides())
+        if not imu:  # MuJoCo computes every body's acceleration for an accelerometer
+            for name in ("imu_acc", "imu_gyro"):
+                sensor = spec.sensor(name)
+                if sensor is not None:
+                    spec.delete(sensor)
         try:
             self.model = spec.compile()
         except Exception as exc:

@@ -224,6 +224,10 @@ def prepare_run(*, vehicle, tyre, road, contact_params, controllers, sensors, br
     contact = build_contact(vehicle, d, tyre, road, contact_params)
     wheels = _wheel_records(vehicle, select_low, ctrls, bank)
     params = sensor_params(sensors)
+    if has_ctrl and params.speed_source == "kalman" and vehicle.imu_acc_adr < 0:
+        raise ValueError(f"sensors.speed_source kalman reads the inertial sensor, and the model "
+                         f"{vehicle.path} was compiled without an 'imu_acc' accelerometer "
+                         "(give the model one, or another speed_source)")
     control = _control_arrays(params, vehicle, bank,
                               getattr(sensors, "sample_time_s", n_ctrl * dt))
     run = np.zeros(1, loop.RUN)

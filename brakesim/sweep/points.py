@@ -152,7 +152,8 @@ class ScenarioCache:
 
 def vehicle_key(s) -> str:
     """What defines the compiled vehicle of scenario ``s``: model file and its stamp (an
-    edited model file is compiled again), timestep, vehicle and actuator sections."""
+    edited model file is compiled again), timestep, vehicle and actuator sections, and
+    whether the inertial sensor is read (:func:`brakesim.runner.reads_imu`)."""
     from brakesim.runner import _model_path
     from brakesim.vehicle import models_dir
 
@@ -163,8 +164,10 @@ def vehicle_key(s) -> str:
         stamp = (st.st_mtime_ns, st.st_size)
     except OSError:
         stamp = None
+    from brakesim.runner import reads_imu
+
     return repr((s.model, str(s.base_dir) if own_file else "", stamp, s.sim.dt_s, s.vehicle,
-                 s.actuator))
+                 s.actuator, reads_imu(s)))
 
 
 class VehicleCache:
