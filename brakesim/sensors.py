@@ -478,8 +478,9 @@ assert tuple(PRESETS) == PRESET_NAMES
 
 
 @jit(inline=True)
-def _sample_step(p, s, t_s):
-    """(first sample?, dt [s]): ``dt = h`` on the first sample, else ``t_s - t_prev``."""
+def sample_step(p, s, t_s):
+    """(first sample?, dt [s]) of the sample at ``t_s``: ``dt = h`` on the first sample,
+    else ``t_s - t_prev`` (read before :func:`measure_wheels` advances the state)."""
     first = s["first_sample"] != 0
     dt = p["sample_time_s"] if first else t_s - s["t_prev_s"]
     return first, dt
@@ -835,7 +836,7 @@ def _wheel_signals(p, s, wheels, ring, edges, t_s, truth, spin_angles_rad, noise
                    radius_m, meas, timed):
     """Spin, wheel speed and wheel acceleration of every wheel, then the sample's state
     (``timed``: the tone ring's edge-timing law, else the edge counter)."""
-    first, dt = _sample_step(p, s, t_s)
+    first, dt = sample_step(p, s, t_s)
     pitch = p["encoder_pitch_rad"]
     std = p["omega_noise_std_radps"]
     v_min = p["wheel_speed_min_mps"]
@@ -896,7 +897,7 @@ def integrate_spin_angles(p, s, wheels, t_s, truth, spin_angles_rad):
     ``theta_k = theta_{k-1} + omega_k dt`` (``theta_0 = 0``), into ``spin_angles_rad`` (n,)
     and ``wheels[i]["angle_rad"]``. Call before :func:`measure_wheels` of the same
     sample."""
-    first, dt = _sample_step(p, s, t_s)
+    first, dt = sample_step(p, s, t_s)
     for i in range(wheels.shape[0]):
         angle = wheels[i]["angle_rad"] + (0.0 if first else truth[i]["omega_radps"] * dt)
         wheels[i]["angle_rad"] = angle
@@ -1217,8 +1218,7 @@ class Sensors:
         truth["v_long_mps"] = vehicle_speeds_mps
         self._radii[:] = radii_m
         t_s = float(t_s)
-        first = s["first_sample"] != 0
-        dt = p["sample_time_s"] if first else t_s - s["t_prev_s"]
+        first, dt = sample_step(p, s, t_s)
         if self.params.encoder_teeth:
             if spin_angles_rad is None:
                 integrate_spin_angles(p, s, rec.wheels, t_s, truth, self._angles)

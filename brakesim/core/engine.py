@@ -215,8 +215,7 @@ def run_host(p: PreparedRun, on_chunk=None) -> Outcome:
             else:
                 loop.control_sample(run, wheels, control, mj, contact.out)
             loop.emb_input(run, wheels, mj)
-            room = loop.log_row(run, wheels, mj, contact.out, control.telemetry, log)
-            loop.log_estimate(run, control, log)
+            room = loop.log_row(run, wheels, mj, contact.out, control, log)
             mujoco.mj_step2(m, d)
             r["t_s"] += r["dt_s"]
             loop.brake_mode(run, wheels, mj)
@@ -260,9 +259,8 @@ def _control_sample_python(p: PreparedRun) -> None:
             float(m["vehicle_speed_mps"]), float(m["slip"]), float(m["wheel_accel_mps2"]),
             float(u["driver_torque_nm"]), float(u["applied_torque_nm"]),
             float(u["steer_rad"]), float(u["front_omega_radps"]), float(u["front_slip"]))
-        cap = float(control.estimate_wheels[i]["torque_cap"])  # re-anchoring the estimate
-        u = float(c.update(wm))
-        wheels[i]["demand_nm"] = u * cap if cap < 1.0 else u
+        wheels[i]["demand_nm"] = loop.capped(float(c.update(wm)),
+                                             float(control.estimate_wheels[i]["torque_cap"]))
         t = tel[i]
         t["mode"] = p.mode_index(i, str(c.state))
         t["active"] = 1 if c.active else 0

@@ -67,7 +67,8 @@ from brakesim.core.records import (  # noqa: E402
     CONTACT_OUT, ESTIMATE, ESTIMATE_WHEEL, IMU_MEASUREMENT, TELEMETRY)
 from brakesim.driver import heading_rad, pedal_level, steer_angle, yaw_hold_step  # noqa: E402
 from brakesim.estimation import estimate  # noqa: E402
-from brakesim.sensors import imu_measure, measure_wheels, slips, tone_ring_step  # noqa: E402
+from brakesim.sensors import (  # noqa: E402
+    imu_measure, measure_wheels, sample_step, slips, tone_ring_step)
 
 f8, i8 = np.float64, np.int64
 
@@ -327,8 +328,7 @@ def sense(run, wheels, control, mj, truth):
         row = r["samples"] - r["noise_first_sample"]
     r["samples"] += 1
     sp, ss = control.sensor_params[0], control.sensor_state[0]
-    first = ss["first_sample"] != 0
-    dt = sp["sample_time_s"] if first else r["t_s"] - ss["t_prev_s"]
+    first, dt = sample_step(sp, ss, r["t_s"])
     noise = control.noise_radps[row]
     meas = control.measurements
     measure_wheels(sp, ss, control.sensor_wheels, control.encoder_ring, control.edges,
@@ -380,10 +380,16 @@ def demands(run, wheels, control, sample):
             u = registry.update(w["controller"], control.params[i], control.state[i],
                                 control.measurements[i], control.inputs[i],
                                 control.telemetry[i])
-            cap = control.estimate_wheels[i]["torque_cap"]
-            w["demand_nm"] = u * cap if cap < 1.0 else u
+            w["demand_nm"] = capped(u, control.estimate_wheels[i]["torque_cap"])
         elif w["driver_nm"] < w["demand_nm"]:
             w["demand_nm"] = w["driver_nm"]
+
+
+@jit(inline=True)
+def capped(demand_nm, cap):
+    """A controller's demand times the estimator's torque cap while it re-anchors on the
+    wheel (``cap < 1``; the demand itself otherwise)."""
+    return demand_nm * cap if cap < 1.0 else demand_nm
 
 
 @jit(inline=True)
@@ -426,9 +432,10 @@ def emb_input(run, wheels, mj):
 
 
 @jit(inline=True)
-def log_row(run, wheels, mj, contact_out, telemetry, log):
-    """Every ``log_every``-th settled step, one row of ``log``; False when the buffer is
-    full after it."""
+def log_row(run, wheels, mj, contact_out, control, log):
+    """Every ``log_every``-th settled step, one row of ``log`` (with controllers, their
+    telemetry, the inertial sensor's and the estimate's latest sample); False when the
+    buffer is full after it."""
     r = run[0]
     if r["settled"] == 0 or r["steps"] % r["log_every"] != 0:
         return True
@@ -456,22 +463,12 @@ def log_row(run, wheels, mj, contact_out, telemetry, log):
         wl["spin_rad"] = mj.qpos[w["spin_qpos"]]
         log.contact[k, i] = contact_out[i]
         if r["has_control"] != 0:
-            log.control[k, i] = telemetry[i]
+            log.control[k, i] = control.telemetry[i]
+            log.estimate_wheels[k, i] = control.estimate_wheels[i]
+    if r["has_control"] != 0:
+        log.imu[k] = control.imu[0]
+        log.estimate[k] = control.estimate[0]
     return r["n_logged"] < log.chassis.shape[0]
-
-
-@jit(inline=True)
-def log_estimate(run, control, log):
-    """The inertial sensor's and the estimate's latest sample into the row
-    :func:`log_row` has just written (when it wrote one and the run has controllers)."""
-    r = run[0]
-    if r["has_control"] == 0 or r["settled"] == 0 or r["steps"] % r["log_every"] != 0:
-        return
-    k = r["n_logged"] - 1
-    log.imu[k] = control.imu[0]
-    log.estimate[k] = control.estimate[0]
-    for i in range(control.estimate_wheels.shape[0]):
-        log.estimate_wheels[k, i] = control.estimate_wheels[i]
 
 
 @jit(inline=True)
@@ -550,8 +547,7 @@ def run_steps(model_address, data_address, max_steps, run, wheels, mj, contact, 
             return TYRE_FAIL
         control_sample(run, wheels, control, mj, contact.out)
         emb_input(run, wheels, mj)
-        room = log_row(run, wheels, mj, contact.out, control.telemetry, log)
-        log_estimate(run, control, log)
+        room = log_row(run, wheels, mj, contact.out, control, log)
         mj_step2(model_address, data_address)
         r["t_s"] += r["dt_s"]
         brake_mode(run, wheels, mj)
