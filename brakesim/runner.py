@@ -125,9 +125,11 @@ def controller_specs(s: Scenario, vehicle: Vehicle) -> dict[str, ControllerSpec]
     return out
 
 
-def _controller_mapping(spec: ControllerSpec, emb: EmbParams) -> dict[str, Any]:
+def _controller_mapping(spec: ControllerSpec, emb: EmbParams,
+                        wheel: tuple[float, float]) -> dict[str, Any]:
     """The parameter mapping of ``make_controller`` for one wheel: the spec's params, with
-    the activation's rate limits following the wheel's EMB where the file set none."""
+    the activation's rate limits following the wheel's EMB, and its wheel inertia and
+    radius (``wheel``: J in kg m^2, r in m) the model's, where the file set none."""
     if spec.params is None:
         return {}
     params = dataclasses.asdict(spec.params)
@@ -138,6 +140,9 @@ def _controller_mapping(spec: ControllerSpec, emb: EmbParams) -> dict[str, Any]:
         if (emb.release_rate_limit_nmps is not None
                 and "activation.tb_release_rate_max" not in spec.explicit_keys):
             act["tb_release_rate_max"] = emb.release_rate_limit_nmps
+        for key, value in zip(("wheel_inertia_kgm2", "wheel_radius_m"), wheel):
+            if key in act and f"activation.{key}" not in spec.explicit_keys:
+                act[key] = value
     return params
 
 
@@ -188,7 +193,8 @@ def prepare(s: Scenario, *, vehicle: Vehicle | None = None) -> dict[str, Any]:
                     spec.params, base_dir=s.base_dir, wheel=wheel,
                     sample_time_s=s.control.sample_time_s)
                 continue
-            params = _controller_mapping(spec, vehicle.actuator_params[wheel])
+            params = _controller_mapping(spec, vehicle.actuator_params[wheel],
+                                         vehicle.wheel_spin(wheel))
             controllers[wheel] = make_controller(spec.kind, params, wheel=wheel,
                                                  is_front=is_front,
                                                  sample_time_s=s.control.sample_time_s)

@@ -416,6 +416,13 @@ class Vehicle:
         xr = sum(data.xpos[wi.body][0] for wi in rear) / len(rear)
         return float((com[0] - xr) / (xf - xr))
 
+    def wheel_spin(self, name: str) -> tuple[float, float]:
+        """``(J, r)`` of a wheel: its spin inertia about the axle (the body's, with the
+        joint's armature), kg m^2, and the rolling radius, m."""
+        w = next(w for w in self.wheels if w.name == name)
+        j = float(self.model.body_inertia[w.body][1] + self.model.dof_armature[w.spin_dof])
+        return j, self.rolling_radius_m
+
     def geometry(self) -> dict:
         return {
             "wheel_radius_m": self.rolling_radius_m,

@@ -86,6 +86,10 @@ class ActivationParams:
     h_v_mps: float = 0.5  # hysteresis on v_on between the two manual states, m/s
     torque_lpf_s: float = 0.1  # time constant of the low-pass filter giving T_bLPF, s
     tb_rate_filter_s: float = 0.01  # time constant of the filter on the brake torque rate, s
+    # The wheel, for the torque balance T_road = T_b + J domega/dt that says what the road
+    # carries (first cycle, friction drop, completion); the runner fills both from the model
+    wheel_inertia_kgm2: float | None = None  # J, spin inertia, kg m^2 (None: no balance)
+    wheel_radius_m: float | None = None  # r, rolling radius, m
 
     @property
     def tb_release_rate(self) -> float:
@@ -113,6 +117,10 @@ _ACTIVATION_CHECKS = (
     ("h_v_mps", positive, "a number > 0 (m/s)"),
     ("torque_lpf_s", positive, "a number > 0 (s)"),
     ("tb_rate_filter_s", lambda v, _: v >= 0.0, "a number >= 0 (s)"),
+    ("wheel_inertia_kgm2", lambda v, _: v is None or finite_positive(v),
+     "a finite number > 0 (kg m^2) or null"),
+    ("wheel_radius_m", lambda v, _: v is None or finite_positive(v),
+     "a finite number > 0 (m) or null"),
 )
 
 

@@ -73,6 +73,7 @@ exists to show the difference.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -98,11 +99,18 @@ class PidParams:
     integral: bool = True  # keep the 1/s of (3.11); False gives P / lead controllers
     tracking_s: float = 0.1  # T_t, back-calculation time constant, s; 0 disables anti-windup
     track_measured_torque: bool = False  # back-calculate with the EMB's measured torque
+    # Gain scheduled with the vehicle speed v (see the module docstring): 0 keeps K fixed;
+    # > 0 makes ``gain`` the K at this speed and K(v) = gain max(v, v_min) / v_ref, m/s
+    schedule_ref_speed_mps: float = 0.0
+    schedule_min_speed_mps: float = 2.5  # v_min: the schedule's floor, m/s (> 0)
 
     def __post_init__(self) -> None:
         check(self, (("gain", finite_positive, "a finite number > 0"),
                      *((name, finite_non_negative, "a finite number >= 0 (s)")
-                       for name in ("tau1_s", "tau2_s", "filter_s", "tracking_s"))))
+                       for name in ("tau1_s", "tau2_s", "filter_s", "tracking_s")),
+                     ("schedule_ref_speed_mps", finite_non_negative,
+                      "a finite number >= 0 (m/s; 0: fixed gain)"),
+                     ("schedule_min_speed_mps", finite_positive, "a finite number > 0 (m/s)")))
         if self.filter_s == 0.0 and self.integral:
             require(
                 self.tau1_s * self.tau2_s == 0.0,
@@ -125,6 +133,25 @@ class PidParams:
                     "0 (with integral = false at most one zero is proper)",
                     self.tau2_s,
                 )
+
+    @property
+    def scheduled(self) -> bool:
+        """Whether the gain follows the vehicle speed."""
+        return self.schedule_ref_speed_mps > 0.0
+
+    def gain_scale(self, v_mps: float) -> float:
+        """``K(v) / gain``: ``max(v, v_min) / v_ref`` when scheduled, else 1."""
+        if not self.scheduled:
+            return 1.0
+        return max(float(v_mps), self.schedule_min_speed_mps) / self.schedule_ref_speed_mps
+
+    def gain_at(self, v_mps: float) -> float:
+        """The gain K(v) at the vehicle speed ``v_mps``, in the units of ``gain``."""
+        return self.gain * self.gain_scale(v_mps)
+
+    def at_speed(self, v_mps: float) -> PidParams:
+        """The fixed-gain tuning the schedule gives at ``v_mps`` (for linear analysis)."""
+        return dataclasses.replace(self, gain=self.gain_at(v_mps), schedule_ref_speed_mps=0.0)
 
     def parallel_form(self) -> tuple[float, float, float]:
         """``(D, B, Ki)`` of ``R(s) = D + Ki/s + B/(T s + 1)`` (see the module docstring)."""
@@ -152,6 +179,16 @@ PID_TUNINGS: dict[str, PidParams] = {
     # braking in a turn (compare with `brakesim compare ... --set control.params.pid=...`).
     "car_24k": PidParams(
         gain=24000.0, tau1_s=1.0 / 20.0, tau2_s=1.0 / 20.0, filter_s=1.0 / 500.0
+    ),
+    # car_24k's zeros and pole with its gain following the speed: K(v) = 24000 v / 25 m/s
+    # (960 N m/s per unit slip per m/s), floored at 2.5 m/s. The slip plant's gain is
+    # r / (J v) (3.2): a fixed K that holds the peak at 25 m/s makes the loop's crossover
+    # climb as the car slows until the 10 ms delay destabilises it (7.8 m/s for car_24k on
+    # the worst-case linearisation); K proportional to v keeps K r / (J v), and with it the
+    # crossover and the phase margin, where they were designed.
+    "car_scheduled": PidParams(
+        gain=24000.0, tau1_s=1.0 / 20.0, tau2_s=1.0 / 20.0, filter_s=1.0 / 500.0,
+        schedule_ref_speed_mps=25.0, schedule_min_speed_mps=2.5,
     ),
     # (3.17) rescaled for omega_f - omega_r by (3.28), r / v = 0.3 m / 25 m/s: a starting
     # point for relative slip control, N m/s per rad/s.
