@@ -12,8 +12,8 @@ control:
   kind: slip_pid
   params:
     setpoint: 0.17
-    pid: car_24k
-    activation: {v_on_mps: 4.17}  # hand over at 15 km/h (README: low speed)
+    pid: car_scheduled      # (3.17)'s zeros and pole, K = 24000 v / 15 m/s (README: low speed)
+    activation: {v_on_mps: 4.17, lambda2_th: 0.07}  # hand over at 15 km/h; first cycle
     curve_gain_per_rad: 6.0   # set-point x max(floor, 1 - 6 |delta|): 0.84 at 1.5 deg
     curve_floor: 0.5
 sim: {duration_s: 12}

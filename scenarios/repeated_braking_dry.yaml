@@ -19,5 +19,5 @@ driver:
     rear_torque_nm: 1200
 control:
   kind: slip_pid
-  params: {setpoint: 0.17, pid: car_24k, activation: {v_on_mps: 4.17}}  # hand over at 15 km/h (README: low speed)
+  params: {setpoint: 0.17, pid: car_scheduled, activation: {v_on_mps: 4.17, lambda2_th: 0.07}}  # hand over at 15 km/h (README: low speed)
 sim: {duration_s: 4.0, stop_speed_mps: 0.01, expect_stop: false}  # still moving after its last release, on purpose

@@ -12,6 +12,6 @@ driver:
   steer: {profile: yaw_hold, yaw_gain: 2.0, yaw_rate_gain_s: 0.3}
 control:
   kind: slip_pid
-  params: {setpoint: 0.17, pid: car_24k, activation: {v_on_mps: 4.17}}  # hand over at 15 km/h (README: low speed)
+  params: {setpoint: 0.17, pid: car_scheduled, activation: {v_on_mps: 4.17, lambda2_th: 0.07}}  # hand over at 15 km/h (README: low speed)
   select_low_rear: true
 sim: {duration_s: 15}

@@ -21,6 +21,6 @@ control:
   kind: slip_pid
   params:
     setpoint: 0.17          # slip set-point (see README: why not the chapter's 0.09)
-    pid: car_24k            # R(s) = 24000 (1 + s/20)^2 / (s (1 + s/500)): (3.17), gain x2
-    activation: {v_on_mps: 4.17}  # hand over at 15 km/h (README: low speed)
+    pid: car_scheduled      # (3.17)'s zeros and pole, K = 24000 v / 15 m/s (README: low speed)
+    activation: {v_on_mps: 4.17, lambda2_th: 0.07}  # hand over at 15 km/h; first cycle
 sim: {duration_s: 15}

@@ -46,6 +46,7 @@ from brakesim.control.activation import (
     fsm_initial_state,
     fsm_observe,
     fsm_record,
+    fsm_road,
     fsm_step,
 )
 from brakesim.control.pid import (
@@ -55,6 +56,7 @@ from brakesim.control.pid import (
     pid_output,
     pid_record,
     pid_reset,
+    pid_set_integral,
     pid_set_output,
 )
 from brakesim.core.jit import drop_if_changed, jit
@@ -92,35 +94,54 @@ def limited(u, prev, rise_nm, release_nm, t_dr):
 
 
 @jit(inline=True)
-def feedback_step(p, s, setpoint, measured, m, c, tel):
+def feedback_step(p, s, setpoint, measured, slip_ref, m, c, tel):
     """One sample of the FSM + PID law of the module docstring for the regulated variable
-    ``measured`` and its ``setpoint``; writes ``tel``, returns the torque demand, N m."""
+    ``measured`` and its ``setpoint``; ``slip_ref`` is the slip the loop runs at (the
+    release rule's reference). Writes ``tel``, returns the torque demand, N m."""
     t_dr = c["driver_torque_nm"]
     if t_dr < 0.0:
         t_dr = 0.0
     applied = c["applied_torque_nm"]
     pid_p = p["pid"]
     pid_s = s["pid"]
+    fsm_p = p["fsm"]
+    fsm_s = s["fsm"]
     if s["fresh"] != 0:
         # first sample after reset: start as if the driver had been tracked forever
         pid_reset(pid_s, applied)
         s["output_nm"] = applied
         s["fresh"] = 0
-    u_c = pid_output(pid_p, pid_s, setpoint - measured)
-    fsm_s = s["fsm"]
-    state = fsm_step(p["fsm"], fsm_s, m["slip"], m["vehicle_speed_mps"], t_dr, u_c, applied)
+    v = m["vehicle_speed_mps"]
+    road = fsm_road(fsm_p, fsm_s, applied, m["wheel_accel_mps2"], v)
+    u_c = pid_output(pid_p, pid_s, setpoint - measured, v)
+    state = fsm_step(fsm_p, fsm_s, m["slip"], v, t_dr, u_c, applied)
     prev = s["output_nm"]
     rise = p["rise_step_nm"]
     release = p["release_step_nm"]
+    balance = fsm_p["inertia_per_radius"] > 0.0
+    carried = road if road > 0.0 else 0.0
     if state == MODE_ACTIVE:
-        if fsm_s["activated"] != 0:  # bumpless transfer
-            pid_set_output(pid_p, pid_s, prev)
-            u_c = prev
+        if fsm_s["activated"] != 0:  # bumpless transfer, from what the wheel can carry
+            start = prev
+            if fsm_p["start_from_road"] != 0 and balance and carried < prev:
+                start = carried
+            pid_set_output(pid_p, pid_s, start)
+            u_c = start
+        elif (fsm_p["drop_wheel_decel_mps2"] > 0.0 and balance
+              and m["slip"] > slip_ref + fsm_p["drop_slip_margin"]
+              and m["wheel_accel_mps2"] < -fsm_p["drop_wheel_decel_mps2"]
+              and carried < pid_s["integral_nm"]):
+            # the wheel runs away (the road's friction dropped, the wheel lost its load,
+            # the first cycle overshoots): restart the regulator from the torque the road
+            # carries now
+            pid_set_integral(pid_p, pid_s, carried)
+            u_c = pid_s["output_nm"]
         u = u_c if u_c > 0.0 else 0.0
         u = limited(u, prev, rise, release, t_dr)
         appl = u
     elif state == MODE_LOW_SPEED_HOLD:
         u = limited(fsm_s["hold_torque_nm"], prev, rise, release, t_dr)
+        u_c = u  # the completion law, not the regulator, sets the torque
         appl = u
     else:
         # manual: the driver's torque goes to the EMB; the regulator tracks the torque the
@@ -132,7 +153,7 @@ def feedback_step(p, s, setpoint, measured, m, c, tel):
         pid_reset(pid_s, applied)
     else:
         pid_advance(pid_p, pid_s, applied if pid_p["track_measured"] != 0 else appl)
-    fsm_observe(p["fsm"], fsm_s, u, t_dr)
+    fsm_observe(fsm_p, fsm_s, u, t_dr)
     s["output_nm"] = u if (state == MODE_ACTIVE or state == MODE_LOW_SPEED_HOLD) else appl
     report(tel, state, state == MODE_ACTIVE, setpoint, measured, t_dr, u_c)
     return u

@@ -90,6 +90,16 @@ class ActivationParams:
     # carries (first cycle, friction drop, completion); the runner fills both from the model
     wheel_inertia_kgm2: float | None = None  # J, spin inertia, kg m^2 (None: no balance)
     wheel_radius_m: float | None = None  # r, rolling radius, m
+    road_torque_filter_s: float = 0.005  # time constant of the filter on T_road, s
+    start_from_road: bool = True  # at activation, start the regulator from T_road
+    # release to T_road while the slip is above the loop's slip by drop_slip_margin and the
+    # wheel decelerates faster than drop_wheel_decel_mps2 (a friction drop, a wheel losing
+    # its load, the first cycle's overshoot); 0 disables
+    drop_wheel_decel_mps2: float = 20.0
+    drop_slip_margin: float = 0.05  # slip above the loop's slip that counts as excess
+    hold_from_road: bool = True  # low_speed_hold: T_bLPF at least the torque carried
+    hold_ramp_nmps: float = 1000.0  # low_speed_hold: rise while the car does not slow, N m/s
+    hold_min_decel_mps2: float = 0.3  # ... i.e. while its deceleration is below this, m/s^2
 
     @property
     def tb_release_rate(self) -> float:
@@ -121,6 +131,15 @@ _ACTIVATION_CHECKS = (
      "a finite number > 0 (kg m^2) or null"),
     ("wheel_radius_m", lambda v, _: v is None or finite_positive(v),
      "a finite number > 0 (m) or null"),
+    ("road_torque_filter_s", lambda v, _: v >= 0.0 and math.isfinite(v),
+     "a finite number >= 0 (s)"),
+    ("drop_wheel_decel_mps2", lambda v, _: v >= 0.0 and math.isfinite(v),
+     "a finite number >= 0 (m/s^2; 0: off)"),
+    ("drop_slip_margin", lambda v, _: 0.0 <= v < 1.0, "a slip in [0, 1)"),
+    ("hold_ramp_nmps", lambda v, _: v >= 0.0 and math.isfinite(v),
+     "a finite number >= 0 (N m/s; 0: off)"),
+    ("hold_min_decel_mps2", lambda v, _: v >= 0.0 and math.isfinite(v),
+     "a finite number >= 0 (m/s^2)"),
 )
 
 
@@ -138,6 +157,14 @@ FSM_PARAMS = np.dtype([
     ("v_on_mps", np.float64),  # m/s
     ("v_stop_mps", np.float64),  # m/s
     ("h_v_mps", np.float64),  # hysteresis on v_on, m/s
+    ("inertia_per_radius", np.float64),  # J / r, kg m (0: no torque balance)
+    ("road_alpha", np.float64),  # 1 - exp(-h / road_torque_filter_s) (1 without the filter)
+    ("start_from_road", np.int64),  # 1: activation starts the regulator from T_road
+    ("drop_wheel_decel_mps2", np.float64),  # 0: no release on a friction drop
+    ("drop_slip_margin", np.float64),
+    ("hold_from_road", np.int64),  # 1: the hold's T_bLPF is at least the torque carried
+    ("hold_ramp_step_nm", np.float64),  # hold_ramp_nmps h, N m per sample
+    ("hold_min_decel_mps2", np.float64),
 ])
 
 #: the FSM's state
@@ -152,16 +179,27 @@ FSM_STATE = np.dtype([
     ("fresh", np.int64),  # 1 until the first sample after a reset
     ("slip_threshold", np.float64),  # current threshold of (3.19)
     ("armed", np.int64),  # 1: activation allowed (re-armed once the slip recovers)
+    ("road_torque_nm", np.float64),  # T_road = T_b + J domega/dt, filtered, N m
+    ("carried_lpf_nm", np.float64),  # T_road low-pass filtered while active, N m
+    ("speed_prev_mps", np.float64),  # vehicle speed of the previous sample, m/s
+    ("decel_mps2", np.float64),  # the vehicle's deceleration -dv/dt, filtered, m/s^2
 ])
 
 
 def fsm_record(params: ActivationParams, sample_time_s: float) -> np.ndarray:
     """The :data:`FSM_PARAMS` record (shape ``(1,)``) of ``params`` at period ``h``."""
     tr = params.tb_rate_filter_s
+    j, r = params.wheel_inertia_kgm2, params.wheel_radius_m
+    tf = params.road_torque_filter_s
     return record_of(FSM_PARAMS, params, sample_time_s=sample_time_s,
                      rate_alpha=-math.expm1(-sample_time_s / tr) if tr > 0.0 else 1.0,
                      lpf_alpha=-math.expm1(-sample_time_s / params.torque_lpf_s),
-                     tb_rate_max_nmps=params.tb_rate_max)
+                     tb_rate_max_nmps=params.tb_rate_max,
+                     inertia_per_radius=j / r if j is not None and r is not None else 0.0,
+                     road_alpha=-math.expm1(-sample_time_s / tf) if tf > 0.0 else 1.0,
+                     start_from_road=int(params.start_from_road),
+                     hold_from_road=int(params.hold_from_road),
+                     hold_ramp_step_nm=params.hold_ramp_nmps * sample_time_s)
 
 
 def fsm_initial_state(params: ActivationParams) -> np.ndarray:
@@ -214,11 +252,17 @@ def fsm_step(p, s, slip, v_mps, driver_nm, controller_nm, brake_nm):
             s["armed"] = 0
         elif v_mps <= v_on:
             state = MODE_LOW_SPEED_HOLD
+            if p["hold_from_road"] != 0 and s["carried_lpf_nm"] > s["torque_lpf_nm"]:
+                s["torque_lpf_nm"] = s["carried_lpf_nm"]
             s["hold_torque_nm"] = p["rho"] * s["torque_lpf_nm"]
     elif state == MODE_OFF_LOW_SPEED:
         if v_mps > v_on + p["h_v_mps"]:
             state = MODE_OFF
     elif state == MODE_LOW_SPEED_HOLD:
+        if p["hold_ramp_step_nm"] > 0.0 and s["decel_mps2"] < p["hold_min_decel_mps2"]:
+            # the car does not slow down: bring the torque up towards the driver's
+            hold = s["hold_torque_nm"] + p["hold_ramp_step_nm"]
+            s["hold_torque_nm"] = hold if hold < driver_nm else driver_nm
         if (v_mps < p["v_stop_mps"] or driver_nm <= 0.0
                 or driver_nm < p["rho_off"] * s["torque_lpf_nm"]):
             state = MODE_OFF_LOW_SPEED
@@ -231,11 +275,41 @@ def fsm_step(p, s, slip, v_mps, driver_nm, controller_nm, brake_nm):
 
 
 @jit(inline=True)
+def fsm_road(p, s, applied_nm, wheel_accel_mps2, v_mps):
+    """The wheel's and the car's state this sample, before :func:`fsm_step`; returns the
+    filtered road torque ``T_road``, N m.
+
+    ``T_road = T_b + (J / r) dv_w/dt`` is the torque the road puts on the wheel (the
+    spin balance ``J domega/dt = r F_x - T_b``, with the measured wheel acceleration
+    ``dv_w/dt = r domega/dt``, braking < 0), low-pass filtered with
+    ``road_torque_filter_s``; it is ``T_b`` without a wheel inertia. The car's deceleration
+    ``-dv/dt`` of the vehicle-speed signal is filtered with ``torque_lpf_s``.
+    """
+    road = applied_nm + p["inertia_per_radius"] * wheel_accel_mps2
+    if s["fresh"] != 0:
+        s["road_torque_nm"] = road
+        s["carried_lpf_nm"] = road if road > 0.0 else 0.0
+        s["speed_prev_mps"] = v_mps
+        s["decel_mps2"] = 0.0
+    s["road_torque_nm"] += p["road_alpha"] * (road - s["road_torque_nm"])
+    decel = (s["speed_prev_mps"] - v_mps) / p["sample_time_s"]
+    s["speed_prev_mps"] = v_mps
+    s["decel_mps2"] += p["lpf_alpha"] * (decel - s["decel_mps2"])
+    return s["road_torque_nm"]
+
+
+@jit(inline=True)
 def fsm_observe(p, s, commanded_nm, driver_nm):
     """Update ``T_bLPF`` with the torque commanded this sample: active, a first-order
-    filter ``T_bLPF += alpha (T_b - T_bLPF)``; held, frozen; manual, ``T_bLPF = T_bDr``."""
+    filter ``T_bLPF += alpha (T_b - T_bLPF)``; held, frozen; manual, ``T_bLPF = T_bDr``.
+    The torque carried (``T_road`` from :func:`fsm_road`, >= 0) is filtered the same way
+    outside the hold."""
     state = s["mode"]
     if state == MODE_ACTIVE:
         s["torque_lpf_nm"] += p["lpf_alpha"] * (commanded_nm - s["torque_lpf_nm"])
     elif state != MODE_LOW_SPEED_HOLD:
         s["torque_lpf_nm"] = driver_nm
+    if state != MODE_LOW_SPEED_HOLD:
+        road = s["road_torque_nm"]
+        s["carried_lpf_nm"] += p["lpf_alpha"] * ((road if road > 0.0 else 0.0)
+                                                 - s["carried_lpf_nm"])

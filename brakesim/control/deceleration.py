@@ -67,7 +67,8 @@ def update(p, s, m, c, tel) -> float:
     """One sample of ``deceleration``: regulated variable
     ``eta = -m["wheel_accel_mps2"] / g``, set-point ``eta_set``; the FSM + PID law of
     :func:`brakesim.control._feedback.feedback_step`. Returns the torque demand, N m."""
-    return feedback_step(p, s, p["setpoint"], -m["wheel_accel_mps2"] / G_MPS2, m, c, tel)
+    return feedback_step(p, s, p["setpoint"], -m["wheel_accel_mps2"] / G_MPS2,
+                         p["fsm"]["lambda1_th"], m, c, tel)
 
 
 @jit

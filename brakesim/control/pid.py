@@ -180,15 +180,16 @@ PID_TUNINGS: dict[str, PidParams] = {
     "car_24k": PidParams(
         gain=24000.0, tau1_s=1.0 / 20.0, tau2_s=1.0 / 20.0, filter_s=1.0 / 500.0
     ),
-    # car_24k's zeros and pole with its gain following the speed: K(v) = 24000 v / 25 m/s
-    # (960 N m/s per unit slip per m/s), floored at 2.5 m/s. The slip plant's gain is
+    # car_24k's zeros and pole with its gain following the speed: K(v) = 24000 v / 15 m/s
+    # (1600 N m/s per unit slip per m/s), floored at 2.5 m/s. The slip plant's gain is
     # r / (J v) (3.2): a fixed K that holds the peak at 25 m/s makes the loop's crossover
-    # climb as the car slows until the 10 ms delay destabilises it (7.8 m/s for car_24k on
-    # the worst-case linearisation); K proportional to v keeps K r / (J v), and with it the
-    # crossover and the phase margin, where they were designed.
+    # climb as the car slows until the delay destabilises it (7.8 m/s for car_24k on the
+    # worst-case linearisation); K proportional to v keeps K r / (J v), and with it the
+    # crossover and the phase margin, where they were designed. 24000 at 15 m/s is where
+    # car_24k held its set-point best on the shipped stops.
     "car_scheduled": PidParams(
         gain=24000.0, tau1_s=1.0 / 20.0, tau2_s=1.0 / 20.0, filter_s=1.0 / 500.0,
-        schedule_ref_speed_mps=25.0, schedule_min_speed_mps=2.5,
+        schedule_ref_speed_mps=15.0, schedule_min_speed_mps=2.5,
     ),
     # (3.17) rescaled for omega_f - omega_r by (3.28), r / v = 0.3 m / 25 m/s: a starting
     # point for relative slip control, N m/s per rad/s.
@@ -211,6 +212,8 @@ PID_PARAMS = np.dtype([
     ("filter_pole", np.float64),  # a = exp(-h / T) (0 when T = 0)
     ("tracking_step", np.float64),  # beta = 1 - exp(-h / T_t) (0 when T_t = 0)
     ("track_measured", np.int64),  # 1: back-calculate with the EMB's measured torque
+    ("schedule_inv_speed", np.float64),  # 1 / v_ref, s/m (0: fixed gain)
+    ("schedule_min_speed", np.float64),  # v_min, m/s
 ])
 
 #: the PID's state at sample k
@@ -219,6 +222,7 @@ PID_STATE = np.dtype([
     ("filter_state", np.float64),  # x_f, derivative-filter state, units of the error
     ("error", np.float64),  # e[k] of the last output, units of the regulated variable
     ("output_nm", np.float64),  # u[k], the last controller torque, N m
+    ("gain_scale", np.float64),  # K(v) / K of the last output (1 without a schedule)
 ])
 
 
@@ -240,6 +244,8 @@ def pid_record(params: PidParams, sample_time_s: float) -> np.ndarray:
         math.exp(-sample_time_s / params.filter_s) if params.filter_s > 0 else 0.0,
         -math.expm1(-sample_time_s / tt) if tt > 0.0 else 0.0,
         1 if params.track_measured_torque else 0,
+        1.0 / params.schedule_ref_speed_mps if params.scheduled else 0.0,
+        params.schedule_min_speed_mps,
     )
     return rec
 
@@ -251,33 +257,57 @@ def pid_reset(s, bias_nm: float) -> None:
     s["filter_state"] = 0.0
     s["error"] = 0.0
     s["output_nm"] = bias_nm
+    s["gain_scale"] = 1.0
 
 
 @jit(inline=True)
-def pid_output(p, s, e: float) -> float:
-    """Controller torque ``u[k] = D e[k] + x_i[k] + B x_f[k]`` for the error ``e[k]``."""
+def pid_gain_scale(p, v_mps: float) -> float:
+    """``K(v) / K``: ``max(v, v_min) / v_ref`` with a schedule, else 1."""
+    inv = p["schedule_inv_speed"]
+    if inv == 0.0:
+        return 1.0
+    v_min = p["schedule_min_speed"]
+    return (v_mps if v_mps > v_min else v_min) * inv
+
+
+@jit(inline=True)
+def pid_output(p, s, e: float, v_mps: float) -> float:
+    """Controller torque ``u[k] = g(v) (D e[k] + B x_f[k]) + x_i[k]`` for the error ``e[k]``
+    at the vehicle speed ``v_mps`` (``g = K(v)/K``, 1 without a schedule)."""
+    g = pid_gain_scale(p, v_mps)
+    s["gain_scale"] = g
     s["error"] = e
-    u = p["direct_gain"] * e + s["integral_nm"] + p["filter_gain"] * s["filter_state"]
+    u = g * (p["direct_gain"] * e + p["filter_gain"] * s["filter_state"]) + s["integral_nm"]
     s["output_nm"] = u
     return u
 
 
 @jit(inline=True)
 def pid_set_output(p, s, u_nm: float) -> None:
-    """Bumpless transfer: ``x_f = e[k]``, ``x_i = u_nm - (D + B) e[k]``, so that the output
+    """Bumpless transfer: ``x_f = e[k]``, ``x_i = u_nm - g (D + B) e[k]``, so that the output
     is ``u_nm`` now and no derivative transient follows (as if the error had always been
     ``e[k]``)."""
     e = s["error"]
     s["filter_state"] = e
-    s["integral_nm"] = u_nm - (p["direct_gain"] + p["filter_gain"]) * e
+    s["integral_nm"] = u_nm - s["gain_scale"] * (p["direct_gain"] + p["filter_gain"]) * e
     s["output_nm"] = u_nm
+
+
+@jit(inline=True)
+def pid_set_integral(p, s, x_i_nm: float) -> None:
+    """Restart from a torque: ``x_i = x_i_nm``, ``x_f = e[k]`` (no derivative transient); the
+    output is ``x_i_nm + g (D + B) e[k]`` now and ``x_i_nm`` once the error is back to 0."""
+    e = s["error"]
+    s["filter_state"] = e
+    s["integral_nm"] = x_i_nm
+    s["output_nm"] = x_i_nm + s["gain_scale"] * (p["direct_gain"] + p["filter_gain"]) * e
 
 
 @jit(inline=True)
 def pid_advance(p, s, applied_nm: float) -> None:
     """State update to ``k + 1`` given the torque ``u_a[k]`` actually applied, N m:
-    ``x_i += Ki h e + beta (u_a - u)``, ``x_f = a x_f + (1 - a) e``."""
+    ``x_i += g Ki h e + beta (u_a - u)``, ``x_f = a x_f + (1 - a) e``."""
     e = s["error"]
-    s["integral_nm"] += p["integral_step"] * e + p["tracking_step"] * (
+    s["integral_nm"] += s["gain_scale"] * p["integral_step"] * e + p["tracking_step"] * (
         applied_nm - s["output_nm"])
     s["filter_state"] = p["filter_pole"] * s["filter_state"] + (1.0 - p["filter_pole"]) * e

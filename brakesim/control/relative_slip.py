@@ -62,7 +62,8 @@ def update(p, s, m, c, tel) -> float:
     """One sample of ``relative_slip``: regulated variable
     ``y = c["front_omega_radps"] - m["omega_radps"]`` (rad/s), set-point 0; the FSM + PID
     law of :func:`brakesim.control._feedback.feedback_step`. Returns the torque demand."""
-    return feedback_step(p, s, 0.0, c["front_omega_radps"] - m["omega_radps"], m, c, tel)
+    return feedback_step(p, s, 0.0, c["front_omega_radps"] - m["omega_radps"],
+                         c["front_slip"], m, c, tel)
 
 
 @jit

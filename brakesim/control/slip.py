@@ -78,7 +78,7 @@ def update(p, s, m, c, tel) -> float:
     else:
         f = 1.0 - k * abs(c["steer_rad"])
         sp = p["setpoint"] * (f if f > p["curve_floor"] else p["curve_floor"])
-    return feedback_step(p, s, sp, m["slip"], m, c, tel)
+    return feedback_step(p, s, sp, m["slip"], sp, m, c, tel)
 
 
 @jit

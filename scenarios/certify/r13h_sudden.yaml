@@ -13,5 +13,5 @@ driver:
   brake: {profile: step, level: 1.0, start_s: 0.2, ramp_s: 0.02, front_torque_nm: 2500, rear_torque_nm: 1200}
 control:
   kind: slip_pid
-  params: {setpoint: 0.17, pid: car_24k, activation: {v_on_mps: 4.17}}  # hand over at 15 km/h
+  params: {setpoint: 0.17, pid: car_scheduled, activation: {v_on_mps: 4.17, lambda2_th: 0.07}}  # hand over at 15 km/h
 sim: {duration_s: 20, settle_s: 2.5}

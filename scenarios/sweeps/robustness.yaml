@@ -3,7 +3,7 @@
 # 7 surfaces x 40 seeded random samples = 280 stops.
 name: robustness
 description: slip_pid on every surface, 40-160 km/h, delay 5-50 ms, 10-100 rad/s, mass +-20 %
-base: ../dry_100kmh.yaml       # the headline ABS stop: slip_pid, set-point 0.17, car_24k
+base: ../dry_100kmh.yaml       # the headline ABS stop: slip_pid, set-point 0.17, car_scheduled
 set:
   sim.duration_s: 100         # long enough for a 160 km/h stop on ice (~90 s)
 grid:

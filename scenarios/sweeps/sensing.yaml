@@ -7,7 +7,7 @@
 # 3 surfaces x 300 seeded random samples = 900 stops (a few minutes on two cores).
 name: sensing
 description: slip_pid on production sensing, dry/wet/snow, 60-130 km/h, teeth, pitch error, timer, IMU bias and noise
-base: ../dry_100kmh.yaml      # the headline ABS stop: slip_pid on four wheels, car_24k
+base: ../dry_100kmh.yaml      # the headline ABS stop: slip_pid on four wheels, car_scheduled
 set:
   sensors.preset: production
   sim.duration_s: 40          # a 130 km/h stop on snow (mu 0.19) with locked wheels: ~25 s
