@@ -311,7 +311,8 @@ def cmd_certify(args: argparse.Namespace) -> int:
     vehicle = {k: v for k, v in (("steering_ratio", args.steering_ratio),
                                  ("vmax_kmh", args.vmax_kmh)) if v is not None}
     campaign = run_r13h(args.controller, high=args.high, low=args.low, only=only,
-                        limits=limits, log=log, **vehicle)  # else run_r13h's defaults
+                        limits=limits, log=log, overrides=args.set or [],
+                        **vehicle)  # else run_r13h's defaults
     wall = time.perf_counter() - t0
     paths = write_report(campaign, out, wall)
     for line in clause_lines(campaign):
@@ -470,6 +471,9 @@ def _add_certify(sub) -> None:
     ce.add_argument("--limit", action="append", metavar="KEY=VALUE",
                     help="replace one of the report's limits (repeatable), e.g. "
                          "epsilon_min=0.8 or brief_lock_s=0.1; the report lists the keys")
+    ce.add_argument("--set", action="append", metavar="KEY.PATH=VALUE",
+                    help="override a field of every anti-lock run (repeatable), as brakesim "
+                         "run --set, e.g. actuator.release_rate_limit_nmps=30000")
     ce.add_argument("--only", help="comma-separated subset of utilisation_high, "
                                    "utilisation_low, sudden, high_to_low, low_to_high, split")
     ce.add_argument("--quiet", action="store_true", help="no progress lines")

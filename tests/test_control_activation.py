@@ -152,7 +152,8 @@ def test_partial_release_below_rho_off_deactivates() -> None:
 
 
 def test_low_speed_hold_applies_rho_times_filtered_torque() -> None:
-    c = slip_ctrl()
+    # the design chapter's completion law alone (T_b = rho T_bLPF): no floor, no ramp
+    c = slip_ctrl(activation={"hold_from_road": False, "hold_ramp_nmps": 0.0})
     warm(c)
     outs = [c.update(meas(slip=0.25))]
     assert c.state == "active"
@@ -263,3 +264,81 @@ def test_no_reactivation_until_the_slip_recovers() -> None:
     assert c.state == "off"
     ramp(c, 0.05, 0.25, 100, applied_torque_nm=200.0)  # and slips again: activates
     assert c.state == "active"
+
+
+J_KGM2, R_M = 1.7, 0.344  # the full car's wheel
+
+
+def _releasing_into_hold(c, road_nm: float, n: int = 500) -> float:
+    """Active at 10 m/s with the slip far above the set-point (the regulator releases to 0)
+    while the road carries ``road_nm`` on the wheel: applied 0, the wheel spun up by the
+    road at (r/J) road_nm. Returns the independent filtered T_road (tau 0.1 s, from 0 at the
+    activation) just before the hand-over."""
+    _activate(c)
+    alpha = 1.0 - math.exp(-H / 0.1)
+    carried = None
+    for _ in range(n):
+        c.update(meas(slip=0.6, v=10.0, applied_torque_nm=0.0,
+                      wheel_accel_mps2=road_nm * R_M / J_KGM2))
+        carried = road_nm if carried is None else carried + alpha * (road_nm - carried)
+    assert c.state == "active" and c.controller_torque_nm <= 0.0  # releasing
+    return carried
+
+
+def test_hold_entered_while_releasing_keeps_the_torque_the_wheel_carried() -> None:
+    # A wheel handed over while its regulator releases (output 0) would otherwise be held
+    # at rho times the (small) filtered command and the car would roll on. The hold keeps
+    # rho times the torque the road carried, T_road = T_b + (J/r) dv_w/dt, filtered as
+    # T_bLPF is. Reference: that filter computed here. Tolerance: 2 % (the filter's start
+    # and the road filter's 5 ms lag).
+    c = slip_ctrl(activation={"wheel_inertia_kgm2": J_KGM2, "wheel_radius_m": R_M,
+                              "hold_ramp_nmps": 0.0})
+    carried = _releasing_into_hold(c, 600.0)
+    out = c.update(meas(slip=0.6, v=2.4, applied_torque_nm=0.0, wheel_accel_mps2=0.0))
+    assert c.state == "low_speed_hold"
+    held = [c.update(meas(slip=0.3, v=2.3 - 0.001 * k, applied_torque_nm=400.0))
+            for k in range(300)]
+    assert held[-1] == pytest.approx(0.97 * carried, rel=0.02)
+    assert c.controller_torque_nm == held[-1]  # the log says what is applied
+    assert out <= held[-1]
+
+
+def test_hold_rises_towards_the_driver_while_the_car_does_not_slow() -> None:
+    # With the car's speed not falling (deceleration 0 < 0.3 m/s^2) the held torque rises at
+    # hold_ramp_nmps (1000 N m/s) up to the driver's demand; while the car decelerates at
+    # 2 m/s^2 it stays. Reference: ramp rate x time. Tolerance: one sample's step.
+    for decel, rises in ((0.0, True), (2.0, False)):
+        c = slip_ctrl(activation={"wheel_inertia_kgm2": J_KGM2, "wheel_radius_m": R_M})
+        _releasing_into_hold(c, 300.0)
+        v = 2.4
+        c.update(meas(slip=0.6, v=v, applied_torque_nm=0.0, wheel_accel_mps2=0.0))
+        assert c.state == "low_speed_hold"
+        for _ in range(800):  # the deceleration filter (tau 0.1 s) forgets the step to 2.4 m/s
+            v -= decel * H
+            c.update(meas(slip=0.3, v=v, applied_torque_nm=300.0, wheel_accel_mps2=0.0))
+        a = c.update(meas(slip=0.3, v=v, applied_torque_nm=300.0, wheel_accel_mps2=0.0))
+        b = c.update(meas(slip=0.3, v=v, applied_torque_nm=300.0, wheel_accel_mps2=0.0))
+        if rises:
+            assert b - a == pytest.approx(1000.0 * H, abs=1e-9)
+            assert b > 0.97 * 300.0 + 300.0
+        else:
+            assert b == a == pytest.approx(0.97 * 300.0, rel=0.02)
+        for _ in range(3000):
+            c.update(meas(slip=0.3, v=v, applied_torque_nm=300.0, wheel_accel_mps2=0.0))
+        assert c.controller_torque_nm <= T_DR + 1e-9
+
+
+def test_activation_starts_from_the_torque_the_road_carries() -> None:
+    # At activation the regulator starts from T_road = T_b + (J/r) dv_w/dt, not from the
+    # driver's ramp: with 1500 N m applied and the wheel decelerating at 60 m/s^2 the road
+    # carries 1500 - (1.7/0.344) 60 = 1203 N m (computed here). Tolerance 1e-6 N m; the
+    # output itself falls from the previous command at the release rate limit.
+    c = slip_ctrl(activation={"wheel_inertia_kgm2": J_KGM2, "wheel_radius_m": R_M,
+                              "road_torque_filter_s": 0.0})
+    for _ in range(50):
+        c.update(meas(slip=0.05, t_dr=1500.0, applied_torque_nm=1500.0, wheel_accel_mps2=-9.0))
+    assert c.state == "off"
+    c.update(meas(slip=0.25, t_dr=1500.0, applied_torque_nm=1500.0, wheel_accel_mps2=-60.0))
+    assert c.state == "active"
+    road = 1500.0 - J_KGM2 / R_M * 60.0
+    assert c.controller_torque_nm == pytest.approx(road, abs=1e-6)

@@ -38,8 +38,8 @@ class Pid:
     def reset(self, bias_nm: float) -> None:
         pid_reset(self.s, bias_nm)
 
-    def output(self, e: float) -> float:
-        return pid_output(self.p, self.s, e)
+    def output(self, e: float, v_mps: float = 0.0) -> float:
+        return pid_output(self.p, self.s, e, v_mps)
 
     def set_output(self, u_nm: float) -> None:
         pid_set_output(self.p, self.s, u_nm)
@@ -209,3 +209,45 @@ def test_set_output_is_bumpless_and_has_no_derivative_kick() -> None:
 def test_invalid_params_name_the_field(kwargs: dict, field: str) -> None:
     with pytest.raises(ValueError, match=field):
         PidParams(**kwargs)
+
+
+@pytest.mark.parametrize("v_mps", [1.0, 2.5, 7.5, 15.0, 40.0])
+def test_scheduled_gain_is_the_textbook_pid_at_that_speed(v_mps: float) -> None:
+    # car_scheduled at a constant speed v is (3.11) with K(v) = K max(v, v_min) / v_ref:
+    # its discrete step response equals the continuous one of that transfer function,
+    # written here from the tuning's fields (not from PidParams' own methods). Tolerance:
+    # 1e-9 relative to the largest value (floating point only).
+    tuning = PID_TUNINGS["car_scheduled"]
+    k = tuning.gain * max(v_mps, tuning.schedule_min_speed_mps) / tuning.schedule_ref_speed_mps
+    t1, t2, tf = tuning.tau1_s, tuning.tau2_s, tuning.filter_s
+    num, den = [k * t1 * t2, k * (t1 + t2), k], [tf, 1, 0]
+    n = 400
+    pid = Pid(tuning, H)
+    pid.reset(0.0)
+    disc = np.empty(n)
+    for j in range(n):
+        disc[j] = pid.output(1.0, v_mps)
+        pid.advance(disc[j])
+    cont = _continuous_step(num, den, n)
+    np.testing.assert_allclose(disc, cont, rtol=0.0, atol=1e-9 * float(np.max(np.abs(cont))))
+
+
+def test_a_gain_change_moves_no_torque() -> None:
+    # The schedule scales the error's path, not the integral's memory: with zero error the
+    # output holds whatever speed the car has (no bump when the speed changes), and with a
+    # constant error the integral grows at K(v) e per second at every speed.
+    tuning = PID_TUNINGS["car_scheduled"]
+    pid = Pid(tuning, H)
+    pid.reset(800.0)
+    held = [pid.output(0.0, v) for v in (30.0, 10.0, 3.0)]
+    assert held == [800.0, 800.0, 800.0]
+    for v in (30.0, 6.0):
+        pid = Pid(tuning, H)
+        pid.reset(0.0)
+        for _ in range(1000):  # 1 s of a constant error 0.01, filter long settled
+            pid.advance(pid.output(0.01, v))
+        rate = tuning.gain * v / tuning.schedule_ref_speed_mps * 0.01  # N m/s
+        # integral after 1 s = rate * 1 s, plus the proportional K(v)(tau1+tau2-T) e
+        prop = tuning.gain * v / tuning.schedule_ref_speed_mps * (
+            tuning.tau1_s + tuning.tau2_s - tuning.filter_s) * 0.01
+        assert pid.output_nm == pytest.approx(rate * 1.0 + prop, rel=2e-3)

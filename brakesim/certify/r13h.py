@@ -804,6 +804,7 @@ def _check_surfaces(high: str, low: str, limits: Mapping[str, float]) -> None:
 def run_r13h(controller: str = "slip_pid", *, high: str = "dry_asphalt", low: str = "snow",
              only: Sequence[str] | None = None, limits: Mapping[str, float] | None = None,
              steering_ratio: float = STEERING_RATIO, vmax_kmh: float = VMAX_KMH,
+             overrides: Sequence[str] = (),
              log: Callable[[str], None] = lambda _: None) -> dict[str, Any]:
     """Run the R13-H anti-lock tests with ``controller`` (a ``control.kind``, or a file
     holding a ``control:`` block, :func:`brakesim.compare.controller_overrides`) on every
@@ -811,7 +812,8 @@ def run_r13h(controller: str = "slip_pid", *, high: str = "dry_asphalt", low: st
     {name: Result}}``. ``only`` names a subset of :data:`TESTS`; ``limits`` replaces
     entries of :data:`LIMITS`; ``steering_ratio`` turns the driver's road-wheel angle into
     the steering-wheel angle; ``vmax_kmh`` is the vehicle's maximum speed (para 5.3.1's
-    high speed is 0.8 of it, capped). Raises ``ValueError`` (a ``ScenarioError``) for an
+    high speed is 0.8 of it, capped); ``overrides`` (``key.path=value`` texts, as
+    ``brakesim run --set``) apply to every anti-lock run after the controller's. Raises ``ValueError`` (a ``ScenarioError``) for an
     unknown controller, surface, test or limit."""
     from brakesim.compare import controller_label, controller_overrides
 
@@ -827,8 +829,10 @@ def run_r13h(controller: str = "slip_pid", *, high: str = "dry_asphalt", low: st
                                 f"allowed: {', '.join(TESTS)}")
     base = load_scenario("certify/r13h_abs_stop")
     label = controller_label(controller)  # a controller file's name: or stem
-    c = _Campaign(label, high, low, controller_overrides(base, controller), log, lims,
-                  float(steering_ratio), float(vmax_kmh))
+    ctrl = [*controller_overrides(base, controller), *overrides]
+    if overrides:
+        load_scenario("certify/r13h_abs_stop", ctrl)  # a bad override is refused here
+    c = _Campaign(label, high, low, ctrl, log, lims, float(steering_ratio), float(vmax_kmh))
     steps = {"utilisation_high": lambda: _utilisation(c, high, "high"),
              "utilisation_low": lambda: _utilisation(c, low, "low"),
              "sudden": lambda: _sudden(c), "high_to_low": lambda: _high_to_low(c),

@@ -57,6 +57,9 @@ class Pid:
         "_xf",
         "_e",
         "_u",
+        "_g",
+        "_inv_vref",
+        "_vmin",
     )
 
     def __init__(self, params: PidParams, sample_time_s: float) -> None:
@@ -79,6 +82,9 @@ class Pid:
         self._xf = 0.0
         self._e = 0.0
         self._u = 0.0
+        self._g = 1.0  # K(v) / K of the last output
+        self._inv_vref = 1.0 / params.schedule_ref_speed_mps if params.scheduled else 0.0
+        self._vmin = params.schedule_min_speed_mps
 
     @property
     def integral_state(self) -> float:
@@ -96,11 +102,14 @@ class Pid:
         self._xf = 0.0
         self._e = 0.0
         self._u = bias_nm
+        self._g = 1.0
 
-    def output(self, e: float) -> float:
-        """Controller torque ``u[k] = D e[k] + x_i[k] + B x_f[k]`` for the error ``e[k]``."""
+    def output(self, e: float, v_mps: float = 0.0) -> float:
+        """Controller torque ``u[k] = g (D e[k] + B x_f[k]) + x_i[k]`` for the error ``e[k]``,
+        with the schedule's ``g = max(v, v_min) / v_ref`` (1 without one)."""
         self._e = e
-        u = self._d * e + self._xi + self._b * self._xf
+        self._g = max(v_mps, self._vmin) * self._inv_vref if self._inv_vref else 1.0
+        u = self._g * (self._d * e + self._b * self._xf) + self._xi
         self._u = u
         return u
 
@@ -114,13 +123,19 @@ class Pid:
         """
         e = self._e
         self._xf = e
-        self._xi = u_nm - (self._d + self._b) * e
+        self._xi = u_nm - self._g * (self._d + self._b) * e
         self._u = u_nm
+
+    def set_integral(self, x_i_nm: float) -> None:
+        """Restart from a torque: ``x_i = x_i_nm`` with the filter at the current error."""
+        self._xf = self._e
+        self._xi = x_i_nm
+        self._u = x_i_nm + self._g * (self._d + self._b) * self._e
 
     def advance(self, applied_nm: float) -> None:
         """State update to ``k + 1`` given the torque ``u_a[k]`` actually applied, N m."""
         e = self._e
-        self._xi += self._ki_h * e + self._beta * (applied_nm - self._u)
+        self._xi += self._g * self._ki_h * e + self._beta * (applied_nm - self._u)
         self._xf = self._a * self._xf + (1.0 - self._a) * e
 
 
@@ -146,6 +161,12 @@ class ActivationFsm:
         "_t_dr_prev",
         "_fresh",
         "armed",
+        "road_torque_nm",
+        "carried_nm",
+        "decel_mps2",
+        "_v_prev",
+        "_alpha_road",
+        "_j_per_r",
     )
 
     def __init__(self, params: ActivationParams, sample_time_s: float) -> None:
@@ -154,6 +175,10 @@ class ActivationFsm:
         tr = params.tb_rate_filter_s
         self._alpha_rate = -math.expm1(-sample_time_s / tr) if tr > 0.0 else 1.0
         self._alpha_lpf = -math.expm1(-sample_time_s / params.torque_lpf_s)
+        tf = params.road_torque_filter_s
+        self._alpha_road = -math.expm1(-sample_time_s / tf) if tf > 0.0 else 1.0
+        j, r = params.wheel_inertia_kgm2, params.wheel_radius_m
+        self._j_per_r = j / r if j is not None and r is not None else 0.0
         self.reset()
 
     def reset(self) -> None:
@@ -168,6 +193,30 @@ class ActivationFsm:
         self._t_dr_prev = 0.0
         self._fresh = True
         self.armed = True  # activation allowed (re-armed once the slip recovers)
+        self.road_torque_nm = 0.0  # T_road, filtered
+        self.carried_nm = 0.0  # T_road (>= 0) low-pass filtered outside the hold
+        self.decel_mps2 = 0.0  # the car's deceleration, filtered
+        self._v_prev = 0.0
+
+    @property
+    def has_balance(self) -> bool:
+        """Whether the wheel's inertia and radius are known (the torque balance)."""
+        return self._j_per_r > 0.0
+
+    def road(self, applied_nm: float, wheel_accel_mps2: float, v_mps: float) -> float:
+        """Before :meth:`step`: the road's torque on the wheel from the spin balance,
+        ``T_b + (J/r) dv_w/dt``, filtered; and the car's deceleration, filtered."""
+        raw = applied_nm + self._j_per_r * wheel_accel_mps2
+        if self._fresh:
+            self.road_torque_nm = raw
+            self.carried_nm = max(raw, 0.0)
+            self._v_prev = v_mps
+            self.decel_mps2 = 0.0
+        self.road_torque_nm += self._alpha_road * (raw - self.road_torque_nm)
+        decel = (self._v_prev - v_mps) / self.sample_time_s
+        self._v_prev = v_mps
+        self.decel_mps2 += self._alpha_lpf * (decel - self.decel_mps2)
+        return self.road_torque_nm
 
     def step(
         self,
@@ -217,11 +266,16 @@ class ActivationFsm:
                 self.armed = False
             elif v_mps <= p.v_on_mps:
                 state = LOW_SPEED_HOLD
+                if p.hold_from_road:  # never less than the torque the wheel carried
+                    self.torque_lpf_nm = max(self.torque_lpf_nm, self.carried_nm)
                 self.hold_torque_nm = p.rho * self.torque_lpf_nm
         elif state == OFF_LOW_SPEED:
             if v_mps > p.v_on_mps + p.h_v_mps:
                 state = OFF
         elif state == LOW_SPEED_HOLD:
+            if p.hold_ramp_nmps > 0.0 and self.decel_mps2 < p.hold_min_decel_mps2:
+                self.hold_torque_nm = min(
+                    self.hold_torque_nm + p.hold_ramp_nmps * self.sample_time_s, driver_nm)
             if (
                 v_mps < p.v_stop_mps
                 or driver_nm <= 0.0
@@ -245,6 +299,9 @@ class ActivationFsm:
             self.torque_lpf_nm += self._alpha_lpf * (commanded_nm - self.torque_lpf_nm)
         elif state != LOW_SPEED_HOLD:
             self.torque_lpf_nm = driver_nm
+        if state != LOW_SPEED_HOLD:
+            self.carried_nm += self._alpha_lpf * (max(self.road_torque_nm, 0.0)
+                                                  - self.carried_nm)
 
 
 class FeedbackController:
@@ -290,6 +347,10 @@ class FeedbackController:
         """``(set-point, measured value)`` of the regulated variable."""
         raise NotImplementedError
 
+    def slip_ref(self, m: WheelMeasurement, setpoint: float) -> float:
+        """The slip the loop runs at (the reference of the release on a run-away wheel)."""
+        return self.activation_params.lambda1_th
+
     def _limited(self, u: float, prev: float, t_dr: float) -> float:
         """``u`` moved from ``prev`` by at most the rate step, within ``[0, T_bDr]``."""
         du = self._rate_step_nm
@@ -314,18 +375,31 @@ class FeedbackController:
             pid.reset(m.applied_torque_nm)
             self._out_nm = m.applied_torque_nm
             self._fresh = False
-        u_c = pid.output(sp - y)
         fsm = self.fsm
+        ap = self.activation_params
+        carried = max(fsm.road(m.applied_torque_nm, m.wheel_accel_mps2, m.vehicle_speed_mps),
+                      0.0)
+        u_c = pid.output(sp - y, m.vehicle_speed_mps)
         state = fsm.step(m.slip, m.vehicle_speed_mps, t_dr, u_c, m.applied_torque_nm)
         prev = self._out_nm
         if state == ACTIVE:
             if fsm.activated:
-                pid.set_output(prev)
-                u_c = prev
+                # from what the wheel can carry, never above the torque being applied
+                start = carried if ap.start_from_road and fsm.has_balance and carried < prev \
+                    else prev
+                pid.set_output(start)
+                u_c = start
+            elif (ap.drop_wheel_decel_mps2 > 0.0 and fsm.has_balance
+                  and m.slip > self.slip_ref(m, sp) + ap.drop_slip_margin
+                  and m.wheel_accel_mps2 < -ap.drop_wheel_decel_mps2
+                  and carried < pid.integral_state):
+                pid.set_integral(carried)  # a run-away wheel: from the torque carried now
+                u_c = pid._u
             u = self._limited(u_c if u_c > 0.0 else 0.0, prev, t_dr)
             applied = u
         elif state == LOW_SPEED_HOLD:
             u = self._limited(fsm.hold_torque_nm, prev, t_dr)
+            u_c = u  # the completion law sets the torque
             applied = u
         else:
             # manual: the driver's torque goes to the EMB; the regulator tracks the torque the
@@ -363,6 +437,9 @@ class SlipPidController(FeedbackController):
         self._floor = params.curve_floor
         super().__init__(params.pid, params.activation, wheel=wheel, sample_time_s=sample_time_s)
 
+    def slip_ref(self, m: WheelMeasurement, setpoint: float) -> float:
+        return setpoint
+
     def regulated(self, m: WheelMeasurement) -> tuple[float, float]:
         """``(lambda_set(delta), lambda)``."""
         if self._k == 0.0:
@@ -379,6 +456,9 @@ class RelativeSlipController(FeedbackController):
     def __init__(self, params: RelativeSlipParams, *, wheel: str, sample_time_s: float) -> None:
         self.params = params
         super().__init__(params.pid, params.activation, wheel=wheel, sample_time_s=sample_time_s)
+
+    def slip_ref(self, m: WheelMeasurement, setpoint: float) -> float:
+        return m.front_slip
 
     def regulated(self, m: WheelMeasurement) -> tuple[float, float]:
         """``(0, omega_f - omega_r)`` in rad/s."""
