@@ -607,28 +607,39 @@ def _json(x):
 
 
 def format_summary(summary: dict) -> str:
-    """A short result table for the terminal."""
+    """A short result table for the terminal. The first line gives the status and, when
+    the summary has ``warnings``, how many; each is printed after the wheel table on a
+    line of its own that starts with ``WARNING``."""
 
     def f(x, spec):
         return "-" if x is None else format(x, spec)
 
+    warnings = summary.get("warnings") or []
+    mu_mean = summary.get("peak_mu_mean")
     lines = [
         f"{summary['scenario']}: {summary['status']}"
-        + (f" ({summary['message']})" if summary.get("message") else ""),
+        + (f" ({summary['message']})" if summary.get("message") else "")
+        + (f" -- {len(warnings)} WARNING{'S' if len(warnings) > 1 else ''}, listed below the "
+           "wheel table" if warnings else ""),
         f"  stopping distance {f(summary['stopping_distance_m'], '.2f')} m in "
         f"{f(summary['stopping_time_s'], '.2f')} s from {f(summary['v_brake_mps'], '.2f')} m/s",
         f"  MFDD {f(summary['mfdd_mps2'], '.2f')} m/s^2, mean decel "
-        f"{f(summary['mean_decel_mps2'], '.2f')} m/s^2, peak mu {f(summary['peak_mu'], '.3f')}, "
-        f"adhesion utilisation {f(summary['adhesion_utilisation'], '.3f')}",
-        "  wheel  controller    max slip  locked [s]  above [m/s]  activations  slip RMS err",
+        f"{f(summary['mean_decel_mps2'], '.2f')} m/s^2, adhesion utilisation "
+        f"{f(summary['adhesion_utilisation'], '.3f')}",
+        f"  peak mu {f(summary['peak_mu'], '.3f')} at the brake start"
+        + (f", {mu_mean:.3f} on average over the MFDD window" if mu_mean is not None else ""),
+        "  wheel  controller    max slip  locked [s]  above [m/s]  activations  slip RMS err"
+        "  osc +-  osc Hz",
     ]
     for name, w in summary["wheels"].items():
         lines.append(
             f"  {name:<6} {w.get('controller', 'none'):<13} {w['max_slip']:8.3f}  "
             f"{w['locked_time_s']:10.3f}  {w['lock_above_mps']:11.2f}  "
             f"{w['abs_activations']:11d}  "
-            f"{f(w['slip_rms_error'], '12.4f')}"
+            f"{f(w['slip_rms_error'], '12.4f')}  {f(w.get('slip_oscillation'), '.3f'):>6}  "
+            f"{f(w.get('slip_oscillation_hz'), '.1f'):>6}"
         )
+    lines += [f"  WARNING: {text}" for text in warnings]
     sensing, est = summary.get("sensing"), summary.get("speed_estimate")
     if sensing:
         teeth = sensing["encoder_teeth"]
