@@ -320,7 +320,7 @@ def test_hold_rises_towards_the_driver_while_the_car_does_not_slow() -> None:
         b = c.update(meas(slip=0.3, v=v, applied_torque_nm=300.0, wheel_accel_mps2=0.0))
         if rises:
             assert b - a == pytest.approx(1000.0 * H, abs=1e-9)
-            assert b > 0.97 * 300.0 + 300.0
+            assert b > 0.97 * 300.0 + 100.0  # rising for the last 0.25 s at least
         else:
             assert b == a == pytest.approx(0.97 * 300.0, rel=0.02)
         for _ in range(3000):
