@@ -269,7 +269,7 @@ def test_no_reactivation_until_the_slip_recovers() -> None:
 J_KGM2, R_M = 1.7, 0.344  # the full car's wheel
 
 
-def _releasing_into_hold(c, road_nm: float, n: int = 500) -> float:
+def _releasing_into_hold(c, road_nm: float, n: int = 1000) -> float:
     """Active at 10 m/s with the slip far above the set-point (the regulator releases to 0)
     while the road carries ``road_nm`` on the wheel: applied 0, the wheel spun up by the
     road at (r/J) road_nm. Returns the independent filtered T_road (tau 0.1 s, from 0 at the
