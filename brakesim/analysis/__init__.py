@@ -1,10 +1,13 @@
 """Design analysis of wheel-slip control loops (python-control; no MuJoCo).
 
 Linearised slip plant, actuator lag and exact transport delay, Nyquist stability of the
-open-loop unstable loop, margins, bandwidth, critical speed, the gain bounds of the
-single- and double-corner models, and the design-file driver ``run_analysis``.
+open-loop unstable loop, margins (phase, delay, upper and lower gain), the stable gain
+interval, bandwidth, critical speed, a (gain-scheduled) controller across speed, the gain
+bounds of the single- and double-corner models, and the design-file driver
+``run_analysis``.
 """
 
+from brakesim.analysis.across_speed import AcrossSpeed, across_speed
 from brakesim.analysis.bounds import (
     kappa_from_plant,
     kappa_worst_case,
@@ -19,13 +22,16 @@ from brakesim.analysis.loop import (
     Loop,
     analyse_loop,
     caliper,
+    controller_from_pid,
     critical_speed,
     make_loop,
     nyquist_count,
     pade_closed_loop,
     pade_closed_loop_poles,
+    phase_crossovers,
     seed_3_17,
     speed_loop,
+    stable_gain_intervals,
 )
 from brakesim.analysis.plant import (
     Linearisation,
@@ -37,13 +43,16 @@ from brakesim.analysis.plant import (
 )
 
 __all__ = [
+    "AcrossSpeed",
     "Actuator",
     "Controller",
     "DoubleCorner",
     "Linearisation",
     "Loop",
+    "across_speed",
     "analyse_loop",
     "caliper",
+    "controller_from_pid",
     "critical_speed",
     "format_table",
     "gain_bounds",
@@ -55,6 +64,7 @@ __all__ = [
     "open_loop_pole",
     "pade_closed_loop",
     "pade_closed_loop_poles",
+    "phase_crossovers",
     "pid_routh_bound",
     "relative_slip_gains",
     "run_analysis",
@@ -63,6 +73,7 @@ __all__ = [
     "slip_plant_from_vehicle",
     "speed_loop",
     "stability_bounds",
+    "stable_gain_intervals",
     "vehicle_for_plant",
     "worst_case_point",
 ]

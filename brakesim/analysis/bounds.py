@@ -100,7 +100,9 @@ def stability_bounds(
     """The bounds (3.1), (3.9), (3.13), (3.14) as numbers and whether ``controller`` meets them.
 
     ``rho_v`` (m/(N m s^2)) and ``speeds_mps`` are needed for the speed-dependent (3.14) and
-    the exact Routh bound of a PID.
+    the exact Routh bound of a PID. A gain-scheduled controller is compared at each speed
+    of ``speeds_mps`` with its gain K(v) there; ``*_met_above_mps`` then gives the speed
+    above which K(v) exceeds the speed-independent bound (None: met at every speed).
     """
     k = kappa.value_nm
     out: dict = {
@@ -113,28 +115,48 @@ def stability_bounds(
     if controller is None:
         return out
     out["controller"] = controller.kind
+    gains = [controller.gain_at(v) for v in speeds_mps or ()] or [controller.k]
+
+    def above(bound: float) -> dict:
+        """Whether every gain exceeds ``bound``, and for a schedule where it starts to."""
+        res = {"meets": all(g > bound for g in gains)}
+        if controller.scheduled:
+            # K(v) = k max(v, v_min)/v_ref > bound  <=>  max(v, v_min) > bound v_ref / k
+            v_b = bound * controller.schedule_ref_speed_mps / controller.k
+            res["met_above_mps"] = v_b if v_b >= controller.schedule_min_speed_mps else None
+        return res
+
     if controller.kind == "P":
-        out["meets"] = {"3.1": controller.k > k}
+        chk = above(k)
+        out["meets"] = {"3.1": chk["meets"]}
+        if controller.scheduled:
+            out["p_3_1_met_above_mps"] = chk["met_above_mps"]
     elif controller.kind == "PI":
         bound = k / controller.tau1_s
+        chk = above(bound)
         out["pi_min_gain_3_9_nmps"] = bound
-        out["meets"] = {"3.9": controller.k > bound}
+        out["meets"] = {"3.9": chk["meets"]}
+        if controller.scheduled:
+            out["pi_3_9_met_above_mps"] = chk["met_above_mps"]
     elif controller.kind == "PID":
         s = controller.tau1_s + controller.tau2_s
+        chk = above(k / s)
         out["pid_min_gain_3_13_nmps"] = k / s
-        meets = {"3.13": controller.k > k / s}
+        if controller.scheduled:
+            out["pid_3_13_met_above_mps"] = chk["met_above_mps"]
+        meets = {"3.13": chk["meets"]}
         if rho_v is not None and speeds_mps:
             per_speed = []
             for v in speeds_mps:
-                rho = rho_v / v
+                rho, kv = rho_v / v, controller.gain_at(v)
                 b314 = pid_314_bound(rho=rho, tau1_s=controller.tau1_s,
                                      tau2_s=controller.tau2_s, t_s=controller.t_s)
                 exact = pid_routh_bound(rho=rho, gamma=-k * rho, tau1_s=controller.tau1_s,
                                         tau2_s=controller.tau2_s, t_s=controller.t_s)
-                per_speed.append({"v_mps": v, "min_gain_3_14_nmps": b314,
+                per_speed.append({"v_mps": v, "gain_nmps": kv, "min_gain_3_14_nmps": b314,
                                   "min_gain_exact_routh_nmps": exact,
-                                  "meets_3_14": controller.k > b314,
-                                  "meets_exact_routh": controller.k > exact})
+                                  "meets_3_14": kv > b314,
+                                  "meets_exact_routh": kv > exact})
             out["pid_speed_dependent"] = per_speed
             meets["3.14"] = all(p["meets_3_14"] for p in per_speed)
             meets["exact_routh"] = all(p["meets_exact_routh"] for p in per_speed)

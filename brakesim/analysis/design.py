@@ -12,17 +12,31 @@ vehicle:                                 # optional; needed for the worst case o
   j_kgm2: 1.0                            # wheel inertia
   r_m: 0.3                               # rolling radius
   load_factor: 1.5                       # N = Fz/(m g)   (or fz_n: vertical load in N)
-operating_point: {surface: dry_asphalt, slip: 0.62}   # where the vehicle is linearised
+operating_point: {surface: dry_asphalt, slip: 0.62}   # where the vehicle is linearised;
+                                         # slip: worst = the fastest unstable pole there
+compare_operating_points:                # optional; more linearisations across speed
+  - {surface: dry_asphalt, slip: 0.17, label: set-point}
 surfaces: [dry_asphalt, wet_asphalt, ...]             # default: every Burckhardt surface
 actuator: {bandwidth_radps: 70.0, delay_s: 0.010}
-controller: {tuning: seed_3_17}          # or {type: PID, K: ..., tau1_s, tau2_s, T_s}
+controller: {tuning: seed_3_17}          # a name of brakesim.control.PID_TUNINGS, or
+                                         # {type: PID, K: ..., tau1_s, tau2_s, T_s}, with
+                                         # optionally schedule_ref_speed_mps (K at that
+                                         # speed, K(v) = K max(v, v_min)/v_ref) and
+                                         # schedule_min_speed_mps (v_min, default 2.5)
 speeds_mps: [2, 5, 10, 20, 30, 40]
-requirements: {bandwidth_hz: [1.0, 10.0], v_on_mps: 2.5}
+requirements: {bandwidth_hz: [1.0, 10.0], v_on_mps: 2.5, v_max_mps: 40.0}
+speed_sweep: {v_min_mps: 1.0, n: 40}     # the grid of the across-speed study
 ```
 
 Without ``plant`` the loop uses the vehicle linearised at ``operating_point``. Optional
 ``nyquist_example`` (figure 3.6), ``bode`` (figures 3.7/3.8) and ``double_corner``
 (section 3.8) blocks change the secondary studies; see ``_DEFAULTS``.
+
+Every design is also analysed across speed (``brakesim.analysis.across_speed``): the
+design plant and each of ``compare_operating_points`` on a log grid from
+``speed_sweep.v_min_mps`` to ``requirements.v_max_mps``, the controller's gain at each
+speed (its schedule applied), the critical speed, and the speed down to which the
+bandwidth requirement holds from ``v_max_mps``, against ``v_on_mps``.
 """
 
 from __future__ import annotations
@@ -34,6 +48,7 @@ from pathlib import Path
 from typing import Any
 
 from brakesim.analysis._friction import FRICTION_SOURCE, surface_names
+from brakesim.analysis.across_speed import AcrossSpeed, across_speed
 from brakesim.analysis.bounds import kappa_from_plant, kappa_worst_case, stability_bounds
 from brakesim.analysis.double_corner import (
     DoubleCorner,
@@ -41,14 +56,14 @@ from brakesim.analysis.double_corner import (
     rear_transfer_functions,
     relative_slip_gains,
 )
-from brakesim.analysis.figures import bode, bode_ss, nyquist, pole_map
+from brakesim.analysis.figures import bode, bode_ss, nyquist, pole_map, speed_figure
 from brakesim.analysis.loop import (
     Actuator,
     Controller,
     analyse_loop,
+    controller_from_pid,
     critical_speed,
     make_loop,
-    seed_3_17,
     speed_loop,
 )
 from brakesim.analysis.plant import (
@@ -57,8 +72,8 @@ from brakesim.analysis.plant import (
     vehicle_for_plant,
     worst_case_point,
 )
+from brakesim.control.pid import PID_TUNINGS
 
-_TUNINGS = {"seed_3_17": seed_3_17}
 # number blocks: key -> (check, default); ... = required
 _PLANT = {"rho_v": ("positive", ...), "gamma_v": ("", ...)}
 _VEHICLE = {"m_kg": ("positive", ...), "j_kgm2": ("positive", ...), "r_m": ("positive", ...),
@@ -68,7 +83,9 @@ _DOUBLE_CORNER = {**{f: ("positive", getattr(DoubleCorner(), f))
                      for f in ("m_kg", "j_kgm2", "r_m", "a_m", "b_m", "h_m")},
                   "lambda_f": ("", 0.05), "lambda_r": ("", 0.05)}
 _DESIGN_KEYS = {"plant", "vehicle", "operating_point", "surfaces", "actuator", "controller",
-                "speeds_mps", "requirements", "nyquist_example", "bode", "double_corner"}
+                "speeds_mps", "requirements", "nyquist_example", "bode", "double_corner",
+                "compare_operating_points", "speed_sweep"}
+_SCHEDULE_KEYS = ("schedule_ref_speed_mps", "schedule_min_speed_mps")
 # top-level keys of a scenario file (brakesim.scenario.Scenario) that a design never has
 _SCENARIO_KEYS = {"model", "tyre", "road", "v0_kmh", "v0_mps", "driver", "control", "sensors",
                   "sim", "outputs"}
@@ -83,7 +100,9 @@ _DEFAULTS: dict[str, Any] = {
     },
     "bode": {"unstable_speeds_mps": [10.0, 20.0, 30.0, 40.0],
              "stable_speeds_mps": [40.0, 2.0]},
-    "requirements": {"bandwidth_hz": [1.0, 10.0], "v_on_mps": 2.5},
+    # v_max_mps: the highest admissible speed, where the across-speed study starts
+    "requirements": {"bandwidth_hz": [1.0, 10.0], "v_on_mps": 2.5, "v_max_mps": 40.0},
+    "speed_sweep": {"v_min_mps": 1.0, "n": 40},
 }
 
 
@@ -104,6 +123,18 @@ class Vehicle:
 
 
 @dataclass(frozen=True)
+class OperatingPoint:
+    """A further linearisation of the design's vehicle, analysed across speed."""
+
+    label: str
+    surface: str
+    slip: float
+    rho_v: float
+    gamma_v: float
+    source: str
+
+
+@dataclass(frozen=True)
 class Design:
     """A validated design file."""
 
@@ -116,12 +147,16 @@ class Design:
     surface: str | None
     slip: float | None
     surfaces: list[str]
+    compare_points: list[OperatingPoint]
     actuator: Actuator
     controller: Controller
     controller_label: str
     speeds_mps: list[float]
     bandwidth_hz: tuple[float, float]
     v_on_mps: float
+    v_max_mps: float
+    sweep_v_min_mps: float
+    sweep_n: int
     nyquist_k: float
     nyquist_v_mps: float
     nyquist_actuators: list[Actuator]
@@ -191,25 +226,59 @@ class _Reader:
                             f"one of the keys {sorted(allowed)}", "unknown key")
 
 
+def controller_label(c: Controller, name: str | None = None) -> str:
+    """``seed_3_17 (PID K=12000)``; a schedule adds ``at v_ref m/s, K ~ v above v_min``."""
+    text = f"{c.kind} K={c.k:g}"
+    if c.scheduled:
+        text += (f" at {c.schedule_ref_speed_mps:g} m/s, K ~ v above "
+                 f"{c.schedule_min_speed_mps:g} m/s")
+    return f"{name} ({text})" if name else text
+
+
+def _tuning(rd: _Reader, name: Any) -> Controller:
+    """The analysis controller of a named tuning of ``PID_TUNINGS`` (schedule included)."""
+    if not isinstance(name, str) or name not in PID_TUNINGS:
+        raise rd.fail("controller.tuning", f"one of {sorted(PID_TUNINGS)}", name)
+    try:
+        return controller_from_pid(PID_TUNINGS[name])
+    except ValueError as err:
+        raise rd.fail("controller.tuning", f"a tuning with integral action or a P ({err})",
+                      name) from None
+
+
+def _schedule(rd: _Reader, c: dict) -> dict[str, float]:
+    """The optional gain schedule of an explicit controller: v_ref > 0 m/s (the speed at
+    which K holds), v_min > 0 m/s (its floor, default 2.5); v_min alone is refused."""
+    if "schedule_ref_speed_mps" not in c:
+        if "schedule_min_speed_mps" in c:
+            raise rd.fail("controller.schedule_min_speed_mps",
+                          "schedule_ref_speed_mps (m/s) with it, the speed at which K holds",
+                          "schedule_min_speed_mps alone")
+        return {}
+    return {"schedule_ref_speed_mps": rd.number(c, "schedule_ref_speed_mps", "controller",
+                                                "positive"),
+            "schedule_min_speed_mps": rd.number(c, "schedule_min_speed_mps", "controller",
+                                                "positive", 2.5)}
+
+
 def _controller(rd: _Reader, data: Any) -> tuple[Controller, str]:
     c = rd.mapping(data, "controller")
     if "tuning" in c:
         rd.unknown(c, {"tuning"}, "controller")
-        if c["tuning"] not in _TUNINGS:
-            raise rd.fail("controller.tuning", f"one of {sorted(_TUNINGS)}", c["tuning"])
-        return _TUNINGS[c["tuning"]](), str(c["tuning"])
+        ctrl = _tuning(rd, c["tuning"])
+        return ctrl, controller_label(ctrl, str(c["tuning"]))
     kind = c.get("type")
     if kind not in ("P", "PI", "PID"):
         raise rd.fail("controller.type", "P, PI or PID (or a 'tuning' name)", kind)
     alias = {"tau1": "tau1_s", "tau2": "tau2_s", "T": "T_s", "tau": "tau1_s", "tau_s": "tau1_s"}
     c = {alias.get(k, k): v for k, v in c.items()}
     need = {"P": [], "PI": ["tau1_s"], "PID": ["tau1_s", "tau2_s", "T_s"]}[kind]
-    rd.unknown(c, {"type", "K", *need}, "controller")
+    rd.unknown(c, {"type", "K", *need, *_SCHEDULE_KEYS}, "controller")
     k = rd.number(c, "K", "controller", "positive")
     vals = {n: rd.number(c, n, "controller", "positive") for n in need}
     ctrl = Controller(kind, k, vals.get("tau1_s", 0.0), vals.get("tau2_s", 0.0),
-                      vals.get("T_s", 0.0))
-    return ctrl, f"{kind} K={k:g}"
+                      vals.get("T_s", 0.0), **_schedule(rd, c))
+    return ctrl, controller_label(ctrl)
 
 
 def _actuator(rd: _Reader, data: Any, key: str) -> Actuator:
@@ -255,16 +324,62 @@ def _vehicle(rd: _Reader, data: dict) -> Vehicle | None:
     return Vehicle(**rd.numbers(v, "vehicle", _VEHICLE))
 
 
-def _operating_point(rd: _Reader, data: dict) -> tuple[str | None, float | None]:
-    """``(surface, slip)`` of the optional ``operating_point`` block, slip in [0, 1]."""
+def _slip(rd: _Reader, op: dict, where: str, surface: str, vehicle: Vehicle | None) -> float:
+    """``op['slip']``: a slip in [0, 1], or ``worst``: the slip of the fastest unstable
+    open-loop pole (3.3) of the vehicle on ``surface`` (``worst_case_point``)."""
+    if op.get("slip") == "worst":
+        if vehicle is None:
+            raise rd.fail(f"{where}.slip", "a number (slip: worst needs a vehicle block)",
+                          "worst")
+        return worst_case_point(load_factor=vehicle.n, m_kg=vehicle.m_kg,
+                                j_kgm2=vehicle.j_kgm2, r_m=vehicle.r_m,
+                                surfaces=[surface]).slip
+    if isinstance(op.get("slip"), str):
+        raise rd.fail(f"{where}.slip", "a slip in [0, 1] or 'worst'", op["slip"])
+    slip = rd.number(op, "slip", where)
+    if not 0.0 <= slip <= 1.0:
+        raise rd.fail(f"{where}.slip", "a slip in [0, 1] or 'worst'", slip)
+    return slip
+
+
+def _operating_point(rd: _Reader, data: dict,
+                     vehicle: Vehicle | None) -> tuple[str | None, float | None]:
+    """``(surface, slip)`` of the optional ``operating_point`` block."""
     if "operating_point" not in data:
         return None, None
     op = rd.block(data["operating_point"], "operating_point", {"surface", "slip"})
     surface = rd.surface(op.get("surface"), "operating_point.surface")
-    slip = rd.number(op, "slip", "operating_point")
-    if not 0.0 <= slip <= 1.0:
-        raise rd.fail("operating_point.slip", "a slip in [0, 1]", slip)
-    return surface, slip
+    return surface, _slip(rd, op, "operating_point", surface, vehicle)
+
+
+def _compare_points(rd: _Reader, data: dict, vehicle: Vehicle | None) -> list[OperatingPoint]:
+    """The optional ``compare_operating_points`` list: the vehicle linearised (3.2) at each
+    ``{surface, slip, label}`` (label optional)."""
+    if "compare_operating_points" not in data:
+        return []
+    items = data["compare_operating_points"]
+    if not isinstance(items, list) or not items:
+        raise rd.fail("compare_operating_points",
+                      "a non-empty list of {surface, slip, label} mappings", items)
+    if vehicle is None:
+        raise rd.fail("vehicle", "a vehicle block (compare_operating_points linearise it)",
+                      None)
+    out = []
+    for n, item in enumerate(items):
+        where = f"compare_operating_points[{n}]"
+        op = rd.block(item, where, {"surface", "slip", "label"})
+        surface = rd.surface(op.get("surface"), f"{where}.surface")
+        slip = _slip(rd, op, where, surface, vehicle)
+        label = op.get("label", f"{surface} at slip {slip:g}")
+        if not isinstance(label, str):
+            raise rd.fail(f"{where}.label", "a string", label)
+        lin = slip_plant_from_vehicle(1.0, slip, surface, m_kg=vehicle.m_kg,
+                                      j_kgm2=vehicle.j_kgm2, r_m=vehicle.r_m,
+                                      load_factor=vehicle.n)
+        out.append(OperatingPoint(label, surface, slip, lin.rho_v, lin.gamma_v,
+                                  f"vehicle linearised on {surface} at slip {slip:g} "
+                                  "(eq. 3.2)"))
+    return out
 
 
 def _plant(rd: _Reader, data: dict, vehicle: Vehicle | None, surface: str | None,
@@ -277,7 +392,10 @@ def _plant(rd: _Reader, data: dict, vehicle: Vehicle | None, surface: str | None
         lin = slip_plant_from_vehicle(1.0, slip, surface, m_kg=vehicle.m_kg,
                                       j_kgm2=vehicle.j_kgm2, r_m=vehicle.r_m,
                                       load_factor=vehicle.n)
-        return lin.rho_v, lin.gamma_v, f"vehicle linearised on {surface} at slip {slip} (eq. 3.2)"
+        worst = (" (slip: worst, the fastest unstable pole there)"
+                 if data["operating_point"].get("slip") == "worst" else "")
+        return lin.rho_v, lin.gamma_v, (f"vehicle linearised on {surface} at slip {slip:g}"
+                                        f"{worst} (eq. 3.2)")
     raise rd.fail("plant", "a plant block, or vehicle + operating_point", None)
 
 
@@ -331,9 +449,10 @@ def load_design(path: str | Path) -> Design:
     rd = _Reader(path)
     data, default_name = _design_block(rd, _read_yaml(path))
     vehicle = _vehicle(rd, data)
-    surface, slip = _operating_point(rd, data)
+    surface, slip = _operating_point(rd, data, vehicle)
     rho_v, gamma_v, source = _plant(rd, data, vehicle, surface, slip)
     surfaces = _surfaces(rd, data)
+    compare_points = _compare_points(rd, data, vehicle)
     actuator = _actuator(rd, _required(rd, data, "actuator",
                                        "a mapping with bandwidth_radps and delay_s"), "actuator")
     controller, label = _controller(
@@ -346,6 +465,15 @@ def load_design(path: str | Path) -> Design:
                                                            for x in bw) and bw[0] < bw[1]):
         raise rd.fail("requirements.bandwidth_hz", "[low_hz, high_hz] with low < high", bw)
     v_on = rd.number(req, "v_on_mps", "requirements", "positive")
+    v_max = rd.number(req, "v_max_mps", "requirements", "positive")
+    sweep = _with_defaults(rd, data, "speed_sweep")
+    sweep_min = rd.number(sweep, "v_min_mps", "speed_sweep", "positive")
+    n_sweep = sweep["n"]
+    if isinstance(n_sweep, bool) or not isinstance(n_sweep, int) or n_sweep < 2:
+        raise rd.fail("speed_sweep.n", "a whole number >= 2 of speeds", n_sweep)
+    if v_on > v_max:
+        raise rd.fail("requirements.v_on_mps",
+                      f"a speed <= requirements.v_max_mps = {v_max:g} m/s", v_on)
     ny = _with_defaults(rd, data, "nyquist_example")
     if not isinstance(ny["actuators"], list) or not ny["actuators"]:
         raise rd.fail("nyquist_example.actuators", "a non-empty list of actuators",
@@ -357,6 +485,8 @@ def load_design(path: str | Path) -> Design:
     return Design(
         name=str(data.get("name", default_name)), path=path, rho_v=rho_v, gamma_v=gamma_v,
         plant_source=source, vehicle=vehicle, surface=surface, slip=slip, surfaces=surfaces,
+        compare_points=compare_points, v_max_mps=v_max, sweep_v_min_mps=sweep_min,
+        sweep_n=n_sweep,
         actuator=actuator, controller=controller, controller_label=label, speeds_mps=speeds,
         bandwidth_hz=(float(bw[0]), float(bw[1])), v_on_mps=v_on,
         nyquist_k=rd.number(ny, "K", "nyquist_example", "positive"),
@@ -431,18 +561,22 @@ def _speed_study(d: Design) -> _Study:
         "plant": {"rho_v": d.rho_v, "gamma_v": d.gamma_v, "source": d.plant_source,
                   "open_loop_unstable": d.gamma_v < 0},
         "actuator": asdict(d.actuator),
-        "controller": {**asdict(d.controller), "label": d.controller_label},
+        "controller": {**asdict(d.controller), "label": d.controller_label,
+                       "scheduled": d.controller.scheduled},
         "friction_source": FRICTION_SOURCE,
         "method": {
             "delay": "exact exp(-j w tau) for stability (Nyquist), margins, bandwidth, |T| "
                      "peak and figures; Pade order 5 (series of state-space blocks) only "
                      "for the closed-loop pole cross-check",
             "stability": "Nyquist Z = P + N_cw, D-contour indented around s = 0",
-            "critical_speed": "log scan then bisection to 1e-3 m/s on the Nyquist verdict",
+            "critical_speed": "log scan then bisection to 1e-3 m/s on the Nyquist verdict, "
+                              "the controller's gain at each speed",
         },
-        # an unstable closed loop has no frequency response: no bandwidth, no |T| peak
-        "speeds": [{**r.as_dict(), **({} if r.stable else dict.fromkeys(
-            ("bandwidth_hz", "t_peak", "t_peak_hz")))} for r in reports],
+        # an unstable closed loop has no frequency response: no bandwidth, no |T| peak;
+        # gain_nmps: the controller's gain at that speed (its schedule applied)
+        "speeds": [{**r.as_dict(), "gain_nmps": d.controller.gain_at(r.v_mps),
+                    **({} if r.stable else dict.fromkeys(
+                        ("bandwidth_hz", "t_peak", "t_peak_hz")))} for r in reports],
         "critical_speed_mps": crit.v_mps,
         "critical_speed": {"bracket_mps": crit.bracket, "note": crit.note,
                            "v_on_mps": d.v_on_mps,
@@ -453,6 +587,64 @@ def _speed_study(d: Design) -> _Study:
         "stability_bounds": bounds,
     }
     return _Study(block, findings=findings)
+
+
+def _across_speed_block(label: str, source: str, rho_v: float, gamma_v: float,
+                        a: AcrossSpeed) -> dict:
+    """One linearisation across speed, for ``analysis.json``."""
+    return {"label": label, "source": source, "rho_v": rho_v, "gamma_v": gamma_v,
+            "open_loop_unstable": gamma_v < 0,
+            "critical_speed_mps": a.critical.v_mps,
+            "critical_speed": {"bracket_mps": a.critical.bracket, "note": a.critical.note},
+            "specification": a.specification.as_dict(),
+            "per_speed": [p.as_dict() for p in a.points]}
+
+
+def _spec_finding(d: Design, label: str, a: AcrossSpeed) -> str | None:
+    """A finding when the bandwidth requirement does not hold from v_max down to v_on."""
+    spec = a.specification
+    if spec.holds_to_v_on:
+        return None
+    lo, hi = d.bandwidth_hz
+    where = (f"fails at v_max = {spec.v_max_mps:g} m/s already ({spec.failure_below})"
+             if spec.holds_down_to_mps is None else
+             f"holds from {spec.v_max_mps:g} m/s down to {spec.holds_down_to_mps:.2f} m/s only "
+             f"(below it: {spec.failure_below})")
+    return (f"{label}: the {lo:g}-{hi:g} Hz bandwidth requirement {where}, not down to "
+            f"v_on = {d.v_on_mps:g} m/s")
+
+
+def _across_speed_study(d: Design, out: Path) -> _Study:
+    """The design plant and the compared operating points across speed: the controller's
+    gain at each speed, stability, margins, bandwidth, critical speed, specification."""
+    points = [("design plant", d.plant_source, d.rho_v, d.gamma_v)]
+    points += [(op.label, op.source, op.rho_v, op.gamma_v) for op in d.compare_points]
+    kw = {"controller": d.controller, "actuator": d.actuator, "band_hz": d.bandwidth_hz,
+          "v_on_mps": d.v_on_mps, "v_max_mps": d.v_max_mps,
+          "v_min_mps": min(d.sweep_v_min_mps, d.v_on_mps), "n": d.sweep_n}
+    studies = [(label, source, rho_v, gamma_v,
+                across_speed(rho_v=rho_v, gamma_v=gamma_v, **kw))
+               for label, source, rho_v, gamma_v in points]
+    findings = [f for label, *_, a in studies if (f := _spec_finding(d, label, a))]
+    for label, *_, a in studies[1:]:  # the design plant's critical speed: _speed_study
+        if a.critical.v_mps is not None and a.critical.v_mps > d.v_on_mps:
+            findings.append(f"{label}: critical speed {a.critical.v_mps:.2f} m/s is above "
+                            f"v_on = {d.v_on_mps:g} m/s")
+    c = d.controller
+    fig = speed_figure(out / "across_speed.png",
+                       [(label, a) for label, *_, a in studies],
+                       band_hz=d.bandwidth_hz, v_on_mps=d.v_on_mps,
+                       title=f"{controller_label(c)}, across speed (exact delay)")
+    block = {"controller": d.controller_label,
+             "gain_units": "N m per unit slip" if c.kind == "P" else "N m/s per unit slip",
+             "schedule": ({"ref_speed_mps": c.schedule_ref_speed_mps,
+                           "min_speed_mps": c.schedule_min_speed_mps,
+                           "gain_at_ref": c.k} if c.scheduled else None),
+             "grid": {"v_min_mps": kw["v_min_mps"], "v_max_mps": d.v_max_mps, "n": d.sweep_n,
+                      "spacing": "log, plus v_on"},
+             "operating_points": [_across_speed_block(label, source, rho_v, gamma_v, a)
+                                  for label, source, rho_v, gamma_v, a in studies]}
+    return _Study({"across_speed": block}, [str(fig)], findings)
 
 
 def _vehicle_study(d: Design, veh: Vehicle, out: Path) -> _Study:
@@ -585,7 +777,7 @@ def run_analysis(design_path: str | Path, out_dir: str | Path) -> dict:
     d = load_design(design_path)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    studies = [_speed_study(d)]
+    studies = [_speed_study(d), _across_speed_study(d, out)]
     if d.vehicle is not None:
         studies.append(_vehicle_study(d, d.vehicle, out))
     studies += [_nyquist_study(d, out), _bode_study(d, out)]
@@ -611,21 +803,43 @@ def _fmt(x: Any, spec: str) -> str:
 
 
 def format_table(result: dict) -> str:
-    """Terminal summary of ``run_analysis``: one row per speed and the headline figures."""
+    """Terminal summary of ``run_analysis``: one row per speed, the headline figures and
+    the across-speed summary of each linearisation."""
     lines = [f"design {result['design']}: {result['controller']['label']}, "
              f"actuator {result['actuator']['bandwidth_radps']:g} rad/s, "
              f"{result['actuator']['delay_s'] * 1e3:g} ms; plant rho_v "
              f"{result['plant']['rho_v']:g}, gamma_v {result['plant']['gamma_v']:g}",
-             f"{'v [m/s]':>8} {'stable':>7} {'wc [rad/s]':>11} {'PM [deg]':>9} "
-             f"{'DM [ms]':>8} {'BW [Hz]':>8} {'|T|max':>7}"]
+             f"{'v [m/s]':>8} {'stable':>7} {'K':>8} {'wc [rad/s]':>11} {'PM [deg]':>9} "
+             f"{'DM [ms]':>8} {'GM [dB]':>8} {'GMlo[dB]':>8} {'BW [Hz]':>8} {'|T|max':>7}"]
     for s in result["speeds"]:
         dm = None if s["delay_margin_s"] is None else s["delay_margin_s"] * 1e3
         lines.append(f"{s['v_mps']:>8g} {('yes' if s['stable'] else 'NO'):>7} "
+                     f"{_fmt(s['gain_nmps'], '8.0f')} "
                      f"{_fmt(s['crossover_rad_s'], '11.2f')} "
                      f"{_fmt(s['phase_margin_deg'], '9.1f')} {_fmt(dm, '8.2f')} "
+                     f"{_fmt(s['gain_margin_db'], '8.1f')} "
+                     f"{_fmt(s['lower_gain_margin_db'], '8.1f')} "
                      f"{_fmt(s['bandwidth_hz'], '8.2f')} {_fmt(s['t_peak'], '7.2f')}")
     cs = result["critical_speed_mps"]
     lines.append(f"critical speed: {_fmt(cs, '.3f')} m/s ({result['critical_speed']['note']})")
+    across = result.get("across_speed")
+    if across:
+        g = across["grid"]
+        lines.append(f"across speed ({g['n']} speeds {g['v_min_mps']:g}-{g['v_max_mps']:g} "
+                     "m/s, the gain at each speed):")
+        for op in across["operating_points"]:
+            spec = op["specification"]
+            lo, hi = spec["range_hz"]
+            down = spec["holds_down_to_mps"]
+            held = ("fails at v_max" if down is None else f"holds down to {down:.2f} m/s")
+            rows = [r for r in op["per_speed"] if r["v_mps"] >= spec["v_on_mps"]]
+            bws = [r["bandwidth_hz"] for r in rows if r["bandwidth_hz"] is not None]
+            bw = (f"; bandwidth {min(bws):.2f}-{max(bws):.2f} Hz where stable above v_on"
+                  if bws else "")
+            lines.append(f"  {op['label']} (gamma_v {op['gamma_v']:.4g}): critical speed "
+                         f"{_fmt(op['critical_speed_mps'], '.3f')} m/s; {lo:g}-{hi:g} Hz "
+                         f"{held} (v_on {spec['v_on_mps']:g} m/s: "
+                         f"{'met' if spec['holds_down_to_v_on'] else 'NOT met'}){bw}")
     lines.append("delay exact (exp(-jw tau)) for stability, margins and bandwidth; "
                  "Pade-5 only for the pole cross-check")
     for f in result.get("findings", []):

@@ -25,10 +25,12 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from brakesim.analysis._friction import surface_names  # noqa: E402
+from brakesim.analysis.across_speed import AcrossSpeed  # noqa: E402
 from brakesim.analysis.loop import Loop, nyquist_count  # noqa: E402
 from brakesim.analysis.plant import open_loop_pole  # noqa: E402
 
-__all__ = ["bode", "bode_ss", "loop_margins", "nyquist", "pole_map", "textbook_phase_deg"]
+__all__ = ["bode", "bode_ss", "loop_margins", "nyquist", "pole_map", "speed_figure",
+           "textbook_phase_deg"]
 
 
 def _save(fig, path: Path) -> Path:
@@ -205,3 +207,63 @@ def bode_ss(path: Path, systems: list[tuple[str, ct.StateSpace]], *, title: str,
     return _bode_figure(path, w, [(label, np.squeeze(sys(1j * w))) for label, sys in systems],
                         title=title, magnitude_label=f"$|G|$ [dB {unit}]",
                         phase_label="phase [deg]")
+
+
+def _series(a: AcrossSpeed, key: str, scale: float = 1.0) -> np.ndarray:
+    """``key`` of every speed point of ``a`` (NaN where None), times ``scale``."""
+    vals = [p.as_dict()[key] for p in a.points]
+    return np.array([np.nan if x is None else x * scale for x in vals], dtype=float)
+
+
+def speed_figure(path: Path, studies: list[tuple[str, AcrossSpeed]], *,
+                 band_hz: tuple[float, float], v_on_mps: float, title: str) -> Path:
+    """The loop across speed, one colour per linearisation: closed-loop bandwidth (solid)
+    and gain crossover (dashed) in Hz with the required band shaded; phase margin; gain
+    margins (upper solid, lower dashed, dB); the controller's gain K(v) (solid) inside the
+    band of gains that give a stable loop at each speed (shaded). Unstable speeds have no
+    bandwidth or margins (gaps); v_on (dotted black) and each critical speed (dotted, in
+    its colour) are marked on every panel."""
+    fig, (ab, ap, ag, ak) = plt.subplots(4, 1, sharex=True, figsize=(7.5, 11.0))
+    ab.axhspan(*band_hz, color="0.85", label=f"required {band_hz[0]:g}-{band_hz[1]:g} Hz")
+    for label, a in studies:
+        v = np.array([p.v_mps for p in a.points])
+        line, = ab.plot(v, _series(a, "bandwidth_hz"), label=f"{label}: bandwidth")
+        c = line.get_color()
+        ab.plot(v, _series(a, "crossover_hz"), ls="--", color=c, label=f"{label}: crossover")
+        ap.plot(v, _series(a, "phase_margin_deg"), color=c, label=label)
+        ag.plot(v, _series(a, "gain_margin_db"), color=c, label=f"{label}: upper")
+        ag.plot(v, _series(a, "lower_gain_margin_db"), color=c, ls="--",
+                label=f"{label}: lower")
+        ak.plot(v, [p.gain for p in a.points], color=c, label=f"{label}: K(v)")
+        n_bands = max(len(p.report.stable_gain_factors) for p in a.points)
+        for j in range(n_bands):
+            lo = np.array([p.gain * p.report.stable_gain_factors[j][0]
+                           if len(p.report.stable_gain_factors) > j else np.nan
+                           for p in a.points])
+            hi = np.array([p.gain * p.report.stable_gain_factors[j][1]
+                           if len(p.report.stable_gain_factors) > j else np.nan
+                           for p in a.points])
+            ak.fill_between(v, np.maximum(lo, 1e-9), np.minimum(hi, 1e12), color=c, alpha=0.2,
+                            lw=0, label=f"{label}: stable gains" if j == 0 else None)
+        crit = a.critical.v_mps
+        if crit is not None:
+            for ax in (ab, ap, ag, ak):
+                ax.axvline(crit, color=c, ls=":", lw=1.2)
+            ab.plot([], [], color=c, ls=":", label=f"{label}: critical {crit:.2f} m/s")
+    for ax in (ab, ap, ag, ak):
+        ax.axvline(v_on_mps, color="k", ls=":", lw=1.0)
+        ax.grid(True, which="both", alpha=0.5)
+        ax.set_xscale("log")
+    ab.plot([], [], color="k", ls=":", label=f"$v_{{on}}$ = {v_on_mps:g} m/s")
+    ab.set_yscale("log")
+    ab.set_ylabel("[Hz]")
+    ap.set_ylabel("phase margin [deg]")
+    ag.set_ylabel("gain margin [dB]")
+    ak.set_yscale("log")
+    ak.set_ylabel(r"$K$ [N m/s per unit slip]")
+    ak.set_xlabel(r"vehicle speed $v$ [m/s]")
+    ab.set_title(title, fontsize=9)
+    for ax in (ab, ap, ag, ak):
+        ax.legend(fontsize=6.5, loc="best")
+    fig.tight_layout()
+    return _save(fig, path)

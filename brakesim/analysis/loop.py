@@ -31,6 +31,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from brakesim.analysis.plant import slip_plant
+from brakesim.control.pid import PidParams
 
 ControllerKind = Literal["P", "PI", "PID"]
 _MAX_PADE_ORDER = 5
@@ -45,6 +46,13 @@ class Controller:
     PID: R = K (tau1 s + 1)(tau2 s + 1) / (s (T s + 1))  (eq. 3.11)
 
     ``K`` in N m (P) or N m/s (PI, PID); ``tau1_s``, ``tau2_s``, ``t_s`` in seconds.
+
+    Gain schedule (as :class:`brakesim.control.pid.PidParams`): with
+    ``schedule_ref_speed_mps`` = v_ref > 0, ``k`` is the gain at v_ref and the gain at the
+    vehicle speed v is K(v) = k max(v, v_min) / v_ref, ``v_min`` =
+    ``schedule_min_speed_mps``; the zeros and the pole do not move. A scheduled controller
+    has no single R(s): :meth:`at_speed` gives the fixed-gain controller at one speed (the
+    linearisation freezes v, so the gain is frozen with it).
     """
 
     kind: ControllerKind
@@ -52,9 +60,32 @@ class Controller:
     tau1_s: float = 0.0
     tau2_s: float = 0.0
     t_s: float = 0.0
+    schedule_ref_speed_mps: float = 0.0  # v_ref, m/s; 0: fixed gain
+    schedule_min_speed_mps: float = 2.5  # v_min, the schedule's floor, m/s
+
+    @property
+    def scheduled(self) -> bool:
+        """Whether the gain follows the vehicle speed."""
+        return self.schedule_ref_speed_mps > 0.0
+
+    def gain_at(self, v_mps: float) -> float:
+        """K(v) in the units of ``k``: ``k max(v, v_min) / v_ref``, or ``k`` unscheduled."""
+        if not self.scheduled:
+            return self.k
+        return self.k * max(float(v_mps), self.schedule_min_speed_mps) / (
+            self.schedule_ref_speed_mps)
+
+    def at_speed(self, v_mps: float) -> Controller:
+        """The fixed-gain controller the schedule gives at ``v_mps`` (itself if fixed)."""
+        if not self.scheduled:
+            return self
+        return Controller(self.kind, self.gain_at(v_mps), self.tau1_s, self.tau2_s, self.t_s)
 
     def tf(self) -> ct.TransferFunction:
-        """R(s) as a python-control transfer function."""
+        """R(s) as a python-control transfer function (fixed gain only)."""
+        if self.scheduled:
+            raise ValueError("a gain-scheduled controller has no single R(s); take "
+                             "at_speed(v) first (speed_loop does)")
         if self.kind == "P":
             return ct.tf([self.k], [1.0])
         if self.kind == "PI":
@@ -63,6 +94,28 @@ class Controller:
             num = self.k * np.polymul([self.tau1_s, 1.0], [self.tau2_s, 1.0])
             return ct.tf(num, [self.t_s, 1.0, 0.0])
         raise ValueError(f"controller type must be P, PI or PID, got {self.kind!r}")
+
+
+def controller_from_pid(params: PidParams) -> Controller:
+    """The analysis' :class:`Controller` of a simulation tuning, schedule included.
+
+    ``PidParams`` (brakesim.control.pid) with integral action and a filter pole is the PID
+    (3.11) with its two time constants (either may be 0); with integral action and no
+    filter it is the PI ``K (tau s + 1)/s``, ``tau = tau1 + tau2`` (0: the integral
+    controller (3.5)); without integral action only the proportional ``K`` is a kind of
+    the analysis. ``ValueError`` for a lead/lag without integral.
+    """
+    sched = {"schedule_ref_speed_mps": params.schedule_ref_speed_mps,
+             "schedule_min_speed_mps": params.schedule_min_speed_mps}
+    t1, t2, tf = params.tau1_s, params.tau2_s, params.filter_s
+    if params.integral and tf > 0.0:
+        return Controller("PID", params.gain, t1, t2, tf, **sched)
+    if params.integral:
+        return Controller("PI", params.gain, t1 + t2, **sched)
+    if t1 == t2 == tf == 0.0:
+        return Controller("P", params.gain, **sched)
+    raise ValueError("a PidParams without integral action and with a lead/lag "
+                     f"(tau {t1 + t2} s, T {tf} s) has no analysis controller kind (P, PI, PID)")
 
 
 def seed_3_17() -> Controller:
@@ -111,7 +164,8 @@ def make_loop(
     actuator: Actuator,
     plant: ct.TransferFunction,
 ) -> Loop:
-    """Assemble L(s) = R(s) G_cal(s) e^{-s tau} G(s)."""
+    """Assemble L(s) = R(s) G_cal(s) e^{-s tau} G(s) (a scheduled controller: see
+    :func:`speed_loop`)."""
     r = controller.tf() if isinstance(controller, Controller) else controller
     lag, tau = caliper(actuator.bandwidth_radps, actuator.delay_s)
     return Loop(rational=r * lag * plant, delay_s=tau, blocks=(r, lag, plant))
@@ -120,8 +174,9 @@ def make_loop(
 def speed_loop(
     v: float, *, controller: Controller, actuator: Actuator, rho_v: float, gamma_v: float
 ) -> Loop:
-    """The loop at speed ``v`` (m/s) with the plant (3.4) G = (rho_v/v)/(s + gamma_v/v)."""
-    return make_loop(controller, actuator, slip_plant(v, rho_v=rho_v, gamma_v=gamma_v))
+    """The loop at speed ``v`` (m/s) with the plant (3.4) G = (rho_v/v)/(s + gamma_v/v) and
+    the controller's gain at ``v`` (its schedule applied)."""
+    return make_loop(controller.at_speed(v), actuator, slip_plant(v, rho_v=rho_v, gamma_v=gamma_v))
 
 
 # ----------------------------------------------------------------------------------------
@@ -271,6 +326,79 @@ def crossovers(loop: Loop, w_lo: float = 1e-3, w_hi: float | None = None) -> lis
     return out
 
 
+@dataclass(frozen=True)
+class PhaseCrossover:
+    """A crossing of the negative real axis, L(j w) = -|L(j w)|: the closed loop of k L has
+    a pole on the imaginary axis at the gain factor ``factor`` = 1/|L(j w)|.
+
+    ``direction`` is the sign of d Im L / d w there (+1: the curve crosses upwards). When k
+    rises through ``factor`` the point -1/k moves right across the curve and its mirror
+    image, so the clockwise encirclement count N_cw changes by 2 ``direction``.
+    """
+
+    omega_radps: float
+    factor: float  # gain factor k that puts k L(j w) on -1 (> 1: a gain increase)
+    direction: int  # sign of d Im L / d omega at the crossing
+
+
+def _frequency_grid(loop: Loop, w_lo: float, w_hi: float, n_log: int = 6000) -> np.ndarray:
+    """A log grid, plus a linear one fine enough that the delay turns the phase by less
+    than 0.05 rad between samples."""
+    lin = []
+    if loop.delay_s > 0:
+        lin = [np.linspace(w_lo, w_hi, int(min(2e5, (w_hi - w_lo) * loop.delay_s / 0.05)) + 2)]
+    return np.unique(np.concatenate([np.logspace(np.log10(w_lo), np.log10(w_hi), n_log), *lin]))
+
+
+def phase_crossovers(loop: Loop, w_hi: float | None = None) -> list[PhaseCrossover]:
+    """All crossings of the negative real axis by L(j w) up to ``w_hi`` (rad/s; default:
+    where |L| < 1e-3 for good, gain factors up to 1000), each refined by brentq on
+    Im L = 0 with the exact delay; sorted by frequency."""
+    lo, _ = _roots_scale(loop)
+    w_hi = w_hi or _upper_frequency(loop, small=1e-3)
+    w = _frequency_grid(loop, 1e-3 * lo, w_hi)
+    im = loop(w).imag
+    out = []
+    for i in np.nonzero(np.sign(im[:-1]) * np.sign(im[1:]) < 0)[0]:
+        wp = brentq(lambda x: float(loop(x).imag), w[i], w[i + 1], xtol=1e-12)
+        val = complex(loop(wp))
+        if val.real < 0:
+            out.append(PhaseCrossover(float(wp), 1.0 / abs(val), int(np.sign(im[i + 1]))))
+    return out
+
+
+def stable_gain_intervals(loop: Loop, count: NyquistCount | None = None
+                          ) -> list[tuple[float, float]]:
+    """The gain factors k > 0 for which the closed loop of k L is stable, as intervals.
+
+    Z(k) = P + N_cw(k) is constant between the factors of :func:`phase_crossovers` and
+    changes by 2 ``direction`` when k rises through one of them; Z(1) is the Nyquist count
+    of L (exact delay; ``count`` if already known). Factors come from crossings up to
+    |L| = 1e-3, so the intervals are exact for k <= 1000.
+    """
+    z1 = (count or nyquist_count(loop)).closed_loop_rhp_poles
+    steps: dict[float, int] = {}
+    for c in phase_crossovers(loop):
+        steps[c.factor] = steps.get(c.factor, 0) + 2 * c.direction
+    edges = sorted(steps)
+    # Z on each interval (0, e0), (e0, e1), ..., (e_last, inf), anchored at k = 1
+    below = sum(steps[e] for e in edges if e < 1.0)
+    z, zs = z1 - below, []
+    for e in edges:
+        zs.append(z)
+        z += steps[e]
+    zs.append(z)
+    bounds = [0.0, *edges, math.inf]
+    out: list[tuple[float, float]] = []
+    for a, b, zi in zip(bounds[:-1], bounds[1:], zs, strict=True):
+        if zi == 0:
+            if out and out[-1][1] == a:
+                out[-1] = (out[-1][0], b)
+            else:
+                out.append((a, b))
+    return out
+
+
 def _closed_loop_gain(loop: Loop, w: np.ndarray | float) -> np.ndarray:
     ell = loop(w)
     return np.abs(ell / (1.0 + ell))
@@ -313,6 +441,14 @@ class LoopReport:
     crossover_rad_s: float | None  # the crossover that limits the delay margin
     phase_margin_deg: float | None
     delay_margin_s: float | None  # PM / wc, None when the closed loop is unstable
+    # gain margins of a stable closed loop, dB: the gain increase (>= 0) and decrease
+    # (<= 0; an open-loop unstable loop has one) that put a pole on the imaginary axis,
+    # at the phase crossovers omega (rad/s); None when unstable or when there is none
+    gain_margin_db: float | None
+    gain_margin_rad_s: float | None
+    lower_gain_margin_db: float | None
+    lower_gain_margin_rad_s: float | None
+    stable_gain_factors: tuple[tuple[float, float], ...]  # k for which k L is stable
     bandwidth_hz: float
     t_peak: float
     t_peak_hz: float
@@ -328,6 +464,11 @@ class LoopReport:
             "crossover_rad_s": self.crossover_rad_s,
             "phase_margin_deg": self.phase_margin_deg,
             "delay_margin_s": self.delay_margin_s,
+            "gain_margin_db": self.gain_margin_db,
+            "gain_margin_rad_s": self.gain_margin_rad_s,
+            "lower_gain_margin_db": self.lower_gain_margin_db,
+            "lower_gain_margin_rad_s": self.lower_gain_margin_rad_s,
+            "stable_gain_factors": [list(i) for i in self.stable_gain_factors],
             "bandwidth_hz": self.bandwidth_hz,
             "t_peak": self.t_peak,
             "t_peak_hz": self.t_peak_hz,
@@ -367,9 +508,21 @@ def analyse_loop(loop: Loop, v_mps: float = math.nan, *, pade_order: int = 5) ->
         wc = pm = dm = None
     bw, peak, peak_w = closed_loop_bandwidth(loop)
     poles = pade_closed_loop_poles(loop, pade_order)
+    phase_cross = phase_crossovers(loop)
+    intervals = tuple(stable_gain_intervals(loop, nyq))
+    gm = gm_w = gm_lo = gm_lo_w = None
+    if nyq.stable:
+        lo, hi = next(((a, b) for a, b in intervals if a < 1.0 < b), (None, None))
+        at = {c.factor: c.omega_radps for c in phase_cross}
+        if hi is not None and math.isfinite(hi):
+            gm, gm_w = 20.0 * math.log10(hi), at[hi]
+        if lo:
+            gm_lo, gm_lo_w = 20.0 * math.log10(lo), at[lo]
     methods = {
         "stability": "Nyquist Z = P + N on exact exp(-j w tau)",
-        "margins": "exact exp(-j w tau); delay margin = min over crossovers of lag/wc",
+        "margins": "exact exp(-j w tau); delay margin = min over crossovers of lag/wc; "
+                   "gain margins: the stable gain interval around 1 (phase crossovers by "
+                   "brentq on Im L = 0, a Nyquist count inside each interval)",
         "bandwidth": "exact exp(-j w tau), first |T| < |T(0)|/sqrt(2)",
         "poles": f"Pade order {pade_order}, series of state-space blocks",
     }
@@ -381,6 +534,11 @@ def analyse_loop(loop: Loop, v_mps: float = math.nan, *, pade_order: int = 5) ->
         crossover_rad_s=wc,
         phase_margin_deg=pm,
         delay_margin_s=dm,
+        gain_margin_db=gm,
+        gain_margin_rad_s=gm_w,
+        lower_gain_margin_db=gm_lo,
+        lower_gain_margin_rad_s=gm_lo_w,
+        stable_gain_factors=intervals,
         bandwidth_hz=bw / (2 * math.pi),
         t_peak=peak,
         t_peak_hz=peak_w / (2 * math.pi),
