@@ -13,6 +13,7 @@ import pytest
 from factories import make_result
 
 from brakesim.record.plots import (
+    MARK_GID,
     SLIP_BELOW_MPS,
     forces_figure,
     needs_motion_panel,
@@ -79,8 +80,9 @@ def test_overlapping_wheels_share_a_legend_entry_and_right_wheels_are_dashed():
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
     assert labels == ["vehicle", "wheel FL ~ FR ($\\omega r$, overlapping)",
                       "wheel RL ($\\omega r$)", "wheel RR ($\\omega r$)"]
-    assert len(ax.lines) == 5
-    styles = dict(zip(WHEELS, (ln.get_linestyle() for ln in ax.lines[1:]), strict=True))
+    data = [ln for ln in ax.lines if ln.get_gid() != MARK_GID]  # not the surface marks
+    assert len(data) == 5
+    styles = dict(zip(WHEELS, (ln.get_linestyle() for ln in data[1:]), strict=True))
     assert styles["FR"] == styles["RR"] == "--" and styles["RL"] == "-"
     plt.close(fig)
 

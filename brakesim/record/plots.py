@@ -15,6 +15,13 @@ the estimated against the true longitudinal speed (``vx``), with the windows whe
 wheel's torque is capped to re-anchor the estimate shaded in that wheel's colour, and
 the estimate's error ``v_est - v`` in m/s with, on a second axis, in % of ``v`` where
 ``v > 5`` m/s.
+Every panel marks, with a vertical line labelled at its foot, the hand-over (where the
+true speed falls through a controller's hand-over speed, ``hand-over 4.17 m/s``:
+:func:`handover_marks`), and with one labelled at its head each change of surface under
+the wheels (the new surface's name: :func:`surface_changes`); a wheel's panels mark its
+own changes and its controller's hand-over, the others every wheel's, the wheels named
+(``snow (FL, FR)``), changes closer than :data:`MARK_MERGE_SHARE` of the time axis under
+one label.
 ``forces.png``: vertical load per wheel (load transfer), longitudinal force per wheel
 with their sum against ``m a_x`` (equal: Newton's second law for the chassis, to the
 drag the model has), used friction ``|fx|/fz`` against the peak mu under each wheel, and
@@ -29,6 +36,7 @@ names the wheels, so no legend covers the data.
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -40,8 +48,8 @@ import numpy as np  # noqa: E402
 
 from brakesim.record.rerun_writer import slip_setpoint_is_slip, wheel_colour  # noqa: E402
 
-__all__ = ["forces_figure", "needs_motion_panel", "overlap_groups", "speed_and_control_figure",
-           "write_plots"]
+__all__ = ["Mark", "forces_figure", "handover_marks", "needs_motion_panel", "overlap_groups",
+           "speed_and_control_figure", "surface_changes", "write_plots"]
 
 _DPI = 100
 ERROR_PCT_ABOVE_MPS = 5.0  # the relative error is drawn where the true speed exceeds it
@@ -67,8 +75,9 @@ def _anchoring(ax: Any, t: np.ndarray, estimate: Any, wheels: tuple[str, ...],
                             label=f"re-anchoring on {w}" if label else None)
 
 
-def _estimate_row(fig: Any, grid: Any, share: Any, result: Any, t: np.ndarray) -> None:
-    """Estimated vs true speed with the re-anchoring windows, and the estimate's error."""
+def _estimate_row(fig: Any, grid: Any, share: Any, result: Any, t: np.ndarray) -> list[Any]:
+    """Estimated vs true speed with the re-anchoring windows, and the estimate's error;
+    returns its two time axes."""
     e = result.estimate
     wheels = tuple(result.wheels)
     v = np.asarray(result.vx_mps, dtype=float)
@@ -98,6 +107,7 @@ def _estimate_row(fig: Any, grid: Any, share: Any, result: Any, t: np.ndarray) -
     _titled(ax_e, "error [m/s]", "speed estimate error $v_{est} - v$")
     ax_p.legend(lines, [ln.get_label() for ln in lines], loc="upper right", fontsize=8)
     ax_e.grid(alpha=0.3)
+    return [ax, ax_e]
 
 
 def _align_zero(a: Any, b: Any) -> None:
@@ -110,6 +120,99 @@ def _align_zero(a: Any, b: Any) -> None:
     scale = max(-blo / f if blo < 0 else 0.0, bhi / (1 - f) if bhi > 0 else 0.0)
     if scale > 0:
         b.set_ylim(-f * scale, (1 - f) * scale)
+
+
+HANDOVER_COLOUR, SURFACE_COLOUR = "teal", "tab:brown"  # the vertical marks (purple is taken)
+MARK_MERGE_SHARE = 0.02  # marks closer than this share of the time axis share one label
+MARK_GID = "mark"  # the gid of the marks' lines and labels
+
+
+@dataclass(frozen=True)
+class Mark:
+    """A vertical line on the time axes: a hand-over or a change of surface."""
+
+    t_s: float
+    kind: str  # "hand-over" or "surface"
+    text: str  # "hand-over 4.17 m/s", or the new surface's name
+    wheels: tuple[str, ...] = ()  # the wheels it concerns (those under a surface change)
+
+
+def handover_marks(result: Any, wheels: tuple[str, ...] | None = None) -> list[Mark]:
+    """Where the true speed (``Result.speed()``) falls through the hand-over speed of the
+    controllers of ``wheels`` (default all; ``ControlSeries.handover_speed_mps``; none for a
+    controller without one), interpolated between samples: one mark per crossing and
+    speed, labelled ``hand-over 4.17 m/s``."""
+    control = getattr(result, "control", None) or {}
+    names = tuple(result.wheels) if wheels is None else wheels
+    speeds = sorted({float(c.handover_speed_mps) for w, c in control.items()
+                     if w in names and c.handover_speed_mps is not None}, reverse=True)
+    t = np.asarray(result.time_s, dtype=float)
+    v = np.hypot(np.asarray(result.vx_mps, float), np.asarray(result.vy_mps, float))
+    marks = []
+    for vh in speeds:
+        for k in np.nonzero((v[:-1] > vh) & (v[1:] <= vh))[0]:
+            f = (v[k] - vh) / (v[k] - v[k + 1])
+            marks.append(Mark(float(t[k] + f * (t[k + 1] - t[k])), "hand-over",
+                              f"hand-over {vh:.2f} m/s"))
+    return sorted(marks, key=lambda m: m.t_s)
+
+
+def surface_changes(result: Any, wheels: tuple[str, ...] | None = None) -> list[Mark]:
+    """Each change of surface under ``wheels`` (default all): the time of the first sample
+    with a new ``WheelSeries.surface_index``, labelled with the name it has in
+    ``Result.surfaces``; wheels that change to the same surface at the same sample share
+    one mark."""
+    t = np.asarray(result.time_s, dtype=float)
+    names = tuple(result.wheels) if wheels is None else wheels
+    found: dict[tuple[int, int], list[str]] = {}
+    for w in names:
+        index = np.asarray(result.wheels[w].surface_index)
+        for k in np.nonzero(index[1:] != index[:-1])[0] + 1:
+            found.setdefault((int(k), int(index[k])), []).append(w)
+    surfaces = tuple(getattr(result, "surfaces", ()) or ())
+    return [Mark(float(t[k]), "surface",
+                 surfaces[s] if 0 <= s < len(surfaces) else f"surface {s}", tuple(ws))
+            for (k, s), ws in sorted(found.items())]
+
+
+def _mark_labels(marks: list[Mark], span_s: float, name_wheels: bool) -> list[tuple[float, str]]:
+    """``(time, label)`` per group of marks of one kind closer than
+    :data:`MARK_MERGE_SHARE` of ``span_s`` to the one before: the group's first time, its
+    texts joined (a surface named once, its wheels in brackets when ``name_wheels``)."""
+    groups: list[list[Mark]] = []
+    for m in marks:
+        if groups and m.t_s - groups[-1][-1].t_s < MARK_MERGE_SHARE * span_s:
+            groups[-1].append(m)
+        else:
+            groups.append([m])
+    out = []
+    for g in groups:
+        texts = list(dict.fromkeys(m.text for m in g))
+        if name_wheels and g[0].kind == "surface":
+            if len(texts) == 1:
+                label = f"{texts[0]} ({'; '.join(', '.join(m.wheels) for m in g)})"
+            else:
+                label = "; ".join(f"{m.text} ({', '.join(m.wheels)})" for m in g)
+        else:
+            label = "; ".join(texts)
+        out.append((g[0].t_s, label))
+    return out
+
+
+def _draw_marks(ax: Any, marks: list[Mark], t: np.ndarray, name_wheels: bool) -> None:
+    """The marks as vertical lines across ``ax``: hand-overs labelled at the foot, surface
+    changes at the head, each label left of its line."""
+    span = float(t[-1] - t[0]) if len(t) > 1 else 1.0
+    for kind, colour, ls, y, va in (("surface", SURFACE_COLOUR, "-.", 0.97, "top"),
+                                    ("hand-over", HANDOVER_COLOUR, "--", 0.03, "bottom")):
+        these = [m for m in marks if m.kind == kind]
+        for m in these:
+            ax.axvline(m.t_s, color=colour, ls=ls, lw=1.0, alpha=0.9, gid=MARK_GID)
+        for x, label in _mark_labels(these, span, name_wheels):
+            ax.text(x, y, label, transform=ax.get_xaxis_transform(), rotation=90,
+                    ha="right", va=va, fontsize=8, color=colour, gid=MARK_GID,
+                    bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.7,
+                          "pad": 1.0})
 
 
 SLIP_BELOW_MPS = 1.0  # the slip is not drawn where the wheel moves slower [m/s]
@@ -199,8 +302,9 @@ def _speed_panel(ax: Any, result: Any, t: np.ndarray) -> None:
     ax.grid(alpha=0.3)
 
 
-def _motion_row(fig: Any, grid: Any, row: int, share: Any, result: Any, t: np.ndarray) -> None:
-    """Heading and steering [deg]; lateral offset y [m]."""
+def _motion_row(fig: Any, grid: Any, row: int, share: Any, result: Any,
+                t: np.ndarray) -> list[Any]:
+    """Heading and steering [deg]; lateral offset y [m]; returns the two axes."""
     ax = fig.add_subplot(grid[row, 0], sharex=share)
     yaw = np.unwrap(np.asarray(result.yaw_rad, float))
     ax.plot(t, np.degrees(yaw), color="black", lw=1.5, label="heading (yaw)")
@@ -214,6 +318,7 @@ def _motion_row(fig: Any, grid: Any, row: int, share: Any, result: Any, t: np.nd
     _titled(ax_y, "lateral offset y [m]", "vehicle motion: lateral offset (left > 0)")
     ax_y.legend(loc="upper left", fontsize=8)
     ax_y.grid(alpha=0.3)
+    return [ax, ax_y]
 
 
 def _active_windows(ax: Any, t: np.ndarray, active: np.ndarray) -> None:
@@ -257,10 +362,14 @@ def speed_and_control_figure(result: Any, scenario_name: str) -> Any:
                  f"status {getattr(result, 'status', 'ok')}", fontsize=12)
     share = fig.add_subplot(grid[0, :])
     _speed_panel(share, result, t)
+    car_axes = [share]
     if estimate:
-        _estimate_row(fig, grid, share, result, t)
+        car_axes += _estimate_row(fig, grid, share, result, t)
     if motion:
-        _motion_row(fig, grid, 1 + int(estimate), share, result, t)
+        car_axes += _motion_row(fig, grid, 1 + int(estimate), share, result, t)
+    car_marks = handover_marks(result) + surface_changes(result)
+    for ax in car_axes:
+        _draw_marks(ax, car_marks, t, name_wheels=len(wheels) > 1)
     for k, w in enumerate(wheels):
         ws = result.wheels[w]
         ax_s = fig.add_subplot(grid[first + k, 0], sharex=share)
@@ -272,6 +381,9 @@ def speed_and_control_figure(result: Any, scenario_name: str) -> Any:
         _titled(ax_t, "brake torque [N m]", f"{w}: brake torque")
         ax_t.legend(loc="upper right", fontsize=8)
         ax_t.grid(alpha=0.3)
+        marks = handover_marks(result, (w,)) + surface_changes(result, (w,))
+        for ax in (ax_s, ax_t):
+            _draw_marks(ax, marks, t, name_wheels=False)
         if k == len(wheels) - 1:
             ax_s.set_xlabel("time [s]")
             ax_t.set_xlabel("time [s]")
