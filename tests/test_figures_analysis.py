@@ -122,3 +122,33 @@ def test_textbook_phase_branch():
     np.testing.assert_allclose(figures.textbook_phase_deg(up, w, 300.0), exact, atol=1e-9)
     first = figures.textbook_phase_deg(-resp, w, None)[0]
     assert -180.0 < first <= 180.0
+
+
+def test_across_speed_figure(captured):
+    """across_speed.png of the shipped design: four panels on a log speed axis; the
+    bandwidth curve is the result's (NaN, a gap, where the loop is unstable) over the
+    shaded 1-10 Hz band; the K(v) curve is the result's gain per speed inside a shaded band
+    of stable gains; v_on and the critical speed are vertical lines on every panel."""
+    figs, result = captured
+    fig = figs["across_speed.png"]
+    ab, ap, ag, ak = fig.axes[:4]
+    (op,) = result["across_speed"]["operating_points"]
+    rows = op["per_speed"]
+    v = [r["v_mps"] for r in rows]
+    assert all(ax.get_xscale() == "log" for ax in (ab, ap, ag, ak))
+    bw = next(ln for ln in ab.lines if ln.get_label() == "design plant: bandwidth")
+    np.testing.assert_allclose(bw.get_xdata(), v)
+    expected = [np.nan if r["bandwidth_hz"] is None else r["bandwidth_hz"] for r in rows]
+    np.testing.assert_allclose(bw.get_ydata(), expected)
+    assert any(not r["stable"] for r in rows) and any(r["stable"] for r in rows)
+    spans = [p for p in ab.patches if p.get_label().startswith("required")]
+    assert spans and spans[0].get_label() == "required 1-10 Hz"
+    kline = next(ln for ln in ak.lines if ln.get_label() == "design plant: K(v)")
+    np.testing.assert_allclose(kline.get_ydata(), [r["gain"] for r in rows])
+    assert any(c.get_label() == "design plant: stable gains" for c in ak.collections)
+    crit, v_on = op["critical_speed_mps"], result["critical_speed"]["v_on_mps"]
+    for ax in (ab, ap, ag, ak):
+        xs = [ln.get_xdata()[0] for ln in ax.lines if len(ln.get_xdata()) == 2
+              and ln.get_xdata()[0] == ln.get_xdata()[1]]
+        assert any(x == pytest.approx(crit) for x in xs)
+        assert any(x == pytest.approx(v_on) for x in xs)
