@@ -22,11 +22,13 @@ Definitions (SI units):
   window (``s_80`` to ``s_10``). MFDD is itself a distance average of the deceleration
   (``(v_80^2 - v_10^2) / 2 = integral of a ds``), so on a level road a stop can reach
   ``mfdd = peak_mu_distance_mean g`` at most (drag aside); where the friction changes
-  inside the window the time average weights the slow part of the stop more, so after a
-  change from high to low friction ``peak_mu_mean`` is the lower of the two and
-  ``adhesion_utilisation`` can exceed 1 for a stop that uses all the friction there is;
-- ``adhesion_utilisation``: ``mfdd / (peak_mu_mean g)`` (the ABS adhesion-utilisation
-  measure, against the friction actually under the wheels along the stop);
+  inside the window the time average weights the slow part of the stop more (after a
+  change from high to low friction ``peak_mu_mean`` is the lower of the two, and MFDD
+  over it can exceed 1 for a stop that uses all the friction there is);
+- ``adhesion_utilisation``: ``mfdd / (peak_mu_distance_mean g)`` (the ABS
+  adhesion-utilisation measure, against the friction actually under the wheels along the
+  stop, averaged over the same distance as MFDD: at most 1 on a level road, drag aside;
+  on a uniform road ``mfdd / (peak_mu g)``);
 - per wheel: ``max_slip`` and ``locked_time_s`` (the time at slip > 0.9) while the true
   speed is above ``lock_above_mps``: the wheel's controller's hand-over speed (``v_on`` of
   Table 3.1, below which its low-speed logic takes the car to a stop and a wheel may
@@ -140,8 +142,8 @@ def summarize(result: Result, *, stop_speed_mps: float = 0.05) -> dict:
             kpis["mfdd_mps2"] = mfdd
             kpis["peak_mu_mean"] = _window_mean(t, mu_load, p80[0], p10[0])
             kpis["peak_mu_distance_mean"] = _window_mean(s, mu_load, p80[1], p10[1])
-            if kpis["peak_mu_mean"]:
-                kpis["adhesion_utilisation"] = mfdd / (kpis["peak_mu_mean"] * G)
+            if kpis["peak_mu_distance_mean"]:
+                kpis["adhesion_utilisation"] = mfdd / (kpis["peak_mu_distance_mean"] * G)
     out.update(kpis)
     oscillation = slip_oscillation(result)
     wheels = {}
@@ -344,19 +346,11 @@ def run_warnings(summary: dict) -> list[str]:
                    "describe the part that was simulated, not a complete stop")
     util = summary.get("adhesion_utilisation")
     if util is not None and util > ADHESION_IMPLAUSIBLE:
-        mfdd, mu_s = summary["mfdd_mps2"], summary.get("peak_mu_distance_mean")
-        by_distance = mfdd / (mu_s * G) if mu_s else None
-        if by_distance is not None and by_distance <= ADHESION_IMPLAUSIBLE:
-            out.append(f"adhesion utilisation {util:.3f} above {ADHESION_IMPLAUSIBLE:g}: the "
-                       "friction under the wheels changed inside the MFDD window, where its "
-                       "time average weights the slow part of the stop more than MFDD does; "
-                       f"against the friction averaged over distance it is {by_distance:.3f}")
-        else:
-            mu = mu_s or summary["peak_mu_mean"]
-            out.append(f"adhesion utilisation {util:.3f} above {ADHESION_IMPLAUSIBLE:g}: "
-                       f"physically implausible, the MFDD ({mfdd:.2f} m/s^2) exceeds what the "
-                       f"peak friction under the wheels allows ({mu:.3f} g = {mu * G:.2f} "
-                       "m/s^2)")
+        mfdd, mu = summary["mfdd_mps2"], summary["peak_mu_distance_mean"]
+        out.append(f"adhesion utilisation {util:.3f} above {ADHESION_IMPLAUSIBLE:g}: "
+                   f"physically implausible, the MFDD ({mfdd:.2f} m/s^2) exceeds what the "
+                   f"peak friction under the wheels allows ({mu:.3f} g = {mu * G:.2f} "
+                   "m/s^2)")
     for name, w in summary.get("wheels", {}).items():
         if w.get("locked_time_s", 0.0) > 0.0:
             out.append(f"{name} locked {w['locked_time_s']:.2f} s above "

@@ -86,19 +86,19 @@ def _hand_averages(change_x_m: float, a=A):
     return by_time, by_distance, tol_time, tol_distance
 
 
-def test_two_patch_road_time_weighted_friction_and_utilisation():
+def test_two_patch_road_time_and_distance_weighted_friction_and_utilisation():
     """Snow from X = 25 m: the fronts meet it at 1.162 s and the rears at 1.342 s, both
     inside the MFDD window (0.625 .. 2.8125 s). peak_mu (at the brake start) stays the dry
     1.17; peak_mu_mean and peak_mu_distance_mean are the hand averages;
-    adhesion_utilisation = a / (peak_mu_mean g)."""
+    adhesion_utilisation = a / (peak_mu_distance_mean g), MFDD's own weighting."""
     k = summarize(_stop(25.0))
     by_time, by_distance, tol_t, tol_s = _hand_averages(25.0)
     assert k["peak_mu"] == pytest.approx(MU_DRY, rel=1e-12)
     assert k["peak_mu_mean"] == pytest.approx(by_time, abs=tol_t)
     assert k["peak_mu_distance_mean"] == pytest.approx(by_distance, abs=tol_s)
     assert k["mfdd_mps2"] == pytest.approx(A, rel=1e-3)
-    assert k["adhesion_utilisation"] == pytest.approx(A / (by_time * G),
-                                                      rel=1e-3 + tol_t / by_time)
+    assert k["adhesion_utilisation"] == pytest.approx(A / (by_distance * G),
+                                                      rel=1e-3 + tol_s / by_distance)
     # the three frictions are far apart here, so the test tells them apart
     assert by_time < by_distance - 0.05 and by_distance < MU_DRY - 0.3
 

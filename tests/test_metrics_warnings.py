@@ -118,20 +118,15 @@ def test_a_failed_run_with_kpis_says_so_and_one_without_does_not():
 
 def test_adhesion_utilisation_above_1_05():
     """Uniform dry road at a = 12.5 m/s^2: utilisation 12.5 / (1.17 g) = 1.089, physically
-    implausible. Snow from x = 40 m at a = 4 m/s^2: against the time-averaged friction the
-    utilisation is 1.24, against the distance-averaged one (MFDD's own weighting) 0.97:
-    said as such, not called implausible."""
+    implausible. Snow from x = 40 m at a = 4 m/s^2: against the distance-averaged friction
+    (MFDD's own weighting) the utilisation is 0.97, no warning (against the time average
+    it would read 1.24)."""
     too_fast = summarize(_stop(a=12.5))
     assert too_fast["warnings"] == [
         "adhesion utilisation 1.089 above 1.05: physically implausible, the MFDD "
         "(12.50 m/s^2) exceeds what the peak friction under the wheels allows "
         "(1.170 g = 11.48 m/s^2)"]
     patch = summarize(_stop(a=4.0, snow_from_x_m=40.0))
-    by_distance = patch["mfdd_mps2"] / (patch["peak_mu_distance_mean"] * 9.81)
-    assert patch["adhesion_utilisation"] > 1.05 >= by_distance
-    assert patch["warnings"] == [
-        f"adhesion utilisation {patch['adhesion_utilisation']:.3f} above 1.05: the friction "
-        "under the wheels changed inside the MFDD window, where its time average weights "
-        "the slow part of the stop more than MFDD does; against the friction averaged over "
-        f"distance it is {by_distance:.3f}"]
-    assert f"{patch['adhesion_utilisation']:.2f}" == "1.24" and f"{by_distance:.2f}" == "0.97"
+    by_time = patch["mfdd_mps2"] / (patch["peak_mu_mean"] * 9.81)
+    assert f"{patch['adhesion_utilisation']:.2f}" == "0.97" and f"{by_time:.2f}" == "1.24"
+    assert patch["warnings"] == []
