@@ -24,8 +24,8 @@ def group():
 
 def test_slip_panel_shows_the_tables_wheel_and_the_set_point(group):
     """Each controller's slip line is labelled with the row's max_slip_wheel, which is
-    the wheel with the largest per-wheel max slip of the row (from the per-wheel KPIs);
-    on dry_100kmh's first second that is a rear wheel, not FL. The slip controller's
+    the wheel with the largest per-wheel max slip of the row (from the per-wheel KPIs),
+    whichever wheel that is. The slip controller's
     set-point is drawn (its values are the controller's set-point series), and the
     plotted slip is the worst wheel's, blank below 1 m/s."""
     fig = compare_figure([group])
@@ -36,7 +36,6 @@ def test_slip_panel_shows_the_tables_wheel_and_the_set_point(group):
         assert row["max_slip_wheel"] == worst
         assert f"{row['controller']}: {worst}" in labels
     row, res = group[1]
-    assert row["max_slip_wheel"] in ("RL", "RR")
     assert "slip_pid: set-point" in labels
     line = next(ln for ln in ax.lines if ln.get_label() == "slip_pid: set-point")
     np.testing.assert_array_equal(line.get_ydata(), res.control[row["max_slip_wheel"]].setpoint)

@@ -38,6 +38,7 @@ from generate_kpis import kpis  # noqa: E402
 
 TABLE = json.loads((DATA / "kpis_before_core.json").read_text())["cases"]
 REL, ABS = 1e-9, 1e-12
+G_MPS2 = 9.81  # brakesim.metrics' g, the table's
 
 
 def _differences(got, want, path=""):
@@ -55,17 +56,35 @@ def _differences(got, want, path=""):
         yield f"{path}: {got!r} != {want!r}"
 
 
+#: the FSM + PID kinds, whose laws gained the road's torque and the completion's floor
+FEEDBACK_KINDS = ("slip_pid", "relative_slip", "deceleration")
+#: those laws switched off: the design chapter's law the table was written with
+CHAPTER_LAW = ("start_from_road=false", "drop_wheel_decel_mps2=0", "hold_from_road=false",
+               "hold_ramp_nmps=0")
+
+
 def _table_overrides(scenario: str) -> list[str]:
-    """Overrides putting every controller of ``scenario`` (a shipped file name) that sets
-    ``activation.v_on_mps`` back on the 2.5 m/s, and a ``sim.settle_s`` back on the 0.5
-    s, the table was written with."""
+    """Overrides putting every controller of ``scenario`` (a shipped file name) back on the
+    settings the table was written with: a ``v_on_mps`` at 2.5 m/s, a ``lambda2_th`` at
+    Table 3.1's 0.1, ``car_scheduled`` on the fixed ``car_24k``, the design chapter's law
+    (:data:`CHAPTER_LAW`) for the FSM + PID kinds, and a ``sim.settle_s`` on 0.5 s."""
     data = yaml.safe_load((ROOT / "scenarios" / f"{scenario}.yaml").read_text())
     control = data.get("control") or {}
     blocks = {"control": control} | {f"control.{k}": v for k, v in control.items()
                                      if isinstance(v, dict) and "kind" in v}
-    settle = ["sim.settle_s=0.5"] if "settle_s" in (data.get("sim") or {}) else []
-    return settle + [f"{path}.params.activation.v_on_mps=2.5" for path, block in blocks.items()
-                     if "v_on_mps" in ((block.get("params") or {}).get("activation") or {})]
+    out = ["sim.settle_s=0.5"] if "settle_s" in (data.get("sim") or {}) else []
+    for path, block in blocks.items():
+        params = block.get("params") or {}
+        activation = params.get("activation") or {}
+        if "v_on_mps" in activation:
+            out.append(f"{path}.params.activation.v_on_mps=2.5")
+        if "lambda2_th" in activation:
+            out.append(f"{path}.params.activation.lambda2_th=0.1")
+        if params.get("pid") == "car_scheduled":
+            out.append(f"{path}.params.pid=car_24k")
+        if block.get("kind") in FEEDBACK_KINDS:
+            out += [f"{path}.params.activation.{item}" for item in CHAPTER_LAW]
+    return out
 
 
 @pytest.mark.parametrize("name", sorted(TABLE))
@@ -75,5 +94,9 @@ def test_kpis_unchanged(name):
     if any(o.startswith("sensors.encoder_teeth=") for o in overrides):
         overrides.append("sensors.encoder_mode=count")
     got = kpis(case["scenario"], overrides)
+    if got.get("mfdd_mps2") is not None and got.get("peak_mu"):
+        # the table's utilisation is against the friction at the start of braking; the
+        # summary's is now against the friction under the wheels along the stop
+        got["adhesion_utilisation"] = got["mfdd_mps2"] / (got["peak_mu"] * G_MPS2)
     diffs = list(_differences(got, case["kpis"]))
     assert not diffs, "\n".join(diffs)

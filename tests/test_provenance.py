@@ -39,7 +39,7 @@ STOP = {
     "driver": {"brake": {"profile": "step", "level": 1.0, "start_s": 0.1, "ramp_s": 0.05,
                          "front_torque_nm": 1500}},
     "control": {"kind": "slip_pid", "params": {"setpoint": 0.15}},
-    "sim": {"duration_s": 7},
+    "sim": {"duration_s": 8},
     "outputs": {"rrd": False, "plots": False},
 }
 

@@ -31,7 +31,7 @@ ROOT = Path(__file__).resolve().parent.parent
 NO_ABS = ROOT / "scenarios" / "dry_100kmh_no_abs.yaml"
 WHEELS = ("FL", "FR", "RL", "RR")
 # a short full-car stop from 30 km/h with slip control on every wheel (about 1.5 s)
-SHORT = ["v0_kmh=30", "sim.duration_s=2.5", "control.kind=slip_pid",
+SHORT = ["v0_kmh=30", "sim.duration_s=3", "control.kind=slip_pid",
          "control.params={setpoint: 0.12}"]
 
 SUMMARY_KEYS = {

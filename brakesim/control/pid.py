@@ -272,12 +272,13 @@ def pid_gain_scale(p, v_mps: float) -> float:
 
 @jit(inline=True)
 def pid_output(p, s, e: float, v_mps: float) -> float:
-    """Controller torque ``u[k] = g(v) (D e[k] + B x_f[k]) + x_i[k]`` for the error ``e[k]``
+    """Controller torque ``u[k] = g(v) D e[k] + x_i[k] + g(v) B x_f[k]`` for the error ``e[k]``
     at the vehicle speed ``v_mps`` (``g = K(v)/K``, 1 without a schedule)."""
     g = pid_gain_scale(p, v_mps)
     s["gain_scale"] = g
     s["error"] = e
-    u = g * (p["direct_gain"] * e + p["filter_gain"] * s["filter_state"]) + s["integral_nm"]
+    # in the order of the fixed-gain law (g = 1 multiplies exactly)
+    u = g * p["direct_gain"] * e + s["integral_nm"] + g * p["filter_gain"] * s["filter_state"]
     s["output_nm"] = u
     return u
 

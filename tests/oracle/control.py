@@ -105,11 +105,11 @@ class Pid:
         self._g = 1.0
 
     def output(self, e: float, v_mps: float = 0.0) -> float:
-        """Controller torque ``u[k] = g (D e[k] + B x_f[k]) + x_i[k]`` for the error ``e[k]``,
+        """Controller torque ``u[k] = g D e[k] + x_i[k] + g B x_f[k]`` for the error ``e[k]``,
         with the schedule's ``g = max(v, v_min) / v_ref`` (1 without one)."""
         self._e = e
         self._g = max(v_mps, self._vmin) * self._inv_vref if self._inv_vref else 1.0
-        u = self._g * (self._d * e + self._b * self._xf) + self._xi
+        u = self._g * self._d * e + self._xi + self._g * self._b * self._xf
         self._u = u
         return u
 
