@@ -33,6 +33,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from fmu_build import (  # noqa: E402
     SLIP_PID_IO,
+    TWIN_FULL_CAR,
     SLIP_PID_MODES,
     build_fmu,
     can_build,
@@ -99,7 +100,8 @@ def sample_us(per_wheel: dict, channels: dict, n: int = 20000) -> tuple[float, f
 def main() -> None:
     if not can_build():
         raise SystemExit("building the FMUs needs gcc on Linux")
-    kw = prepare(load_scenario(ROOT / "scenarios" / "dry_100kmh.yaml"))
+    # the C twin is the chapter's fixed-gain law: the built-in on the same law
+    kw = prepare(load_scenario(ROOT / "scenarios" / "dry_100kmh.yaml", list(TWIN_FULL_CAR)))
     with tempfile.TemporaryDirectory() as folder:
         per_wheel, channels = _controllers(kw, Path(folder))
         cases = {"built-in slip_pid": kw["controllers"], "4 x per-wheel FMU": per_wheel,

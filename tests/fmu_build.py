@@ -53,6 +53,17 @@ SLIP_PID_IO = {"inputs": {"slip": "slip", "v": "vehicle_speed_mps",
                            "mode": "state"}}
 
 
+#: the C twin is the design chapter's slip_pid: a fixed gain, the regulator started from the
+#: torque applied at activation, and the hold at rho T_bLPF; these overrides put a built-in
+#: ``slip_pid`` (``control.params``) on that same law, to compare the two
+TWIN_LAW = ("control.params.activation.start_from_road=false",
+            "control.params.activation.drop_wheel_decel_mps2=0",
+            "control.params.activation.hold_from_road=false",
+            "control.params.activation.hold_ramp_nmps=0")
+#: and the full car's shipped scheduled tuning on its fixed-gain twin
+TWIN_FULL_CAR = (*TWIN_LAW, "control.params.pid=car_24k")
+
+
 def slip_pid_start_values(c) -> dict[str, float]:
     """The C FMU's parameters from a built-in ``slip_pid`` controller's own parameters."""
     return slip_pid_param_values(c.params)

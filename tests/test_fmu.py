@@ -34,6 +34,8 @@ from fmu_build import (  # noqa: E402
     build_fmu,
     can_build,
     ecu_mapping,
+    TWIN_FULL_CAR,
+    TWIN_LAW,
     ecu_start_values,
     slip_pid_start_values,
 )
@@ -112,7 +114,7 @@ def test_slip_pid_fmu_gives_the_built_in_stop(fmus, overrides, fmu):
     leaves room for a compiler that contracts ``a * b + c`` into an FMA or another libm
     (a last-bit difference per sample, which the closed loop may grow).
     """
-    s = load_scenario(QUARTER_DRY, overrides)
+    s = load_scenario(QUARTER_DRY, [*TWIN_LAW, *overrides])
     kw = prepare(s)
     ((wheel, builtin),) = kw["controllers"].items()
     assert builtin.kind == "slip_pid"
@@ -140,8 +142,8 @@ def test_slip_pid_fmu_gives_the_built_in_stop(fmus, overrides, fmu):
 # ---------------------------------------------------------------- the full car
 #: the full-car stops the FMU layouts are compared on (snow shortened: its 17 s stop costs
 #: some 5 s a run in the host loop; 8 s is the ABS at work on snow, with the Kalman speed)
-FULL_CAR = {"dry": ("dry_100kmh.yaml", ["sim.duration_s=6"]),
-            "snow": ("snow_100kmh.yaml", ["sim.duration_s=8"])}
+FULL_CAR = {"dry": ("dry_100kmh.yaml", [*TWIN_FULL_CAR, "sim.duration_s=6"]),
+            "snow": ("snow_100kmh.yaml", [*TWIN_FULL_CAR, "sim.duration_s=8"])}
 
 
 @pytest.fixture(scope="module")

@@ -29,7 +29,7 @@ import yaml
 
 pytest.importorskip("fmpy")
 
-from fmu_build import build_fmu, can_build  # noqa: E402
+from fmu_build import TWIN_LAW, build_fmu, can_build  # noqa: E402
 from test_provenance import KPI_SKIP, same_series  # noqa: E402
 
 from brakesim import cli, provenance, runner  # noqa: E402
@@ -211,7 +211,7 @@ def test_sweep_of_an_fmu_scenario_and_resume_after_replacing_the_fmu(example, tm
     for r in first.values():
         s = load_scenario(base, ["control.kind=slip_pid", "control.params={}",
                                  f"control.params.pid.gain={r['control.params.start_values.K']}",
-                                 f"v0_kmh={r['v0_kmh']}"])
+                                 f"v0_kmh={r['v0_kmh']}", *TWIN_LAW])
         ref = _distance(simulate(**prepare(s)))
         assert r["kpi.stopping_distance_m"] == pytest.approx(ref, rel=5e-3), r["run_id"]
     by_k = {}
@@ -296,9 +296,10 @@ def test_compare_a_built_in_kind_and_an_fmu_controller_file(example, tmp_path):
     """``brakesim compare STOP --controllers slip_pid --controller ctrl/abs_pid.yaml`` (the
     file in another folder than the scenario and the working folder, its FMU path relative
     to it, no ``name:``): both rows, the FMU's labelled by the file's stem; the built-in
-    ``slip_pid`` (its defaults: the scenario runs ``none``) and the FMU with the defaults
-    as start values give the same stop within 0.5 % of the distance and 1 % of the MFDD
-    (``tests/test_fmu.py``'s tolerance for the distance)."""
+    ``slip_pid`` (its defaults on the twin's law, a controller file named ``slip_pid``:
+    the scenario runs ``none``) and the FMU with the defaults as start values give the
+    same stop within 0.5 % of the distance and 1 % of the MFDD (``tests/test_fmu.py``'s
+    tolerance for the distance)."""
     fmu, controller = example
     (tmp_path / "ctrl").mkdir()
     shutil.copyfile(fmu, tmp_path / "ctrl/abs.fmu")
@@ -307,8 +308,14 @@ def test_compare_a_built_in_kind_and_an_fmu_controller_file(example, tmp_path):
     data["control"]["params"]["path"] = "abs.fmu"
     (tmp_path / "ctrl/abs_pid.yaml").write_text(yaml.safe_dump(data))
     stop = _write_stop(tmp_path / "scen", {"kind": "none"})
-    p = _cli("compare", str(stop), "--controllers", "slip_pid", "--controller",
-             str(tmp_path / "ctrl/abs_pid.yaml"), "--out", "cmp", cwd=tmp_path)
+    activation = dict(item.removeprefix("control.params.activation.").split("=")
+                      for item in TWIN_LAW)
+    twin = {"name": "slip_pid", "control": {"kind": "slip_pid", "params": {"activation": {
+        k: yaml.safe_load(v) for k, v in activation.items()}}}}
+    (tmp_path / "ctrl/builtin.yaml").write_text(yaml.safe_dump(twin))
+    p = _cli("compare", str(stop), "--controller", str(tmp_path / "ctrl/builtin.yaml"),
+             "--controller", str(tmp_path / "ctrl/abs_pid.yaml"), "--out", "cmp",
+             cwd=tmp_path)
     assert p.returncode == 0, p.stderr
     rows = {r["controller"]: r for r in
             json.loads((tmp_path / "cmp/compare.json").read_text())["rows"]}
