@@ -33,8 +33,8 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from fmu_build import (  # noqa: E402
     SLIP_PID_IO,
-    TWIN_FULL_CAR,
     SLIP_PID_MODES,
+    TWIN_FULL_CAR,
     build_fmu,
     can_build,
     ecu_mapping,

@@ -31,11 +31,11 @@ fmpy = pytest.importorskip("fmpy")
 from fmu_build import SLIP_PID_IO as PID_IO  # noqa: E402
 from fmu_build import SLIP_PID_MODES as MODES  # noqa: E402
 from fmu_build import (  # noqa: E402
+    TWIN_FULL_CAR,
+    TWIN_LAW,
     build_fmu,
     can_build,
     ecu_mapping,
-    TWIN_FULL_CAR,
-    TWIN_LAW,
     ecu_start_values,
     slip_pid_start_values,
 )
