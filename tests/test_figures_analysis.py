@@ -127,8 +127,10 @@ def test_textbook_phase_branch():
 def test_across_speed_figure(captured):
     """across_speed.png of the shipped design: four panels on a log speed axis; the
     bandwidth curve is the result's (NaN, a gap, where the loop is unstable) over the
-    shaded 1-10 Hz band; the K(v) curve is the result's gain per speed inside a shaded band
-    of stable gains; v_on and the critical speed are vertical lines on every panel."""
+    shaded 1-10 Hz band; the K(v) curve is the result's gain per speed, with a shaded band
+    of stable gains whose edges enclose it where the loop is stable (the axis shows both);
+    the crossover is drawn only where the loop is stable; v_on and the critical speed are
+    vertical lines on every panel."""
     figs, result = captured
     fig = figs["across_speed.png"]
     ab, ap, ag, ak = fig.axes[:4]
@@ -143,9 +145,21 @@ def test_across_speed_figure(captured):
     assert any(not r["stable"] for r in rows) and any(r["stable"] for r in rows)
     spans = [p for p in ab.patches if p.get_label().startswith("required")]
     assert spans and spans[0].get_label() == "required 1-10 Hz"
-    kline = next(ln for ln in ak.lines if ln.get_label() == "design plant: K(v)")
+    kline = next(ln for ln in ak.lines if ln.get_label() == "controller: K(v)")
     np.testing.assert_allclose(kline.get_ydata(), [r["gain"] for r in rows])
     assert any(c.get_label() == "design plant: stable gains" for c in ak.collections)
+    lo, hi = ak.get_ylim()
+    assert lo < min(r["gain"] for r in rows) and hi > max(r["gain"] for r in rows) and lo > 0
+    # the band's edges, where the loop is stable, enclose K(v)
+    edges = [ln for ln in ak.lines if len(ln.get_xdata()) == len(rows)
+             and ln.get_label().startswith("_")]
+    assert len(edges) >= 2
+    for i, r in enumerate(rows):
+        if r["stable"] and len(r["stable_gains"]) == 1:
+            assert edges[0].get_ydata()[i] < r["gain"] < edges[1].get_ydata()[i]
+    bw_cross = next(ln for ln in ab.lines if ln.get_label() == "design plant: crossover")
+    assert all(np.isnan(y) == (not r["stable"]) for y, r in zip(bw_cross.get_ydata(), rows,
+                                                               strict=True))
     crit, v_on = op["critical_speed_mps"], result["critical_speed"]["v_on_mps"]
     for ax in (ab, ap, ag, ak):
         xs = [ln.get_xdata()[0] for ln in ax.lines if len(ln.get_xdata()) == 2

@@ -631,12 +631,13 @@ def _across_speed_study(d: Design, out: Path) -> _Study:
             findings.append(f"{label}: critical speed {a.critical.v_mps:.2f} m/s is above "
                             f"v_on = {d.v_on_mps:g} m/s")
     c = d.controller
+    unit = "N m per unit slip" if c.kind == "P" else "N m/s per unit slip"
     fig = speed_figure(out / "across_speed.png",
                        [(label, a) for label, *_, a in studies],
-                       band_hz=d.bandwidth_hz, v_on_mps=d.v_on_mps,
+                       band_hz=d.bandwidth_hz, v_on_mps=d.v_on_mps, gain_unit=unit,
                        title=f"{controller_label(c)}, across speed (exact delay)")
     block = {"controller": d.controller_label,
-             "gain_units": "N m per unit slip" if c.kind == "P" else "N m/s per unit slip",
+             "gain_units": unit,
              "schedule": ({"ref_speed_mps": c.schedule_ref_speed_mps,
                            "min_speed_mps": c.schedule_min_speed_mps,
                            "gain_at_ref": c.k} if c.scheduled else None),

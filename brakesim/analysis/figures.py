@@ -216,40 +216,51 @@ def _series(a: AcrossSpeed, key: str, scale: float = 1.0) -> np.ndarray:
 
 
 def speed_figure(path: Path, studies: list[tuple[str, AcrossSpeed]], *,
-                 band_hz: tuple[float, float], v_on_mps: float, title: str) -> Path:
+                 band_hz: tuple[float, float], v_on_mps: float, title: str,
+                 gain_unit: str = "N m/s per unit slip") -> Path:
     """The loop across speed, one colour per linearisation: closed-loop bandwidth (solid)
     and gain crossover (dashed) in Hz with the required band shaded; phase margin; gain
-    margins (upper solid, lower dashed, dB); the controller's gain K(v) (solid) inside the
-    band of gains that give a stable loop at each speed (shaded). Unstable speeds have no
-    bandwidth or margins (gaps); v_on (dotted black) and each critical speed (dotted, in
+    margins (upper solid, lower dashed, dB); the controller's gain K(v) (black, the same
+    for every linearisation) and, per linearisation, the band of gains that give a stable
+    loop at each speed (shaded, its edges thin). Unstable speeds have no bandwidth,
+    crossover or margins (gaps); v_on (dotted black) and each critical speed (dotted, in
     its colour) are marked on every panel."""
     fig, (ab, ap, ag, ak) = plt.subplots(4, 1, sharex=True, figsize=(7.5, 11.0))
     ab.axhspan(*band_hz, color="0.85", label=f"required {band_hz[0]:g}-{band_hz[1]:g} Hz")
+    gains: list[float] = []
     for label, a in studies:
         v = np.array([p.v_mps for p in a.points])
+        unstable = np.array([not p.report.stable for p in a.points])
         line, = ab.plot(v, _series(a, "bandwidth_hz"), label=f"{label}: bandwidth")
         c = line.get_color()
-        ab.plot(v, _series(a, "crossover_hz"), ls="--", color=c, label=f"{label}: crossover")
+        cross = _series(a, "crossover_hz")
+        cross[unstable] = np.nan
+        ab.plot(v, cross, ls="--", color=c, label=f"{label}: crossover")
         ap.plot(v, _series(a, "phase_margin_deg"), color=c, label=label)
         ag.plot(v, _series(a, "gain_margin_db"), color=c, label=f"{label}: upper")
         ag.plot(v, _series(a, "lower_gain_margin_db"), color=c, ls="--",
                 label=f"{label}: lower")
-        ak.plot(v, [p.gain for p in a.points], color=c, label=f"{label}: K(v)")
+        gains += [p.gain for p in a.points]
         n_bands = max(len(p.report.stable_gain_factors) for p in a.points)
         for j in range(n_bands):
-            lo = np.array([p.gain * p.report.stable_gain_factors[j][0]
-                           if len(p.report.stable_gain_factors) > j else np.nan
-                           for p in a.points])
-            hi = np.array([p.gain * p.report.stable_gain_factors[j][1]
-                           if len(p.report.stable_gain_factors) > j else np.nan
-                           for p in a.points])
-            ak.fill_between(v, np.maximum(lo, 1e-9), np.minimum(hi, 1e12), color=c, alpha=0.2,
-                            lw=0, label=f"{label}: stable gains" if j == 0 else None)
+            edges = np.array([[p.gain * f for f in p.report.stable_gain_factors[j]]
+                              if len(p.report.stable_gain_factors) > j else [np.nan, np.nan]
+                              for p in a.points])
+            ak.fill_between(v, edges[:, 0], edges[:, 1], color=c, alpha=0.15, lw=0,
+                            label=f"{label}: stable gains" if j == 0 else None)
+            ak.plot(v, edges[:, 0], color=c, lw=0.8)
+            ak.plot(v, edges[:, 1], color=c, lw=0.8)
+            gains += [g for g in edges[np.isfinite(edges) & (edges > 0)]]
         crit = a.critical.v_mps
         if crit is not None:
             for ax in (ab, ap, ag, ak):
                 ax.axvline(crit, color=c, ls=":", lw=1.2)
             ab.plot([], [], color=c, ls=":", label=f"{label}: critical {crit:.2f} m/s")
+    first = studies[0][1]
+    ak.plot([p.v_mps for p in first.points], [p.gain for p in first.points], color="k",
+            lw=1.6, label="controller: K(v)")
+    ak.set_yscale("log")
+    ak.set_ylim(min(gains) / 2.0, max(gains) * 2.0)  # a band open to 0 ends at the axis
     for ax in (ab, ap, ag, ak):
         ax.axvline(v_on_mps, color="k", ls=":", lw=1.0)
         ax.grid(True, which="both", alpha=0.5)
@@ -259,8 +270,7 @@ def speed_figure(path: Path, studies: list[tuple[str, AcrossSpeed]], *,
     ab.set_ylabel("[Hz]")
     ap.set_ylabel("phase margin [deg]")
     ag.set_ylabel("gain margin [dB]")
-    ak.set_yscale("log")
-    ak.set_ylabel(r"$K$ [N m/s per unit slip]")
+    ak.set_ylabel(f"$K$ [{gain_unit}]")
     ak.set_xlabel(r"vehicle speed $v$ [m/s]")
     ab.set_title(title, fontsize=9)
     for ax in (ab, ap, ag, ak):
