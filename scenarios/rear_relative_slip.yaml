@@ -17,5 +17,5 @@ driver:
     rear_torque_nm: 500     # more than the unloaded rear wheel can take
 control:
   kind: none                # front: open loop, the driver's torque
-  rear: {kind: relative_slip, params: {activation: {v_on_mps: 4.17}}}  # hand over at 15 km/h (README: low speed)
+  rear: {kind: relative_slip, params: {activation: {v_on_mps: 4.17, lambda2_th: 0.05, lambda1_th: 0.1}}}  # hand over at 15 km/h (README: low speed)
 sim: {duration_s: 12}

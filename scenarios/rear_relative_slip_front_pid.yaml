@@ -17,5 +17,5 @@ driver:
 control:
   kind: slip_pid            # front: slip control (figure 3.16)
   params: {setpoint: 0.17, pid: seed_3_17, activation: {v_on_mps: 4.17}}  # hand over at 15 km/h (README: low speed)
-  rear: {kind: relative_slip, params: {activation: {v_on_mps: 4.17}}}
+  rear: {kind: relative_slip, params: {activation: {v_on_mps: 4.17, lambda2_th: 0.05, lambda1_th: 0.1}}}
 sim: {duration_s: 12}

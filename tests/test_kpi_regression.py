@@ -65,8 +65,9 @@ CHAPTER_LAW = ("start_from_road=false", "drop_wheel_decel_mps2=0", "hold_from_ro
 
 def _table_overrides(scenario: str) -> list[str]:
     """Overrides putting every controller of ``scenario`` (a shipped file name) back on the
-    settings the table was written with: a ``v_on_mps`` at 2.5 m/s, a ``lambda2_th`` at
-    Table 3.1's 0.1, ``car_scheduled`` on the fixed ``car_24k``, the design chapter's law
+    settings the table was written with: a ``v_on_mps`` at 2.5 m/s, ``lambda1_th`` and
+    ``lambda2_th`` at Table 3.1's 0.2 and 0.1, ``car_scheduled`` on the fixed ``car_24k``,
+    the design chapter's law
     (:data:`CHAPTER_LAW`) for the FSM + PID kinds, and a ``sim.settle_s`` on 0.5 s."""
     data = yaml.safe_load((ROOT / "scenarios" / f"{scenario}.yaml").read_text())
     control = data.get("control") or {}
@@ -78,8 +79,9 @@ def _table_overrides(scenario: str) -> list[str]:
         activation = params.get("activation") or {}
         if "v_on_mps" in activation:
             out.append(f"{path}.params.activation.v_on_mps=2.5")
-        if "lambda2_th" in activation:
-            out.append(f"{path}.params.activation.lambda2_th=0.1")
+        for key, table31 in (("lambda1_th", 0.2), ("lambda2_th", 0.1)):
+            if key in activation:
+                out.append(f"{path}.params.activation.{key}={table31}")
         if params.get("pid") == "car_scheduled":
             out.append(f"{path}.params.pid=car_24k")
         if block.get("kind") in FEEDBACK_KINDS:
