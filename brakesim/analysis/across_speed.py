@@ -80,7 +80,7 @@ class Specification:
     v_max_mps: float
     v_on_mps: float
     holds_down_to_mps: float | None  # None: fails at v_max already
-    failure_below: str | None  # what fails just below it (None: holds down to the grid end)
+    failure_below: str | None  # what fails just below it, or at v_max (None: holds to the end)
     grid_min_mps: float
     tol_mps: float
 
