@@ -142,7 +142,7 @@ def _lock_after(slip: np.ndarray, fast: np.ndarray, k: int, stop: int, dt: float
     end = i
     while end + 1 < locked.size and locked[end + 1]:
         end += 1
-    return _Lock(start, end, (end - start + 1) * dt)
+    return _Lock(int(start), int(end), float((end - start + 1) * dt))
 
 
 def friction_drops(result: Result, embs: dict[str, EmbParams], *,

@@ -169,6 +169,7 @@ def test_friction_drops_on_a_synthetic_stop():
     assert "RL" not in [d["wheel"] for d in drops]
     assert {d["wheel"] for d in drops} == {"FL", "FR", "RR"}
     json.dumps(drops)
+    assert all(type(v) in (str, float, bool, type(None)) for d in drops for v in d.values())
     fl = next(d for d in drops if d["wheel"] == "FL")
     t = res.time_s
     r = res.geometry["wheel_radius_m"]
