@@ -42,6 +42,22 @@ since the wheel is still locked until then. The measured lock over the bound is 
 figure of merit of the controller's reaction (1 = the best any controller could do with
 this EMB).
 
+Spin-up. Once the applied torque is below what the road carries, the wheel still has to
+turn fast enough to leave the lock: slip below LOCK_SLIP means omega r >= (1 - LOCK_SLIP) v.
+From its slowest spin omega_min in the lock it must gain d_omega = (1 - LOCK_SLIP) v / r -
+omega_min, and J domega/dt = |Fx| r - T_b <= T_slide - T_b(t) with T_slide the largest road
+torque measured on the locked wheel. With the fastest release T_b(t) of (1)-(2), the
+earliest unlock is t_rel(T_slide) + t_spin, where
+
+    integral from t_rel(T_slide) to t_rel(T_slide) + t_spin of (T_slide - T_b(t)) dt
+        = J d_omega                                                              (3)
+
+(brentq on the integral, scipy's quad), so given the wheel's spin inertia J
+
+    bound_spin_up = max(0, t_drop + t_rel(T_slide) + t_spin - t_lock),
+
+a lower bound on the lock that includes the time the road needs to spin the wheel up.
+
 Choices, each keeping the bound a lower bound:
 
 - T_low = mu_low Fz_max r with mu_low the new surface's *peak* friction
@@ -70,13 +86,14 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.integrate import quad
 from scipy.optimize import brentq
 
 from brakesim.actuator import EmbParams
 from brakesim.metrics import LOCK_SLIP, lock_above_mps
 from brakesim.result import Result
 
-__all__ = ["applied_torque_after_drop", "friction_drops", "release_time"]
+__all__ = ["applied_torque_after_drop", "friction_drops", "release_time", "spin_up_time"]
 
 # without a lock, the largest vertical load is taken over this long after the drop, s
 NO_LOCK_WINDOW_S = 1.0
@@ -145,8 +162,32 @@ def _lock_after(slip: np.ndarray, fast: np.ndarray, k: int, stop: int, dt: float
     return _Lock(int(start), int(end), float((end - start + 1) * dt))
 
 
+def spin_up_time(t0_nm: float, t_slide_nm: float, spin_nms: float, emb: EmbParams,
+                 release_rate_nmps: float | None = None) -> tuple[float, float]:
+    """``(t_rel, t_spin)`` of (3), s: the earliest time after the drop at which the
+    applied torque is below ``t_slide_nm`` (the road torque on the locked wheel), and the
+    least time after it for that road torque to give the wheel the angular momentum
+    ``spin_nms`` = J d_omega (N m s) against the fastest release T_b(t)."""
+    t_rel = release_time(t0_nm, t_slide_nm, emb, release_rate_nmps)
+    if spin_nms <= 0.0:
+        return t_rel, 0.0
+    if not math.isfinite(t_rel):
+        return t_rel, math.inf
+
+    def gained(x: float) -> float:
+        val, _ = quad(lambda u: t_slide_nm - float(applied_torque_after_drop(
+            t_rel + u, t0_nm, emb, release_rate_nmps)), 0.0, x, limit=200)
+        return val - spin_nms
+
+    hi = spin_nms / t_slide_nm
+    while gained(hi) < 0.0:  # T_b -> 0, so the net torque -> T_slide: this ends
+        hi *= 2.0
+    return t_rel, float(brentq(gained, 0.0, hi, xtol=1e-9))
+
+
 def friction_drops(result: Result, embs: dict[str, EmbParams], *,
-                   release_rates_nmps: dict[str, float] | None = None) -> list[dict]:
+                   release_rates_nmps: dict[str, float] | None = None,
+                   inertias_kgm2: dict[str, float] | None = None) -> list[dict]:
     """Every drop of peak friction under a braked wheel, with its lock and the lock bound.
 
     ``embs`` gives each wheel's EMB (e.g. ``build_vehicle(scenario).actuator_params``);
@@ -159,6 +200,8 @@ def friction_drops(result: Result, embs: dict[str, EmbParams], *,
     ``release_rate_nmps``, ``release_time_s`` (t_rel), ``lock_start_s`` and ``lock_s``
     (the episode after the drop above the hand-over speed; None and 0 without one),
     ``locked_at_drop``, ``lock_bound_s`` and ``lock_over_bound`` (None when the bound is 0).
+    With ``inertias_kgm2`` (wheel -> spin inertia J, kg m^2) also ``spin_up_s`` (t_spin of
+    (3)) and ``lock_bound_spin_up_s``, and ``lock_over_bound`` is against the latter.
     """
     t = np.asarray(result.time_s, dtype=float)
     if t.size < 2:
@@ -194,6 +237,18 @@ def friction_drops(result: Result, embs: dict[str, EmbParams], *,
             road = (float(np.median(np.abs(w.fx_n[lock.start:lock.end + 1])) * r_wheel)
                     if lock else None)
             lock_s = lock.duration_s if lock else 0.0
+            spin = {}
+            if inertias_kgm2 is not None and lock is not None:
+                seg = slice(lock.start, lock.end + 1)
+                t_slide = float(np.max(np.abs(w.fx_n[seg]))) * r_wheel
+                omega_min = max(0.0, float(np.min(w.omega_radps[seg])))
+                d_omega = max(0.0, (1.0 - LOCK_SLIP) * float(speed[lock.end]) / r_wheel
+                              - omega_min)
+                t_rel_s, t_spin = spin_up_time(t0, t_slide, inertias_kgm2[name] * d_omega,
+                                               emb, rate)
+                b2 = max(0.0, t_drop + t_rel_s + t_spin - float(t[lock.start]))
+                spin = {"spin_up_s": t_spin, "lock_bound_spin_up_s": b2}
+                bound = b2
             out.append({
                 "t_s": t_drop,
                 "wheel": name,
@@ -212,6 +267,7 @@ def friction_drops(result: Result, embs: dict[str, EmbParams], *,
                 "lock_s": lock_s,
                 "locked_at_drop": bool(lock is not None and lock.start <= before),
                 "lock_bound_s": bound,
+                **spin,
                 "lock_over_bound": lock_s / bound if bound > 0 else None,
             })
     return sorted(out, key=lambda d: (d["t_s"], d["wheel"]))

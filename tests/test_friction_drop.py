@@ -229,3 +229,70 @@ def test_shipped_high_to_low_stop_locks_at_least_the_bound():
         assert (d["from_surface"], d["to_surface"]) == ("dry_asphalt", "snow")
         assert d["lock_bound_s"] > 0.1
         assert d["lock_over_bound"] >= 1.0
+
+
+def _ivp_spin_up(t0, t_slide, spin_nms, emb: EmbParams) -> tuple[float, float]:
+    """The EMB chain and the wheel integrated together: dT/dt = omega (c(t - tau) - T) as
+    above, and once T < t_slide the wheel's angular momentum J omega grows at t_slide - T
+    (the road's torque on the locked wheel against the brake); the first time it reaches
+    ``spin_nms`` (events of solve_ivp, rtol 1e-10). Returns (t_rel, t_spin)."""
+    t_rel = _ivp_release_time(t0, t_slide, emb)
+    r, w, tau = emb.release_rate_nmps, emb.bandwidth_radps, emb.delay_s
+
+    def command(t):
+        return t0 if t < 0 else max(0.0, t0 - r * t) if math.isfinite(r) else 0.0
+
+    def rhs(s, x):
+        return [w * (command(s - tau) - x[0]), t_slide - x[0]]
+
+    def full(t, y):
+        return y[1] - spin_nms
+
+    full.terminal, full.direction = True, 1
+    t_brake = float(applied_torque_after_drop(t_rel, t0, emb))  # = t_slide
+    knots = sorted({tau + (t0 / r if math.isfinite(r) else 0.0)})
+    t, y = t_rel, [t_brake, 0.0]
+    for end in [*knots, t_rel + 20.0]:
+        if end <= t:
+            continue
+        sol = solve_ivp(rhs, (t, end), y, events=full, rtol=1e-10, atol=1e-9, max_step=1e-3)
+        if sol.t_events[0].size:
+            return t_rel, float(sol.t_events[0][0]) - t_rel
+        t, y = end, list(sol.y[:, -1])
+    raise AssertionError("the wheel never spun up")
+
+
+@pytest.mark.parametrize("emb", EMBS[:4])
+@pytest.mark.parametrize("t0, t_slide, spin", [(1800.0, 125.0, 11.5), (1800.0, 60.0, 4.9),
+                                               (600.0, 300.0, 40.0)])
+def test_spin_up_time_matches_the_integrated_wheel(emb, t0, t_slide, spin):
+    """(3) of the module docstring against the EMB chain and the wheel's spin integrated by
+    solve_ivp (the shipped mu_jump front: T0 1.8 kN m, 125 N m on the locked wheel, J
+    d_omega = 1.7 x 6.8 N m s). Tolerance: 1e-5 s on each time."""
+    from brakesim.friction_drop import spin_up_time
+
+    t_rel, t_spin = spin_up_time(t0, t_slide, spin, emb)
+    ref_rel, ref_spin = _ivp_spin_up(t0, t_slide, spin, emb)
+    assert t_rel == pytest.approx(ref_rel, abs=1e-5)
+    assert t_spin == pytest.approx(ref_spin, abs=1e-5)
+
+
+def test_shipped_high_to_low_lock_is_within_a_quarter_of_the_bound():
+    """The fronts' lock after the drop to snow on scenarios/mu_jump_dry_to_snow.yaml is at
+    least the EMB's bound with the spin-up (3) (no controller beats it) and at most 1.25
+    times it (the slip loop releases from the first sample after the drop)."""
+    from brakesim.runner import build_vehicle, prepare
+    from brakesim.scenario import load_scenario
+    from brakesim.sim import simulate
+
+    s = load_scenario(SCENARIOS / "mu_jump_dry_to_snow.yaml")
+    kw = prepare(s)
+    vehicle = kw["vehicle"]
+    inertias = {w: vehicle.wheel_spin(w)[0] for w in vehicle.wheel_names}
+    drops = friction_drops(simulate(**kw), build_vehicle(s).actuator_params,
+                           inertias_kgm2=inertias)
+    fronts = [d for d in drops if d["wheel"] in ("FL", "FR")]
+    assert len(fronts) == 2
+    for d in fronts:
+        assert d["spin_up_s"] > 0.0 and d["lock_bound_spin_up_s"] == d["lock_bound_s"]
+        assert 1.0 <= d["lock_over_bound"] <= 1.25
