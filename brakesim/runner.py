@@ -418,7 +418,21 @@ def _summary(s: Scenario, kwargs: dict[str, Any], result: Result) -> dict[str, A
     if engine is not None:
         summary["engine"] = engine
         summary["engine_reason"] = getattr(result, "engine_reason", None)
+    summary["friction_drops"] = _friction_drops(kwargs["vehicle"], result)
     return summary
+
+
+def _friction_drops(vehicle: Vehicle, result: Result) -> list[dict[str, Any]]:
+    """Every drop of friction under a braked wheel, its lock against the EMB's bound with
+    the spin-up (:func:`brakesim.friction_drop.friction_drops`)."""
+    from brakesim.friction_drop import friction_drops
+
+    embs = {w: vehicle.actuator_params[w] for w in result.wheels if w in
+            vehicle.actuator_params}
+    if len(embs) != len(result.wheels):
+        return []
+    inertias = {w: vehicle.wheel_spin(w)[0] for w in result.wheels}
+    return friction_drops(result, embs, inertias_kgm2=inertias)
 
 
 def _write_files(s: Scenario, result: Result, summary: dict[str, Any], od: OutputDir,
@@ -640,6 +654,12 @@ def format_summary(summary: dict) -> str:
             f"{f(w.get('slip_oscillation_hz'), '.1f'):>6}"
         )
     lines += [f"  WARNING: {text}" for text in warnings]
+    for d in summary.get("friction_drops") or []:
+        if d["lock_s"] > 0.0 and d.get("lock_over_bound") is not None:
+            lines.append(f"  {d['wheel']} {d['from_surface']} -> {d['to_surface']} at "
+                         f"{d['t_s']:.2f} s: locked {d['lock_s']:.3f} s, "
+                         f"{d['lock_over_bound']:.2f}x the EMB's bound "
+                         f"{d['lock_bound_s']:.3f} s")
     sensing, est = summary.get("sensing"), summary.get("speed_estimate")
     if sensing:
         teeth = sensing["encoder_teeth"]
