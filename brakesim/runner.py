@@ -140,7 +140,7 @@ def _controller_mapping(spec: ControllerSpec, emb: EmbParams,
         if (emb.release_rate_limit_nmps is not None
                 and "activation.tb_release_rate_max" not in spec.explicit_keys):
             act["tb_release_rate_max"] = emb.release_rate_limit_nmps
-        for key, value in zip(("wheel_inertia_kgm2", "wheel_radius_m"), wheel):
+        for key, value in zip(("wheel_inertia_kgm2", "wheel_radius_m"), wheel, strict=True):
             if key in act and f"activation.{key}" not in spec.explicit_keys:
                 act[key] = value
     return params
