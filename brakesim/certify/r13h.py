@@ -813,8 +813,9 @@ def run_r13h(controller: str = "slip_pid", *, high: str = "dry_asphalt", low: st
     entries of :data:`LIMITS`; ``steering_ratio`` turns the driver's road-wheel angle into
     the steering-wheel angle; ``vmax_kmh`` is the vehicle's maximum speed (para 5.3.1's
     high speed is 0.8 of it, capped); ``overrides`` (``key.path=value`` texts, as
-    ``brakesim run --set``) apply to every anti-lock run after the controller's. Raises ``ValueError`` (a ``ScenarioError``) for an
-    unknown controller, surface, test or limit."""
+    ``brakesim run --set``) apply to every anti-lock run after the controller's. Raises
+    ``ValueError`` (a ``ScenarioError``) for an unknown controller, surface, test or limit
+    or a bad override."""
     from brakesim.compare import controller_label, controller_overrides
 
     lims = _limits(limits)
