@@ -280,3 +280,20 @@ def test_certify_command_takes_limits_steering_ratio_and_vmax(tmp_path):
         p = _certify(tmp_path, "--only", "split", *bad)
         assert p.returncode == 2 and option in p.stderr and "Traceback" not in p.stderr, (
             bad, p.stderr)
+
+
+def test_certify_set_reaches_every_anti_lock_run_and_the_bound_is_reported(tmp_path):
+    """``--set actuator.release_rate_limit_nmps=30000`` reaches the passages: the fronts'
+    lock after the drop to snow falls from about 0.4 s to about 0.1 s, and each passage
+    reports its lock over the EMB's bound (brakesim.friction_drop, tested against
+    solve_ivp there), at least 1 (no controller beats the actuator). A bad key is bad
+    input, exit 2, naming it."""
+    p = _certify(tmp_path, "--only", "high_to_low", "--out", str(tmp_path / "fast"),
+                 "--set", "actuator.release_rate_limit_nmps=30000")
+    report = json.loads((tmp_path / "fast" / "report.json").read_text())
+    by_key = {c["key"]: c for c in report["clauses"]}
+    assert by_key["high_to_low_low_lock"]["figure"] <= 0.15
+    assert by_key["high_to_low_low_lock_bound"]["figure"] >= 1.0
+    assert "locked" in by_key["high_to_low_low_lock_bound"]["note"]
+    p = _certify(tmp_path, "--only", "high_to_low", "--set", "actuator.bogus=1")
+    assert p.returncode == 2 and "actuator.bogus" in p.stderr and "Traceback" not in p.stderr

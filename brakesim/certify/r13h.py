@@ -638,6 +638,32 @@ def _high_to_low(c: _Campaign) -> None:
         _cycling_clause(c, f"high_to_low_{tag}_cycling", "Annex 6 para 5.3.2", r, t_pass)
         _lock_clause(c, f"high_to_low_{tag}_lock", "Annex 6 para 5.3.2",
                      f"{c.high} -> {c.low} at {tag} speed: controlled wheels do not lock", r)
+        _lock_bound_clause(c, f"high_to_low_{tag}_lock_bound", tag, r,
+                           [*c.ctrl, f"road.surface={c.high}", f"v0_kmh={v0:.3f}"])
+
+
+def _lock_bound_clause(c: _Campaign, key: str, tag: str, r: Result,
+                       overrides: Sequence[str]) -> None:
+    """The longest lock after the passage against the lower bound the EMB's release rate,
+    delay and lag and the road's spin-up impose (:mod:`brakesim.friction_drop`): 1 is the
+    best any controller can do with this actuator."""
+    from brakesim.friction_drop import friction_drops
+    from brakesim.runner import build_vehicle
+
+    vehicle = build_vehicle(load_scenario("certify/r13h_high_to_low", overrides))
+    inertias = {w: vehicle.wheel_spin(w)[0] for w in vehicle.wheel_names}
+    drops = [d for d in friction_drops(r, vehicle.actuator_params, inertias_kgm2=inertias)
+             if d["lock_s"] > 0.0 and d["lock_over_bound"] is not None]
+    worst = max(drops, key=lambda d: d["lock_s"], default=None)
+    figure = None if worst is None else worst["lock_over_bound"]
+    detail = ("no wheel locked after the passage" if worst is None else
+              f"{worst['wheel']} locked {worst['lock_s']:.3f} s against the EMB's bound "
+              f"{worst['lock_bound_s']:.3f} s (release at {worst['release_rate_nmps']:g} "
+              f"N m/s to {worst['t_low_nm']:.0f} N m, then the wheel's spin-up "
+              f"{worst['spin_up_s']:.3f} s)")
+    c.add(key, None, f"{c.high} -> {c.low} at {tag} speed: lock over the actuator's bound",
+          figure, "x", "none (1 = the best an anti-lock system can do with this actuator)",
+          "MEASURED", detail, clause="Annex 6 para 5.3.2")
 
 
 def _low_to_high(c: _Campaign) -> None:
