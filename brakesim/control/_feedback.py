@@ -10,13 +10,24 @@ Per sample ``k`` the controller
 
    - manual states (``off``, ``off_low_speed``): ``T_b = T_bDr``;
    - ``active``: ``T_b = min(T_bDr, RL(max(T_bContr, 0)))``;
-   - ``low_speed_hold``: ``T_b = min(T_bDr, RL(rho T_bLPF))``;
+   - ``low_speed_hold``: ``T_b = min(T_bDr, RL(T_hold))`` with the completion law of
+     :mod:`brakesim.control.activation` (``T_hold = rho T_bLPF``, ``T_bLPF`` at least the
+     torque the wheel carried, rising while the car does not slow); the telemetry's
+     ``controller_torque_nm`` is then that torque, the one applied;
 
    where ``RL`` limits the change from the previous output to ``tb_rate_max h`` (the
    actuator's rate limit, so that the anti-windup sees what the actuator can do). The
    output is never above the driver's demand: an ABS only takes torque away. On the
    activation sample the PID is re-initialised so that ``T_bContr`` equals the previous
-   output (bumpless transfer; the step is then only the driver's own change);
+   output (bumpless transfer), or the torque the road carries on the wheel when that is
+   lower (``start_from_road``): ``T_road = T_b + (J / r) dv_w/dt`` from the spin balance
+   (:func:`~brakesim.control.activation.fsm_road`), so that the first cycle starts from
+   what the wheel can carry, not from the driver's ramp. While active, a wheel that runs
+   away (slip above ``slip_ref + drop_slip_margin`` and decelerating faster than
+   ``drop_wheel_decel_mps2``: the road's friction dropped, the wheel lost its load, the
+   first cycle overshoots) has its integral restarted at ``T_road`` whenever that is
+   below it: the regulator releases through its proportional path and comes back to what
+   the new road carries, not to the torque of the old one;
 4. advances the PID with the torque applied: the output in the automatic states, the
    EMB's measured torque in the manual ones (tracking, so that T_bContr is what the
    regulator would apply from where the brake really is), or the EMB's measured torque

@@ -15,7 +15,14 @@ States (``FSM_STATE["mode"]`` indexes :data:`STATES`):
 ``"low_speed_hold"``
     The controller was active when ``v`` fell to ``v_on`` during a panic stop: the
     torque is held at ``T_b = rho T_bLPF``, with ``T_bLPF`` the low-pass filtered torque the
-    controller requested, frozen at the entry of this state.
+    controller requested, frozen at the entry of this state (Table 3.1's completion law).
+    Two additions make it stop the car whatever the regulator was doing at the hand-over
+    (a regulator caught releasing would otherwise hold a torque near zero for good):
+    with ``hold_from_road``, ``T_bLPF`` is at least the torque the wheel carried
+    (``T_road`` of :func:`fsm_road`, filtered like ``T_bLPF``); and while the car's
+    deceleration (filtered ``-dv/dt`` of the vehicle-speed signal) is below
+    ``hold_min_decel_mps2``, the held torque rises at ``hold_ramp_nmps`` towards the
+    driver's demand. A wheel may lock below ``v_on``, as the regulation allows.
 
 Transitions, evaluated once per sample in this order:
 

@@ -36,6 +36,17 @@ no integral, T > 0           K tau / T               K (1 - tau / T)            
 no integral, T = 0           K                       0                            0
 ===========================  ======================  ==========================  ======
 
+Gain scheduled with speed
+-------------------------
+The slip plant's gain is ``r / (J v)`` (3.2): with a fixed ``K`` the loop's crossover climbs
+as the car slows until the delay destabilises it. With ``schedule_ref_speed_mps = v_ref``
+the gain follows the vehicle speed ``v`` the controller is given,
+``K(v) = K max(v, v_min) / v_ref``: every term of the parallel form scales with ``K``, so
+the law is ``u = g(v) (D e + B x_f) + x_i`` and ``dx_i/dt = g(v) Ki e`` with
+``g(v) = K(v) / K``. The integral carries torque, not error, so a change of ``g`` moves no
+torque (no bump as the car slows); at a constant speed the law is exactly (3.11) with the
+gain ``K(v)``.
+
 Discrete law (sample period ``h``)
 ----------------------------------
 The state-space realisation is discretised *exactly* for a zero-order-held error (the
