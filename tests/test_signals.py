@@ -20,6 +20,7 @@ import json
 import os
 import re
 import signal
+import struct
 import subprocess
 import sys
 import time
@@ -149,8 +150,8 @@ def test_sigkill_leaves_a_streamable_recording_and_no_claim(tmp_path):
                     topics[record.id] = record.topic
                 elif isinstance(record, Message) and topics[record.channel_id] == "/vehicle":
                     vehicle.append(json.loads(record.data)["t"])
-        except McapError:  # the file ends where the process was killed
-            pass
+        except (McapError, struct.error):  # the file ends where the process was killed
+            pass  # (mcap's stream reader raises struct.error for a record cut in its header)
     assert len(vehicle) > 100
     assert vehicle[0] == 0.0
     assert all(b > a for a, b in zip(vehicle, vehicle[1:], strict=False))
