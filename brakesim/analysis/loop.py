@@ -31,7 +31,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from brakesim.analysis.plant import slip_plant
-from brakesim.control.pid import PidParams
+from brakesim.control.pid import PidParams, schedule_scale
 
 ControllerKind = Literal["P", "PI", "PID"]
 _MAX_PADE_ORDER = 5
@@ -70,10 +70,8 @@ class Controller:
 
     def gain_at(self, v_mps: float) -> float:
         """K(v) in the units of ``k``: ``k max(v, v_min) / v_ref``, or ``k`` unscheduled."""
-        if not self.scheduled:
-            return self.k
-        return self.k * max(float(v_mps), self.schedule_min_speed_mps) / (
-            self.schedule_ref_speed_mps)
+        inv = 1.0 / self.schedule_ref_speed_mps if self.scheduled else 0.0
+        return self.k * schedule_scale(float(v_mps), inv, self.schedule_min_speed_mps)
 
     def at_speed(self, v_mps: float) -> Controller:
         """The fixed-gain controller the schedule gives at ``v_mps`` (itself if fixed)."""

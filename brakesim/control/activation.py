@@ -63,7 +63,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from brakesim.control._params import check, finite_positive, in_unit_interval, positive, record_of
+from brakesim.control._params import (
+    check,
+    finite_non_negative,
+    finite_positive,
+    in_unit_interval,
+    positive,
+    record_of,
+)
 from brakesim.core.jit import jit
 
 OFF = "off"
@@ -138,15 +145,11 @@ _ACTIVATION_CHECKS = (
      "a finite number > 0 (kg m^2) or null"),
     ("wheel_radius_m", lambda v, _: v is None or finite_positive(v),
      "a finite number > 0 (m) or null"),
-    ("road_torque_filter_s", lambda v, _: v >= 0.0 and math.isfinite(v),
-     "a finite number >= 0 (s)"),
-    ("drop_wheel_decel_mps2", lambda v, _: v >= 0.0 and math.isfinite(v),
-     "a finite number >= 0 (m/s^2; 0: off)"),
+    ("road_torque_filter_s", finite_non_negative, "a finite number >= 0 (s)"),
+    ("drop_wheel_decel_mps2", finite_non_negative, "a finite number >= 0 (m/s^2; 0: off)"),
     ("drop_slip_margin", lambda v, _: 0.0 <= v < 1.0, "a slip in [0, 1)"),
-    ("hold_ramp_nmps", lambda v, _: v >= 0.0 and math.isfinite(v),
-     "a finite number >= 0 (N m/s; 0: off)"),
-    ("hold_min_decel_mps2", lambda v, _: v >= 0.0 and math.isfinite(v),
-     "a finite number >= 0 (m/s^2)"),
+    ("hold_ramp_nmps", finite_non_negative, "a finite number >= 0 (N m/s; 0: off)"),
+    ("hold_min_decel_mps2", finite_non_negative, "a finite number >= 0 (m/s^2)"),
 )
 
 

@@ -152,9 +152,12 @@ class PidParams:
 
     def gain_scale(self, v_mps: float) -> float:
         """``K(v) / gain``: ``max(v, v_min) / v_ref`` when scheduled, else 1."""
-        if not self.scheduled:
-            return 1.0
-        return max(float(v_mps), self.schedule_min_speed_mps) / self.schedule_ref_speed_mps
+        return schedule_scale(float(v_mps), self.inv_ref_speed, self.schedule_min_speed_mps)
+
+    @property
+    def inv_ref_speed(self) -> float:
+        """``1 / v_ref``, s/m (0 without a schedule)."""
+        return 1.0 / self.schedule_ref_speed_mps if self.scheduled else 0.0
 
     def gain_at(self, v_mps: float) -> float:
         """The gain K(v) at the vehicle speed ``v_mps``, in the units of ``gain``."""
@@ -194,9 +197,10 @@ PID_TUNINGS: dict[str, PidParams] = {
     # car_24k's zeros and pole with its gain following the speed: K(v) = 24000 v / 15 m/s
     # (1600 N m/s per unit slip per m/s), floored at 2.5 m/s. The slip plant's gain is
     # r / (J v) (3.2): a fixed K that holds the peak at 25 m/s makes the loop's crossover
-    # climb as the car slows until the delay destabilises it (7.8 m/s for car_24k on the
-    # worst-case linearisation); K proportional to v keeps K r / (J v), and with it the
-    # crossover and the phase margin, where they were designed. 24000 at 15 m/s is where
+    # climb as the car slows until the delay destabilises it (car_24k rings below about
+    # 10 m/s on the shipped stops); K proportional to v keeps K r / (J v), and with it the
+    # crossover and the phase margin, where they were designed
+    # (scenarios/designs/full_car_scheduled.yaml; README: design analysis). 24000 at 15 m/s is where
     # car_24k held its set-point best on the shipped stops.
     "car_scheduled": PidParams(
         gain=24000.0, tau1_s=1.0 / 20.0, tau2_s=1.0 / 20.0, filter_s=1.0 / 500.0,
@@ -255,7 +259,7 @@ def pid_record(params: PidParams, sample_time_s: float) -> np.ndarray:
         math.exp(-sample_time_s / params.filter_s) if params.filter_s > 0 else 0.0,
         -math.expm1(-sample_time_s / tt) if tt > 0.0 else 0.0,
         1 if params.track_measured_torque else 0,
-        1.0 / params.schedule_ref_speed_mps if params.scheduled else 0.0,
+        params.inv_ref_speed,
         params.schedule_min_speed_mps,
     )
     return rec
@@ -272,13 +276,19 @@ def pid_reset(s, bias_nm: float) -> None:
 
 
 @jit(inline=True)
-def pid_gain_scale(p, v_mps: float) -> float:
-    """``K(v) / K``: ``max(v, v_min) / v_ref`` with a schedule, else 1."""
-    inv = p["schedule_inv_speed"]
-    if inv == 0.0:
+def schedule_scale(v_mps: float, inv_ref_speed: float, min_speed_mps: float) -> float:
+    """The gain schedule, ``K(v) / K = max(v, v_min) / v_ref`` (``inv_ref_speed = 1 /
+    v_ref``, s/m; 0: a fixed gain, 1). The one law: the compiled PID, :class:`PidParams`
+    and the linear analysis all call it."""
+    if inv_ref_speed == 0.0:
         return 1.0
-    v_min = p["schedule_min_speed"]
-    return (v_mps if v_mps > v_min else v_min) * inv
+    return (v_mps if v_mps > min_speed_mps else min_speed_mps) * inv_ref_speed
+
+
+@jit(inline=True)
+def pid_gain_scale(p, v_mps: float) -> float:
+    """``K(v) / K`` of the :data:`PID_PARAMS` record ``p`` (:func:`schedule_scale`)."""
+    return schedule_scale(v_mps, p["schedule_inv_speed"], p["schedule_min_speed"])
 
 
 @jit(inline=True)
